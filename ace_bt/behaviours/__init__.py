@@ -1,0 +1,1 @@
+"""Plugin module `behaviours` (placeholder: not implemented yet; registers nothing)."""

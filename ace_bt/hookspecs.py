@@ -1,0 +1,211 @@
+"""Every hook of ace-bt, and every blackboard key with its type.
+
+What it is: the pluggy hook specifications (grouped by stage under banner comments; each
+says when it is called, what it gets and what it returns) and :data:`BLACKBOARD_KEYS`, the one
+list of keys behaviours and the runner share. What it is not: the plugin manager
+(:mod:`ace_bt.plugins`) or the stage protocols (:mod:`ace_bt.stages`).
+
+Stage hooks *register* implementations: each returns :class:`ace_bt.stages.StagePlugin`
+descriptors; an experiment then picks one per stage by name. The runner calls the chosen
+stage objects through :class:`ace_bt.plugins.Stages`, never through ``pm.hook`` directly.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import pluggy
+
+from ace_bt import PROJECT_NAME
+from ace_bt.stages import StagePlugin
+
+hookspec = pluggy.HookspecMarker(PROJECT_NAME)
+
+# ============================================================================ slam ==
+
+
+@hookspec
+def ace_slam_plugins() -> Sequence[StagePlugin]:
+    """Called once when the plugin manager is built.
+
+    Returns:
+        The SLAM implementations this plugin provides (stage ``"slam"``): odometry and LMS200
+        scans in, :class:`ace_bt.messages.PoseEstimate` (pose and g^b) out.
+    """
+
+
+# ================================================================== traversability ==
+
+
+@hookspec
+def ace_traversability_plugins() -> Sequence[StagePlugin]:
+    """Called once when the plugin manager is built.
+
+    Returns:
+        Traversability implementations (stage ``"traversability"``): LMS400 clouds and the
+        pose estimate in, classified points and the grid g^t out.
+    """
+
+
+# ========================================================================== fusion ==
+
+
+@hookspec
+def ace_fusion_plugins() -> Sequence[StagePlugin]:
+    """Called once when the plugin manager is built.
+
+    Returns:
+        Grid-fusion implementations (stage ``"fusion"``): g^b and g^t in, g^f out.
+    """
+
+
+# ======================================================================== tracking ==
+
+
+@hookspec
+def ace_tracking_plugins() -> Sequence[StagePlugin]:
+    """Called once when the plugin manager is built.
+
+    Returns:
+        Person-tracking implementations (stage ``"tracking"``): anonymous detections in,
+        tracks with ids out.
+    """
+
+
+# ========================================================================= roadmap ==
+
+
+@hookspec
+def ace_roadmap_plugins() -> Sequence[StagePlugin]:
+    """Called once when the plugin manager is built.
+
+    Returns:
+        Roadmap implementations (stage ``"roadmap"``): g^f in, a graph of maximum-clearance
+        paths out.
+    """
+
+
+# ========================================================================= planner ==
+
+
+@hookspec
+def ace_planner_plugins() -> Sequence[StagePlugin]:
+    """Called once when the plugin manager is built.
+
+    Returns:
+        Global planners (stage ``"planner"``): g^f, roadmap, start and goal in, waypoints out.
+    """
+
+
+# =========================================================================== local ==
+
+
+@hookspec
+def ace_local_plugins() -> Sequence[StagePlugin]:
+    """Called once when the plugin manager is built.
+
+    Returns:
+        Local obstacle avoidance (stage ``"local"``): waypoints, scan and tracks in, (v, ω) out.
+    """
+
+
+# ===================================================================== exploration ==
+
+
+@hookspec
+def ace_exploration_plugins() -> Sequence[StagePlugin]:
+    """Called once when the plugin manager is built.
+
+    Returns:
+        Exploration-goal generators (stage ``"exploration"``): maps in, rated goals out.
+    """
+
+
+# ====================================================================== behaviours ==
+
+
+@hookspec
+def ace_behaviours() -> Sequence[type]:
+    """Called once when the plugin manager is built.
+
+    Returns:
+        Behaviour classes usable from tree YAML by their ``NAME``: subclasses of
+        :class:`ace_bt.tree.behaviour.AceBehaviour`.
+    """
+
+
+# ======================================================================== episodes ==
+
+
+@hookspec
+def ace_episode_start(info: dict[str, Any]) -> None:
+    """Called by the runner before the first step; ``info`` holds the world name, seed,
+    chosen plugins and output folder. Observers only: the return value is ignored."""
+
+
+@hookspec
+def ace_episode_event(event: dict[str, Any]) -> None:
+    """Called for every event the runner writes to events.jsonl, after writing it."""
+
+
+@hookspec
+def ace_episode_end(summary: dict[str, Any]) -> None:
+    """Called once with the summary.json content after the episode ended."""
+
+
+# ===================================================================== blackboard ==
+
+
+@dataclass(frozen=True)
+class BlackboardKey:
+    """One key: its absolute name, the type of its value, who writes it, what it means."""
+
+    name: str
+    type: Any
+    writer: str
+    doc: str
+
+
+def _key(name: str, type_: Any, writer: str, doc: str) -> BlackboardKey:
+    return BlackboardKey(name, type_, writer, doc)
+
+
+BLACKBOARD_KEYS: dict[str, BlackboardKey] = {
+    k.name: k
+    for k in (
+        # -- written by the runner before each tick (the robot's percepts) ------------
+        _key("/time", float, "runner", "Simulated time of this tick (s)."),
+        _key("/pose", "Pose2D", "runner", "SLAM pose estimate, map frame."),
+        _key("/velocity", "tuple[float, float]", "runner", "Measured (v, ω) from odometry."),
+        _key("/grid", "FusedGrid", "runner", "Fused grid g^f (with its changed window)."),
+        _key("/roadmap", "Roadmap | None", "runner", "Current roadmap, if a roadmap stage runs."),
+        _key("/tracks", "tuple[Track, ...]", "runner", "Tracked people, map frame."),
+        _key("/intersection", "IntersectionDetection | None", "runner",
+             "Newest intersection detection (robot frame at its stamp), None if none yet."),
+        _key("/place", "PlaceRecognition | None", "runner", "Newest goal-place recognition."),
+        _key("/hri/reply", "HriReply | None", "runner",
+             "Newest HRI reply not yet consumed; a behaviour sets it to None when read."),
+        _key("/nav/status", "NavStatus", "runner", "Navigation state for the current goal."),
+        _key("/path", "Path | None", "runner", "The waypoints navigation is following."),
+        _key("/error", "str | None", "runner",
+             "Newest stage error code (ErrorCode value) before this tick, else None."),
+        _key("/exploration/goals", "tuple[ExplorationGoal, ...]", "runner",
+             "Rated exploration goals, if an exploration stage runs."),
+        _key("/course", "tuple[tuple[float, float], ...] | None", "runner",
+             "With --course: the world's course in the map frame (an instruction)."),
+        _key("/goal_name", "str", "runner", "The name of the place the mission must reach."),
+        # -- written by behaviours (the robot's intentions) -------------------------
+        _key("/nav/goal", "NavGoal | None", "behaviours",
+             "Where navigation should go; None stops the robot."),
+        _key("/hri/say", "Utterance | None", "behaviours",
+             "Something to say; the runner sends it on the HRI channel and clears it."),
+        _key("/head_pan", "float", "behaviours", "Camera pan command (rad, robot frame)."),
+        _key("/stop", "bool", "behaviours", "True holds the robot still (safety guard)."),
+        _key("/done", "str | None", "behaviours",
+             "Set to an ErrorCode value by a behaviour that ends the episode (e.g. "
+             "goal_reached); the runner stops after the tick."),
+    )
+}
+"""Every blackboard key, by absolute name."""

@@ -1,0 +1,308 @@
+"""Every message that crosses the information wall, and every stage output and command.
+
+What it is: stamped, frozen dataclasses. Sensor messages carry what the real sensor would
+give and nothing more, in the sensor's own frame (with the sensor's mounting pose where it
+matters); stage outputs are in the map frame (the robot's start pose). ``stamp`` is simulated
+time in seconds. What it is not: the world (no world-frame quantity, no ids of world objects
+ever appears here except the ids a pedestrian *says*, i.e. intersection names spoken over HRI
+are not sent either: pointing is a bearing).
+
+Arrays inside messages are numpy arrays that the receiver must not modify.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from enum import Enum
+
+import numpy as np
+
+from ace_bt.geometry import Pose2D, Pose3D
+from ace_bt.grid import OccupancyGrid
+
+# ============================================================================ sensors ==
+
+
+@dataclass(frozen=True)
+class Odometry:
+    """Wheel odometry: the integrated pose in the odometry frame (starts at 0, 0, 0) and the
+    measured body velocities. Noisy per SPEC (Thrun's model plus a wheel-radius bias)."""
+
+    stamp: float
+    pose: Pose2D
+    v: float
+    omega: float
+
+
+@dataclass(frozen=True)
+class LaserScan:
+    """A planar scan (the LMS200). ``ranges[i]`` is along ``angle_min + i * angle_increment``
+    in the sensor frame; a beam with no return reads ``range_max``. ``mount`` is the sensor's
+    pose in the robot frame; ``height`` its plane above the ground under the robot."""
+
+    stamp: float
+    angle_min: float
+    angle_increment: float
+    ranges: np.ndarray
+    range_max: float
+    mount: Pose2D
+    height: float
+
+    @property
+    def angles(self) -> np.ndarray:
+        """Beam angles in the sensor frame."""
+        return self.angle_min + self.angle_increment * np.arange(self.ranges.shape[0])
+
+    def points(self, include_max_range: bool = False) -> np.ndarray:
+        """(N, 2) end points in the *robot* frame (max-range beams dropped by default)."""
+        a = self.angles
+        keep = np.ones_like(self.ranges, dtype=bool) if include_max_range else (
+            self.ranges < self.range_max
+        )
+        local = np.stack([self.ranges[keep] * np.cos(a[keep]), self.ranges[keep] * np.sin(a[keep])],
+                         axis=1)
+        return self.mount.transform_points(local)
+
+
+@dataclass(frozen=True)
+class PointCloud:
+    """A scan of 3-D points (the tilted LMS400), in the sensor frame, ordered by beam index.
+
+    ``points`` is (N, 3); a beam with no return is a row of NaN, so indices stay aligned
+    between scans (ALGORITHMS §2 uses neighbouring indices). ``mount`` is the nominal mounting
+    pose in the robot frame (shaking, if any, is not reported: the real sensor does not know)."""
+
+    stamp: float
+    points: np.ndarray
+    mount: Pose3D
+
+
+@dataclass(frozen=True)
+class IntersectionDetection:
+    """An *anonymous* intersection seen by vision: its noisy position and the bearings of the
+    carriageways that leave it, in the robot frame (radians). Which route node it is, is the
+    robot's problem."""
+
+    stamp: float
+    position: tuple[float, float]
+    bearings: tuple[float, ...]
+
+
+@dataclass(frozen=True)
+class PersonDetections:
+    """Pedestrians in the camera's field of view within range: noisy positions in the robot
+    frame, anonymous (the tracking stage gives ids). ``head_pan`` is the camera's pan at the
+    time of the image, and ``fov`` its horizontal field of view (radians)."""
+
+    stamp: float
+    positions: np.ndarray  # (N, 2)
+    head_pan: float
+    fov: float
+
+
+@dataclass(frozen=True)
+class PlaceRecognition:
+    """The goal place recognised: its name and noisy position in the robot frame."""
+
+    stamp: float
+    name: str
+    position: tuple[float, float]
+
+
+# ================================================================================ HRI ==
+
+
+class Question(str, Enum):
+    """What the robot can ask (SPEC dialogue ``ask`` values)."""
+
+    DIRECTION = "direction"
+    CONFIRM = "confirm"
+    CROSS_STREET = "cross_street"
+
+
+class ReplyKind(str, Enum):
+    """How a pedestrian can respond."""
+
+    ANSWER = "answer"  # directions: gestures and a route
+    YES = "yes"
+    NO = "no"
+    DONT_KNOW = "dont_know"
+    REFUSE = "refuse"
+    WALK_AWAY = "walk_away"
+
+
+class Turn(str, Enum):
+    """The touch-screen route buttons (ALGORITHMS §6)."""
+
+    LEFT = "left"
+    RIGHT = "right"
+    STRAIGHT = "straight"
+
+
+@dataclass(frozen=True)
+class Utterance:
+    """The robot speaks to whoever stands in front of it (robot → HRI channel)."""
+
+    stamp: float
+    question: Question
+    goal: str = ""
+
+
+@dataclass(frozen=True)
+class HriReply:
+    """A reply on the HRI channel (pedestrian → robot), arriving on a later tick.
+
+    For ``ANSWER``: ``coarse_bearing`` is the pointing gesture (σ 15°) and ``fine_bearing`` the
+    direction picked on the screen (σ 3°), both in the robot frame at ``stamp`` (radians);
+    ``route`` the turns at the pointed intersection and each one after. ``ignore`` sends no
+    reply at all; the robot must time out.
+    """
+
+    stamp: float
+    question: Question
+    kind: ReplyKind
+    coarse_bearing: float | None = None
+    fine_bearing: float | None = None
+    route: tuple[Turn, ...] = ()
+
+
+@dataclass(frozen=True)
+class TouchEvent:
+    """A touch on the robot's screen (a button name, e.g. "left", "start"); stamped."""
+
+    stamp: float
+    button: str
+
+
+# ===================================================================== stage outputs ==
+
+
+@dataclass(frozen=True)
+class PoseEstimate:
+    """SLAM output: the pose in the map frame and the map g^b from the horizontal laser.
+    ``updated`` is True on the steps where the filter integrated a scan."""
+
+    stamp: float
+    pose: Pose2D
+    grid: OccupancyGrid
+    updated: bool = False
+
+
+@dataclass(frozen=True)
+class TraversabilityEstimate:
+    """Traversability output: the newest scan's points in the map frame (z relative to the
+    driving plane), their class, and the counting grid g^t."""
+
+    stamp: float
+    points: np.ndarray  # (N, 3) map frame
+    traversable: np.ndarray  # (N,) bool
+    grid: OccupancyGrid
+
+
+@dataclass(frozen=True)
+class FusedGrid:
+    """Fusion output: g^f, and the cell window that changed since the last output as
+    (row0, row1, col0, col1) half-open, or None when unchanged. ``shift`` is how far old
+    indices moved if the grid grew."""
+
+    stamp: float
+    grid: OccupancyGrid
+    changed: tuple[int, int, int, int] | None
+    shift: tuple[int, int] = (0, 0)
+
+
+@dataclass(frozen=True)
+class Track:
+    """One tracked person in the map frame."""
+
+    id: int
+    x: float
+    y: float
+    vx: float
+    vy: float
+    last_seen: float
+
+
+@dataclass(frozen=True)
+class Roadmap:
+    """A graph of maximum-clearance paths: ``nodes`` (N, 2) in the map frame, ``edges`` (E, 2)
+    node indices, ``clearance`` (E,) the least obstacle distance along each edge (m),
+    ``polylines`` the cells each edge follows (list of (K, 2) arrays, metric), and
+    ``junction`` (N,) True where three or more branches meet."""
+
+    stamp: float
+    nodes: np.ndarray
+    edges: np.ndarray
+    clearance: np.ndarray
+    polylines: tuple[np.ndarray, ...] = ()
+    junction: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=bool))
+
+
+@dataclass(frozen=True)
+class Path:
+    """Waypoints (N, 2) in the map frame, start first."""
+
+    stamp: float
+    waypoints: np.ndarray
+
+    @property
+    def length(self) -> float:
+        """Polyline length in metres."""
+        if len(self.waypoints) < 2:
+            return 0.0
+        return float(np.linalg.norm(np.diff(self.waypoints, axis=0), axis=1).sum())
+
+
+@dataclass(frozen=True)
+class ExplorationGoal:
+    """A candidate goal: a point in the map frame, a view heading, and a rating (higher is
+    better)."""
+
+    x: float
+    y: float
+    heading: float
+    rating: float
+
+
+# ========================================================================== commands ==
+
+
+@dataclass(frozen=True)
+class VelocityCommand:
+    """Actuator command: forward speed (m/s), turn rate (rad/s), camera pan (rad, robot
+    frame)."""
+
+    v: float
+    omega: float
+    head_pan: float = 0.0
+
+
+@dataclass(frozen=True)
+class NavGoal:
+    """What a behaviour asks navigation for: reach (x, y) in the map frame within
+    ``tolerance``. ``allow_carriageway`` is set only by follow_person_across_street."""
+
+    x: float
+    y: float
+    tolerance: float = 0.5
+    allow_carriageway: bool = False
+
+
+class NavState(str, Enum):
+    """Navigation's report to behaviours."""
+
+    IDLE = "idle"
+    ACTIVE = "active"
+    REACHED = "reached"
+    FAILED = "failed"
+
+
+@dataclass(frozen=True)
+class NavStatus:
+    """Written by the runner each step: the state for the current :class:`NavGoal` and, when
+    FAILED, the error code (an ``ErrorCode`` value)."""
+
+    stamp: float
+    state: NavState
+    goal: NavGoal | None = None
+    error: str | None = None

@@ -1,0 +1,33 @@
+"""Where the shipped trees, worlds and experiments are.
+
+What it is: :func:`data_dir` and :func:`default_file`. In a wheel the folders ``trees/``,
+``worlds/`` and ``experiments/`` are installed as ``ace_bt/data/<kind>/``; in a source checkout
+(editable install) they are read where they are, beside ``ace_bt/``. What it is not: path
+resolution inside files (that is :func:`ace_bt.yamlio.resolve_path`).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+_PACKAGE = Path(__file__).resolve().parent
+KINDS = ("trees", "worlds", "experiments")
+
+DEFAULT_WORLD = "munich_mini.yaml"
+DEFAULT_TREE = "ace_mission.yaml"
+BASELINE_EXPERIMENT = "baseline.yaml"
+
+
+def data_dir(kind: str) -> Path:
+    """The folder holding the shipped files of ``kind`` (one of :data:`KINDS`)."""
+    if kind not in KINDS:
+        raise ValueError(f"unknown data kind {kind!r}")
+    installed = _PACKAGE / "data" / kind
+    if installed.is_dir():
+        return installed
+    return _PACKAGE.parent / kind
+
+
+def default_file(kind: str, name: str) -> Path:
+    """A shipped file by name, e.g. ``default_file("worlds", "tiny.yaml")``."""
+    return data_dir(kind) / name

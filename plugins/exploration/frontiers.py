@@ -1,0 +1,1 @@
+"""Plugin module `frontiers` (placeholder: not implemented yet; registers nothing)."""

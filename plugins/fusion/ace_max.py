@@ -1,0 +1,1 @@
+"""Plugin module `ace_max` (placeholder: not implemented yet; registers nothing)."""

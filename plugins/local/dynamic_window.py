@@ -1,0 +1,1 @@
+"""Plugin module `dynamic_window` (placeholder: not implemented yet; registers nothing)."""

@@ -1,0 +1,1 @@
+"""Plugin module `pure_pursuit` (placeholder: not implemented yet; registers nothing)."""

@@ -1,0 +1,1 @@
+"""Plugin module `diffusion` (placeholder: not implemented yet; registers nothing)."""

@@ -1,0 +1,1 @@
+"""Plugin module `grid_astar` (placeholder: not implemented yet; registers nothing)."""

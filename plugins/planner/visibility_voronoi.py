@@ -1,0 +1,1 @@
+"""Plugin module `visibility_voronoi` (placeholder: not implemented yet; registers nothing)."""

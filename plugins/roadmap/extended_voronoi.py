@@ -1,0 +1,1 @@
+"""Plugin module `extended_voronoi` (placeholder: not implemented yet; registers nothing)."""

@@ -1,0 +1,1 @@
+"""Plugin module `lvd` (placeholder: not implemented yet; registers nothing)."""

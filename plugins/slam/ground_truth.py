@@ -1,0 +1,1 @@
+"""Plugin module `ground_truth_slam` (placeholder: not implemented yet; registers nothing)."""

@@ -1,0 +1,1 @@
+"""Plugin module `odometry_only` (placeholder: not implemented yet; registers nothing)."""

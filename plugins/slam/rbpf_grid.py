@@ -1,0 +1,1 @@
+"""Plugin module `rbpf_grid` (placeholder: not implemented yet; registers nothing)."""

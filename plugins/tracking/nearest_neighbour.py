@@ -1,0 +1,1 @@
+"""Plugin module `nearest_neighbour` (placeholder: not implemented yet; registers nothing)."""

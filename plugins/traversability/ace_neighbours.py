@@ -1,0 +1,1 @@
+"""Plugin module `ace_neighbours` (placeholder: not implemented yet; registers nothing)."""

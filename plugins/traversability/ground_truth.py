@@ -1,0 +1,1 @@
+"""Plugin module `ground_truth_traversability` (placeholder: not implemented yet; registers nothing)."""

@@ -1,0 +1,1 @@
+"""Plugin module `height_threshold` (placeholder: not implemented yet; registers nothing)."""
