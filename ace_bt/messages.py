@@ -306,3 +306,23 @@ class NavStatus:
     state: NavState
     goal: NavGoal | None = None
     error: str | None = None
+
+
+# ===================================================================== sensor frames ==
+
+
+@dataclass(frozen=True)
+class SensorFrame:
+    """Everything the robot's sensors delivered in one control step (None: no new message
+    from that sensor this step). This is what crosses the wall, what the runner feeds the
+    stages, and what an episode recording stores, frame by frame."""
+
+    stamp: float
+    odometry: Odometry
+    scan: LaserScan | None = None
+    cloud: PointCloud | None = None
+    intersection: IntersectionDetection | None = None
+    persons: PersonDetections | None = None
+    place: PlaceRecognition | None = None
+    replies: tuple[HriReply, ...] = ()
+    touches: tuple[TouchEvent, ...] = ()
