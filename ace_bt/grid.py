@@ -115,7 +115,9 @@ class OccupancyGrid:
         return ~self.observed
 
     # -- growth -----------------------------------------------------------------------
-    def ensure_contains(self, xmin: float, ymin: float, xmax: float, ymax: float) -> tuple[int, int]:
+    def ensure_contains(
+        self, xmin: float, ymin: float, xmax: float, ymax: float
+    ) -> tuple[int, int]:
         """Grow (in place) so the rectangle is covered; returns the (rows, cols) shift of old
         cells, so callers holding cell indices can move them. Grows by at least GROW_CHUNK_M."""
         gx0, gy0, gx1, gy1 = self.extent
