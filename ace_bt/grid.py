@@ -57,8 +57,9 @@ class OccupancyGrid:
 
     def copy(self) -> OccupancyGrid:
         """A deep copy."""
-        return OccupancyGrid(self.origin, self.resolution, self.prob.copy(), self.observed.copy(),
-                             self.stamp)
+        return OccupancyGrid(
+            self.origin, self.resolution, self.prob.copy(), self.observed.copy(), self.stamp
+        )
 
     # -- geometry ---------------------------------------------------------------------
     @property

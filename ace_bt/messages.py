@@ -56,11 +56,14 @@ class LaserScan:
     def points(self, include_max_range: bool = False) -> np.ndarray:
         """(N, 2) end points in the *robot* frame (max-range beams dropped by default)."""
         a = self.angles
-        keep = np.ones_like(self.ranges, dtype=bool) if include_max_range else (
-            self.ranges < self.range_max
+        keep = (
+            np.ones_like(self.ranges, dtype=bool)
+            if include_max_range
+            else (self.ranges < self.range_max)
         )
-        local = np.stack([self.ranges[keep] * np.cos(a[keep]), self.ranges[keep] * np.sin(a[keep])],
-                         axis=1)
+        local = np.stack(
+            [self.ranges[keep] * np.cos(a[keep]), self.ranges[keep] * np.sin(a[keep])], axis=1
+        )
         return self.mount.transform_points(local)
 
 

@@ -97,9 +97,7 @@ class Registry:
                             f"{hook_name} returned plugin {plugin.name!r} of stage {plugin.stage!r}"
                         )
                     if plugin.name in reg.stages[stage]:
-                        raise PluginLoadError(
-                            f"two {stage} plugins are named {plugin.name!r}"
-                        )
+                        raise PluginLoadError(f"two {stage} plugins are named {plugin.name!r}")
                     reg.stages[stage][plugin.name] = plugin
         for batch in pm.hook.ace_behaviours():
             for behaviour in batch or ():
@@ -109,17 +107,28 @@ class Registry:
                 reg.behaviours[name] = behaviour
         return reg
 
-    def plugin(self, stage: str, name: str, *, file: str | None = None,
-               line: int | None = None) -> StagePlugin:
+    def plugin(
+        self, stage: str, name: str, *, file: str | None = None, line: int | None = None
+    ) -> StagePlugin:
         """Look up one plugin; unknown stage or name is an InputError with a did-you-mean."""
         if stage not in self.stages:
-            raise InputError(f"unknown stage {stage!r}", file, line, f"stages.{stage}",
-                             did_you_mean(stage, self.stages))
+            raise InputError(
+                f"unknown stage {stage!r}",
+                file,
+                line,
+                f"stages.{stage}",
+                did_you_mean(stage, self.stages),
+            )
         found = self.stages[stage].get(name)
         if found is None:
             known = ", ".join(sorted(self.stages[stage])) or "none installed"
-            raise InputError(f"unknown {stage} plugin {name!r} (known: {known})", file, line,
-                             f"stages.{stage}", did_you_mean(name, self.stages[stage]))
+            raise InputError(
+                f"unknown {stage} plugin {name!r} (known: {known})",
+                file,
+                line,
+                f"stages.{stage}",
+                did_you_mean(name, self.stages[stage]),
+            )
         return found
 
 
@@ -131,12 +140,22 @@ class Selection:
     params: Any
 
     @classmethod
-    def build(cls, registry: Registry, stage: str, name: str, params: Any = None, *,
-              file: str | None = None, line: int | None = None) -> Selection:
+    def build(
+        cls,
+        registry: Registry,
+        stage: str,
+        name: str,
+        params: Any = None,
+        *,
+        file: str | None = None,
+        line: int | None = None,
+    ) -> Selection:
         """Look up ``name`` for ``stage`` and validate ``params`` against its dataclass."""
         plugin = registry.plugin(stage, name, file=file, line=line)
-        return cls(plugin, build_dataclass(plugin.params, params, file=file,
-                                           where=f"params.{name}", line=line))
+        return cls(
+            plugin,
+            build_dataclass(plugin.params, params, file=file, where=f"params.{name}", line=line),
+        )
 
 
 class PluginFailure(StageError):
@@ -161,8 +180,9 @@ def build_stage(selection: Selection, ctx: StageContext) -> Any:
         raise PluginFailure(plugin.stage, plugin.name, exc) from exc
     protocol = STAGE_PROTOCOLS[plugin.stage]
     if not isinstance(obj, protocol):
-        raise PluginFailure(plugin.stage, plugin.name,
-                            TypeError(f"does not implement {protocol.__name__}"))
+        raise PluginFailure(
+            plugin.stage, plugin.name, TypeError(f"does not implement {protocol.__name__}")
+        )
     return obj
 
 
@@ -230,4 +250,3 @@ def plugin_list(registry: Registry) -> Sequence[tuple[str, StagePlugin]]:
         names = sorted(registry.stages[stage], key=lambda n: (n != DEFAULT_PLUGINS[stage], n))
         out.extend((stage, registry.stages[stage][n]) for n in names)
     return out
-

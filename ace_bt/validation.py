@@ -128,16 +128,26 @@ def build_dataclass(
     for key, value in mapping.items():
         key_line = line_of(mapping, key) or line
         if key not in fields:
-            raise InputError(f"unknown parameter {key!r}", file, key_line, f"{where}.{key}",
-                             did_you_mean(key, fields))
+            raise InputError(
+                f"unknown parameter {key!r}",
+                file,
+                key_line,
+                f"{where}.{key}",
+                did_you_mean(key, fields),
+            )
         try:
             kwargs[key] = check_type(value, hints[key])
         except TypeError as exc:
-            raise InputError(f"wrong type: {exc}, got {value!r}", file, key_line,
-                             f"{where}.{key}") from None
+            raise InputError(
+                f"wrong type: {exc}, got {value!r}", file, key_line, f"{where}.{key}"
+            ) from None
     for name, f in fields.items():
-        if name not in kwargs and f.default is dataclasses.MISSING and (
-            f.default_factory is dataclasses.MISSING  # type: ignore[misc]
+        if (
+            name not in kwargs
+            and f.default is dataclasses.MISSING
+            and (
+                f.default_factory is dataclasses.MISSING  # type: ignore[misc]
+            )
         ):
             raise InputError(f"missing required parameter {name!r}", file, line, where)
     try:
@@ -176,8 +186,13 @@ def expect_keys(
     allowed = [*required, *optional]
     for key in mapping:
         if key not in allowed:
-            raise InputError(f"unknown key {key!r}", file, line_of(mapping, key),
-                             f"{where}.{key}" if where else str(key), did_you_mean(key, allowed))
+            raise InputError(
+                f"unknown key {key!r}",
+                file,
+                line_of(mapping, key),
+                f"{where}.{key}" if where else str(key),
+                did_you_mean(key, allowed),
+            )
     for key in required:
         if key not in mapping:
             raise InputError(f"missing key {key!r}", file, line_of(mapping), where or None)

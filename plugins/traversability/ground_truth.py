@@ -1,1 +1,1 @@
-"""Plugin module `ground_truth_traversability` (placeholder: not implemented yet; registers nothing)."""
+"""Plugin module `ground_truth_traversability` (placeholder: registers nothing yet)."""
