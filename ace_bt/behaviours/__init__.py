@@ -1,1 +1,18 @@
-"""Plugin module `behaviours` (placeholder: not implemented yet; registers nothing)."""
+"""The built-in behaviours, registered through the ``behaviours`` entry point like any plugin.
+
+What it is: the ``ace_behaviours`` hook implementation collecting the classes listed by the
+modules of this package (``generic``: blackboard and timing utilities; ``navigation``: course
+following and navigation conditions). What it is not: the tree machinery
+(:mod:`ace_bt.tree`) or the runner.
+"""
+
+from __future__ import annotations
+
+from ace_bt import hookimpl
+from ace_bt.behaviours import generic, navigation
+
+
+@hookimpl
+def ace_behaviours() -> list[type]:
+    """Every built-in behaviour class."""
+    return [*generic.BEHAVIOURS, *navigation.BEHAVIOURS]

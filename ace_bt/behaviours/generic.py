@@ -1,0 +1,3 @@
+"""Generic behaviours: blackboard checks and writes, timing on simulated time (placeholder)."""
+
+BEHAVIOURS: list[type] = []

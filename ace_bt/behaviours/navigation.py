@@ -1,0 +1,3 @@
+"""Navigation behaviours: following the course, navigation conditions (placeholder)."""
+
+BEHAVIOURS: list[type] = []
