@@ -171,7 +171,7 @@ def blocked_in_window(grid: OccupancyGrid, win: Window, p_occ: float = P_OCC) ->
 
 # ---------------------------------------------------------------- line of sight --
 
-_MAX_SAMPLES = 2_000_000
+_MAX_SAMPLES = 1_000_000
 
 
 def line_of_sight(
@@ -179,9 +179,11 @@ def line_of_sight(
 ) -> np.ndarray:
     """For many segments at once: True where the segment a→b crosses no True cell of ``mask``.
 
-    Segments are sampled every ``step`` cells along their longer axis (0.5 by default: a line
-    can then only clip the corner of a blocked cell, never pass through its middle); samples
-    round to the nearest cell. Samples outside the raster count as blocked.
+    Segments are sampled at least every ``step`` cells along their longer axis (0.5 by
+    default: a line can then only clip the corner of a blocked cell, never pass through its
+    middle); samples round to the nearest cell. Samples outside the raster count as blocked.
+    Segments are bucketed by length (powers of two samples) and each bucket is tested as one
+    broadcast array, so the cost is about two array operations per sample.
 
     Args:
         mask: (rows, cols) boolean raster, True = blocked.
@@ -192,37 +194,33 @@ def line_of_sight(
     Returns:
         (N,) boolean.
     """
-    a = np.atleast_2d(np.asarray(a_rc, dtype=float))
-    b = np.atleast_2d(np.asarray(b_rc, dtype=float))
+    a = np.atleast_2d(np.asarray(a_rc, dtype=np.float32))
+    b = np.atleast_2d(np.asarray(b_rc, dtype=np.float32))
     n_seg = a.shape[0]
     out = np.zeros(n_seg, dtype=bool)
     if n_seg == 0:
         return out
-    d = b - a
-    counts = (np.ceil(np.abs(d).max(axis=1) / step).astype(np.int64) + 1).clip(min=2)
-    ends = np.cumsum(counts)
-    start = 0
-    while start < n_seg:
-        base = ends[start - 1] if start else 0
-        stop = int(np.searchsorted(ends, base + _MAX_SAMPLES, side="right"))
-        stop = max(stop, start + 1)
-        out[start:stop] = _los_chunk(mask, a[start:stop], d[start:stop], counts[start:stop])
-        start = stop
-    return out
-
-
-def _los_chunk(mask: np.ndarray, a: np.ndarray, d: np.ndarray, counts: np.ndarray) -> np.ndarray:
-    offsets = np.concatenate(([0], np.cumsum(counts)[:-1]))
-    seg = np.repeat(np.arange(len(counts)), counts)
-    local = np.arange(int(counts.sum())) - offsets[seg]
-    t = local / (counts[seg] - 1)
-    r = np.rint(a[seg, 0] + t * d[seg, 0]).astype(np.int64)
-    c = np.rint(a[seg, 1] + t * d[seg, 1]).astype(np.int64)
     rows, cols = mask.shape
-    inside = (r >= 0) & (r < rows) & (c >= 0) & (c < cols)
-    hit = ~inside
-    hit[inside] = mask[r[inside], c[inside]]
-    return ~np.logical_or.reduceat(hit, offsets)
+    flat = np.ascontiguousarray(mask).ravel()
+    # one True border sample so that clipped (outside) samples count as blocked
+    flat = np.append(flat, True)
+    d = b - a
+    need = np.ceil(np.abs(d).max(axis=1) / step).astype(np.int64) + 1
+    bucket = np.ceil(np.log2(np.maximum(need, 2))).astype(np.int64)
+    for k in np.unique(bucket):
+        idx = np.nonzero(bucket == k)[0]
+        n = 1 << int(k)
+        per = max(1, _MAX_SAMPLES // n)
+        t = np.linspace(0.0, 1.0, n, dtype=np.float32)
+        for s0 in range(0, len(idx), per):
+            sel = idx[s0 : s0 + per]
+            r = np.rint(a[sel, 0:1] + d[sel, 0:1] * t).astype(np.int32)
+            c = np.rint(a[sel, 1:2] + d[sel, 1:2] * t).astype(np.int32)
+            lin = r * cols + c
+            bad = (r < 0) | (r >= rows) | (c < 0) | (c >= cols)
+            lin[bad] = rows * cols
+            out[sel] = ~flat[lin].any(axis=1)
+    return out
 
 
 def shortcut_path(mask: np.ndarray, rc: np.ndarray, step: float = 0.5) -> np.ndarray:
