@@ -1,0 +1,188 @@
+"""What every built-in planner shares: the planning window, the endpoint rule, connectivity.
+
+What it is: plain functions that turn (grid, start, goal) into a :class:`Problem` inside a
+crop window (never the whole city), apply one documented rule for starts and goals near
+obstacles, and decide quickly whether growing the window can help. What it is not: a search
+(each planner module has its own).
+
+Endpoint rule (the same for start and goal):
+
+* a point whose cell is occupied in the raw grid (``p >= P_OCC``, no inflation) is *really
+  occupied*: :class:`~ace_bt.errors.StartOccupied` / :class:`~ace_bt.errors.GoalOccupied`
+  (cells beyond the grid are unknown, hence free);
+* a point inside the inflated region but not in a raw occupied cell *escapes*: it is joined
+  by a straight segment to the nearest cell outside the inflated region, if that cell lies
+  within ``escape_m`` and the segment crosses no raw occupied cell; the search starts (or
+  ends) there. The path then begins at the true start and ends at the escaped goal (the
+  robot stops just outside the inflated region instead of touching the obstacle). If no cell
+  qualifies, the point counts as occupied.
+
+Window rule: plan inside the box around start and goal plus ``margin_m``; if the start's free
+component in that window does not contain the goal but touches the window's border, double
+the margin and retry (up to ``max_window_m``); if it does not touch the border, no path exists
+anywhere and :class:`~ace_bt.errors.NoPathFound` is raised at once.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import ndimage
+
+from ace_bt.errors import GoalOccupied, NoPathFound, PlanningError, StartOccupied
+from ace_bt.grid import OccupancyGrid
+from ace_bt.gridops import Window, blocked_in_window, inflate, line_of_sight, window_around
+
+_EIGHT = np.ones((3, 3), dtype=bool)
+
+
+@dataclass(frozen=True)
+class Problem:
+    """One planning query inside one window.
+
+    Attributes:
+        win: the crop window.
+        raw: raw blocked cells of the window (``p >= p_occ``).
+        inflated: ``raw`` inflated by the robot radius plus the margin.
+        start_xy, goal_xy: the query's metric points.
+        start_rc, goal_rc: integer window cells the search starts and ends at (after escape).
+        start_escaped, goal_escaped: whether the endpoint rule moved the point.
+    """
+
+    win: Window
+    raw: np.ndarray
+    inflated: np.ndarray
+    start_xy: np.ndarray
+    goal_xy: np.ndarray
+    start_rc: tuple[int, int]
+    goal_rc: tuple[int, int]
+    start_escaped: bool
+    goal_escaped: bool
+
+    def waypoints(self, rc_path: np.ndarray) -> np.ndarray:
+        """Metric waypoints for a window (row, col) path from start_rc to goal_rc: the true
+        start first (replacing the start cell's centre unless the start escaped), and the true
+        goal last unless the goal escaped (then the path ends at its free cell)."""
+        xy = self.win.to_xy(np.asarray(rc_path, dtype=float))
+        if len(xy) == 0:
+            xy = self.win.to_xy(np.array([self.start_rc, self.goal_rc], dtype=float))
+        if not self.goal_escaped:
+            xy[-1] = self.goal_xy
+        if self.start_escaped:
+            xy = np.concatenate([self.start_xy[None, :], xy])
+        else:
+            xy[0] = self.start_xy
+        if len(xy) == 1:
+            xy = np.concatenate([xy, xy])
+        return xy
+
+
+def resolve_endpoint(
+    raw: np.ndarray,
+    inflated: np.ndarray,
+    rc: np.ndarray,
+    resolution: float,
+    escape_m: float,
+    error: type[PlanningError],
+) -> tuple[int, int]:
+    """Apply the endpoint rule (module docstring) to one continuous window point.
+
+    Returns:
+        The integer cell the search uses.
+
+    Raises:
+        error: if the point is really occupied or cannot escape.
+    """
+    cell = np.floor(np.asarray(rc, dtype=float) + 0.5).astype(int)
+    r, c = int(cell[0]), int(cell[1])
+    rows, cols = raw.shape
+    if not (0 <= r < rows and 0 <= c < cols):
+        raise error(f"point at window cell {(r, c)} is outside the planning window")
+    if raw[r, c]:
+        raise error(f"cell {(r, c)} is occupied")
+    if not inflated[r, c]:
+        return (r, c)
+    k = int(np.ceil(escape_m / resolution))
+    r0, r1, c0, c1 = max(r - k, 0), min(r + k + 1, rows), max(c - k, 0), min(c + k + 1, cols)
+    free = ~inflated[r0:r1, c0:c1]
+    fr, fc = np.nonzero(free)
+    if len(fr) == 0:
+        raise error(f"cell {(r, c)} is inside the inflated obstacles with no free cell near")
+    fr, fc = fr + r0, fc + c0
+    d2 = (fr - r) ** 2 + (fc - c) ** 2
+    order = np.argsort(d2, kind="stable")
+    order = order[d2[order] <= k * k]
+    if len(order) == 0:
+        raise error(f"cell {(r, c)}: no free cell within {escape_m:.2f} m")
+    cand = np.stack([fr[order], fc[order]], axis=1)
+    ok = line_of_sight(raw, np.repeat([[r, c]], len(cand), axis=0), cand)
+    if not ok.any():
+        raise error(f"cell {(r, c)}: every escape to free space crosses an obstacle")
+    best = cand[int(np.argmax(ok))]
+    return (int(best[0]), int(best[1]))
+
+
+def make_problem(
+    grid: OccupancyGrid,
+    start: tuple[float, float],
+    goal: tuple[float, float],
+    win: Window,
+    inflation_m: float,
+    p_occ: float,
+    escape_m: float,
+) -> Problem:
+    """Crop, inflate and resolve both endpoints (raises the typed errors)."""
+    raw = blocked_in_window(grid, win, p_occ)
+    inflated = inflate(raw, inflation_m, grid.resolution)
+    s_xy = np.asarray(start, dtype=float)
+    g_xy = np.asarray(goal, dtype=float)
+    s_rc = resolve_endpoint(
+        raw, inflated, win.to_rc(s_xy), grid.resolution, escape_m, StartOccupied
+    )
+    g_rc = resolve_endpoint(raw, inflated, win.to_rc(g_xy), grid.resolution, escape_m, GoalOccupied)
+    s_moved = tuple(int(v) for v in win.to_cell(s_xy)) != s_rc
+    g_moved = tuple(int(v) for v in win.to_cell(g_xy)) != g_rc
+    return Problem(win, raw, inflated, s_xy, g_xy, s_rc, g_rc, s_moved, g_moved)
+
+
+def connectivity(free: np.ndarray, a: tuple[int, int], b: tuple[int, int]) -> tuple[bool, bool]:
+    """(a and b in one 8-connected free component, a's component touches the border)."""
+    labels, _ = ndimage.label(free, structure=_EIGHT)
+    la = labels[a]
+    same = la != 0 and la == labels[b]
+    border = np.concatenate([labels[0], labels[-1], labels[:, 0], labels[:, -1]])
+    return bool(same), bool(la != 0 and np.any(border == la))
+
+
+def plan_growing(
+    grid: OccupancyGrid,
+    start: tuple[float, float],
+    goal: tuple[float, float],
+    solve: Callable[[Problem], np.ndarray],
+    *,
+    inflation_m: float,
+    p_occ: float,
+    escape_m: float,
+    margin_m: float,
+    max_window_m: float,
+    min_size_m: float = 0.0,
+) -> np.ndarray:
+    """Run ``solve`` in growing windows (module docstring) and return metric waypoints.
+
+    ``solve(problem)`` returns window (row, col) cells from start_rc to goal_rc and may
+    raise :class:`NoPathFound`; it is called only when start and goal are connected.
+    """
+    pts = np.array([start, goal], dtype=float)
+    margin = margin_m
+    while True:
+        win = window_around(grid, pts, margin, min_size_m=min_size_m)
+        prob = make_problem(grid, start, goal, win, inflation_m, p_occ, escape_m)
+        same, open_border = connectivity(~prob.inflated, prob.start_rc, prob.goal_rc)
+        if same:
+            return prob.waypoints(solve(prob))
+        size = max(win.extent[2] - win.extent[0], win.extent[3] - win.extent[1])
+        if not open_border or size >= max_window_m:
+            raise NoPathFound(f"no path from {tuple(start)} to {tuple(goal)} (window {size:.0f} m)")
+        margin *= 2
