@@ -93,6 +93,29 @@ class AceBehaviour(PortsMixin, py_trees.behaviour.Behaviour, register=False):
             raise TypeError(f"{name}: give params or XML keyword strings, not both")
         self.params = params
 
+    @classmethod
+    def params_remap(cls, params: Any) -> dict[str, str]:
+        """Ports whose key a parameter names (``set_blackboard``'s ``key``), ``{port: key}``.
+
+        Used when the YAML does not remap the port, before ``DEFAULT_KEYS``; a relative key
+        lies in the subtree namespace. Default: none.
+        """
+        return {}
+
+    def read(self, port: str, default: Any = None) -> Any:
+        """The value on input port ``port``, or ``default`` when it has none or holds None.
+
+        Unlike :meth:`get_input` this never raises for missing data or a None value (the
+        runner writes None for "nothing yet", e.g. ``/error``).
+        """
+        client = self.blackboard_client
+        try:
+            value = client.get(port)
+        except KeyError:
+            info = self.input_ports().get(port)
+            return info.default_value if default is None and info is not None else default
+        return default if value is None else value
+
     def update(self) -> py_trees.common.Status:
         """Default: SUCCESS. Subclasses override; never block."""
         return py_trees.common.Status.SUCCESS

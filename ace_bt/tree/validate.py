@@ -1,0 +1,150 @@
+"""Whole-tree checks of a parsed tree: node names and blackboard wiring.
+
+What it is: :func:`check_tree`, run by :func:`ace_bt.tree.load_tree` once every node is
+parsed. It settles default names (an unnamed node whose CamelCase type is already taken in
+its subtree namespace is qualified by its parent's name), reports duplicate explicit names
+(after subtree namespacing), and reports every input port that no one writes: not an output
+port of the tree, not a key the runner writes (``BLACKBOARD_KEYS`` with writer ``runner``),
+and with no default value. Output and input ports wired to one key must agree on its type.
+What it is not: per-node checks (:mod:`ace_bt.tree.load`).
+"""
+
+from __future__ import annotations
+
+from collections import defaultdict
+
+from ace_bt.errors import InputError
+from ace_bt.hookspecs import BLACKBOARD_KEYS
+from ace_bt.tree.spec import NodeSpec, TreeSpec
+from ace_bt.validation import did_you_mean
+
+RUNNER_KEYS = frozenset(k for k, v in BLACKBOARD_KEYS.items() if v.writer == "runner")
+"""Keys the runner writes before every tick."""
+
+
+def _parents(root: NodeSpec) -> dict[int, NodeSpec]:
+    out: dict[int, NodeSpec] = {}
+    for node in root.iterate():
+        for child in (*([node.condition] if node.condition else []), *node.children):
+            out[id(child)] = node
+    return out
+
+
+def _settle_names(spec: TreeSpec) -> list[InputError]:
+    """Qualify clashing default names; report clashing explicit names."""
+    errors: list[InputError] = []
+    parents = _parents(spec.root)
+    for _ in range(4):
+        groups: dict[str, list[NodeSpec]] = defaultdict(list)
+        for node in spec.iterate():
+            groups[node.qualified_name].append(node)
+        clashes = [g for g in groups.values() if len(g) > 1]
+        renamed = False
+        for group in clashes:
+            for node in group:
+                if node.explicit_name:
+                    continue
+                parent = parents.get(id(node))
+                same = [c for c in parent.children if c.name == node.name] if parent else [node]
+                suffix = str(same.index(node) + 1) if len(same) > 1 and node in same else ""
+                prefix = f"{parent.name}." if parent else ""
+                node.name = f"{prefix}{node.name}{suffix}"
+                renamed = True
+        if not renamed:
+            break
+    seen: dict[str, NodeSpec] = {}
+    for node in spec.iterate():
+        first = seen.setdefault(node.qualified_name, node)
+        if first is not node:
+            errors.append(
+                InputError(
+                    f"duplicate node name {node.name!r} in namespace {node.namespace} "
+                    f"(also at {first.file}:{first.line}, {first.path})",
+                    node.file,
+                    node.line,
+                    node.path,
+                )
+            )
+    _repath(spec.root, "")
+    return errors
+
+
+def _repath(node: NodeSpec, parent: str) -> None:
+    if node.subtree is not None:  # the root of a subtree instance: its namespace first
+        parent = f"{parent}/{node.namespace.rsplit('/', 1)[-1]}"
+    node.path = f"{parent}/{node.name}"
+    for child in (*([node.condition] if node.condition else []), *node.children):
+        _repath(child, node.path)
+
+
+def _tn(tp: object) -> str:
+    return getattr(tp, "__name__", str(tp))
+
+
+def _types_agree(a: object, b: object) -> bool:
+    if not (isinstance(a, type) and isinstance(b, type)) or object in (a, b):
+        return True
+    return issubclass(a, b) or issubclass(b, a)
+
+
+def _check_ports(spec: TreeSpec, provided: frozenset[str]) -> list[InputError]:
+    errors: list[InputError] = []
+    writers: dict[str, tuple[NodeSpec, object]] = {}
+    ported = [n for n in spec.iterate() if n.cls is not None]
+    for node in ported:
+        for port, info in getattr(node.cls, "OUTPUT_PORTS", {}).items():
+            if port in node.ports:
+                writers.setdefault(node.ports[port], (node, info.data_type))
+    known = sorted({*writers, *RUNNER_KEYS, *provided})
+    for node in ported:
+        for port, info in getattr(node.cls, "INPUT_PORTS", {}).items():
+            optional = info.has_default or not info.required
+            key = node.ports.get(port)
+            if key is None:
+                if not optional:
+                    errors.append(
+                        InputError(
+                            f"input port {port!r} is not connected: remap it "
+                            f'(remap: {{{port}: "{{key}}"}})',
+                            node.file,
+                            node.line,
+                            node.path,
+                        )
+                    )
+                continue
+            if key in writers:
+                writer, tp = writers[key]
+                if not _types_agree(tp, info.data_type):
+                    errors.append(
+                        InputError(
+                            f"input port {port!r} reads {key} as {_tn(info.data_type)}, "
+                            f"but {writer.path} writes {_tn(tp)}",
+                            node.file,
+                            node.line,
+                            node.path,
+                        )
+                    )
+                continue
+            if key in RUNNER_KEYS or key in provided or optional:
+                continue
+            errors.append(
+                InputError(
+                    f"input port {port!r} reads {key}, which no node in the tree writes "
+                    "and the runner does not provide",
+                    node.file,
+                    node.line,
+                    node.path,
+                    did_you_mean(key, known),
+                )
+            )
+    return errors
+
+
+def check_tree(spec: TreeSpec, provided: frozenset[str] = frozenset()) -> list[InputError]:
+    """Settle names and check wiring; returns the errors (empty when the tree is sound).
+
+    Args:
+        spec: a parsed tree (names are updated in place).
+        provided: extra keys someone outside the tree writes (e.g. a test's fixture).
+    """
+    return [*_settle_names(spec), *_check_ports(spec, provided)]
