@@ -111,15 +111,15 @@ class CheckBlackboard(AceBehaviour):
     NAME = "check_blackboard"
     Params = CheckBlackboardParams
     IS_CONDITION = True
-    INPUT_PORTS: ClassVar[dict[str, PortInformation]] = {"value": PortInformation(object)}
+    INPUT_PORTS: ClassVar[dict[str, PortInformation]] = {"entry": PortInformation(object)}
 
     @classmethod
     def params_remap(cls, params: CheckBlackboardParams) -> dict[str, str]:
-        return {"value": params.key}
+        return {"entry": params.key}
 
     def update(self) -> Status:
         missing = object()
-        value = self.read("value", missing)
+        value = self.read("entry", missing)
         op = self.params.op
         if op == "exists":
             return Status.SUCCESS if value is not missing else Status.FAILURE
@@ -150,14 +150,14 @@ class SetBlackboard(AceBehaviour):
 
     NAME = "set_blackboard"
     Params = SetBlackboardParams
-    OUTPUT_PORTS: ClassVar[dict[str, PortInformation]] = {"value": PortInformation(object)}
+    OUTPUT_PORTS: ClassVar[dict[str, PortInformation]] = {"entry": PortInformation(object)}
 
     @classmethod
     def params_remap(cls, params: SetBlackboardParams) -> dict[str, str]:
-        return {"value": params.key}
+        return {"entry": params.key}
 
     def update(self) -> Status:
-        self._set_output("value", self.params.value)
+        self._set_output("entry", self.params.value)
         return Status.SUCCESS
 
 

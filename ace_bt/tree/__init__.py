@@ -12,6 +12,7 @@ from __future__ import annotations
 
 from ace_bt.tree.behaviour import AceBehaviour, PortInformation
 from ace_bt.tree.build import build_node, build_tree
+from ace_bt.tree.export import render_png, to_dot, to_unicode, to_xml, xml_registry
 from ace_bt.tree.load import load_tree, validate_tree_file
 from ace_bt.tree.spec import NodeSpec, TreeSpec
 
@@ -23,5 +24,10 @@ __all__ = [
     "build_node",
     "build_tree",
     "load_tree",
+    "render_png",
+    "to_dot",
+    "to_unicode",
+    "to_xml",
     "validate_tree_file",
+    "xml_registry",
 ]

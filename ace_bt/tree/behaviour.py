@@ -77,6 +77,13 @@ class AceBehaviour(PortsMixin, py_trees.behaviour.Behaviour, register=False):
         # plugin registry (an explicit dict is passed to the XML parser).
         kwargs["register"] = False
         super().__init_subclass__(**kwargs)
+        fields = {f.name for f in dataclasses.fields(cls.Params)}
+        clash = fields & ({*cls.INPUT_PORTS, *cls.OUTPUT_PORTS, "name", "behaviour_class_name"})
+        if clash:
+            raise TypeError(
+                f"{cls.__name__}: parameter names {sorted(clash)} clash with ports or 'name' "
+                "(both are attributes in py_trees' XML format)"
+            )
 
     def __init__(
         self,
