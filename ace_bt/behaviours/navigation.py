@@ -1,3 +1,136 @@
-"""Navigation behaviours: following the course, navigation conditions (placeholder)."""
+"""Navigation behaviours: following the course (``ace-bt run --course``) and navigation
+conditions.
 
-BEHAVIOURS: list[type] = []
+What it is: :class:`FollowCourse`, which reads the course (``/course``, map frame) and the
+pose estimate, hands navigation one waypoint at a time on ``/nav/goal`` (switching to the next
+when the robot is within ``lookahead`` of the current one), and succeeds with
+``/done = "goal_reached"`` within ``tolerance`` of the last waypoint; :class:`NavReached`, a
+condition on ``/nav/status``. What it is not: navigation itself (the runner plans and avoids
+obstacles for whatever goal is on the blackboard).
+
+Failure: FollowCourse fails when navigation reports ``plugin_error`` (a stage it needs
+broke); other navigation errors are left to the runner's retries (and the stuck detector),
+except ``goal_occupied`` on an intermediate waypoint, which skips that waypoint.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import ClassVar
+
+import py_trees
+from py_trees.common import Status
+
+from ace_bt.errors import ErrorCode
+from ace_bt.geometry import Pose2D
+from ace_bt.messages import NavGoal, NavState, NavStatus
+from ace_bt.tree.behaviour import AceBehaviour, PortInformation
+
+
+@dataclass(frozen=True)
+class FollowCourseParams:
+    """Parameters of :class:`FollowCourse`."""
+
+    lookahead: float = 3.0
+    """Switch to the next waypoint within this distance of the current one (m)."""
+    tolerance: float = 0.5
+    """Success within this distance of the last waypoint (m)."""
+
+
+class FollowCourse(AceBehaviour):
+    """Drive the course waypoint by waypoint; SUCCESS (and ``/done``) at its end."""
+
+    NAME = "follow_course"
+    Params = FollowCourseParams
+    INPUT_PORTS: ClassVar[dict[str, PortInformation]] = {
+        "course": PortInformation(tuple, description="waypoints, map frame"),
+        "pose": PortInformation(Pose2D, description="pose estimate"),
+        "nav_status": PortInformation(NavStatus, required=False, description="navigation"),
+    }
+    OUTPUT_PORTS: ClassVar[dict[str, PortInformation]] = {
+        "goal": PortInformation(NavGoal, description="the waypoint navigation should reach"),
+        "done": PortInformation(str, description="goal_reached at the end of the course"),
+    }
+    DEFAULT_KEYS: ClassVar[dict[str, str]] = {
+        "course": "/course",
+        "pose": "/pose",
+        "nav_status": "/nav/status",
+        "goal": "/nav/goal",
+        "done": "/done",
+    }
+
+    def initialise(self) -> None:
+        """Start from the first waypoint the robot has not yet passed."""
+        self.index = 0
+
+    def update(self) -> Status:
+        """Advance along the course; never blocks."""
+        try:
+            course = self.get_input("course")
+            pose = self.get_input("pose")
+        except py_trees.ports.NoDataAvailable:
+            self.feedback_message = "no course or pose yet"
+            return Status.FAILURE
+        if not course:
+            self.feedback_message = "the world has no course"
+            return Status.FAILURE
+        last = len(course) - 1
+        status = self._nav_status()
+        if status is not None and status.state is NavState.FAILED:
+            if status.error == ErrorCode.PLUGIN_ERROR.value:
+                self.feedback_message = "navigation failed: plugin_error"
+                return Status.FAILURE
+            if status.error == ErrorCode.GOAL_OCCUPIED.value and self.index < last:
+                self.index += 1
+        while self.index < last and self._dist(pose, course[self.index]) <= self.params.lookahead:
+            self.index += 1
+        if self.index == last and self._dist(pose, course[last]) <= self.params.tolerance:
+            self._set_output("done", ErrorCode.GOAL_REACHED.value)
+            self.feedback_message = "end of course"
+            return Status.SUCCESS
+        x, y = course[self.index]
+        tol = self.params.tolerance if self.index == last else min(self.params.lookahead, 1.0)
+        goal = NavGoal(float(x), float(y), tolerance=tol)
+        if self.blackboard_client.exists("goal"):
+            current = self.blackboard_client.get("goal")
+        else:
+            current = None
+        if current != goal:
+            self._set_output("goal", goal)
+        self.feedback_message = f"waypoint {self.index + 1}/{last + 1}"
+        return Status.RUNNING
+
+    def _nav_status(self) -> NavStatus | None:
+        try:
+            return self.get_input("nav_status")
+        except (py_trees.ports.NoDataAvailable, KeyError):
+            return None
+
+    @staticmethod
+    def _dist(pose: Pose2D, point: tuple[float, float]) -> float:
+        return math.hypot(pose.x - point[0], pose.y - point[1])
+
+
+class NavReached(AceBehaviour):
+    """Condition: SUCCESS when navigation reports the current goal reached."""
+
+    NAME = "nav_reached"
+    IS_CONDITION = True
+    INPUT_PORTS: ClassVar[dict[str, PortInformation]] = {
+        "nav_status": PortInformation(NavStatus, description="navigation"),
+    }
+    OUTPUT_PORTS: ClassVar[dict[str, PortInformation]] = {}
+    DEFAULT_KEYS: ClassVar[dict[str, str]] = {"nav_status": "/nav/status"}
+
+    def update(self) -> Status:
+        """SUCCESS if REACHED, else FAILURE."""
+        try:
+            status = self.get_input("nav_status")
+        except py_trees.ports.NoDataAvailable:
+            return Status.FAILURE
+        return Status.SUCCESS if status.state is NavState.REACHED else Status.FAILURE
+
+
+BEHAVIOURS: list[type] = [FollowCourse, NavReached]
+"""Collected by :mod:`ace_bt.behaviours`."""

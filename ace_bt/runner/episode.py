@@ -1,0 +1,499 @@
+"""One episode: the step loop of SPEC "Data flow", its end conditions, and what it leaves behind.
+
+What it is: :class:`EpisodeConfig` (what to run) and :class:`Episode` / :func:`run_episode`.
+Each control step: world.step → sensors (one :class:`SensorFrame`) → perception stages
+(:mod:`ace_bt.runner.pipeline`) → the runner's blackboard keys
+(:data:`ace_bt.hookspecs.BLACKBOARD_KEYS`) → ``tree.tick()`` → utterances to the HRI channel →
+navigation (:mod:`ace_bt.runner.navigation`) → the actuator command for the next world step.
+The episode ends when a behaviour sets ``/done``, the root succeeds or fails, ``time_limit_s``
+passes, the stuck detector fires (< ``stuck_distance_m`` of progress in ``stuck_window_s``) or
+a caller's ``until`` predicate holds. Outputs: events.jsonl (as it runs), summary.json, PNGs,
+an optional GIF and an optional sensor recording (:mod:`ace_bt.runner.record`).
+
+What it is not: the simulator (only its public methods are called; stages and behaviours see
+only sensor frames and the blackboard), nor the experiment format (:mod:`ace_bt.experiment`).
+
+Blackboard conventions: the runner writes its keys straight into py_trees' storage (with a
+registered "runner" client so py_trees' tools show it as the writer); a value of None is
+written as an absent key (py_trees ports cannot carry None).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import sys
+import time
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import py_trees
+from py_trees.blackboard import Blackboard
+
+from ace_bt.errors import ErrorCode
+from ace_bt.hookspecs import BLACKBOARD_KEYS
+from ace_bt.messages import NavGoal, NavState, NavStatus, Utterance, VelocityCommand
+from ace_bt.plugins import Selection
+from ace_bt.robot import RobotSpec
+from ace_bt.runner.events import EventLog, Events
+from ace_bt.runner.metrics import EpisodeMetrics, map_metrics
+from ace_bt.runner.navigation import Navigator, NavigatorParams
+from ace_bt.runner.pipeline import NAV_STAGES, Perception, build_stages
+
+SUMMARY_FIELDS = (
+    "success",
+    "reason",
+    "sim_time_s",
+    "wall_time_s",
+    "path_length_m",
+    "collisions",
+    "min_clearance_m",
+    "min_person_distance_m",
+    "interactions",
+    "wrong_answers",
+    "crossings",
+    "crossings_led",
+    "slam_ate_m",
+    "map_agreement",
+    "map_iou",
+    "oracles",
+)
+"""The fields SPEC requires in summary.json (more follow them)."""
+
+_STORAGE = Blackboard.storage
+_Behaviour = py_trees.behaviour.Behaviour
+
+
+@dataclass
+class EpisodeConfig:
+    """What one episode runs.
+
+    Attributes:
+        world: a loaded world (``ace_bt.sim.load_world``).
+        selections: stage → chosen plugin; a stage left out is skipped.
+        tree: a tree spec (``ace_bt.tree.load_tree``), a built py_trees tree or a root
+            behaviour.
+        seed: the episode seed; every random draw derives from it.
+        course: give the robot the world's course on ``/course``.
+        time_limit_s: simulated seconds before ``time_limit``.
+        out_dir: where summary.json, events.jsonl and PNGs go (None: nothing written).
+        gif: also write an animation (needs pillow).
+        progress: a progress bar on stderr (None: only when stderr is a terminal).
+        record: write the sensor stream to this file.
+        pm: a plugin manager whose episode hooks observe the run.
+        meta: extra facts for summary.json and the start event (world, experiment, variant).
+    """
+
+    world: Any
+    selections: Mapping[str, Selection]
+    tree: Any = None
+    seed: int = 0
+    course: bool = False
+    time_limit_s: float = 900.0
+    out_dir: Path | None = None
+    gif: bool = False
+    progress: bool | None = None
+    record: Path | None = None
+    pm: Any = None
+    shaking: bool = False
+    robot: RobotSpec = field(default_factory=RobotSpec)
+    stuck_window_s: float = 30.0
+    stuck_distance_m: float = 0.5
+    tick_event_period_s: float = 1.0
+    navigator: NavigatorParams = field(default_factory=NavigatorParams)
+    meta: dict[str, Any] = field(default_factory=dict)
+    simulator: Callable[..., Any] | None = None
+    """``simulator(world, seed, shaking=, robot=)``; default :class:`ace_bt.sim.Simulator`."""
+
+
+@dataclass
+class EpisodeResult:
+    """What an episode gives back."""
+
+    summary: dict[str, Any]
+    events: Events
+    out_dir: Path | None
+
+    @property
+    def exit_code(self) -> int:
+        """0 when the mission succeeded, else 1 (SPEC "CLI")."""
+        return 0 if self.summary["success"] else 1
+
+
+def _build_tree(tree: Any) -> py_trees.trees.BehaviourTree:
+    if isinstance(tree, py_trees.trees.BehaviourTree):
+        return tree
+    if isinstance(tree, py_trees.behaviour.Behaviour):
+        return py_trees.trees.BehaviourTree(tree)
+    if tree is None:
+        raise ValueError("an episode needs a tree")
+    from ace_bt.tree import build_tree
+
+    return build_tree(tree)
+
+
+def _set(key: str, value: Any) -> None:
+    if value is None:
+        _STORAGE.pop(key, None)
+    else:
+        _STORAGE[key] = value
+
+
+class Episode:
+    """A running episode; :meth:`run` drives it to an end condition."""
+
+    def __init__(self, config: EpisodeConfig) -> None:
+        self.config = config
+        if config.simulator is not None:
+            Simulator = config.simulator
+        else:
+            from ace_bt.sim import Simulator
+        self.out_dir = Path(config.out_dir) if config.out_dir is not None else None
+        if self.out_dir is not None:
+            self.out_dir.mkdir(parents=True, exist_ok=True)
+        self.sim = Simulator(config.world, config.seed, shaking=config.shaking, robot=config.robot)
+        stages = build_stages(config.selections, config.seed, config.robot, self.sim.oracle)
+        self.perception = Perception(stages)
+        self.navigator = Navigator(stages, config.navigator)
+        self.names = dict(stages.names)
+        observers = []
+        if config.pm is not None:
+            observers.append(lambda e: config.pm.hook.ace_episode_event(event=e))
+        self.log = EventLog(
+            self.out_dir / "events.jsonl" if self.out_dir is not None else None, observers
+        )
+        if not isinstance(
+            config.tree, (py_trees.trees.BehaviourTree, py_trees.behaviour.Behaviour)
+        ):
+            Blackboard.clear()
+        self._register_runner_keys()
+        self.tree = _build_tree(config.tree)
+        self.tree.setup(timeout=15.0)
+        self.nodes = list(self.tree.root.iterate())
+        self._status = [n.status for n in self.nodes]
+        self.metrics = EpisodeMetrics()
+        self.plugin_errors: list[dict[str, str]] = []
+        self.command = VelocityCommand(0.0, 0.0, 0.0)
+        self.t = 0.0
+        self.steps = 0
+        self.reason: str | None = None
+        self.success = False
+        self._pending_error: str | None = None
+        self._next_tick_event = 0.0
+        self._stuck_anchor: tuple[float, float, float] | None = None
+        self.trajectory: list[tuple[float, float, float, float, float]] = []
+        self.world_trajectory: list[tuple[float, float]] = []
+        self._frames: list[Any] = []
+        from ace_bt.runner.plots import GifFrames
+        from ace_bt.runner.record import Recorder
+
+        self.recorder = Recorder(config.record, config.seed) if config.record else None
+        self.gif = GifFrames() if config.gif else None
+
+    # ------------------------------------------------------------------ blackboard --
+    def _register_runner_keys(self) -> None:
+        client = py_trees.blackboard.Client(name="runner")
+        for key in BLACKBOARD_KEYS.values():
+            access = (
+                py_trees.common.Access.WRITE
+                if key.writer == "runner" or key.name in ("/hri/say", "/hri/reply")
+                else py_trees.common.Access.READ
+            )
+            client.register_key(key=key.name, access=access)
+        self._client = client
+
+    def _write_keys(self, t: float, report_error: str | None, nav: NavStatus) -> None:
+        p = self.perception
+        _STORAGE["/time"] = t
+        _STORAGE["/pose"] = p.pose
+        odom = self._frame.odometry
+        _STORAGE["/velocity"] = (odom.v, odom.omega)
+        _set("/grid", p.fused)
+        _set("/roadmap", p.roadmap)
+        _STORAGE["/tracks"] = p.tracks
+        _STORAGE["/exploration/goals"] = p.goals
+        _STORAGE["/nav/status"] = nav
+        _set("/path", self.navigator.path)
+        _set("/error", report_error)
+        frame = self._frame
+        if frame.intersection is not None:
+            _STORAGE["/intersection"] = frame.intersection
+        if frame.place is not None:
+            _STORAGE["/place"] = frame.place
+        for reply in frame.replies:
+            _STORAGE["/hri/reply"] = reply
+            self.log.emit(
+                t,
+                "dialogue",
+                role="person",
+                question=reply.question,
+                kind=reply.kind,
+                coarse_bearing=reply.coarse_bearing,
+                fine_bearing=reply.fine_bearing,
+                route=list(reply.route),
+            )
+
+    # ------------------------------------------------------------------------ run --
+    def start(self) -> None:
+        """Write the first keys and the start event (called by :meth:`run`)."""
+        course = None
+        if self.config.course:
+            course = tuple((float(x), float(y)) for x, y in self.sim.course_in_map_frame())
+        _set("/course", course)
+        goal_name = self.config.meta.get("goal")
+        _set("/goal_name", goal_name)
+        _STORAGE["/nav/status"] = NavStatus(0.0, NavState.IDLE)
+        info = {
+            "seed": self.config.seed,
+            "stages": self.names,
+            "course": self.config.course,
+            "time_limit_s": self.config.time_limit_s,
+            **{k: v for k, v in self.config.meta.items() if k != "out_dir"},
+        }
+        self.log.emit(0.0, "start", **info)
+        if self.config.pm is not None:
+            self.config.pm.hook.ace_episode_start(
+                info={**info, "out_dir": str(self.out_dir) if self.out_dir else None}
+            )
+        for name, plugin in sorted(self.names.items()):
+            if plugin == "ground_truth":
+                self.log.emit(0.0, "oracle", stage=name, plugin=plugin)
+
+    def step(self) -> bool:
+        """One control step; returns True when the episode has ended."""
+        sim, log = self.sim, self.log
+        frame = sim.step(self.command)
+        self._frame = frame
+        t = self.t = float(frame.stamp)
+        self.steps += 1
+        for ev in sim.drain_events():
+            ev = dict(ev)
+            kind = ev.pop("type", ev.pop("event", "sim"))
+            log.emit(t, "sim", event=kind, **ev)
+        report = self.perception.step(frame)
+        error = self._pending_error
+        for exc in report.errors:
+            error = exc.code.value
+        for failure in report.failures:
+            self._plugin_failure(t, failure)
+            error = ErrorCode.PLUGIN_ERROR.value
+        nav_status = _STORAGE.get("/nav/status") or NavStatus(t, NavState.IDLE)
+        if self.navigator.broken is not None:
+            nav_status = NavStatus(t, NavState.FAILED, self.navigator.goal, "plugin_error")
+        self._write_keys(t, error, nav_status)
+        self.tree.tick()
+        self._log_status_changes(t)
+        self._speak(t)
+        est = self.perception.pose if self.perception.estimate is not None else None
+        true_pose = sim.true_pose_map()
+        self.metrics.step(true_pose, est, sim.clearance(), sim.person_distance())
+        self._sample(t, est, true_pose)
+        if self._ended(t):
+            self.command = VelocityCommand(0.0, 0.0, 0.0)
+            return True
+        self.command = self._navigate(t)
+        if t + 1e-9 >= self._next_tick_event:
+            self._next_tick_event = t + self.config.tick_event_period_s
+            p = self.perception.pose
+            log.emit(
+                t,
+                "tick",
+                pose=[p.x, p.y, p.theta],
+                true=[true_pose[0], true_pose[1], true_pose[2]],
+                root=self.tree.root.status.value,
+                nav=self.navigator.state,
+            )
+        return False
+
+    def _navigate(self, t: float) -> VelocityCommand:
+        goal = _STORAGE.get("/nav/goal")
+        if goal is not None and not isinstance(goal, NavGoal):
+            goal = NavGoal(float(goal[0]), float(goal[1]))
+        odom = self._frame.odometry
+        p = self.perception
+        scan = self._frame.scan if self._frame.scan is not None else getattr(self, "_scan", None)
+        self._scan = scan
+        res = self.navigator.step(
+            t, p.pose, (odom.v, odom.omega), goal, p.fused, p.roadmap, scan, p.tracks
+        )
+        for ev in res.events:
+            self.log.emit(t, "nav", **ev)
+        self._pending_error = res.status.error if res.error is not None else None
+        if res.error is not None and hasattr(res.error, "plugin"):
+            self._plugin_failure(t, res.error)  # type: ignore[arg-type]
+        _STORAGE["/nav/status"] = res.status
+        _set("/path", res.path)
+        v, omega = res.v, res.omega
+        if _STORAGE.get("/stop"):
+            v, omega = 0.0, 0.0
+        return VelocityCommand(v, omega, float(_STORAGE.get("/head_pan") or 0.0))
+
+    def _plugin_failure(self, t: float, failure: Any) -> None:
+        entry = {"stage": failure.stage, "plugin": failure.plugin, "message": str(failure)}
+        self.plugin_errors.append(entry)
+        self.log.emit(t, "plugin_error", **entry)
+        if failure.stage in NAV_STAGES and self.navigator.broken is None:
+            self.navigator.fail_for_good(failure)
+
+    def _speak(self, t: float) -> None:
+        say = _STORAGE.get("/hri/say")
+        if say is None:
+            return
+        _STORAGE.pop("/hri/say", None)
+        if isinstance(say, Utterance):
+            self.sim.say(say)
+            self.log.emit(t, "dialogue", role="robot", question=say.question, goal=say.goal)
+
+    def _log_status_changes(self, t: float) -> None:
+        prev = self._status
+        for i, node in enumerate(self.nodes):
+            status = node.status
+            if status is not prev[i]:
+                prev[i] = status
+                self.log.emit(t, "behaviour", name=node.name, status=status.value)
+
+    def _sample(self, t: float, est: Any, true_pose: Any) -> None:
+        if self.steps % 5 == 1:
+            e = est if est is not None else true_pose
+            self.trajectory.append((t, e[0], e[1], true_pose[0], true_pose[1]))
+            w = self.sim.true_pose_world()
+            self.world_trajectory.append((w[0], w[1]))
+        if self.recorder is not None:
+            self.recorder.add(self._frame, self.command, est, true_pose)
+        if self.gif is not None:
+            self.gif.maybe_add(t, self.perception.fused, self.trajectory)
+
+    def _ended(self, t: float) -> bool:
+        done = _STORAGE.get("/done")
+        status = self.tree.root.status
+        if done is not None:
+            self.reason = str(getattr(done, "value", done))
+        elif status is py_trees.common.Status.SUCCESS:
+            self.reason = ErrorCode.GOAL_REACHED.value
+        elif status is py_trees.common.Status.FAILURE:
+            nav = _STORAGE.get("/nav/status")
+            self.reason = (
+                (nav.error if nav is not None and nav.state is NavState.FAILED else None)
+                or _STORAGE.get("/error")
+                or ("plugin_error" if self.plugin_errors else "tree_failure")
+            )
+        elif t + 1e-9 >= self.config.time_limit_s:
+            self.reason = ErrorCode.TIME_LIMIT.value
+        elif self._stuck(t):
+            self.reason = ErrorCode.STUCK.value
+        elif self._until is not None and self._until(self):
+            self.reason = "until"
+        if self.reason is None:
+            return False
+        self.success = self.reason == ErrorCode.GOAL_REACHED.value
+        return True
+
+    def _stuck(self, t: float) -> bool:
+        x, y, _ = self.sim.true_pose_map()
+        a = self._stuck_anchor
+        if a is None or math.hypot(x - a[0], y - a[1]) >= self.config.stuck_distance_m:
+            self._stuck_anchor = (x, y, t)
+            return False
+        return t - a[2] >= self.config.stuck_window_s
+
+    def run(self, until: Callable[[Episode], bool] | None = None) -> EpisodeResult:
+        """Step to an end condition (or until ``until(episode)`` holds); write outputs."""
+        self._until = until
+        wall0 = time.perf_counter()
+        bar = self._progress_bar()
+        self.start()
+        try:
+            last = 0.0
+            while not self.step():
+                if bar is not None and self.t - last >= 1.0:
+                    bar.update(self.t - last)
+                    last = self.t
+        finally:
+            if bar is not None:
+                bar.close()
+        self.log.emit(self.t, "end", reason=self.reason, success=self.success)
+        summary = self._summary(time.perf_counter() - wall0)
+        self._write_outputs(summary)
+        self.log.close()
+        if self.config.pm is not None:
+            self.config.pm.hook.ace_episode_end(summary=summary)
+        return EpisodeResult(summary, Events(self.log.events), self.out_dir)
+
+    _until: Callable[[Episode], bool] | None = None
+
+    def _progress_bar(self) -> Any:
+        show = self.config.progress
+        if show is None:
+            show = sys.stderr.isatty()
+        if not show:
+            return None
+        from tqdm import tqdm
+
+        return tqdm(
+            total=self.config.time_limit_s,
+            unit="sim s",
+            file=sys.stderr,
+            leave=False,
+            bar_format="{l_bar}{bar}| {n:.0f}/{total:.0f} sim s [{elapsed}<{remaining}]",
+        )
+
+    # -------------------------------------------------------------------- outputs --
+    def _summary(self, wall_time_s: float) -> dict[str, Any]:
+        stats = dict(self.sim.stats())
+        agreement = iou = None
+        fused = self.perception.fused
+        if fused is not None:
+            truth = self.sim.truth_raster(fused.grid.resolution)
+            agreement, iou = map_metrics(fused.grid, truth)
+        m = self.metrics.as_dict()
+        summary: dict[str, Any] = {
+            "success": bool(self.success),
+            "reason": self.reason,
+            "sim_time_s": round(self.t, 3),
+            "wall_time_s": round(wall_time_s, 3),
+            "path_length_m": m["path_length_m"],
+            "collisions": len(self.sim.collisions),
+            "min_clearance_m": m["min_clearance_m"],
+            "min_person_distance_m": m["min_person_distance_m"],
+            "interactions": int(stats.get("interactions", 0)),
+            "wrong_answers": int(stats.get("wrong_answers", 0)),
+            "crossings": int(stats.get("crossings", 0)),
+            "crossings_led": int(stats.get("crossings_led", 0)),
+            "slam_ate_m": m["slam_ate_m"],
+            "map_agreement": agreement,
+            "map_iou": iou,
+            "oracles": [f"{s}:{n}" for s, n in self.names.items() if n == "ground_truth"],
+            "seed": self.config.seed,
+            "course": self.config.course,
+            "stages": dict(self.names),
+            "plugin_errors": self.plugin_errors,
+            "steps": self.steps,
+        }
+        for key, value in self.config.meta.items():
+            summary.setdefault(key, value)
+        return summary
+
+    def _write_outputs(self, summary: dict[str, Any]) -> None:
+        if self.out_dir is None:
+            return
+        from ace_bt.runner.events import jsonable
+
+        with open(self.out_dir / "summary.json", "w", encoding="utf-8") as fh:
+            json.dump(jsonable(summary), fh, indent=2)
+            fh.write("\n")
+        from ace_bt.runner import plots
+
+        plots.write_episode_pngs(self)
+        if self.gif is not None:
+            self.gif.save(self.out_dir / "episode.gif")
+        if self.recorder is not None:
+            self.recorder.save()
+
+
+def run_episode(
+    config: EpisodeConfig, until: Callable[[Episode], bool] | None = None
+) -> EpisodeResult:
+    """Build and run one episode (see :class:`Episode`)."""
+    return Episode(config).run(until)

@@ -1,0 +1,99 @@
+"""The numbers summary.json reports about one episode, measured against the simulator's truth.
+
+What it is: :class:`EpisodeMetrics`, accumulated step by step by the runner (path length on
+the true trajectory, SLAM absolute trajectory error, least clearance and least person
+distance), and :func:`map_metrics`, the comparison of the thresholded fused grid with the
+simulator's truth raster. What it is not: anything a plugin or behaviour sees — these numbers
+are computed outside the information wall, after the fact, from the simulator's own truth.
+
+Map metrics (SPEC summary.json): a fused cell is *occupied* when p >= ``p_occ``
+(:data:`ace_bt.grid.P_OCC`), else free. Both grids are in the map frame (the robot's true start
+pose), so no alignment beyond that is needed: each observed fused cell's centre is looked up in
+the truth raster (a centre outside the raster counts as free). ``map_agreement`` is the
+fraction of observed cells where the two agree; ``map_iou`` is |occ ∩ occ*| / |occ ∪ occ*|
+over the observed cells (cells the robot never observed say nothing about its map). Both are
+None when no cell was observed.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ace_bt.geometry import Pose2D
+from ace_bt.grid import P_OCC, OccupancyGrid
+
+
+def map_metrics(
+    fused: OccupancyGrid, truth: OccupancyGrid, p_occ: float = P_OCC
+) -> tuple[float | None, float | None]:
+    """(map_agreement, map_iou) of a fused grid against a truth raster (module docstring)."""
+    rows, cols = np.nonzero(fused.observed)
+    if rows.size == 0:
+        return None, None
+    est = fused.prob[rows, cols] >= p_occ
+    centres = fused.cell_to_world(np.stack([rows, cols], axis=1))
+    rc = truth.world_to_cell(centres)
+    inside = truth.in_bounds(rc)
+    true_occ = np.zeros(rows.size, dtype=bool)
+    true_occ[inside] = truth.prob[rc[inside, 0], rc[inside, 1]] >= 0.5
+    agreement = float(np.count_nonzero(est == true_occ)) / float(rows.size)
+    union = np.count_nonzero(est | true_occ)
+    iou = float(np.count_nonzero(est & true_occ)) / float(union) if union else 1.0
+    return agreement, iou
+
+
+@dataclass
+class EpisodeMetrics:
+    """Step-by-step accumulation of the trajectory metrics (all from the simulator's truth)."""
+
+    path_length_m: float = 0.0
+    min_clearance_m: float = math.inf
+    min_person_distance_m: float = math.inf
+    _ate_sq: float = 0.0
+    _ate_n: int = 0
+    _last: tuple[float, float] | None = None
+
+    def step(
+        self,
+        true_pose: Pose2D,
+        estimate: Pose2D | None,
+        clearance: float | None,
+        person_distance: float | None,
+    ) -> None:
+        """Add one control step: the true pose (map frame), the SLAM estimate (map frame)."""
+        if self._last is not None:
+            self.path_length_m += math.hypot(
+                true_pose[0] - self._last[0], true_pose[1] - self._last[1]
+            )
+        self._last = (true_pose[0], true_pose[1])
+        if estimate is not None:
+            dx, dy = estimate[0] - true_pose[0], estimate[1] - true_pose[1]
+            self._ate_sq += dx * dx + dy * dy
+            self._ate_n += 1
+        if clearance is not None and clearance < self.min_clearance_m:
+            self.min_clearance_m = clearance
+        if person_distance is not None and person_distance < self.min_person_distance_m:
+            self.min_person_distance_m = person_distance
+
+    @property
+    def slam_ate_m(self) -> float | None:
+        """RMS position error of the SLAM estimate over every step (None: no estimate)."""
+        if self._ate_n == 0:
+            return None
+        return math.sqrt(self._ate_sq / self._ate_n)
+
+    def as_dict(self) -> dict[str, float | None]:
+        """The trajectory fields of summary.json (inf → None: nothing measured)."""
+
+        def finite(x: float) -> float | None:
+            return None if not math.isfinite(x) else float(x)
+
+        return {
+            "path_length_m": float(self.path_length_m),
+            "min_clearance_m": finite(self.min_clearance_m),
+            "min_person_distance_m": finite(self.min_person_distance_m),
+            "slam_ate_m": self.slam_ate_m,
+        }

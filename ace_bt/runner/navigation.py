@@ -1,0 +1,189 @@
+"""Navigation as the runner does it after each tick: goal → planner → local stage → command.
+
+What it is: :class:`Navigator`. It calls the planner stage when ``/nav/goal`` changed, when the
+path it follows became invalid (a cell on the remaining path turned occupied in the fused grid,
+or the robot strayed far from it), and again a little later after a planning failure (the map
+grows); it calls the local stage every step; it reports a :class:`NavStatus`. It never sees the
+world: only the pose estimate, the fused grid, the roadmap, the newest scan and the tracks.
+What it is not: a behaviour (behaviours choose goals; this only pursues the current one) or a
+planner (that is the planner stage).
+
+Failures: a :class:`ace_bt.errors.PlanningError` makes the status FAILED with its code (the
+runner writes it to ``/error`` and ``/nav/status`` before the next tick) and planning is
+retried after ``retry_s``; a :class:`ace_bt.plugins.PluginFailure` of a stage navigation needs
+makes the status FAILED with ``plugin_error`` for good and the robot stops.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ace_bt.errors import ErrorCode, StageError
+from ace_bt.geometry import Pose2D
+from ace_bt.grid import P_OCC
+from ace_bt.messages import FusedGrid, LaserScan, NavGoal, NavState, NavStatus, Path, Track
+from ace_bt.plugins import PluginFailure, Stages
+
+
+@dataclass(frozen=True)
+class NavigatorParams:
+    """Tuning of the runner's navigation loop."""
+
+    retry_s: float = 1.0  # replan this long after a planning failure (same goal)
+    check_period_s: float = 0.5  # how often the remaining path is checked against the grid
+    stray_m: float = 2.0  # replan when the robot is farther than this from its path
+    check_ahead_m: float = 8.0  # only this much of the remaining path is checked
+
+
+@dataclass
+class NavResult:
+    """What one navigation step gives the runner."""
+
+    v: float
+    omega: float
+    status: NavStatus
+    path: Path | None
+    error: StageError | None = None
+    events: tuple[dict[str, Any], ...] = ()
+
+
+class Navigator:
+    """Pursues the current :class:`NavGoal` through the planner and local stages."""
+
+    def __init__(self, stages: Stages, params: NavigatorParams | None = None) -> None:
+        self.stages = stages
+        self.params = params or NavigatorParams()
+        self.goal: NavGoal | None = None
+        self.path: Path | None = None
+        self.state = NavState.IDLE
+        self.error: str | None = None
+        self.broken: PluginFailure | None = None
+        self._retry_at = -math.inf
+        self._next_check = 0.0
+        self._progress = 0  # index of the waypoint the robot is heading for
+
+    # ------------------------------------------------------------------------------
+    def fail_for_good(self, failure: PluginFailure) -> None:
+        """A stage navigation depends on failed: stop and report plugin_error from now on."""
+        self.broken = failure
+        self.state, self.error, self.path = NavState.FAILED, ErrorCode.PLUGIN_ERROR.value, None
+
+    def step(
+        self,
+        t: float,
+        pose: Pose2D,
+        velocity: tuple[float, float],
+        goal: NavGoal | None,
+        fused: FusedGrid | None,
+        roadmap: Any,
+        scan: LaserScan | None,
+        tracks: Sequence[Track],
+    ) -> NavResult:
+        """One control step: maybe plan, then command. Errors never escape."""
+        events: list[dict[str, Any]] = []
+        raised: StageError | None = None
+        if self.broken is not None:
+            return self._result(0.0, 0.0, t, None, ())
+        if goal != self.goal:
+            self.goal, self.path, self._retry_at, self._progress = goal, None, -math.inf, 0
+            self.state, self.error = (
+                (NavState.IDLE, None) if goal is None else (NavState.ACTIVE, None)
+            )
+            if goal is not None:
+                events.append({"event": "goal", "x": goal.x, "y": goal.y})
+        if goal is None:
+            return self._result(0.0, 0.0, t, None, events)
+        if math.hypot(goal.x - pose.x, goal.y - pose.y) <= goal.tolerance:
+            if self.state is not NavState.REACHED:
+                events.append({"event": "reached", "x": goal.x, "y": goal.y})
+            self.state, self.error = NavState.REACHED, None
+            return self._result(0.0, 0.0, t, None, events)
+        if self.path is not None and t >= self._next_check:
+            self._next_check = t + self.params.check_period_s
+            why = self._invalid(pose, fused)
+            if why:
+                events.append({"event": "path_invalid", "why": why})
+                self.path = None
+                self._retry_at = -math.inf
+        if self.path is None and fused is not None and t >= self._retry_at:
+            try:
+                self.path = self.stages.plan(fused, roadmap, (pose.x, pose.y), (goal.x, goal.y))
+                self._progress = 0
+                self.state, self.error = NavState.ACTIVE, None
+                events.append(
+                    {
+                        "event": "planned",
+                        "waypoints": len(self.path.waypoints),
+                        "length_m": self.path.length,
+                    }
+                )
+            except PluginFailure as exc:
+                self.fail_for_good(exc)
+                return self._result(0.0, 0.0, t, exc, events)
+            except StageError as exc:
+                raised = exc
+                self.path, self._retry_at = None, t + self.params.retry_s
+                code = exc.code.value
+                if self.error != code or self.state is not NavState.FAILED:
+                    events.append({"event": "failed", "error": code, "message": str(exc)})
+                self.state, self.error = NavState.FAILED, code
+        if self.path is None:
+            return self._result(0.0, 0.0, t, raised, events)
+        try:
+            v, omega = self.stages.local(pose, velocity, self.path, scan, tuple(tracks), t)
+        except PluginFailure as exc:
+            self.fail_for_good(exc)
+            return self._result(0.0, 0.0, t, exc, events)
+        except StageError as exc:
+            self.state, self.error = NavState.FAILED, exc.code.value
+            return self._result(0.0, 0.0, t, exc, events)
+        return self._result(float(v), float(omega), t, raised, events)
+
+    # ------------------------------------------------------------------------------
+    def _result(
+        self, v: float, omega: float, t: float, error: StageError | None, events: Sequence
+    ) -> NavResult:
+        status = NavStatus(t, self.state, self.goal, self.error)
+        return NavResult(v, omega, status, self.path, error, tuple(events))
+
+    def _invalid(self, pose: Pose2D, fused: FusedGrid | None) -> str | None:
+        """Why the current path should be replaced, or None."""
+        assert self.path is not None
+        wp = self.path.waypoints
+        if len(wp) == 0:
+            return "empty"
+        d = np.hypot(wp[:, 0] - pose.x, wp[:, 1] - pose.y)
+        nearest = int(np.argmin(d[self._progress :])) + self._progress
+        self._progress = nearest
+        if d[nearest] > self.params.stray_m and len(wp) > 1:
+            return "strayed"
+        if fused is None:
+            return None
+        ahead = _resample(wp[nearest:], fused.grid.resolution, self.params.check_ahead_m)
+        if len(ahead) == 0:
+            return None
+        grid = fused.grid
+        rc = grid.world_to_cell(ahead)
+        ok = grid.in_bounds(rc)
+        if np.any(grid.prob[rc[ok, 0], rc[ok, 1]] >= P_OCC):
+            return "blocked"
+        return None
+
+
+def _resample(points: np.ndarray, step: float, limit: float) -> np.ndarray:
+    """Points every ``step`` along a polyline, up to ``limit`` metres from its start."""
+    if len(points) < 2:
+        return points
+    seg = np.diff(points, axis=0)
+    lengths = np.hypot(seg[:, 0], seg[:, 1])
+    cum = np.concatenate([[0.0], np.cumsum(lengths)])
+    total = min(float(cum[-1]), limit)
+    s = np.arange(0.0, total + 1e-9, step)
+    x = np.interp(s, cum, points[:, 0])
+    y = np.interp(s, cum, points[:, 1])
+    return np.stack([x, y], axis=1)
