@@ -1,1 +1,59 @@
-"""Plugin module `extended_voronoi` (placeholder: not implemented yet; registers nothing)."""
+"""Roadmap plugin ``extended_voronoi`` (the default): the extended Generalized Voronoi Graph of
+the fused grid (ALGORITHMS §4 step 2), updated incrementally.
+
+What it is: the thin stage layer over :class:`~.evg.ExtendedVoronoiGraph`. The first call (and
+any call after the grid grew, which moves every cell index) builds the graph from scratch;
+later calls compare the thresholded grid with the one they last saw and recompute only
+windows around the changed cells (exact: equal to a rebuild). The comparison, not
+``FusedGrid.changed``, decides what to recompute, because the runner may call this stage less
+often than the fusion stage runs (``period_s``) and ``changed`` only covers the last fusion
+step; an unchanged grid returns the cached roadmap.
+
+What it is not: a planner. Graph semantics (ridges, the extension along obstacles, frontier
+ends, clearance) are documented in :mod:`~.gvd`; pruning and thinning in :mod:`~.skeleton`.
+"""
+
+from __future__ import annotations
+
+from ace_bt import StagePlugin, hookimpl
+from ace_bt.messages import FusedGrid, Roadmap
+from ace_bt.stages import StageContext
+
+from .evg import ExtendedVoronoiGraph
+from .gvd import ExtendedVoronoiParams
+
+__all__ = ["ExtendedVoronoi", "ExtendedVoronoiParams"]
+
+
+class ExtendedVoronoi:
+    """Follows :class:`ace_bt.stages.RoadmapStage`."""
+
+    def __init__(self, params: ExtendedVoronoiParams, ctx: StageContext) -> None:
+        self.params = params
+        self.period_s = params.period_s
+        self.evg = ExtendedVoronoiGraph(params)
+
+    def update(self, fused: FusedGrid) -> Roadmap:
+        """The roadmap of ``fused.grid`` (built or updated)."""
+        grid = fused.grid
+        occupied = grid.occupied(self.params.p_occ)
+        if not self.evg.matches(grid.shape, grid.origin, grid.resolution):
+            self.evg.build(occupied, grid.observed, grid.origin, grid.resolution)
+        else:
+            self.evg.update(occupied, grid.observed)
+        assert self.evg.graph is not None
+        return self.evg.graph.roadmap(fused.stamp)
+
+
+@hookimpl
+def ace_roadmap_plugins() -> list[StagePlugin]:
+    return [
+        StagePlugin(
+            name="extended_voronoi",
+            stage="roadmap",
+            factory=ExtendedVoronoi,
+            params=ExtendedVoronoiParams,
+            summary="extended GVD of the fused grid (EDT ridges + obstacle offset lines), "
+            "pruned, ending at frontiers; incremental by windows",
+        )
+    ]

@@ -1,0 +1,188 @@
+"""The extended Voronoi graph of an occupancy grid, built once and then updated by windows.
+
+What it is: :class:`ExtendedVoronoiGraph` — the candidate cells (:mod:`gvd`), filled,
+thinned and pruned (:mod:`skeleton`), and the graph over the skeleton
+(:mod:`skeleton_graph`) — with an exact windowed update. What it is not: the stage plugin
+(:mod:`extended_voronoi` wraps this for the runner).
+
+Incremental update: the obstacle and observed masks are compared with the cached ones; the
+changed cells are grouped into windows (tiles of :data:`TILE` cells, 8-connected). For each
+window W:
+
+1. the candidate cells can change only within ``A = W + reach`` (reach = the extension
+   distance plus 3 cells: nothing farther than the extension distance from an obstacle
+   matters, see :mod:`gvd`); they are recomputed there from a distance transform over
+   ``A + reach``;
+2. the skeleton can change only within ``B = A + m``, where m bounds how far hole filling,
+   thinning and pruning carry a change (``max_hole_cells`` + the thinning sub-iterations +
+   twice the pruning length + 3); it is recomputed on ``C = B + m`` and spliced in on B
+   (if thinning took more sub-iterations than ``thin_margin_cells``, C is enlarged);
+3. the graph re-derives the nodes and edges that touch B (:meth:`SkeletonGraph.replace`).
+
+The result equals a full rebuild on the final grid (tested): same skeleton cells, and the
+same nodes and edges up to their ids.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+
+import numpy as np
+from scipy import ndimage
+
+from .gvd import ExtendedVoronoiParams, candidates, reach_cells
+from .skeleton import fill_small_holes, frontier_cells, prune_spurs, thin
+from .skeleton_graph import SkeletonGraph
+
+log = logging.getLogger(__name__)
+
+TILE = 32
+"""Changed cells are grouped into windows on tiles of this many cells."""
+
+Window = tuple[int, int, int, int]
+
+
+class ExtendedVoronoiGraph:
+    """The extended GVD of one grid, with windowed updates.
+
+    Args:
+        params: the roadmap's parameters.
+    """
+
+    def __init__(self, params: ExtendedVoronoiParams) -> None:
+        self.params = params
+        self.graph: SkeletonGraph | None = None
+        self.occupied = np.zeros((0, 0), dtype=bool)
+        self.observed = np.zeros((0, 0), dtype=bool)
+        self.origin = (0.0, 0.0)
+        self.resolution = 0.0
+        self.full_builds = 0
+        self.window_updates = 0
+
+    # ------------------------------------------------------------------- public --
+    def matches(self, shape: tuple[int, int], origin: tuple[float, float], res: float) -> bool:
+        """Whether the cache covers a grid of this geometry."""
+        return (
+            self.graph is not None
+            and self.occupied.shape == tuple(shape)
+            and tuple(origin) == tuple(self.origin)
+            and res == self.resolution
+        )
+
+    def build(
+        self,
+        occupied: np.ndarray,
+        observed: np.ndarray,
+        origin: tuple[float, float],
+        resolution: float,
+    ) -> None:
+        """Full build from the obstacle and observed masks."""
+        self.occupied = occupied.copy()
+        self.observed = observed.copy()
+        self.origin = (float(origin[0]), float(origin[1]))
+        self.resolution = float(resolution)
+        self.cand, self.clear = candidates(occupied, observed, resolution, self.params)
+        whole = (0, occupied.shape[0], 0, occupied.shape[1])
+        skel, _ = self._skeletonize(whole)
+        self.graph = SkeletonGraph(occupied.shape, self.origin, self.resolution)
+        self.graph.replace(whole, skel, self.clear)
+        self.full_builds += 1
+
+    def update(self, occupied: np.ndarray, observed: np.ndarray) -> int:
+        """Bring the graph up to date with new masks of the same geometry.
+
+        Returns:
+            The number of windows recomputed (0 when nothing changed).
+        """
+        diff = (occupied != self.occupied) | (observed != self.observed)
+        windows = change_windows(diff)
+        if not windows:
+            return 0
+        self.occupied = occupied.copy()
+        self.observed = observed.copy()
+        reach = reach_cells(self.params, self.resolution)
+        inner = [self._grow(w, reach + 2) for w in windows]
+        for a in inner:  # all candidates first, so that every skeleton window sees them
+            e = self._grow(a, reach + 2)
+            cand, clear = candidates(
+                occupied[_sl(e)], observed[_sl(e)], self.resolution, self.params
+            )
+            crop = (slice(a[0] - e[0], a[1] - e[0]), slice(a[2] - e[2], a[3] - e[2]))
+            self.cand[_sl(a)] = cand[crop]
+            self.clear[_sl(a)] = clear[crop]
+        for a in inner:
+            self._update_skeleton(a)
+        self.window_updates += len(windows)
+        return len(windows)
+
+    def skeleton(self) -> np.ndarray:
+        """The current skeleton raster."""
+        assert self.graph is not None
+        return self.graph.skeleton()
+
+    # ----------------------------------------------------------------- internals --
+    def _fixed_margin(self) -> int:
+        prune = int(math.ceil(self.params.prune_length_m / self.resolution))
+        return self.params.max_hole_cells + 2 * prune + 3
+
+    def _update_skeleton(self, a: Window) -> None:
+        assert self.graph is not None
+        thin_reach = self.params.thin_margin_cells
+        while True:
+            m = self._fixed_margin() + thin_reach
+            b = self._grow(a, m)
+            c = self._grow(b, m)
+            skel, active = self._skeletonize(c)
+            if active <= thin_reach or c == (0, self.cand.shape[0], 0, self.cand.shape[1]):
+                break
+            log.debug("thinning reached %d cells; enlarging the window", active)
+            thin_reach = active
+        crop = (slice(b[0] - c[0], b[1] - c[0]), slice(b[2] - c[2], b[3] - c[2]))
+        self.graph.replace(b, skel[crop], self.clear[_sl(b)])
+
+    def _skeletonize(self, c: Window) -> tuple[np.ndarray, int]:
+        filled = fill_small_holes(self.cand[_sl(c)], self.params.max_hole_cells)
+        skel, active = thin(filled, offset=(c[0], c[2]))
+        ring = np.zeros((c[1] - c[0] + 2, c[3] - c[2] + 2), dtype=bool)
+        g = self._grow(c, 1)
+        ring[g[0] - c[0] + 1 : g[1] - c[0] + 1, g[2] - c[2] + 1 : g[3] - c[2] + 1] = self.observed[
+            _sl(g)
+        ]
+        protect = frontier_cells(ring)
+        prune = int(math.ceil(self.params.prune_length_m / self.resolution))
+        return prune_spurs(skel, protect, prune), active
+
+    def _grow(self, w: Window, m: int) -> Window:
+        ny, nx = self.occupied.shape
+        return (max(0, w[0] - m), min(ny, w[1] + m), max(0, w[2] - m), min(nx, w[3] + m))
+
+
+def _sl(w: Window) -> tuple[slice, slice]:
+    return (slice(w[0], w[1]), slice(w[2], w[3]))
+
+
+def change_windows(diff: np.ndarray, tile: int = TILE) -> list[Window]:
+    """Group changed cells into windows: bounding boxes of 8-connected groups of tiles.
+
+    Args:
+        diff: which cells changed.
+        tile: tile size in cells.
+
+    Returns:
+        Half-open (row0, row1, col0, col1) windows, empty when nothing changed.
+    """
+    rows, cols = np.nonzero(diff)
+    if rows.size == 0:
+        return []
+    ny, nx = diff.shape
+    tiles = np.zeros(((ny + tile - 1) // tile, (nx + tile - 1) // tile), dtype=bool)
+    tiles[rows // tile, cols // tile] = True
+    labels, n = ndimage.label(tiles, structure=np.ones((3, 3), dtype=bool))
+    lab = labels[rows // tile, cols // tile]
+    out = []
+    for k in range(1, n + 1):
+        sel = lab == k
+        r, c = rows[sel], cols[sel]
+        out.append((int(r.min()), int(r.max()) + 1, int(c.min()), int(c.max()) + 1))
+    return out

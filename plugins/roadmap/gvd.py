@@ -1,0 +1,130 @@
+"""Extended Voronoi candidate cells from a Euclidean distance transform (ALGORITHMS §4.2).
+
+What it is: the parameters of the extended Voronoi roadmap and the per-cell part of it: from
+the occupied and observed masks, which cells lie on the *extended* Generalized Voronoi Graph
+before thinning. What it is not: thinning, pruning or graph extraction (:mod:`skeleton`,
+:mod:`skeleton_graph`), nor the incremental bookkeeping (:mod:`evg`).
+
+The graph, as implemented here (the paper's one sentence, interpreted):
+
+- Obstacles are the cells with p >= p_occ. Unknown cells are *not* obstacles (they are free
+  for the distance transform), but no graph cell lies in unknown space: the graph is cut at
+  the observed cells bordering unknown space, so its branches end at the frontiers.
+- Ridge cells (the GVD): cells whose nearest obstacle cell differs from a 4-neighbour's
+  nearest obstacle cell by more than ``max(ridge_min_separation_m, 2 d sin(angle/2))``,
+  i.e. two distinct nearest obstacle points seen under at least ``ridge_min_angle_deg`` (a
+  bump on a noisy wall is seen under a small angle, so it makes no ridge); of each such pair
+  the cell with the larger clearance is marked.
+- Extension: ridges are kept only where the clearance is at most ``extension_m``; where the
+  free space is wider than twice that, the graph follows the obstacles at the distance
+  ``extension_m`` instead (the cells on that iso-distance line). So paths align with the
+  obstacles in known space — a wide sidewalk or an intersection gets lines that run along the
+  buildings and curbs at a fixed offset — as in Beeson et al.'s extended Voronoi graph. It
+  also keeps the computation local: nothing depends on obstacles more than ``extension_m``
+  away, which is what makes the windowed update exact.
+- Cells with clearance below ``min_clearance_m`` (the robot radius) are never graph cells.
+
+Clearance is the distance from a cell centre to the nearest occupied cell's centre minus half
+a cell (about the distance to that cell's edge), in metres.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import ndimage
+
+from ace_bt.grid import P_OCC
+
+
+@dataclass(frozen=True)
+class ExtendedVoronoiParams:
+    """Parameters of the extended Voronoi roadmap."""
+
+    p_occ: float = P_OCC
+    """Cells with p >= p_occ are obstacles."""
+    extension_m: float = 2.0
+    """Ridges farther than this from obstacles are replaced by the iso-distance line."""
+    ridge_min_angle_deg: float = 100.0
+    """Two nearest obstacle points must be seen under at least this angle to make a ridge."""
+    ridge_min_separation_m: float = 0.3
+    """...and lie at least this far apart."""
+    min_clearance_m: float = 0.4
+    """No graph cell closer than this to an obstacle (the robot radius)."""
+    prune_length_m: float = 1.0
+    """End branches up to this long are removed (unless they end at a frontier)."""
+    max_hole_cells: int = 16
+    """Holes in the candidate cells up to this many cells are filled before thinning."""
+    thin_margin_cells: int = 12
+    """Window margin allowed for thinning's reach; exceeded windows are enlarged."""
+    period_s: float = 1.0
+    """The runner calls the roadmap at most this often (seconds of simulated time)."""
+
+
+def reach_cells(params: ExtendedVoronoiParams, resolution: float) -> int:
+    """How far (cells) a change of the obstacle mask can move the candidate cells' inputs."""
+    return int(math.ceil(params.extension_m / resolution)) + 3
+
+
+def candidates(
+    occupied: np.ndarray, observed: np.ndarray, resolution: float, params: ExtendedVoronoiParams
+) -> tuple[np.ndarray, np.ndarray]:
+    """Candidate cells of the extended GVD and the clearance raster.
+
+    Exact in the cells whose distance to the raster's border exceeds :func:`reach_cells`
+    (beyond that an obstacle outside the raster could matter).
+
+    Args:
+        occupied: obstacle mask.
+        observed: cells any update touched.
+        resolution: cell size (m).
+        params: the roadmap's parameters.
+
+    Returns:
+        ``(cand, clearance)``: the boolean candidate mask and the clearance (m, float32,
+        clamped at ``(reach_cells) * resolution``).
+    """
+    reach = reach_cells(params, resolution)
+    cap = reach * resolution
+    free = ~occupied
+    if not occupied.any():
+        return np.zeros(occupied.shape, dtype=bool), np.full(occupied.shape, cap, np.float32)
+    d, feat = ndimage.distance_transform_edt(free, return_indices=True)
+    ext = params.extension_m / resolution
+    ridge = _ridges(d, feat, free, params, resolution)
+    ridge &= d <= ext
+    contour = (d >= ext) & (_min4(d) < ext)
+    clear = np.minimum(d * resolution - 0.5 * resolution, cap).astype(np.float32)
+    cand = (ridge | contour) & observed & free & (clear >= params.min_clearance_m)
+    return cand, clear
+
+
+def _ridges(
+    d: np.ndarray,
+    feat: np.ndarray,
+    free: np.ndarray,
+    params: ExtendedVoronoiParams,
+    resolution: float,
+) -> np.ndarray:
+    ratio = 2.0 * math.sin(math.radians(params.ridge_min_angle_deg) / 2.0)
+    min_sep = params.ridge_min_separation_m / resolution
+    ridge = np.zeros(d.shape, dtype=bool)
+    fr, fc = feat[0], feat[1]
+    for axis in (0, 1):
+        a = (slice(None, -1), slice(None)) if axis == 0 else (slice(None), slice(None, -1))
+        b = (slice(1, None), slice(None)) if axis == 0 else (slice(None), slice(1, None))
+        sep2 = (fr[a] - fr[b]).astype(np.float64) ** 2 + (fc[a] - fc[b]).astype(np.float64) ** 2
+        dm = np.maximum(d[a], d[b])
+        thr2 = np.maximum(min_sep**2, (ratio * dm) ** 2)
+        jump = (sep2 > thr2) & free[a] & free[b]
+        first = d[a] >= d[b]
+        ridge[a] |= jump & first
+        ridge[b] |= jump & ~first
+    return ridge
+
+
+def _min4(d: np.ndarray) -> np.ndarray:
+    p = np.pad(d, 1, constant_values=np.inf)
+    return np.minimum.reduce([p[:-2, 1:-1], p[2:, 1:-1], p[1:-1, :-2], p[1:-1, 2:]])

@@ -1,0 +1,272 @@
+"""A graph over a one-pixel-wide skeleton, kept in step with the skeleton window by window.
+
+What it is: :class:`SkeletonGraph` holds a skeleton raster and its decomposition into nodes
+(8-connected clusters of pixels whose skeleton degree is not 2: end points and junctions) and
+edges (chains of degree-2 pixels from node to node). ``replace(window, pixels)`` swaps the
+skeleton inside a window and re-derives only the nodes and edges near it; the result is the
+same graph a fresh build on the final skeleton gives (ids aside). What it is not: thinning
+or pruning (:mod:`skeleton`), nor anything about obstacles.
+
+Closed chains need a node to be edges: a chain that returns to its own node, or a cycle with
+no node at all, gets *loop nodes* — a cycle's pixel with the smallest linear index, and the
+chain's middle pixel — which depend on the whole loop, so removing any edge of a loop node
+removes the loop node and all its edges (they are re-derived together).
+
+A node's position is its pixel with the largest clearance (ties: smallest linear index); an
+edge's clearance is the least clearance over its chain and its two node pixels.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ace_bt.messages import Roadmap
+
+
+@dataclass
+class _Node:
+    pixels: np.ndarray  # linear indices in the padded raster
+    rep: int
+    loop: bool = False
+    edges: set[int] = field(default_factory=set)
+
+
+@dataclass
+class _Edge:
+    a: int
+    b: int
+    chain: np.ndarray
+    clearance: float
+    polyline: np.ndarray
+
+
+class SkeletonGraph:
+    """Nodes and edges of a skeleton raster, with window-local updates.
+
+    Args:
+        shape: (rows, cols) of the grid.
+        origin: metric position of cell (0, 0)'s lower left corner.
+        resolution: cell size (m).
+    """
+
+    def __init__(
+        self, shape: tuple[int, int], origin: tuple[float, float], resolution: float
+    ) -> None:
+        self.shape = shape
+        self.origin = origin
+        self.resolution = resolution
+        self.width = shape[1] + 2
+        size = (shape[0] + 2) * self.width
+        self.skel = np.zeros(size, dtype=bool)
+        self.clear = np.zeros(size, dtype=np.float32)
+        self.node_of = np.full(size, -1, dtype=np.int64)
+        self.edge_of = np.full(size, -1, dtype=np.int64)
+        w = self.width
+        self.offsets = np.array([-w, -w + 1, 1, w + 1, w, w - 1, -1, -w - 1], dtype=np.int64)
+        self.nodes: dict[int, _Node] = {}
+        self.edges: dict[int, _Edge] = {}
+        self._next_node = 0
+        self._next_edge = 0
+        self._cache: Roadmap | None = None
+
+    # ------------------------------------------------------------------ windows --
+    def _lin(self, r0: int, r1: int, c0: int, c1: int) -> np.ndarray:
+        rows = np.arange(r0 + 1, r1 + 1)
+        cols = np.arange(c0 + 1, c1 + 1)
+        return (rows[:, None] * self.width + cols[None, :]).ravel()
+
+    def _grow(self, window: tuple[int, int, int, int], m: int) -> tuple[int, int, int, int]:
+        r0, r1, c0, c1 = window
+        return (
+            max(0, r0 - m),
+            min(self.shape[0], r1 + m),
+            max(0, c0 - m),
+            min(self.shape[1], c1 + m),
+        )
+
+    def replace(
+        self, window: tuple[int, int, int, int], skel: np.ndarray, clear: np.ndarray
+    ) -> None:
+        """Put ``skel`` (and the clearance raster ``clear``) into the window
+        ``(row0, row1, col0, col1)`` and bring the graph up to date."""
+        self._cache = None
+        outer = self._lin(*self._grow(window, 3))
+        gone_e = set(np.unique(self.edge_of[outer][self.edge_of[outer] >= 0]).tolist())
+        gone_n = set(np.unique(self.node_of[outer][self.node_of[outer] >= 0]).tolist())
+        freed = self._remove(gone_n, gone_e)
+        inner = self._lin(*window)
+        self.skel[inner] = skel.ravel()
+        self.clear[inner] = clear.ravel()
+        todo = np.concatenate([outer, freed]) if freed.size else outer
+        todo = np.unique(todo)
+        todo = todo[self.skel[todo] & (self.node_of[todo] < 0) & (self.edge_of[todo] < 0)]
+        self._assign(todo)
+
+    def _remove(self, nodes: set[int], edges: set[int]) -> np.ndarray:
+        nodes, edges = set(nodes), set(edges)
+        stack_n, stack_e = list(nodes), list(edges)
+        while stack_n or stack_e:
+            while stack_n:
+                for e in self.nodes[stack_n.pop()].edges:
+                    if e not in edges:
+                        edges.add(e)
+                        stack_e.append(e)
+            while stack_e:
+                edge = self.edges[stack_e.pop()]
+                for n in (edge.a, edge.b):
+                    if n not in nodes and self.nodes[n].loop:
+                        nodes.add(n)
+                        stack_n.append(n)
+        freed = []
+        for e in edges:
+            edge = self.edges.pop(e)
+            self.edge_of[edge.chain] = -1
+            freed.append(edge.chain)
+            for n in (edge.a, edge.b):
+                if n in self.nodes:
+                    self.nodes[n].edges.discard(e)
+        for n in nodes:
+            node = self.nodes.pop(n)
+            self.node_of[node.pixels] = -1
+            freed.append(node.pixels)
+        return np.concatenate(freed) if freed else np.zeros(0, dtype=np.int64)
+
+    # --------------------------------------------------------------- derivation --
+    def _assign(self, todo: np.ndarray) -> None:
+        if todo.size == 0:
+            return
+        nb = todo[:, None] + self.offsets[None, :]
+        on = self.skel[nb]
+        deg = on.sum(axis=1)
+        node_pix = todo[(deg != 2) & (deg > 0)]
+        self._make_nodes(node_pix)
+        chain_mask = deg == 2
+        chain = todo[chain_mask]
+        pair = nb[chain_mask][on[chain_mask]].reshape(-1, 2)
+        nbmap = {int(p): (int(a), int(b)) for p, (a, b) in zip(chain, pair, strict=True)}
+        starts = []
+        for p, (a, b) in nbmap.items():
+            for q in (a, b):
+                if self.node_of[q] >= 0:
+                    starts.append((q, p))
+        for q, p in sorted(starts):
+            if self.edge_of[p] < 0 and p in nbmap:
+                self._walk(int(self.node_of[q]), q, p, nbmap)
+        for p in sorted(nbmap):
+            if p in nbmap and self.edge_of[p] < 0 and self.node_of[p] < 0:
+                a, b = nbmap.pop(p)
+                n = self._new_node(np.array([p], dtype=np.int64), loop=True)
+                self._walk(n, p, min(a, b), nbmap)
+
+    def _make_nodes(self, pix: np.ndarray) -> None:
+        index = {int(p): i for i, p in enumerate(pix)}
+        parent = list(range(len(pix)))
+
+        def find(i: int) -> int:
+            while parent[i] != i:
+                parent[i] = parent[parent[i]]
+                i = parent[i]
+            return i
+
+        for p, i in index.items():
+            for off in self.offsets[:4]:
+                j = index.get(p + int(off))
+                if j is not None:
+                    parent[find(i)] = find(j)
+        groups: dict[int, list[int]] = {}
+        for p, i in index.items():
+            groups.setdefault(find(i), []).append(p)
+        for members in sorted(groups.values(), key=min):
+            self._new_node(np.array(sorted(members), dtype=np.int64))
+
+    def _new_node(self, pixels: np.ndarray, loop: bool = False) -> int:
+        c = self.clear[pixels]
+        rep = int(pixels[np.flatnonzero(c == c.max())[0]])
+        n = self._next_node
+        self._next_node += 1
+        self.nodes[n] = _Node(pixels=pixels, rep=rep, loop=loop)
+        self.node_of[pixels] = n
+        return n
+
+    def _walk(self, start: int, prev: int, cur: int, nbmap: dict[int, tuple[int, int]]) -> None:
+        path = []
+        end = -1
+        while True:
+            if cur not in nbmap:
+                end = int(self.node_of[cur])
+                break
+            path.append(cur)
+            a, b = nbmap.pop(cur)
+            prev, cur = cur, (b if a == prev else a)
+        if end < 0:  # inconsistent skeleton: end the chain at its last pixel
+            if not path:
+                return
+            last = path.pop()
+            end = self._new_node(np.array([last], dtype=np.int64))
+        if end == start and len(path) >= 3:
+            if path[0] > path[-1]:
+                path.reverse()
+            h = len(path) // 2
+            mid = self._new_node(np.array([path[h]], dtype=np.int64), loop=True)
+            self._new_edge(start, mid, path[:h])
+            self._new_edge(mid, start, path[h + 1 :])
+        else:
+            self._new_edge(start, end, path)
+
+    def _new_edge(self, a: int, b: int, chain: list[int]) -> None:
+        arr = np.array(chain, dtype=np.int64)
+        ends = np.array([self.nodes[a].rep, self.nodes[b].rep], dtype=np.int64)
+        clearance = float(self.clear[np.concatenate([arr, ends])].min())
+        poly = self._xy(np.concatenate([ends[:1], arr, ends[1:]]))
+        e = self._next_edge
+        self._next_edge += 1
+        self.edges[e] = _Edge(a=a, b=b, chain=arr, clearance=clearance, polyline=poly)
+        self.edge_of[arr] = e
+        self.nodes[a].edges.add(e)
+        self.nodes[b].edges.add(e)
+
+    def _xy(self, lin: np.ndarray) -> np.ndarray:
+        r = lin // self.width - 1
+        c = lin % self.width - 1
+        res = self.resolution
+        return np.stack(
+            [self.origin[0] + (c + 0.5) * res, self.origin[1] + (r + 0.5) * res], axis=1
+        )
+
+    # ------------------------------------------------------------------- output --
+    def skeleton(self) -> np.ndarray:
+        """The skeleton raster (rows, cols)."""
+        return self.skel.reshape(self.shape[0] + 2, self.width)[1:-1, 1:-1].copy()
+
+    def roadmap(self, stamp: float) -> Roadmap:
+        """The graph as a :class:`Roadmap` (nodes without edges are left out)."""
+        if self._cache is not None:
+            return Roadmap(
+                stamp=stamp,
+                nodes=self._cache.nodes,
+                edges=self._cache.edges,
+                clearance=self._cache.clearance,
+                polylines=self._cache.polylines,
+                junction=self._cache.junction,
+            )
+        ids = sorted(n for n, node in self.nodes.items() if node.edges)
+        index = {n: i for i, n in enumerate(ids)}
+        reps = np.array([self.nodes[n].rep for n in ids], dtype=np.int64)
+        nodes = self._xy(reps) if ids else np.zeros((0, 2))
+        eids = sorted(self.edges)
+        edges = np.array(
+            [(index[self.edges[e].a], index[self.edges[e].b]) for e in eids], dtype=np.int64
+        ).reshape(-1, 2)
+        degree = np.zeros(len(ids), dtype=np.int64)
+        np.add.at(degree, edges.ravel(), 1)
+        self._cache = Roadmap(
+            stamp=stamp,
+            nodes=nodes,
+            edges=edges,
+            clearance=np.array([self.edges[e].clearance for e in eids], dtype=float),
+            polylines=tuple(self.edges[e].polyline for e in eids),
+            junction=degree >= 3,
+        )
+        return self._cache
