@@ -194,16 +194,36 @@ def line_of_sight(
     Returns:
         (N,) boolean.
     """
+    flat = np.append(np.ascontiguousarray(mask).ravel(), True)
+    out = np.zeros(len(np.atleast_2d(a_rc)), dtype=bool)
+    for sel, lin in _segment_samples(mask.shape, a_rc, b_rc, step):
+        out[sel] = ~flat[lin].any(axis=1)
+    return out
+
+
+def segment_min(
+    values: np.ndarray, a_rc: np.ndarray, b_rc: np.ndarray, step: float = 0.5
+) -> np.ndarray:
+    """For many segments at once: the least value of ``values`` sampled along each segment
+    (sampling as in :func:`line_of_sight`; outside the raster counts as -inf).
+
+    With ``values`` a distance map (:func:`distance_m`) this is each segment's clearance; the
+    segment is collision-free against a radius-``R`` inflation iff the result exceeds ``R``.
+    """
+    flat = np.append(np.ascontiguousarray(values, dtype=np.float32).ravel(), -np.inf)
+    out = np.full(len(np.atleast_2d(a_rc)), np.inf, dtype=np.float32)
+    for sel, lin in _segment_samples(values.shape, a_rc, b_rc, step):
+        out[sel] = flat[lin].min(axis=1)
+    return out
+
+
+def _segment_samples(shape: tuple[int, int], a_rc: np.ndarray, b_rc: np.ndarray, step: float):
+    """Yield (segment indices, (n, K) flat sample indices); outside samples → rows*cols."""
     a = np.atleast_2d(np.asarray(a_rc, dtype=np.float32))
     b = np.atleast_2d(np.asarray(b_rc, dtype=np.float32))
-    n_seg = a.shape[0]
-    out = np.zeros(n_seg, dtype=bool)
-    if n_seg == 0:
-        return out
-    rows, cols = mask.shape
-    flat = np.ascontiguousarray(mask).ravel()
-    # one True border sample so that clipped (outside) samples count as blocked
-    flat = np.append(flat, True)
+    if a.shape[0] == 0:
+        return
+    rows, cols = shape
     d = b - a
     need = np.ceil(np.abs(d).max(axis=1) / step).astype(np.int64) + 1
     bucket = np.ceil(np.log2(np.maximum(need, 2))).astype(np.int64)
@@ -217,10 +237,8 @@ def line_of_sight(
             r = np.rint(a[sel, 0:1] + d[sel, 0:1] * t).astype(np.int32)
             c = np.rint(a[sel, 1:2] + d[sel, 1:2] * t).astype(np.int32)
             lin = r * cols + c
-            bad = (r < 0) | (r >= rows) | (c < 0) | (c >= cols)
-            lin[bad] = rows * cols
-            out[sel] = ~flat[lin].any(axis=1)
-    return out
+            lin[(r < 0) | (r >= rows) | (c < 0) | (c >= cols)] = rows * cols
+            yield sel, lin
 
 
 def shortcut_path(mask: np.ndarray, rc: np.ndarray, step: float = 0.5) -> np.ndarray:

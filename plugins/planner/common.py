@@ -136,12 +136,23 @@ def make_problem(
     """Crop, inflate and resolve both endpoints (raises the typed errors)."""
     raw = blocked_in_window(grid, win, p_occ)
     inflated = inflate(raw, inflation_m, grid.resolution)
+    return problem_from(win, raw, inflated, start, goal, escape_m)
+
+
+def problem_from(
+    win: Window,
+    raw: np.ndarray,
+    inflated: np.ndarray,
+    start: tuple[float, float],
+    goal: tuple[float, float],
+    escape_m: float,
+) -> Problem:
+    """A :class:`Problem` on already cropped rasters (resolves both endpoints)."""
+    res = win.resolution
     s_xy = np.asarray(start, dtype=float)
     g_xy = np.asarray(goal, dtype=float)
-    s_rc = resolve_endpoint(
-        raw, inflated, win.to_rc(s_xy), grid.resolution, escape_m, StartOccupied
-    )
-    g_rc = resolve_endpoint(raw, inflated, win.to_rc(g_xy), grid.resolution, escape_m, GoalOccupied)
+    s_rc = resolve_endpoint(raw, inflated, win.to_rc(s_xy), res, escape_m, StartOccupied)
+    g_rc = resolve_endpoint(raw, inflated, win.to_rc(g_xy), res, escape_m, GoalOccupied)
     s_moved = tuple(int(v) for v in win.to_cell(s_xy)) != s_rc
     g_moved = tuple(int(v) for v in win.to_cell(g_xy)) != g_rc
     return Problem(win, raw, inflated, s_xy, g_xy, s_rc, g_rc, s_moved, g_moved)
