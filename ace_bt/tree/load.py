@@ -207,7 +207,7 @@ class _Loader:
                 f"`name` must be a non-empty string without '/', got {_type_name(name)}",
                 ctx.file,
                 line_of(raw, "name"),
-                parent or "/",
+                f"{parent}/{camel(t) if isinstance(t, str) else '?'}",
             )
             name, explicit = None, False
         if not isinstance(t, str):
@@ -467,7 +467,10 @@ class _Loader:
         if mapping is not None and not isinstance(mapping, dict):
             self.err(f"`params` must be a mapping, got {_type_name(mapping)}", ctx.file, line, path)
             return None
+        before = len(self.errors)
         mapping = self.subst(mapping, ctx, line, path) if mapping is not None else None
+        if len(self.errors) > before:
+            return None
         try:
             return build_dataclass(params_cls, mapping, file=ctx.file, where="params", line=line)
         except InputError as exc:
@@ -573,7 +576,7 @@ class _Loader:
                 f"got {inst!r}",
                 ctx.file,
                 line_of(raw, "name"),
-                parent or "/",
+                path,
             )
             return None
         values = dict(declared)

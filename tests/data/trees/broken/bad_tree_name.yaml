@@ -1,0 +1,2 @@
+tree: [a, b]
+root: {type: succeed}

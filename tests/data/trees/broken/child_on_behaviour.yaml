@@ -1,0 +1,9 @@
+tree: t
+root:
+  type: sequence
+  name: Mission
+  memory: true
+  children:
+    - type: succeed
+      name: Ok
+      children: [{type: fail}]

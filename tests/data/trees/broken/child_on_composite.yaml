@@ -1,0 +1,6 @@
+tree: t
+root:
+  type: sequence
+  name: Mission
+  memory: true
+  child: {type: succeed}

@@ -1,0 +1,7 @@
+tree: t
+root:
+  type: inverter
+  name: Not
+  child:
+    - {type: succeed}
+    - {type: fail}

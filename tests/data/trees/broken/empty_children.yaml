@@ -1,0 +1,6 @@
+tree: t
+root:
+  type: selector
+  name: Mission
+  memory: false
+  children: []

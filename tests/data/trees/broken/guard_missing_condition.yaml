@@ -1,0 +1,5 @@
+tree: t
+root:
+  type: eternal_guard
+  name: Guard
+  child: {type: running}

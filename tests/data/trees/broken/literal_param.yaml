@@ -1,0 +1,5 @@
+tree: t
+root:
+  type: drive
+  name: Go
+  params: {speed: 1.0, mode: c}

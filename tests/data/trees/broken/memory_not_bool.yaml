@@ -1,0 +1,7 @@
+tree: t
+root:
+  type: selector
+  name: Mission
+  memory: 1
+  children:
+    - {type: succeed}

@@ -1,0 +1,5 @@
+tree: t
+root:
+  type: selector
+  name: Mission
+  memory: false

@@ -1,0 +1,6 @@
+tree: t
+root:
+  type: sequence
+  name: Mission
+  children:
+    - {type: succeed}

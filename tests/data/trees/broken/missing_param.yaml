@@ -1,0 +1,5 @@
+tree: t
+root:
+  type: retry
+  name: Again
+  child: {type: succeed}

@@ -1,0 +1,6 @@
+tree: t
+root:
+  type: parallel
+  name: Both
+  children:
+    - {type: succeed}

@@ -1,0 +1,5 @@
+tree: t
+root:
+  type: drive
+  name: Go
+  params: [1.0]

@@ -1,0 +1,6 @@
+tree: t
+root:
+  type: inverter
+  name: Not
+  remap: {x: "{y}"}
+  child: {type: succeed}

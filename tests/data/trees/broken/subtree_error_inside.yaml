@@ -1,0 +1,7 @@
+tree: t
+root:
+  type: selector
+  name: Mission
+  memory: false
+  children:
+    - {type: subtree, file: subtrees/broken_inside.yaml, name: inner}

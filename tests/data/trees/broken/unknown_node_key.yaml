@@ -1,0 +1,7 @@
+tree: t
+root:
+  type: sequence
+  name: Mission
+  memory: true
+  children:
+    - {type: drive, name: Go, parms: {speed: 1.0}}

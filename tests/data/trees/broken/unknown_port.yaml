@@ -1,0 +1,9 @@
+tree: t
+root:
+  type: sequence
+  name: Mission
+  memory: true
+  children:
+    - type: produce
+      name: P
+      remap: {outt: "{value}"}

@@ -1,0 +1,3 @@
+tree: t
+parms: {a: 1}
+root: {type: succeed}

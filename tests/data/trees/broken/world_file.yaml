@@ -1,0 +1,2 @@
+world: munich-mini
+bounds: [0, 0, 10, 10]

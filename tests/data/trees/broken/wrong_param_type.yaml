@@ -1,0 +1,9 @@
+tree: t
+root:
+  type: sequence
+  name: Mission
+  memory: true
+  children:
+    - type: drive
+      name: Go
+      params: {speed: fast}

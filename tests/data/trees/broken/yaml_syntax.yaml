@@ -1,0 +1,4 @@
+tree: t
+root:
+  type: sequence
+   memory: true
