@@ -164,10 +164,11 @@ class Episode:
         self.log = EventLog(
             self.out_dir / "events.jsonl" if self.out_dir is not None else None, observers
         )
-        if not isinstance(
-            config.tree, (py_trees.trees.BehaviourTree, py_trees.behaviour.Behaviour)
-        ):
+        if not isinstance(config.tree, (py_trees.trees.BehaviourTree, _Behaviour)):
             Blackboard.clear()
+        else:  # a tree built by the caller keeps its clients; no value survives an episode
+            for key in BLACKBOARD_KEYS:
+                _STORAGE.pop(key, None)
         self._register_runner_keys()
         self.tree = _build_tree(config.tree)
         self.tree.setup(timeout=15.0)

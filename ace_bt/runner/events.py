@@ -29,10 +29,10 @@ DIGITS = 4
 
 def jsonable(value: Any) -> Any:
     """A JSON-friendly, deterministic copy of ``value`` (floats rounded to :data:`DIGITS`)."""
+    if isinstance(value, Enum):
+        return jsonable(value.value)
     if isinstance(value, bool) or value is None or isinstance(value, (int, str)):
         return value
-    if isinstance(value, Enum):
-        return value.value
     if isinstance(value, float):
         if not math.isfinite(value):
             return None
