@@ -1,1 +1,55 @@
-"""(package)"""
+"""The simulated world: a 2.5-D pymunk city with the robot's hardware and its pedestrians.
+
+Public API::
+
+    from ace_bt.sim import (load_world, load_dialogue, WorldSpec, Simulator,
+                            generate_world, draw_world)
+
+What it is: world and dialogue loading (:mod:`.parse`), the composed ground and its curbs
+(:mod:`.ground`), physics (:mod:`.physics`), sensors (:mod:`.odometry`, :mod:`.lasers`,
+:mod:`.detectors`), pedestrians and HRI (:mod:`.pedestrians`, :mod:`.hri`, :mod:`.streets`),
+the :class:`Simulator` itself, ground truth (:mod:`.oracle`), the information wall
+(:mod:`.wall`), world generation (:mod:`.generate`) and drawing (:mod:`.draw`, matplotlib
+imported on use). What it is not: the episode runner or any robot-side algorithm.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from ace_bt.sim.parse import load_dialogue, load_world
+from ace_bt.sim.simulator import SimParams, Simulator
+from ace_bt.sim.spec import Answer, Area, Dialogue, PedestrianSpec, Prism, Walk, WorldSpec
+from ace_bt.sim.wall import WallViolation, enforce
+
+__all__ = [
+    "Answer",
+    "Area",
+    "Dialogue",
+    "PedestrianSpec",
+    "Prism",
+    "SimParams",
+    "Simulator",
+    "Walk",
+    "WallViolation",
+    "WorldSpec",
+    "draw_world",
+    "enforce",
+    "generate_world",
+    "load_dialogue",
+    "load_world",
+]
+
+
+def generate_world(blocks: tuple[int, int], seed: int, **kwargs: Any) -> dict:
+    """A grid city as a YAML-ready mapping in the SPEC world format (see :mod:`.generate`)."""
+    from ace_bt.sim.generate import generate_world as _gen
+
+    return _gen(blocks, seed, **kwargs)
+
+
+def draw_world(spec: WorldSpec, path_png: Any, *, trajectory: Any = None) -> None:
+    """Draw a world to a PNG (see :mod:`.draw`)."""
+    from ace_bt.sim.draw import draw_world as _draw
+
+    _draw(spec, path_png, trajectory=trajectory)

@@ -1,0 +1,179 @@
+"""The vision stand-ins: intersection detector, person detector, place recogniser.
+
+What it is: three small sensors that turn world truth into anonymous, noisy detections in the
+robot frame, as the real vision would. The intersection detector computes the carriageway
+bearings from the ground's carriageway geometry (sampling a circle round the junction), never
+from ``streets``; it misses a whole pass with probability ``miss``. The person detector sees
+pedestrians within range inside the panned camera's field of view, unless a tall prism hides
+them. What it is not: tracking or matching (the robot's stages do that).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ace_bt.geometry import wrap_angle
+from ace_bt.messages import IntersectionDetection, PersonDetections, PlaceRecognition
+from ace_bt.sim.geom import ray_segments
+from ace_bt.sim.ground import Ground
+from ace_bt.sim.lasers import LaserScene
+
+
+@dataclass(frozen=True)
+class VisionParams:
+    """Camera and detector noise (SPEC defaults where SPEC gives them)."""
+
+    fov_deg: float = 100.0
+    person_range: float = 15.0
+    person_sigma: float = 0.1
+    intersection_range: float = 8.0
+    intersection_sigma: float = 0.5
+    bearing_sigma_deg: float = 5.0
+    miss: float = 0.1
+    place_range: float = 10.0
+    place_sigma: float = 0.2
+    occluder_min_top: float = 1.0  # prisms whose top is above ground + this hide people
+    bearing_probe_radius: float = 8.0
+    bearing_probe_count: int = 72
+
+
+def carriageway_bearings(
+    ground: Ground, xy: tuple[float, float], radius: float, n: int
+) -> tuple[float, ...]:
+    """World-frame bearings of the carriageways leaving a junction: the centres of the runs of
+    carriageway on a circle of ``radius`` around it."""
+    a = (np.arange(n) + 0.5) * (2.0 * math.pi / n)
+    pts = np.stack([xy[0] + radius * np.cos(a), xy[1] + radius * np.sin(a)], axis=1)
+    on = ground.is_carriageway(pts)
+    if on.all() or not on.any():
+        return ()
+    start = int(np.argmin(on))  # a sample off the carriageway
+    on = np.roll(on, -start)
+    a = np.roll(a, -start)
+    out = []
+    i = 0
+    while i < n:
+        if not on[i]:
+            i += 1
+            continue
+        j = i
+        while j + 1 < n and on[j + 1]:
+            j += 1
+        ang = np.unwrap(a[i : j + 1])
+        out.append(float(wrap_angle(ang.mean())))
+        i = j + 1
+    return tuple(out)
+
+
+def to_robot(pose: tuple[float, float, float], xy: np.ndarray) -> np.ndarray:
+    """World (N, 2) points into the robot frame."""
+    x, y, th = pose
+    c, s = math.cos(th), math.sin(th)
+    d = np.asarray(xy, dtype=float) - np.array([x, y])
+    return np.stack([c * d[:, 0] + s * d[:, 1], -s * d[:, 0] + c * d[:, 1]], axis=1)
+
+
+class Vision:
+    """The camera-based detectors (see the module docstring)."""
+
+    def __init__(
+        self,
+        params: VisionParams,
+        ground: Ground,
+        scene: LaserScene,
+        intersections: dict[str, tuple[float, float]],
+        goal: tuple[str, tuple[float, float]],
+        rng: np.random.Generator,
+    ) -> None:
+        self.p = params
+        self.rng = rng
+        self.scene = scene
+        self.goal = goal
+        self.junctions = np.array(list(intersections.values()), dtype=float).reshape(-1, 2)
+        self.bearings = [
+            carriageway_bearings(
+                ground, tuple(xy), params.bearing_probe_radius, params.bearing_probe_count
+            )
+            for xy in self.junctions
+        ]
+        self._in_range = np.zeros(len(self.junctions), dtype=bool)
+        self._missed = np.zeros(len(self.junctions), dtype=bool)
+
+    def _in_fov(
+        self, pose: tuple[float, float, float], head_pan: float, local: np.ndarray
+    ) -> np.ndarray:
+        bearing = np.arctan2(local[:, 1], local[:, 0])
+        return np.abs(wrap_angle(bearing - head_pan)) <= math.radians(self.p.fov_deg) / 2.0
+
+    def intersection(
+        self, stamp: float, pose: tuple[float, float, float], head_pan: float
+    ) -> IntersectionDetection | None:
+        """The nearest visible junction within range, or None (one miss draw per pass)."""
+        if self.junctions.shape[0] == 0:
+            return None
+        d = np.hypot(self.junctions[:, 0] - pose[0], self.junctions[:, 1] - pose[1])
+        inr = d <= self.p.intersection_range
+        entering = inr & ~self._in_range
+        for i in np.nonzero(entering)[0]:
+            self._missed[i] = self.rng.random() < self.p.miss
+        self._in_range = inr
+        local = to_robot(pose, self.junctions)
+        ok = inr & ~self._missed & (self._in_fov(pose, head_pan, local) | (d < 3.0))
+        if not ok.any():
+            return None
+        i = int(np.argmin(np.where(ok, d, np.inf)))
+        pos = local[i] + self.rng.standard_normal(2) * self.p.intersection_sigma
+        sig = math.radians(self.p.bearing_sigma_deg)
+        b = np.array(self.bearings[i], dtype=float)
+        noisy = (
+            wrap_angle(b - pose[2] + self.rng.standard_normal(b.shape[0]) * sig) if b.size else b
+        )
+        return IntersectionDetection(
+            stamp, (float(pos[0]), float(pos[1])), tuple(float(v) for v in noisy)
+        )
+
+    def _occluded(
+        self, pose: tuple[float, float, float], targets: np.ndarray, ground_z: float
+    ) -> np.ndarray:
+        sc = self.scene
+        o = np.array(pose[:2])
+        idx = sc.segments_near(o, self.p.person_range)
+        if idx.size:
+            idx = idx[sc.seg_top[idx] > ground_z + self.p.occluder_min_top]
+        if not idx.size or not targets.shape[0]:
+            return np.zeros(targets.shape[0], dtype=bool)
+        dirs = targets - o
+        t = ray_segments(o, dirs, sc.seg_a[idx], sc.seg_b[idx]).min(axis=1)
+        return t < 0.97
+
+    def persons(
+        self,
+        stamp: float,
+        pose: tuple[float, float, float],
+        head_pan: float,
+        peds: np.ndarray,
+        ground_z: float,
+    ) -> PersonDetections:
+        """Noisy robot-frame positions of the pedestrians the camera sees (possibly none)."""
+        fov = math.radians(self.p.fov_deg)
+        if peds.shape[0] == 0:
+            return PersonDetections(stamp, np.zeros((0, 2)), head_pan, fov)
+        local = to_robot(pose, peds[:, :2])
+        d = np.hypot(local[:, 0], local[:, 1])
+        ok = (d <= self.p.person_range) & self._in_fov(pose, head_pan, local)
+        if ok.any():
+            ok[ok] = ~self._occluded(pose, peds[ok, :2], ground_z)
+        noise = self.rng.standard_normal((peds.shape[0], 2)) * self.p.person_sigma
+        return PersonDetections(stamp, (local + noise)[ok], head_pan, fov)
+
+    def place(self, stamp: float, pose: tuple[float, float, float]) -> PlaceRecognition | None:
+        """The goal's name and noisy robot-frame position when within range."""
+        name, xy = self.goal
+        local = to_robot(pose, np.array([xy]))[0]
+        if math.hypot(*local) > self.p.place_range:
+            return None
+        local = local + self.rng.standard_normal(2) * self.p.place_sigma
+        return PlaceRecognition(stamp, name, (float(local[0]), float(local[1])))

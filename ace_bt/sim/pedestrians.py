@@ -1,0 +1,175 @@
+"""Pedestrians' motion: standing, walking their path, stopping to talk, walking away, leading.
+
+What it is: :class:`Pedestrian`, one person's state machine and kinematics (a kinematic pymunk
+disc moved by its velocity), keeping clear of the robot and of each other by waiting; and
+:class:`Crowd`, stepping them all. Leading walks the robot across at a crossing: to the near
+ramp's top, down, across, up the far ramp, at a pace the robot can follow (waiting when it falls
+behind), then waiting on the far side. What it is not: the dialogue (:mod:`ace_bt.sim.hri`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import pymunk
+
+from ace_bt.sim.spec import PedestrianSpec
+
+IDLE, TALKING, LEAVING, LEADING, WAITING = "idle", "talking", "leaving", "leading", "waiting"
+
+
+@dataclass(frozen=True)
+class CrowdParams:
+    """How pedestrians move and wait."""
+
+    radius: float = 0.25
+    robot_gap: float = 0.6  # edge-to-edge gap they keep from the robot when walking
+    person_gap: float = 0.3
+    talk_timeout: float = 20.0  # resume walking this long after the last utterance
+    lead_speed: float = 0.6
+    lead_max_gap: float = 3.0  # wait when the robot is farther behind than this
+    wait_timeout: float = 60.0
+    walk_away_distance: float = 8.0
+    walk_away_speed: float = 1.3
+
+
+class Pedestrian:
+    """One person (see the module docstring)."""
+
+    def __init__(self, spec: PedestrianSpec, body: pymunk.Body) -> None:
+        self.spec = spec
+        self.id = spec.id
+        self.body = body
+        self.heading = 0.0
+        self.state = IDLE
+        self.state_since = 0.0
+        self.last_heard = -math.inf
+        self.path: list[tuple[float, float]] = list(spec.walk.path) if spec.walk else []
+        self.path_i = 0
+        self.targets: list[tuple[float, float]] = []  # leading / leaving waypoints
+        self.used = [False] * (len(spec.dialogue.answers) if spec.dialogue else 0)
+        self.speaking = False  # in a conversation right now
+
+    @property
+    def xy(self) -> np.ndarray:
+        p = self.body.position
+        return np.array([p.x, p.y])
+
+    def set_state(self, state: str, t: float) -> None:
+        self.state = state
+        self.state_since = t
+
+    def face(self, xy: np.ndarray) -> None:
+        d = xy - self.xy
+        if np.hypot(*d) > 1e-6:
+            self.heading = math.atan2(d[1], d[0])
+
+
+class Crowd:
+    """Every pedestrian of the world, moved once per step."""
+
+    def __init__(self, peds: list[Pedestrian], params: CrowdParams, robot_radius: float) -> None:
+        self.peds = peds
+        self.p = params
+        self.robot_radius = robot_radius
+        self.events: list[dict] = []
+
+    def states(self) -> np.ndarray:
+        """(P, 3) rows (x, y, heading)."""
+        if not self.peds:
+            return np.zeros((0, 3))
+        return np.array([[*p.xy, p.heading] for p in self.peds])
+
+    def step(self, t: float, dt: float, robot_xy: np.ndarray) -> None:
+        """Choose every pedestrian's velocity for the next physics step."""
+        for k, ped in enumerate(self.peds):
+            goal, speed = self._goal(ped, t, robot_xy)
+            vel = np.zeros(2)
+            if goal is not None:
+                d = np.asarray(goal) - ped.xy
+                dist = float(np.hypot(*d))
+                if dist > 1e-6:
+                    step = min(speed * dt, dist)
+                    vel = d / dist * (step / dt)
+                    ped.heading = math.atan2(d[1], d[0])
+                    if self._blocked(k, ped, vel, dt, robot_xy):
+                        vel = np.zeros(2)
+                else:
+                    self._arrived(ped, t)
+            ped.body.velocity = (float(vel[0]), float(vel[1]))
+
+    def _goal(
+        self, ped: Pedestrian, t: float, robot_xy: np.ndarray
+    ) -> tuple[tuple[float, float] | None, float]:
+        p = self.p
+        if ped.state == TALKING:
+            ped.face(robot_xy)
+            if t - ped.last_heard > p.talk_timeout:
+                ped.set_state(IDLE, t)
+                ped.speaking = False
+            return None, 0.0
+        if ped.state == LEADING:
+            gap = float(np.hypot(*(ped.xy - robot_xy))) - self.robot_radius - p.radius
+            if gap > p.lead_max_gap or not ped.targets:
+                if not ped.targets:
+                    ped.set_state(WAITING, t)
+                    self.events.append(
+                        {"t": t, "event": "pedestrian_waiting", "pedestrian": ped.id}
+                    )
+                else:
+                    ped.face(robot_xy)
+                return None, 0.0
+            return ped.targets[0], p.lead_speed
+        if ped.state == WAITING:
+            ped.face(robot_xy)
+            near = float(np.hypot(*(ped.xy - robot_xy))) < 2.0
+            if t - ped.state_since > p.wait_timeout or (near and t - ped.state_since > 5.0):
+                ped.set_state(IDLE, t)
+                ped.speaking = False
+                ped.path = []  # stays on this side from now on
+            return None, 0.0
+        if ped.state == LEAVING:
+            if not ped.targets:
+                ped.set_state(IDLE, t)
+                return None, 0.0
+            return ped.targets[0], p.walk_away_speed
+        if ped.path and ped.spec.walk is not None:
+            return ped.path[ped.path_i], ped.spec.walk.speed
+        return None, 0.0
+
+    def _arrived(self, ped: Pedestrian, t: float) -> None:
+        if ped.state in (LEADING, LEAVING) and ped.targets:
+            ped.targets.pop(0)
+            if not ped.targets and ped.state == LEAVING:
+                ped.set_state(IDLE, t)
+            return
+        if ped.path and ped.spec.walk is not None:
+            if ped.path_i + 1 < len(ped.path):
+                ped.path_i += 1
+            elif ped.spec.walk.loop:
+                ped.path_i = 0
+            else:
+                ped.path = []
+
+    def _blocked(
+        self, k: int, ped: Pedestrian, vel: np.ndarray, dt: float, robot_xy: np.ndarray
+    ) -> bool:
+        if ped.state == LEADING:
+            return False
+        nxt = ped.xy + vel * dt * 6.0  # look a few steps ahead
+        gap_r = float(np.hypot(*(nxt - robot_xy))) - self.robot_radius - self.p.radius
+        if gap_r < self.p.robot_gap and float(vel @ (robot_xy - ped.xy)) > 0:
+            return True
+        for j, other in enumerate(self.peds):
+            if j == k:
+                continue
+            d = other.xy - ped.xy
+            if (
+                float(np.hypot(*(nxt - other.xy))) - 2 * self.p.radius < self.p.person_gap
+                and float(vel @ d) > 0
+                and j < k
+            ):
+                return True
+        return False

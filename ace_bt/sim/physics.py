@@ -1,0 +1,102 @@
+"""The pymunk world: static shapes for blocking prisms and curbs, the robot, the pedestrians.
+
+What it is: :class:`Physics`, owning a ``pymunk.Space`` with the robot as a dynamic disc whose
+velocity is set each step (differential drive: no sideways command; contacts stop it), the
+pedestrians as kinematic discs, and every contact start recorded with what was hit. What it
+is not: sensing (the lasers cast their own rays in :mod:`ace_bt.sim.lasers`) or behaviour
+(pedestrians decide where to go in :mod:`ace_bt.sim.pedestrians`).
+"""
+
+from __future__ import annotations
+
+import math
+
+import pymunk
+
+from ace_bt.robot import RobotSpec
+from ace_bt.sim.ground import Ground
+from ace_bt.sim.spec import Prism
+
+ROBOT_TYPE = 1
+STATIC_TYPE = 2
+PEDESTRIAN_TYPE = 3
+CURB_RADIUS = 0.02
+PEDESTRIAN_RADIUS = 0.25
+
+
+class Physics:
+    """A pymunk space holding the world's solid parts (see the module docstring)."""
+
+    def __init__(
+        self,
+        ground: Ground,
+        obstacles: tuple[Prism, ...],
+        start: tuple[float, float, float],
+        robot: RobotSpec,
+    ) -> None:
+        self.space = pymunk.Space()
+        self.space.iterations = 10
+        self.labels: dict[int, str] = {}
+        self.contacts: list[str] = []
+        static = self.space.static_body
+        for ob in obstacles:
+            if not ground.blocks(ob):
+                continue
+            if ob.circle is not None:
+                cx, cy, r = ob.circle
+                shape: pymunk.Shape = pymunk.Circle(static, r, (cx, cy))
+            else:
+                shape = pymunk.Poly(static, [tuple(p) for p in ob.polygon])
+            self._add_static(shape, ob.kind)
+        for c in ground.curbs():
+            self._add_static(pymunk.Segment(static, c.a, c.b, CURB_RADIUS), "curb")
+        mass = 80.0
+        self.robot = pymunk.Body(mass, math.inf)
+        self.robot.position = (start[0], start[1])
+        self.robot.angle = start[2]
+        self.robot_shape = pymunk.Circle(self.robot, robot.radius)
+        self.robot_shape.friction = 0.0
+        self.robot_shape.collision_type = ROBOT_TYPE
+        self.space.add(self.robot, self.robot_shape)
+        self.pedestrians: dict[str, pymunk.Body] = {}
+        self.space.on_collision(ROBOT_TYPE, None, begin=self._begin)
+
+    def _add_static(self, shape: pymunk.Shape, label: str) -> None:
+        shape.friction = 0.0
+        shape.collision_type = STATIC_TYPE
+        self.space.add(shape)
+        self.labels[id(shape)] = label
+
+    def add_pedestrian(self, pid: str, x: float, y: float) -> pymunk.Body:
+        """A kinematic disc for a pedestrian (moved by setting its velocity)."""
+        body = pymunk.Body(body_type=pymunk.Body.KINEMATIC)
+        body.position = (x, y)
+        shape = pymunk.Circle(body, PEDESTRIAN_RADIUS)
+        shape.collision_type = PEDESTRIAN_TYPE
+        self.space.add(body, shape)
+        self.labels[id(shape)] = f"pedestrian:{pid}"
+        self.pedestrians[pid] = body
+        return body
+
+    def _begin(self, arbiter: pymunk.Arbiter, space: pymunk.Space, data: object) -> None:
+        a, b = arbiter.shapes
+        other = b if a is self.robot_shape else a
+        self.contacts.append(self.labels.get(id(other), "unknown"))
+
+    def drive(self, v: float, omega: float) -> None:
+        """Set the robot's body velocity for the next step (forward along its heading)."""
+        th = self.robot.angle
+        self.robot.velocity = (v * math.cos(th), v * math.sin(th))
+        self.robot.angular_velocity = omega
+
+    def step(self, dt: float) -> list[str]:
+        """Advance the space by dt; returns the labels of contacts that started."""
+        self.contacts = []
+        self.space.step(dt)
+        return self.contacts
+
+    @property
+    def pose(self) -> tuple[float, float, float]:
+        """The robot's true (x, y, theta), world frame."""
+        p = self.robot.position
+        return (float(p.x), float(p.y), float(self.robot.angle))

@@ -1,0 +1,303 @@
+"""The simulator: one episode's world, stepped at the control rate, returning sensor frames.
+
+What it is: :class:`Simulator`, gluing the ground, the pymunk physics, the sensors, the crowd
+and the HRI channel; every random draw comes from generators spawned from the episode seed
+(one per sensor and per subsystem, in a fixed order). ``step(cmd)`` applies SPEC's limits,
+advances ``dt``, and returns the :class:`~ace_bt.messages.SensorFrame` of that step. It also
+offers the truth the runner needs for metrics (clearance, collisions, truth raster) and an
+:class:`~ace_bt.stages.Oracle` for ``ground_truth`` plugins, all in the map frame (the robot's
+true start pose). What it is not: the episode loop (the runner owns time and the stages).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ace_bt.geometry import Pose2D, wrap_angle
+from ace_bt.grid import OccupancyGrid
+from ace_bt.messages import SensorFrame, Utterance, VelocityCommand
+from ace_bt.robot import RobotSpec
+from ace_bt.sim.detectors import Vision, VisionParams
+from ace_bt.sim.geom import polygon_distance, segment_distance
+from ace_bt.sim.ground import ground_of
+from ace_bt.sim.hri import Hri, HriParams
+from ace_bt.sim.lasers import LaserScene, Lms200, Lms200Params, Lms400, Lms400Params
+from ace_bt.sim.odometry import OdometryParams, OdometrySensor
+from ace_bt.sim.pedestrians import Crowd, CrowdParams, Pedestrian
+from ace_bt.sim.physics import Physics
+from ace_bt.sim.spec import WorldSpec
+from ace_bt.sim.streets import StreetGraph, find_crossings
+from ace_bt.sim.wall import inside
+
+_ROBOT = RobotSpec()
+STREAMS = ("odometry", "lms200", "lms400", "vision", "hri", "crowd")
+
+
+@dataclass(frozen=True)
+class SimParams:
+    """Sensor rates and models (SPEC defaults)."""
+
+    lms200_every: int = 2  # steps: 10 Hz at 20 Hz control
+    lms400_every: int = 1
+    vision_every: int = 2
+    odometry: OdometryParams = field(default_factory=OdometryParams)
+    lms200: Lms200Params = field(default_factory=Lms200Params)
+    lms400: Lms400Params = field(default_factory=Lms400Params)
+    vision: VisionParams = field(default_factory=VisionParams)
+    hri: HriParams = field(default_factory=HriParams)
+    crowd: CrowdParams = field(default_factory=CrowdParams)
+    head_pan_max: float = math.pi / 2
+
+
+class Simulator:
+    """One episode's world (see the module docstring).
+
+    Args:
+        spec: the world.
+        seed: the episode seed; every random draw derives from it.
+        shaking: shake the LMS400 (SPEC: pitch 1°·sin(2π·1 Hz·t) + σ 0.05° per scan).
+        robot: the robot's limits.
+        params: sensor rates and models.
+    """
+
+    @inside
+    def __init__(
+        self,
+        spec: WorldSpec,
+        seed: int,
+        *,
+        shaking: bool = False,
+        robot: RobotSpec = _ROBOT,
+        params: SimParams | None = None,
+    ) -> None:
+        params = params or SimParams()
+        self.spec = spec
+        self.robot = robot
+        self.params = params
+        self.dt = robot.dt
+        self.time = 0.0
+        self.steps = 0
+        rngs = [np.random.default_rng(s) for s in np.random.SeedSequence(seed).spawn(len(STREAMS))]
+        self._rng = dict(zip(STREAMS, rngs, strict=True))
+        self.ground = ground_of(spec)
+        self.physics = Physics(self.ground, spec.obstacles, spec.robot_start, robot)
+        self.scene = LaserScene(self.ground, spec.obstacles)
+        self.odometry = OdometrySensor(params.odometry, self._rng["odometry"])
+        self.lms200 = Lms200(params.lms200, self.scene, self._rng["lms200"])
+        self.lms400 = Lms400(params.lms400, self.scene, self._rng["lms400"], shaking)
+        goal_xy = spec.places[spec.goal_name]
+        self.vision = Vision(
+            params.vision,
+            self.ground,
+            self.scene,
+            spec.intersections,
+            (spec.goal_name, goal_xy),
+            self._rng["vision"],
+        )
+        peds = [Pedestrian(p, self.physics.add_pedestrian(p.id, *p.at)) for p in spec.pedestrians]
+        self.crowd = Crowd(peds, params.crowd, robot.radius)
+        self.graph = StreetGraph(spec.intersections, spec.streets)
+        self.crossings_geom = find_crossings(spec.areas)
+        self.hri = Hri(
+            params.hri,
+            self.crowd,
+            self.graph,
+            goal_xy,
+            self.crossings_geom,
+            robot.radius,
+            self._rng["hri"],
+        )
+        self.start = Pose2D(*spec.robot_start)
+        self.collisions: list[dict] = []
+        self._events: list[dict] = []
+        self._v = 0.0
+        self._w = 0.0
+        self._speed = (0.0, 0.0)
+        self._head_pan = 0.0
+        self._crossings = 0
+        self._crossings_led = 0
+        self._last_sidewalk = self._sidewalk_here()
+        self._in_street = False
+        self._led_in_street = False
+        self._oracle = None
+
+    # -- stepping -------------------------------------------------------------------
+    @inside
+    def step(self, cmd: VelocityCommand) -> SensorFrame:
+        """Apply ``cmd`` within the robot's limits, advance one control period, and return
+        what the sensors delivered in it."""
+        r = self.robot
+        v_cmd = float(np.clip(cmd.v, -r.v_max, r.v_max))
+        w_cmd = float(np.clip(cmd.omega, -r.omega_max, r.omega_max))
+        self._v += float(np.clip(v_cmd - self._v, -r.acc_max * self.dt, r.acc_max * self.dt))
+        self._w += float(
+            np.clip(w_cmd - self._w, -r.omega_acc_max * self.dt, r.omega_acc_max * self.dt)
+        )
+        self._head_pan = float(
+            np.clip(cmd.head_pan, -self.params.head_pan_max, self.params.head_pan_max)
+        )
+        x0, y0, th0 = self.physics.pose
+        self.crowd.step(self.time, self.dt, np.array([x0, y0]))
+        self.physics.drive(self._v, self._w)
+        hits = self.physics.step(self.dt)
+        self.steps += 1
+        self.time = self.steps * self.dt
+        t = self.time
+        for h in hits:
+            self.collisions.append({"t": t, "with": h})
+            self._events.append({"t": t, "event": "collision", "with": h})
+        pose = self.physics.pose
+        c, s = math.cos(th0), math.sin(th0)
+        dxw, dyw = pose[0] - x0, pose[1] - y0
+        dth = float(wrap_angle(pose[2] - th0))
+        dx, dy = c * dxw + s * dyw, -s * dxw + c * dyw
+        self._speed = (math.hypot(dx, dy) / self.dt, dth / self.dt)
+        odom = self.odometry.measure(t, dx, dy, dth, self.dt)
+        peds = self.crowd.states()
+        gz = float(self.ground.height_at(np.array([pose[:2]]))[0])
+        p = self.params
+        scan = self.lms200.scan(t, pose, gz, peds) if self.steps % p.lms200_every == 0 else None
+        cloud = self.lms400.scan(t, pose, gz, peds) if self.steps % p.lms400_every == 0 else None
+        inter = persons = place = None
+        if self.steps % p.vision_every == 0:
+            inter = self.vision.intersection(t, pose, self._head_pan)
+            persons = self.vision.persons(t, pose, self._head_pan, peds, gz)
+            place = self.vision.place(t, pose)
+        replies = self.hri.deliver(t, pose, np.array(pose[:2]))
+        self._track_crossings(t)
+        return SensorFrame(t, odom, scan, cloud, inter, persons, place, replies)
+
+    @inside
+    def say(self, utterance: Utterance) -> None:
+        """The robot speaks over the HRI channel (SPEC: heard only when the robot has stopped
+        within 1.0 m, edge to edge, of a pedestrian and faces them); replies arrive in a later
+        frame's ``replies``."""
+        self.hri.say(self.time, utterance, self.physics.pose, self._speed)
+
+    # -- bookkeeping ------------------------------------------------------------------
+    def _sidewalk_here(self) -> int | None:
+        _, top = self.ground.compose(np.array([self.physics.pose[:2]]))
+        i = int(top[0])
+        return i if i >= 0 and self.ground.areas[i].kind == "sidewalk" else None
+
+    def _track_crossings(self, t: float) -> None:
+        _, top = self.ground.compose(np.array([self.physics.pose[:2]]))
+        i = int(top[0])
+        kind = self.ground.areas[i].kind if i >= 0 else "street"
+        if kind in ("street", "crosswalk"):
+            if not self._in_street:
+                self._in_street = True
+                self._led_in_street = False
+            self._led_in_street |= self.hri.leading()
+        elif kind == "sidewalk":
+            if self._in_street and self._last_sidewalk is not None and i != self._last_sidewalk:
+                self._crossings += 1
+                self._crossings_led += int(self._led_in_street)
+                self._events.append(
+                    {"t": t, "event": "crossing_completed", "led": self._led_in_street}
+                )
+            self._in_street = False
+            self._last_sidewalk = i
+
+    @inside
+    def drain_events(self) -> list[dict]:
+        """World-side events since the last call (pedestrians heard/replied/walked away,
+        crossings, collisions), stamped with simulated time."""
+        out = self._events + self.crowd.events + self.hri.events
+        self._events, self.crowd.events, self.hri.events = [], [], []
+        out.sort(key=lambda e: e["t"])
+        return out
+
+    @inside
+    def stats(self) -> dict:
+        """Episode counters for summary.json."""
+        return {
+            "interactions": self.hri.interactions,
+            "wrong_answers": self.hri.wrong_answers,
+            "crossings": self._crossings,
+            "crossings_led": self._crossings_led,
+        }
+
+    # -- truth (metrics and the oracle) ---------------------------------------------
+    @inside
+    def true_pose_world(self) -> Pose2D:
+        """The robot's true pose, world frame."""
+        return Pose2D(*self.physics.pose)
+
+    @inside
+    def true_pose_map(self) -> Pose2D:
+        """The robot's true pose in the map frame (= its true start pose)."""
+        return self.true_pose_world().relative_to(self.start)
+
+    @inside
+    def course_in_map_frame(self) -> list[tuple[float, float]]:
+        """The world's course (maybe empty), transformed into the map frame."""
+        course = self.spec.course
+        if not course:
+            return []
+        pts = self.start.inverse_transform_points(np.array(course, dtype=float))
+        return [(float(x), float(y)) for x, y in pts]
+
+    @inside
+    def clearance(self) -> float:
+        """Edge-to-edge distance from the robot to the nearest blocking prism or curb."""
+        x, y, _ = self.physics.pose
+        return max(0.0, _nearest_block(self, x, y) - self.robot.radius)
+
+    @inside
+    def person_distance(self) -> float:
+        """Edge-to-edge distance from the robot to the nearest pedestrian (inf if none)."""
+        peds = self.crowd.states()
+        if peds.shape[0] == 0:
+            return math.inf
+        x, y, _ = self.physics.pose
+        d = np.hypot(peds[:, 0] - x, peds[:, 1] - y).min()
+        return max(0.0, float(d) - self.robot.radius - self.params.crowd.radius)
+
+    @inside
+    def truth_raster(self, resolution: float) -> OccupancyGrid:
+        """Map-frame raster: blocking prisms and curbs 1, else 0; every cell observed."""
+        from ace_bt.sim.oracle import truth_raster
+
+        return truth_raster(self, resolution)
+
+    @property
+    def oracle(self):
+        """Ground truth for ``ground_truth`` plugins (ace_bt.stages.Oracle), map frame."""
+        if self._oracle is None:
+            from ace_bt.sim.oracle import SimOracle
+
+            self._oracle = SimOracle(self)
+        return self._oracle
+
+    @inside
+    def pedestrian_poses_world(self) -> dict[str, tuple[float, float, float]]:
+        """Every pedestrian's (x, y, heading), world frame (for drawing and tests)."""
+        return {p.id: (float(p.xy[0]), float(p.xy[1]), p.heading) for p in self.crowd.peds}
+
+
+def _nearest_block(sim: Simulator, x: float, y: float, radius: float = 30.0) -> float:
+    """Centre distance from (x, y) to the nearest blocking prism or curb (within radius)."""
+    pt = np.array([[x, y]])
+    best = math.inf
+    cache = sim.spec._data.setdefault("_cache", {})
+    if "blocking" not in cache:
+        g = sim.ground
+        cache["blocking"] = [ob for ob in sim.spec.obstacles if g.blocks(ob)]
+        cache["curbs"] = g.curb_arrays()
+    for ob in cache["blocking"]:
+        b = ob.bbox()
+        if b[0] - radius > x or b[2] + radius < x or b[1] - radius > y or b[3] + radius < y:
+            continue
+        if ob.circle is not None:
+            d = math.hypot(x - ob.circle[0], y - ob.circle[1]) - ob.circle[2]
+            best = min(best, max(0.0, d))
+        else:
+            best = min(best, float(polygon_distance(ob.polygon, pt)[0]))
+    a, b = cache["curbs"]
+    if a.shape[0]:
+        best = min(best, float(segment_distance(pt, a, b).min()))
+    return best
