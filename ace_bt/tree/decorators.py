@@ -32,7 +32,7 @@ Behaviour = py_trees.behaviour.Behaviour
 @dataclass(frozen=True)
 class RetryParams:
     num_failures: int
-    """Failures of the child tolerated (each rerun is RUNNING) before the retry fails."""
+    """The retry fails on the child's num_failures-th failure; earlier ones rerun it (RUNNING)."""
 
     def __post_init__(self) -> None:
         if self.num_failures < 1:

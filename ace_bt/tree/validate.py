@@ -39,7 +39,7 @@ def _settle_names(spec: TreeSpec) -> list[InputError]:
         for node in spec.iterate():
             groups[node.qualified_name].append(node)
         clashes = [g for g in groups.values() if len(g) > 1]
-        renamed = False
+        renames: list[tuple[NodeSpec, str]] = []
         for group in clashes:
             for node in group:
                 if node.explicit_name:
@@ -48,9 +48,10 @@ def _settle_names(spec: TreeSpec) -> list[InputError]:
                 same = [c for c in parent.children if c.name == node.name] if parent else [node]
                 suffix = str(same.index(node) + 1) if len(same) > 1 and node in same else ""
                 prefix = f"{parent.name}." if parent else ""
-                node.name = f"{prefix}{node.name}{suffix}"
-                renamed = True
-        if not renamed:
+                renames.append((node, f"{prefix}{node.name}{suffix}"))
+        for node, name in renames:
+            node.name = name
+        if not renames:
             break
     seen: dict[str, NodeSpec] = {}
     for node in spec.iterate():
