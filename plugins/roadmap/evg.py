@@ -123,7 +123,7 @@ class ExtendedVoronoiGraph:
 
     # ----------------------------------------------------------------- internals --
     def _fixed_margin(self) -> int:
-        prune = int(math.ceil(self.params.prune_length_m / self.resolution))
+        prune = math.ceil(self.params.prune_length_m / self.resolution)
         return self.params.max_hole_cells + 2 * prune + 3
 
     def _update_skeleton(self, a: Window) -> None:
@@ -150,7 +150,7 @@ class ExtendedVoronoiGraph:
             _sl(g)
         ]
         protect = frontier_cells(ring)
-        prune = int(math.ceil(self.params.prune_length_m / self.resolution))
+        prune = math.ceil(self.params.prune_length_m / self.resolution)
         return prune_spurs(skel, protect, prune), active
 
     def _grow(self, w: Window, m: int) -> Window:

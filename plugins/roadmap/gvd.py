@@ -11,10 +11,12 @@ The graph, as implemented here (the paper's one sentence, interpreted):
   for the distance transform), but no graph cell lies in unknown space: the graph is cut at
   the observed cells bordering unknown space, so its branches end at the frontiers.
 - Ridge cells (the GVD): cells whose nearest obstacle cell differs from a 4-neighbour's
-  nearest obstacle cell by more than ``max(ridge_min_separation_m, 2 d sin(angle/2))``,
-  i.e. two distinct nearest obstacle points seen under at least ``ridge_min_angle_deg`` (a
-  bump on a noisy wall is seen under a small angle, so it makes no ridge); of each such pair
-  the cell with the larger clearance is marked.
+  nearest obstacle cell by more than ``max(ridge_min_separation_m, 2 d sin(angle/2))`` —
+  two nearest obstacle points seen under at least ``ridge_min_angle_deg``, so a bump on a
+  noisy wall, seen under a small angle, makes no ridge — or by more than
+  ``ridge_pass_separation_m`` — a gap wide enough to pass, such as a ramp between two curb
+  ends, whose bisector must reach the lines beyond it. Of each such pair of cells the one
+  with the larger clearance is marked.
 - Extension: ridges are kept only where the clearance is at most ``extension_m``; where the
   free space is wider than twice that, the graph follows the obstacles at the distance
   ``extension_m`` instead (the cells on that iso-distance line). So paths align with the
@@ -51,9 +53,12 @@ class ExtendedVoronoiParams:
     """Two nearest obstacle points must be seen under at least this angle to make a ridge."""
     ridge_min_separation_m: float = 0.3
     """...and lie at least this far apart."""
+    ridge_pass_separation_m: float = 1.2
+    """Nearest obstacle points at least this far apart always make a ridge (a gap the robot
+    passes through, e.g. a ramp between two curb ends), whatever the angle."""
     min_clearance_m: float = 0.4
     """No graph cell closer than this to an obstacle (the robot radius)."""
-    prune_length_m: float = 1.0
+    prune_length_m: float = 1.5
     """End branches up to this long are removed (unless they end at a frontier)."""
     max_hole_cells: int = 16
     """Holes in the candidate cells up to this many cells are filled before thinning."""
@@ -65,7 +70,7 @@ class ExtendedVoronoiParams:
 
 def reach_cells(params: ExtendedVoronoiParams, resolution: float) -> int:
     """How far (cells) a change of the obstacle mask can move the candidate cells' inputs."""
-    return int(math.ceil(params.extension_m / resolution)) + 3
+    return math.ceil(params.extension_m / resolution) + 3
 
 
 def candidates(
@@ -91,40 +96,57 @@ def candidates(
     free = ~occupied
     if not occupied.any():
         return np.zeros(occupied.shape, dtype=bool), np.full(occupied.shape, cap, np.float32)
-    d, feat = ndimage.distance_transform_edt(free, return_indices=True)
-    ext = params.extension_m / resolution
-    ridge = _ridges(d, feat, free, params, resolution)
-    ridge &= d <= ext
-    contour = (d >= ext) & (_min4(d) < ext)
-    clear = np.minimum(d * resolution - 0.5 * resolution, cap).astype(np.float32)
+    feat = ndimage.distance_transform_edt(free, return_distances=False, return_indices=True)
+    feat = feat.astype(np.int32, copy=False)
+    ny, nx = occupied.shape
+    dr = feat[0] - np.arange(ny, dtype=np.int32)[:, None]
+    dc = feat[1] - np.arange(nx, dtype=np.int32)[None, :]
+    d2 = dr * dr
+    d2 += dc * dc
+    del dr, dc
+    ext2 = (params.extension_m / resolution) ** 2
+    ridge = _ridges(d2, feat, free, params, resolution)
+    ridge &= d2 <= ext2
+    contour = (d2 >= ext2) & (_min4(d2) < ext2)
+    clear = np.sqrt(np.minimum(d2, reach * reach).astype(np.float32))
+    clear *= np.float32(resolution)
+    clear -= np.float32(0.5 * resolution)
+    clear = np.minimum(clear, np.float32(cap))
     cand = (ridge | contour) & observed & free & (clear >= params.min_clearance_m)
     return cand, clear
 
 
 def _ridges(
-    d: np.ndarray,
+    d2: np.ndarray,
     feat: np.ndarray,
     free: np.ndarray,
     params: ExtendedVoronoiParams,
     resolution: float,
 ) -> np.ndarray:
-    ratio = 2.0 * math.sin(math.radians(params.ridge_min_angle_deg) / 2.0)
-    min_sep = params.ridge_min_separation_m / resolution
-    ridge = np.zeros(d.shape, dtype=bool)
+    ratio2 = np.float32((2.0 * math.sin(math.radians(params.ridge_min_angle_deg) / 2.0)) ** 2)
+    min_sep2 = np.float32((params.ridge_min_separation_m / resolution) ** 2)
+    pass_sep2 = np.float32((params.ridge_pass_separation_m / resolution) ** 2)
+    ridge = np.zeros(d2.shape, dtype=bool)
     fr, fc = feat[0], feat[1]
     for axis in (0, 1):
         a = (slice(None, -1), slice(None)) if axis == 0 else (slice(None), slice(None, -1))
         b = (slice(1, None), slice(None)) if axis == 0 else (slice(None), slice(1, None))
-        sep2 = (fr[a] - fr[b]).astype(np.float64) ** 2 + (fc[a] - fc[b]).astype(np.float64) ** 2
-        dm = np.maximum(d[a], d[b])
-        thr2 = np.maximum(min_sep**2, (ratio * dm) ** 2)
-        jump = (sep2 > thr2) & free[a] & free[b]
-        first = d[a] >= d[b]
+        er = fr[a] - fr[b]
+        ec = fc[a] - fc[b]
+        sep2 = er * er
+        sep2 += ec * ec
+        dm2 = np.maximum(d2[a], d2[b]).astype(np.float32)
+        dm2 *= ratio2
+        np.clip(dm2, min_sep2, pass_sep2, out=dm2)
+        jump = sep2 > dm2
+        jump &= free[a]
+        jump &= free[b]
+        first = d2[a] >= d2[b]
         ridge[a] |= jump & first
         ridge[b] |= jump & ~first
     return ridge
 
 
 def _min4(d: np.ndarray) -> np.ndarray:
-    p = np.pad(d, 1, constant_values=np.inf)
+    p = np.pad(d, 1, constant_values=np.iinfo(d.dtype).max)
     return np.minimum.reduce([p[:-2, 1:-1], p[2:, 1:-1], p[1:-1, :-2], p[1:-1, 2:]])

@@ -72,11 +72,6 @@ class SkeletonGraph:
         self._cache: Roadmap | None = None
 
     # ------------------------------------------------------------------ windows --
-    def _lin(self, r0: int, r1: int, c0: int, c1: int) -> np.ndarray:
-        rows = np.arange(r0 + 1, r1 + 1)
-        cols = np.arange(c0 + 1, c1 + 1)
-        return (rows[:, None] * self.width + cols[None, :]).ravel()
-
     def _grow(self, window: tuple[int, int, int, int], m: int) -> tuple[int, int, int, int]:
         r0, r1, c0, c1 = window
         return (
@@ -92,17 +87,34 @@ class SkeletonGraph:
         """Put ``skel`` (and the clearance raster ``clear``) into the window
         ``(row0, row1, col0, col1)`` and bring the graph up to date."""
         self._cache = None
-        outer = self._lin(*self._grow(window, 3))
-        gone_e = set(np.unique(self.edge_of[outer][self.edge_of[outer] >= 0]).tolist())
-        gone_n = set(np.unique(self.node_of[outer][self.node_of[outer] >= 0]).tolist())
+        outer = self._view(self._grow(window, 3))
+        e_out = self._2d(self.edge_of)[outer]
+        n_out = self._2d(self.node_of)[outer]
+        gone_e = set(np.unique(e_out[e_out >= 0]).tolist())
+        gone_n = set(np.unique(n_out[n_out >= 0]).tolist())
         freed = self._remove(gone_n, gone_e)
-        inner = self._lin(*window)
-        self.skel[inner] = skel.ravel()
-        self.clear[inner] = clear.ravel()
-        todo = np.concatenate([outer, freed]) if freed.size else outer
-        todo = np.unique(todo)
-        todo = todo[self.skel[todo] & (self.node_of[todo] < 0) & (self.edge_of[todo] < 0)]
+        inner = self._view(window)
+        self._2d(self.skel)[inner] = skel
+        self._2d(self.clear)[inner] = clear
+        free_mask = (
+            self._2d(self.skel)[outer]
+            & (self._2d(self.node_of)[outer] < 0)
+            & (self._2d(self.edge_of)[outer] < 0)
+        )
+        r, c = np.nonzero(free_mask)
+        lin = (r + outer[0].start) * self.width + (c + outer[1].start)
+        todo = np.unique(np.concatenate([lin.astype(np.int64), self._unowned(freed)]))
         self._assign(todo)
+
+    def _2d(self, flat: np.ndarray) -> np.ndarray:
+        return flat.reshape(self.shape[0] + 2, self.width)
+
+    @staticmethod
+    def _view(w: tuple[int, int, int, int]) -> tuple[slice, slice]:
+        return (slice(w[0] + 1, w[1] + 1), slice(w[2] + 1, w[3] + 1))
+
+    def _unowned(self, lin: np.ndarray) -> np.ndarray:
+        return lin[self.skel[lin] & (self.node_of[lin] < 0) & (self.edge_of[lin] < 0)]
 
     def _remove(self, nodes: set[int], edges: set[int]) -> np.ndarray:
         nodes, edges = set(nodes), set(edges)
@@ -145,7 +157,8 @@ class SkeletonGraph:
         chain_mask = deg == 2
         chain = todo[chain_mask]
         pair = nb[chain_mask][on[chain_mask]].reshape(-1, 2)
-        nbmap = {int(p): (int(a), int(b)) for p, (a, b) in zip(chain, pair, strict=True)}
+        ends = zip(pair[:, 0].tolist(), pair[:, 1].tolist(), strict=True)
+        nbmap = dict(zip(chain.tolist(), ends, strict=True))
         starts = []
         for p, (a, b) in nbmap.items():
             for q in (a, b):
