@@ -35,6 +35,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import yaml
+
 from ace_bt.errors import InputError, InputErrors
 from ace_bt.tree.decorators import DECORATORS
 from ace_bt.tree.spec import (
@@ -113,6 +115,10 @@ class _Loader:
             doc = load_yaml(path)
         except InputError as exc:
             self.errors.append(exc)
+            return None
+        except yaml.YAMLError as exc:  # raised before parsing starts (e.g. control chars)
+            problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
+            self.errors.append(InputError(f"YAML error: {problem}", str(path)))
             return None
         file = str(path)
         if not isinstance(doc, dict):
