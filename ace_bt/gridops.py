@@ -264,31 +264,28 @@ def shortcut_path(mask: np.ndarray, rc: np.ndarray, step: float = 0.5) -> np.nda
 # --------------------------------------------------------------------- polylines --
 
 
-def simplify_polyline(
-    points: np.ndarray, tol: float, min_len: float = 0.0, mode: str = "deviation"
-) -> np.ndarray:
+def simplify_polyline(points: np.ndarray, tol: float, min_len: float = 0.0) -> np.ndarray:
     """Recursive split (ALGORITHMS §10): split a chord at the point farthest from it until
-    every point is within ``tol`` of its segment, or the piece is shorter than ``min_len``.
+    every point is within ``tol`` of its segment, or the piece's chord is shorter than
+    ``min_len``.
 
     Args:
         points: (N, 2) polyline (any units).
         tol: largest allowed distance of a dropped point from its segment.
         min_len: pieces with a chord shorter than this are not split further.
-        mode: ``"deviation"`` (minimal deviation: split at the farthest point) or
-            ``"shortest"`` (shortest way: split at the farthest point, but accept a chord as
-            soon as it is shorter than the polyline piece by less than ``tol`` — fewer, longer
-            segments that cut corners within the tolerance).
 
     Returns:
-        The kept points, ends included.
+        The kept points (a subsequence of ``points``), ends included.
     """
+    return np.asarray(points, dtype=float)[simplify_indices(points, tol, min_len)]
+
+
+def simplify_indices(points: np.ndarray, tol: float, min_len: float = 0.0) -> np.ndarray:
+    """The indices :func:`simplify_polyline` keeps (increasing)."""
     pts = np.asarray(points, dtype=float)
     n = len(pts)
     if n <= 2:
-        return pts.copy()
-    if mode not in ("deviation", "shortest"):
-        raise ValueError(f"mode must be 'deviation' or 'shortest', not {mode!r}")
-    cum = np.concatenate(([0.0], np.cumsum(np.linalg.norm(np.diff(pts, axis=0), axis=1))))
+        return np.arange(n)
     keep = np.zeros(n, dtype=bool)
     keep[0] = keep[-1] = True
     stack = [(0, n - 1)]
@@ -306,14 +303,12 @@ def simplify_polyline(
         else:
             dev = np.hypot(inner[:, 0], inner[:, 1])
         k = int(np.argmax(dev))
-        shortest_ok = (cum[j] - cum[i]) - clen <= tol
-        done = shortest_ok if mode == "shortest" else dev[k] <= tol
-        if done:
+        if dev[k] <= tol:
             continue
         m = i + 1 + k
         keep[m] = True
         stack.extend([(i, m), (m, j)])
-    return pts[keep]
+    return np.nonzero(keep)[0]
 
 
 def resample_polyline(points: np.ndarray, step: float) -> np.ndarray:

@@ -1,1 +1,159 @@
-"""Plugin module `diffusion` (placeholder: not implemented yet; registers nothing)."""
+"""diffusion: unsteady-diffusion path planning in a local window (ALGORITHMS §10).
+
+What it is: the planner of Burschka & Färber (after Schmidt & Azarm): a concentration spread
+from the goal by the non-oscillating update, obstacles (inflated by the robot radius plus
+``margin``) held at 0; the path climbs the concentration from the start, and the cell path is
+approximated by straight segments by recursive splitting (``segment_mode`` "deviation":
+the segments stay within ``segment_tol`` of the cell path; "shortest": the shortest way,
+one chord split only where it would enter the inflated obstacles). ``mode`` "unsteady" runs
+``iterations`` updates (continuing in steps of ``iterations`` up to ``max_iterations`` while
+the start is
+not yet reached); "steady" solves the converged field directly. Algorithms, the underflow
+rule and the steady-state equation: :mod:`ace_bt_plugins.planner.diffusion_core`. Window and
+endpoint rules: :mod:`ace_bt_plugins.planner.common` (first window: ``window_margin`` around
+start and goal — it is meant for local windows). What it is not: a global planner for a
+whole city (the cost grows with window area × iterations).
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass
+
+import numpy as np
+from ace_bt_plugins.planner.common import Problem, plan_growing
+from ace_bt_plugins.planner.diffusion_core import (
+    ascend,
+    check_gamma,
+    diffuse,
+    segments,
+    steady_state,
+)
+
+from ace_bt import StagePlugin, hookimpl
+from ace_bt.errors import NoPathFound
+from ace_bt.grid import P_OCC
+from ace_bt.messages import FusedGrid, Path, Roadmap
+from ace_bt.stages import StageContext
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class DiffusionParams:
+    """Parameters of :class:`Diffusion` (lengths in metres)."""
+
+    iterations: int = 400
+    """Updates per round (the paper shows 100 and 400)."""
+    max_iterations: int = 20000
+    """Give up (no_path) when the start is still unreached after this many updates."""
+    gamma: float = 0.01
+    """Decay γ; 0 ≤ γ ≤ 1/(2(1+M))."""
+    neighbours: int = 8
+    """M: 8 or 4."""
+    mode: str = "unsteady"
+    """"unsteady" (iterate) or "steady" (solve the converged field directly)."""
+    segment_mode: str = "deviation"
+    """"deviation" (minimal deviation) or "shortest" (shortest way)."""
+    segment_tol: float = 0.15
+    """Tolerance of the segment approximation."""
+    segment_min_len: float = 0.3
+    """Segments shorter than this are not split further."""
+    margin: float = 0.05
+    """Extra inflation beyond the robot radius."""
+    p_occ: float = P_OCC
+    """Occupancy threshold."""
+    window_margin: float = 5.0
+    """Margin of the first window around start and goal; doubled on need."""
+    max_window: float = 120.0
+    """Largest window side before giving up with no_path."""
+
+    def __post_init__(self) -> None:
+        check_gamma(self.gamma, self.neighbours)
+        if self.mode not in ("unsteady", "steady"):
+            raise ValueError(f"mode must be 'unsteady' or 'steady', not {self.mode!r}")
+        if self.segment_mode not in ("deviation", "shortest"):
+            raise ValueError(
+                f"segment_mode must be 'deviation' or 'shortest', not {self.segment_mode!r}"
+            )
+        if self.iterations < 1 or self.max_iterations < self.iterations:
+            raise ValueError("need 1 <= iterations <= max_iterations")
+
+
+class Diffusion:
+    """The diffusion planner (follows :class:`ace_bt.stages.PlannerStage`)."""
+
+    def __init__(self, params: DiffusionParams, ctx: StageContext) -> None:
+        self.params = params
+        self.ctx = ctx
+        self.last_field: np.ndarray | None = None
+        """log u of the last query's window (for plots and tests)."""
+        self.last_iterations = 0
+
+    def field(self, prob: Problem) -> np.ndarray:
+        """log u over the problem's window, by the configured mode."""
+        p = self.params
+        free = ~prob.inflated
+        s = prob.start_rc
+        if p.mode == "steady":
+            lu = steady_state(free, prob.goal_rc, p.gamma, p.neighbours)
+            if ascend(lu, s, prob.goal_rc, free) is not None:
+                self.last_iterations = 0
+                return lu
+            log.info("diffusion: steady field too flat for the ascent; iterating instead")
+        lu = diffuse(free, prob.goal_rc, p.iterations, p.gamma, p.neighbours)
+        done = p.iterations
+        while not np.isfinite(lu[s]) and done < p.max_iterations:
+            step = min(p.iterations, p.max_iterations - done)
+            lu = diffuse(free, prob.goal_rc, step, p.gamma, p.neighbours, log_u0=lu)
+            done += step
+        self.last_iterations = done
+        return lu
+
+    def _solve(self, prob: Problem) -> np.ndarray:
+        p = self.params
+        lu = self.field(prob)
+        self.last_field = lu
+        cells = ascend(lu, prob.start_rc, prob.goal_rc, ~prob.inflated)
+        if cells is None:
+            raise NoPathFound("diffusion: the start is unreached or the ascent stalled")
+        res = prob.win.resolution
+        return segments(
+            cells, prob.inflated, p.segment_tol / res, p.segment_min_len / res, p.segment_mode
+        )
+
+    def plan(
+        self,
+        fused: FusedGrid,
+        roadmap: Roadmap | None,
+        start: tuple[float, float],
+        goal: tuple[float, float],
+    ) -> Path:
+        """Plan from start to goal (map frame, metres); raises the typed planning errors."""
+        p = self.params
+        infl = self.ctx.robot.radius + p.margin
+        wps = plan_growing(
+            fused.grid,
+            start,
+            goal,
+            self._solve,
+            inflation_m=infl,
+            p_occ=p.p_occ,
+            escape_m=infl + fused.grid.resolution,
+            margin_m=p.window_margin,
+            max_window_m=p.max_window,
+        )
+        return Path(stamp=fused.stamp, waypoints=wps)
+
+
+@hookimpl
+def ace_planner_plugins() -> list[StagePlugin]:
+    return [
+        StagePlugin(
+            name="diffusion",
+            stage="planner",
+            factory=Diffusion,
+            params=DiffusionParams,
+            summary="unsteady diffusion from the goal, steepest ascent, segments (local)",
+        )
+    ]
