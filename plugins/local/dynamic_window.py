@@ -1,1 +1,316 @@
-"""Plugin module `dynamic_window` (placeholder: not implemented yet; registers nothing)."""
+"""Dynamic-window local avoidance (the default ``local`` plugin).
+
+What it is: each control step samples target velocities (v, ω) in the window reachable from
+the current velocity within ``window_s`` at the robot's acceleration limits, rolls each out
+for ``horizon_s`` (ramping to the target at the limits, then braking to a stop at the limits
+along the same curvature), rejects roll-outs that come closer than ``radius +
+obstacle_margin`` to a laser point or closer than ``radius + person_radius + person_margin``
+to a tracked person predicted at constant velocity, and scores the rest on progress and
+heading towards a lookahead point on the path, clearance and speed. The command is the first
+control step of the best roll-out, so it always lies within one step's acceleration of the
+current velocity. Rotates in place when the path lies far off the heading; stops at the
+goal. Vectorised over samples × time steps × points.
+
+What it is not: a planner (it follows the path it is given and never searches around
+obstacles); it does not look behind (the LMS200 sees the front half-plane), so it never
+reverses.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from ace_bt_plugins.local.path_follow import lookahead
+from scipy.spatial import cKDTree
+
+from ace_bt import StagePlugin, hookimpl
+from ace_bt.geometry import Pose2D
+from ace_bt.messages import LaserScan, Path, Track
+from ace_bt.robot import RobotSpec
+from ace_bt.stages import StageContext
+
+_SLACK = 1e-4
+"""Inside a margin already, a roll-out may not come closer than this (m)."""
+
+
+@dataclass(frozen=True)
+class DynamicWindowParams:
+    """Parameters of :class:`DynamicWindow`."""
+
+    horizon_s: float = 1.5  # roll-out time before the braking tail (s)
+    sim_dt: float = 0.15  # roll-out time step (s)
+    window_s: float = 0.5  # targets are reachable within this time at the limits (s)
+    n_v: int = 6  # speed samples
+    n_omega: int = 11  # turn-rate samples
+    lookahead: float = 2.5  # lookahead along the path (m)
+    obstacle_margin: float = 0.2  # least gap to any laser point (m, edge of the robot)
+    person_radius: float = 0.25  # a tracked person's disc (m)
+    person_margin: float = 0.5  # least gap to a person, edge to edge (m)
+    buffer: float = 0.03  # added to both margins for roll-out and scan discretisation (m)
+    person_horizon_s: float = 2.5  # constant-velocity prediction is held after this (s)
+    clearance_cap: float = 0.8  # obstacle gaps beyond this score no better (m)
+    person_clearance_cap: float = 1.5  # person gaps beyond this score no better (m)
+    w_progress: float = 1.0  # weight: approach to the lookahead point
+    w_heading: float = 0.4  # weight: heading towards the lookahead point at the horizon
+    w_clearance: float = 0.3  # weight: obstacle clearance
+    w_person: float = 0.5  # weight: person clearance
+    w_speed: float = 0.2  # weight: speed at the horizon
+    rotate_threshold: float = 1.2  # turn in place above this bearing to the path (rad)
+    rotate_speed: float = 0.15  # ... once slower than this (m/s)
+    memory_s: float = 1.0  # keep older scan points this long for the blind rear half (s)
+    goal_tolerance: float = 0.2  # stop within this distance of the last waypoint (m)
+
+
+@dataclass(frozen=True)
+class Rollouts:
+    """Sampled trajectories in the robot frame: (S, K) arrays; the first ``k_h`` steps are
+    the horizon, the rest the braking tail. ``t`` (K,) is the end time of each step."""
+
+    vt: np.ndarray
+    wt: np.ndarray
+    x: np.ndarray
+    y: np.ndarray
+    th: np.ndarray
+    v_h: np.ndarray
+    t: np.ndarray
+    k_h: int
+
+
+def rollout(
+    v0: float,
+    w0: float,
+    vt: np.ndarray,
+    wt: np.ndarray,
+    robot: RobotSpec,
+    dt: float,
+    k_h: int,
+    k_tail: int,
+) -> Rollouts:
+    """Roll out targets (vt, wt) from (v0, w0): ramp at the limits for ``k_h`` steps, then
+    brake at the speed limit along the reached curvature for ``k_tail`` steps."""
+    acc, wacc = robot.acc_max, robot.omega_acc_max
+    tm = ((np.arange(k_h) + 0.5) * dt)[None, :]
+    v = v0 + np.clip((vt - v0)[:, None], -acc * tm, acc * tm)
+    w = w0 + np.clip((wt - w0)[:, None], -wacc * tm, wacc * tm)
+    th_h = k_h * dt
+    v_h = v0 + np.clip(vt - v0, -acc * th_h, acc * th_h)
+    w_h = w0 + np.clip(wt - w0, -wacc * th_h, wacc * th_h)
+    tt = ((np.arange(k_tail) + 0.5) * dt)[None, :]
+    v_tail = np.maximum(0.0, v_h[:, None] - acc * tt)
+    kappa = np.where(np.abs(v_h) > 1e-6, w_h / np.where(np.abs(v_h) > 1e-6, v_h, 1.0), 0.0)
+    w_tail = kappa[:, None] * v_tail
+    v = np.concatenate([v, v_tail], axis=1)
+    w = np.concatenate([w, w_tail], axis=1)
+    th = np.cumsum(w * dt, axis=1)
+    th_mid = th - 0.5 * w * dt
+    x = np.cumsum(v * dt * np.cos(th_mid), axis=1)
+    y = np.cumsum(v * dt * np.sin(th_mid), axis=1)
+    t = (np.arange(k_h + k_tail) + 1.0) * dt
+    return Rollouts(vt, wt, x, y, th, v_h, t, k_h)
+
+
+def people_in_robot_frame(tracks: Sequence[Track], pose: Pose2D) -> tuple[np.ndarray, np.ndarray]:
+    """Tracks (map frame) → (J, 2) positions and (J, 2) velocities in the robot frame."""
+    if not tracks:
+        return np.zeros((0, 2)), np.zeros((0, 2))
+    pos = np.array([[t.x, t.y] for t in tracks], dtype=float)
+    vel = np.array([[t.vx, t.vy] for t in tracks], dtype=float)
+    c, s = math.cos(pose.theta), math.sin(pose.theta)
+    rot = np.array([[c, s], [-s, c]])  # map → robot rotation
+    return pose.inverse_transform_points(pos), vel @ rot.T
+
+
+class DynamicWindow:
+    """Follows :class:`ace_bt.stages.LocalStage`."""
+
+    def __init__(self, params: DynamicWindowParams, ctx: StageContext) -> None:
+        self.params = params
+        self.robot = ctx.robot
+        p = params
+        self._k_h = max(1, math.ceil(p.horizon_s / p.sim_dt - 1e-9))
+        self._k_tail = math.ceil(self.robot.v_max / self.robot.acc_max / p.sim_dt) + 1
+        self._rotating = False
+        self._memory: list[tuple[float, np.ndarray]] = []
+
+    # -- the stage ----------------------------------------------------------------------
+    def command(
+        self,
+        pose: Pose2D,
+        velocity: tuple[float, float],
+        path: Path,
+        scan: LaserScan | None,
+        tracks: Sequence[Track],
+        stamp: float,
+    ) -> tuple[float, float]:
+        """The next (v, ω); see the module docstring."""
+        r = self.robot
+        v0 = float(np.clip(velocity[0], -r.v_max, r.v_max))
+        w0 = float(np.clip(velocity[1], -r.omega_max, r.omega_max))
+        wp = np.asarray(path.waypoints, dtype=float).reshape(-1, 2)
+        if len(wp) == 0:
+            return self._step_towards(v0, w0, 0.0, 0.0)
+        local = pose.inverse_transform_points(wp)
+        la = lookahead(local, np.zeros(2), self.params.lookahead)
+        if math.hypot(*la.goal) < self.params.goal_tolerance:
+            self._rotating = False
+            return self._step_towards(v0, w0, 0.0, 0.0)
+        bearing = math.atan2(la.point[1], la.point[0])
+        if abs(bearing) > self.params.rotate_threshold and abs(v0) < self.params.rotate_speed:
+            self._rotating = True
+        elif abs(bearing) < self.params.rotate_threshold / 3.0:
+            self._rotating = False
+        if self._rotating:
+            return self._rotate(v0, w0, bearing)
+        points = self._remember(pose, scan, stamp)
+        ppos, pvel = people_in_robot_frame(tracks, pose)
+        remaining = max(la.remaining, math.hypot(*la.goal))
+        return self.choose(v0, w0, la.point, remaining, points, ppos, pvel)
+
+    def _remember(self, pose: Pose2D, scan: LaserScan | None, stamp: float) -> np.ndarray:
+        """The scan's points plus remembered ones now behind the scanner (robot frame)."""
+        current = scan.points() if scan is not None else np.zeros((0, 2))
+        p = self.params
+        if p.memory_s <= 0.0:
+            return current
+        reach = 3.0 * self.robot.radius + p.obstacle_margin + p.clearance_cap
+        self._memory = [(t, m) for t, m in self._memory if stamp - p.memory_s <= t <= stamp]
+        points = current
+        if self._memory:
+            old = pose.inverse_transform_points(np.concatenate([m for _, m in self._memory]))
+            behind = scan.mount.x if scan is not None else np.inf
+            keep = (old[:, 0] < behind) & (np.hypot(old[:, 0], old[:, 1]) < reach)
+            points = np.concatenate([current, old[keep]])
+        near = current[np.hypot(current[:, 0], current[:, 1]) < reach]
+        if len(near):
+            self._memory.append((stamp, pose.transform_points(near)))
+        return points
+
+    # -- the window ---------------------------------------------------------------------
+    def window(self, v0: float, w0: float, remaining: float) -> tuple[np.ndarray, np.ndarray]:
+        """The sampled targets: (S,) speeds and (S,) turn rates."""
+        r, p = self.robot, self.params
+        v_cap = math.sqrt(2.0 * r.acc_max * max(0.0, remaining - p.goal_tolerance))
+        v_lo = max(0.0, v0 - r.acc_max * p.window_s)
+        v_hi = max(v_lo, min(r.v_max, v0 + r.acc_max * p.window_s, v_cap))
+        w_lo = max(-r.omega_max, w0 - r.omega_acc_max * p.window_s)
+        w_hi = min(r.omega_max, w0 + r.omega_acc_max * p.window_s)
+        vs = np.linspace(v_lo, v_hi, p.n_v)
+        ws = np.linspace(w_lo, w_hi, p.n_omega)
+        if w_lo < 0.0 < w_hi:
+            ws = np.append(ws, 0.0)
+        vv, ww = np.meshgrid(vs, ws, indexing="ij")
+        return vv.ravel(), ww.ravel()
+
+    def choose(
+        self,
+        v0: float,
+        w0: float,
+        target: np.ndarray,
+        remaining: float,
+        points: np.ndarray,
+        ppos: np.ndarray,
+        pvel: np.ndarray,
+    ) -> tuple[float, float]:
+        """Score the window against scan points and people (all robot frame); return the
+        first step of the best admissible roll-out (or of the least bad one)."""
+        p, r = self.params, self.robot
+        vt, wt = self.window(v0, w0, remaining)
+        ro = rollout(v0, w0, vt, wt, r, p.sim_dt, self._k_h, self._k_tail)
+        obs_ok, obs_score = self._obstacles(ro, points)
+        per_ok, per_score, per_gap = self._people(ro, ppos, pvel)
+        score = self._progress(ro, target) + p.w_clearance * obs_score + p.w_person * per_score
+        ok = obs_ok & per_ok
+        if ok.any():
+            best = int(np.argmax(np.where(ok, score, -np.inf)))
+        elif obs_ok.any():  # a person closes in whatever we do: keep as far as we can
+            best = int(np.argmax(np.where(obs_ok, per_gap - 1e-3 * vt, -np.inf)))
+        else:
+            return self._step_towards(v0, w0, 0.0, 0.0)
+        return self._step_towards(v0, w0, float(vt[best]), float(wt[best]))
+
+    def _progress(self, ro: Rollouts, target: np.ndarray) -> np.ndarray:
+        p, h = self.params, ro.k_h - 1
+        ex, ey, eth = ro.x[:, h], ro.y[:, h], ro.th[:, h]
+        d0 = math.hypot(*target)
+        d_end = np.hypot(target[0] - ex, target[1] - ey)
+        progress = (d0 - d_end) / (self.robot.v_max * p.horizon_s)
+        err = np.arctan2(target[1] - ey, target[0] - ex) - eth
+        err = (err + np.pi) % (2.0 * np.pi) - np.pi
+        heading = np.where(d_end > 0.3, 1.0 - np.abs(err) / np.pi, 1.0)
+        speed = ro.v_h / self.robot.v_max
+        return p.w_progress * progress + p.w_heading * heading + p.w_speed * speed
+
+    def _obstacles(self, ro: Rollouts, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        p, r = self.params, self.robot
+        s = ro.x.shape[0]
+        if len(points) == 0:
+            return np.ones(s, dtype=bool), np.ones(s)
+        need = r.radius + p.obstacle_margin + p.buffer
+        d_now = float(np.min(np.hypot(points[:, 0], points[:, 1])))
+        reach = float(np.max(np.hypot(ro.x, ro.y))) + need + p.clearance_cap
+        near = points[np.hypot(points[:, 0], points[:, 1]) <= reach]
+        if len(near) == 0:
+            return np.ones(s, dtype=bool), np.ones(s)
+        traj = np.stack([ro.x.ravel(), ro.y.ravel()], axis=1)
+        d, _ = cKDTree(near).query(traj, distance_upper_bound=need + p.clearance_cap)
+        dmin = np.minimum(d.reshape(ro.x.shape).min(axis=1), d_now)
+        ok = dmin >= min(need, d_now) - _SLACK
+        return ok, np.clip(dmin - need, 0.0, p.clearance_cap) / p.clearance_cap
+
+    def _people(
+        self, ro: Rollouts, ppos: np.ndarray, pvel: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        p, r = self.params, self.robot
+        s = ro.x.shape[0]
+        if len(ppos) == 0:
+            return np.ones(s, dtype=bool), np.ones(s), np.full(s, np.inf)
+        need = r.radius + p.person_radius + p.person_margin + p.buffer
+        tp = np.minimum(ro.t, p.person_horizon_s)
+        pred = ppos[None, :, :] + tp[:, None, None] * pvel[None, :, :]  # (K, J, 2)
+        dx = ro.x[:, :, None] - pred[None, :, :, 0]
+        dy = ro.y[:, :, None] - pred[None, :, :, 1]
+        d = np.sqrt(dx * dx + dy * dy).min(axis=1)  # (S, J)
+        d_now = np.hypot(ppos[:, 0], ppos[:, 1])
+        d = np.minimum(d, d_now[None, :])
+        thr = np.minimum(need, d_now) - _SLACK
+        ok = (d >= thr[None, :]).all(axis=1)
+        gap = (d - need).min(axis=1)
+        # inside the margin (when nothing keeps it) a bigger gap still scores better, steeply
+        score = np.where(gap >= 0.0, np.minimum(gap, p.person_clearance_cap), 4.0 * gap)
+        return ok, score / p.person_clearance_cap, gap
+
+    # -- simple manoeuvres --------------------------------------------------------------
+    def _step_towards(self, v0: float, w0: float, vt: float, wt: float) -> tuple[float, float]:
+        """One control step from (v0, w0) towards (vt, wt) at the acceleration limits."""
+        r = self.robot
+        dv, dw = r.acc_max * r.dt, r.omega_acc_max * r.dt
+        v = v0 + float(np.clip(vt - v0, -dv, dv))
+        w = w0 + float(np.clip(wt - w0, -dw, dw))
+        return (
+            float(np.clip(v, -r.v_max, r.v_max)),
+            float(np.clip(w, -r.omega_max, r.omega_max)),
+        )
+
+    def _rotate(self, v0: float, w0: float, bearing: float) -> tuple[float, float]:
+        """Brake and turn towards ``bearing``, slowing so as not to overshoot."""
+        r = self.robot
+        w_des = math.copysign(
+            min(r.omega_max, math.sqrt(2.0 * r.omega_acc_max * abs(bearing)) * 0.8), bearing
+        )
+        return self._step_towards(v0, w0, 0.0, w_des)
+
+
+@hookimpl
+def ace_local_plugins() -> list[StagePlugin]:
+    return [
+        StagePlugin(
+            name="dynamic_window",
+            stage="local",
+            factory=DynamicWindow,
+            params=DynamicWindowParams,
+            summary="dynamic window: sampled (v, ω) roll-outs scored on path, scan and tracks",
+        )
+    ]
