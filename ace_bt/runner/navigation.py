@@ -157,14 +157,14 @@ class Navigator:
         wp = self.path.waypoints
         if len(wp) == 0:
             return "empty"
-        d = np.hypot(wp[:, 0] - pose.x, wp[:, 1] - pose.y)
-        nearest = int(np.argmin(d[self._progress :])) + self._progress
-        self._progress = nearest
-        if d[nearest] > self.params.stray_m and len(wp) > 1:
+        seg, dist, foot = _nearest_segment(wp, self._progress, (pose.x, pose.y))
+        self._progress = seg
+        if dist > self.params.stray_m:
             return "strayed"
         if fused is None:
             return None
-        ahead = _resample(wp[nearest:], fused.grid.resolution, self.params.check_ahead_m)
+        rest = np.vstack([foot[None, :], wp[seg + 1 :]])
+        ahead = _resample(rest, fused.grid.resolution, self.params.check_ahead_m)
         if len(ahead) == 0:
             return None
         grid = fused.grid
@@ -173,6 +173,22 @@ class Navigator:
         if np.any(grid.prob[rc[ok, 0], rc[ok, 1]] >= P_OCC):
             return "blocked"
         return None
+
+
+def _nearest_segment(
+    wp: np.ndarray, start: int, p: tuple[float, float]
+) -> tuple[int, float, np.ndarray]:
+    """(segment index ≥ start, distance, foot point) of the polyline part nearest to p."""
+    if len(wp) == 1:
+        return 0, float(np.hypot(*(wp[0] - p))), wp[0]
+    a, b = wp[start:-1], wp[start + 1 :]
+    ab = b - a
+    denom = np.maximum((ab**2).sum(axis=1), 1e-12)
+    s = np.clip(((np.asarray(p) - a) * ab).sum(axis=1) / denom, 0.0, 1.0)
+    feet = a + s[:, None] * ab
+    d = np.hypot(feet[:, 0] - p[0], feet[:, 1] - p[1])
+    i = int(np.argmin(d))
+    return start + i, float(d[i]), feet[i]
 
 
 def _resample(points: np.ndarray, step: float, limit: float) -> np.ndarray:

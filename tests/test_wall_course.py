@@ -1,0 +1,44 @@
+"""The information wall: the course runs with the world's accessors raising outside the
+simulator (and the ground-truth oracles), and with only non-oracle plugins."""
+
+from __future__ import annotations
+
+import pytest
+from test_runner_real import real_registry, real_selections
+
+from ace_bt.paths import data_dir
+from ace_bt.runner.episode import EpisodeConfig, run_episode
+from ace_bt.sim import WallViolation, load_world, wall
+from ace_bt.tree import load_tree
+
+
+def test_course_runs_behind_the_wall(tmp_path):
+    registry = real_registry()
+    sels = real_selections(registry)
+    assert all(sel.plugin.name != "ground_truth" for sel in sels.values())
+    world = load_world(data_dir("worlds") / "tiny.yaml")
+    tree = load_tree(data_dir("trees") / "course.yaml", registry.behaviours)
+    config = EpisodeConfig(
+        world=world,
+        selections=sels,
+        tree=tree,
+        seed=2,
+        course=True,
+        time_limit_s=60.0,
+        out_dir=tmp_path,
+        progress=False,
+        meta={"world": world.name, "goal": world.goal_name},
+    )
+    with wall.enforce():
+        with pytest.raises(WallViolation):
+            _ = world.obstacles
+        with pytest.raises(WallViolation):
+            _ = world.course
+        result = run_episode(config)
+    s = result.summary
+    assert s["reason"] == "goal_reached", s
+    assert s["oracles"] == []
+    assert s["collisions"] == 0
+    assert s["path_length_m"] > 15.0  # tiny's course: 10 m east, 10 m south
+    assert 0.0 < s["map_agreement"] <= 1.0
+    assert (tmp_path / "map.png").is_file()
