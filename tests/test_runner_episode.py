@@ -59,7 +59,10 @@ def test_course_reaches_last_waypoint_and_writes_every_summary_field(registry, t
     assert events.types()[0] == "start" and events.types()[-1] == "end"
     assert events.first("behaviour", name="FollowCourse", status="RUNNING") is not None
     assert events.first("behaviour", name="FollowCourse", status="SUCCESS") is not None
-    assert len(events.of("nav", event="planned")) >= 3  # a plan per waypoint
+    # (3, 0) lies within the 3 m lookahead of the start: one plan for each other waypoint
+    assert len(events.of("nav", event="goal")) == 2
+    assert len(events.of("nav", event="planned")) == 2
+    assert events.of("nav", event="path_invalid") == []
     assert events.first("sim", event="pedestrian_started")["id"] == "anna"
 
 
@@ -132,7 +135,7 @@ def test_plugin_error_in_optional_stage_is_reported_and_the_episode_goes_on(regi
 
 def test_plugin_raising_in_setup_is_a_plugin_failure(registry):
     sels = selections(registry, tracking=("boom", {"in_setup": True}))
-    with pytest.raises(PluginFailure, match="tracking plugin 'boom'.*cannot start"):
+    with pytest.raises(PluginFailure, match=r"tracking plugin 'boom'.*cannot start"):
         run_episode(course_config(registry, sels=sels))
 
 
