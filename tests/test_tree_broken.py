@@ -370,6 +370,30 @@ BROKEN = [
         "YAML syntax error: mapping values are not allowed here",
         None,
     ),
+    (
+        "writes_runner_key.yaml",
+        "writes_runner_key.yaml",
+        7,
+        "/Mission/Clock",
+        "output port 'out' writes /time, which the runner writes",
+        None,
+    ),
+    (
+        "runner_key_type.yaml",
+        "runner_key_type.yaml",
+        7,
+        "/Mission/Speak",
+        "input port 'text' reads /time as str, but it holds float",
+        None,
+    ),
+    (
+        "duplicate_subtree_instances.yaml",
+        "duplicate_subtree_instances.yaml",
+        8,
+        "/Mission/ask",
+        "subtree namespace /ask is used twice",
+        None,
+    ),
 ]
 
 

@@ -645,6 +645,7 @@ class _Loader:
                 )
         if root is not None:
             root.subtree = tree_name
+            root.included_at = (ctx.file, line)
         return root
 
 

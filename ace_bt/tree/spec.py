@@ -61,6 +61,7 @@ class NodeSpec:
         cls: the behaviour class (or the ported decorator class).
         explicit_name: the YAML gave ``name``.
         subtree: on the root node of a subtree instance, the subtree's ``tree`` name.
+        included_at: on that root, the file and line of the ``subtree`` node naming it.
     """
 
     kind: Literal["composite", "decorator", "behaviour"]
@@ -81,6 +82,7 @@ class NodeSpec:
     cls: type | None = None
     explicit_name: bool = False
     subtree: str | None = None
+    included_at: tuple[str | None, int | None] | None = None
 
     @property
     def qualified_name(self) -> str:

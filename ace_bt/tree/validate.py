@@ -33,6 +33,25 @@ def _parents(root: NodeSpec) -> dict[int, NodeSpec]:
 def _settle_names(spec: TreeSpec) -> list[InputError]:
     """Qualify clashing default names; report clashing explicit names."""
     errors: list[InputError] = []
+    instances: dict[str, NodeSpec] = {}
+    for node in spec.iterate():
+        if node.subtree is None:
+            continue
+        first = instances.setdefault(node.namespace, node)
+        if first is not node:
+            file, line = node.included_at or (node.file, node.line)
+            was = first.included_at or (first.file, first.line)
+            errors.append(
+                InputError(
+                    f"subtree namespace {node.namespace} is used twice (also at "
+                    f"{was[0]}:{was[1]}): give the subtrees different `name`s",
+                    file,
+                    line,
+                    node.path.rsplit("/", 1)[0],
+                )
+            )
+    if errors:
+        return errors
     parents = _parents(spec.root)
     for _ in range(4):
         groups: dict[str, list[NodeSpec]] = defaultdict(list)
@@ -88,14 +107,34 @@ def _types_agree(a: object, b: object) -> bool:
     return issubclass(a, b) or issubclass(b, a)
 
 
+def _key_type(key: str) -> object:
+    """The type BLACKBOARD_KEYS gives ``key`` when it is a class (else ``object``)."""
+    entry = BLACKBOARD_KEYS.get(key)
+    return entry.type if entry is not None and isinstance(entry.type, type) else object
+
+
 def _check_ports(spec: TreeSpec, provided: frozenset[str]) -> list[InputError]:
     errors: list[InputError] = []
+
+    def err(node: NodeSpec, msg: str, hint: str | None = None) -> None:
+        errors.append(InputError(msg, node.file, node.line, node.path, hint))
+
     writers: dict[str, tuple[NodeSpec, object]] = {}
     ported = [n for n in spec.iterate() if n.cls is not None]
     for node in ported:
         for port, info in getattr(node.cls, "OUTPUT_PORTS", {}).items():
-            if port in node.ports:
-                writers.setdefault(node.ports[port], (node, info.data_type))
+            key = node.ports.get(port)
+            if key is None:
+                continue
+            if key in RUNNER_KEYS:
+                err(node, f"output port {port!r} writes {key}, which the runner writes")
+            elif not _types_agree(_key_type(key), info.data_type):
+                err(
+                    node,
+                    f"output port {port!r} writes {_tn(info.data_type)} to {key}, "
+                    f"which holds {_tn(_key_type(key))}",
+                )
+            writers.setdefault(key, (node, info.data_type))
     known = sorted({*writers, *RUNNER_KEYS, *provided})
     for node in ported:
         for port, info in getattr(node.cls, "INPUT_PORTS", {}).items():
@@ -103,41 +142,27 @@ def _check_ports(spec: TreeSpec, provided: frozenset[str]) -> list[InputError]:
             key = node.ports.get(port)
             if key is None:
                 if not optional:
-                    errors.append(
-                        InputError(
-                            f"input port {port!r} is not connected: remap it "
-                            f'(remap: {{{port}: "{{key}}"}})',
-                            node.file,
-                            node.line,
-                            node.path,
-                        )
+                    err(
+                        node,
+                        f"input port {port!r} is not connected: remap it "
+                        f'(remap: {{{port}: "{{key}}"}})',
                     )
                 continue
-            if key in writers:
-                writer, tp = writers[key]
-                if not _types_agree(tp, info.data_type):
-                    errors.append(
-                        InputError(
-                            f"input port {port!r} reads {key} as {_tn(info.data_type)}, "
-                            f"but {writer.path} writes {_tn(tp)}",
-                            node.file,
-                            node.line,
-                            node.path,
-                        )
-                    )
-                continue
-            if key in RUNNER_KEYS or key in provided or optional:
-                continue
-            errors.append(
-                InputError(
-                    f"input port {port!r} reads {key}, which no node in the tree writes "
-                    "and the runner does not provide",
-                    node.file,
-                    node.line,
-                    node.path,
+            tp = writers[key][1] if key in writers else _key_type(key)
+            if not _types_agree(tp, info.data_type):
+                source = f"{writers[key][0].path} writes" if key in writers else "it holds"
+                err(
+                    node,
+                    f"input port {port!r} reads {key} as {_tn(info.data_type)}, "
+                    f"but {source} {_tn(tp)}",
+                )
+            elif not optional and key not in {*writers, *RUNNER_KEYS, *provided}:
+                err(
+                    node,
+                    f"input port {port!r} reads {key}, which no node in the tree "
+                    "writes and the runner does not provide",
                     did_you_mean(key, known),
                 )
-            )
     return errors
 
 

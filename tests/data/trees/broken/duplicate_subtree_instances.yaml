@@ -1,0 +1,8 @@
+tree: t
+root:
+  type: selector
+  name: Mission
+  memory: false
+  children:
+    - {type: subtree, file: subtrees/ask.yaml}
+    - {type: subtree, file: subtrees/ask.yaml}
