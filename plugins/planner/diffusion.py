@@ -1,18 +1,17 @@
 """diffusion: unsteady-diffusion path planning in a local window (ALGORITHMS §10).
 
-What it is: the planner of Burschka & Färber (after Schmidt & Azarm): a concentration spread
-from the goal by the non-oscillating update, obstacles (inflated by the robot radius plus
-``margin``) held at 0; the path climbs the concentration from the start, and the cell path is
-approximated by straight segments by recursive splitting (``segment_mode`` "deviation":
-the segments stay within ``segment_tol`` of the cell path; "shortest": the shortest way,
-one chord split only where it would enter the inflated obstacles). ``mode`` "unsteady" runs
-``iterations`` updates (continuing in steps of ``iterations`` up to ``max_iterations`` while
-the start is
-not yet reached); "steady" solves the converged field directly. Algorithms, the underflow
-rule and the steady-state equation: :mod:`ace_bt_plugins.planner.diffusion_core`. Window and
-endpoint rules: :mod:`ace_bt_plugins.planner.common` (first window: ``window_margin`` around
-start and goal — it is meant for local windows). What it is not: a global planner for a
-whole city (the cost grows with window area × iterations).
+What it is: the planner of Burschka & Färber (after Schmidt & Azarm): a concentration spread from
+the goal by the non-oscillating update, obstacles (inflated by the robot radius plus ``margin``)
+held at 0; the path climbs the concentration from the start, and the cell path is approximated by
+straight segments by recursive splitting (``segment_mode`` "deviation": the segments stay within
+``segment_tol`` of the cell path; "shortest": the shortest way, one chord split only where it would
+enter the inflated obstacles). ``mode`` "unsteady" runs ``iterations`` updates (continuing in steps
+of ``iterations`` up to ``max_iterations`` while the start is not yet reached); "steady" solves the
+converged field directly. Algorithms, the underflow rule and the steady-state equation:
+:mod:`ace_bt_plugins.planner.diffusion_core`. Window and endpoint rules:
+:mod:`ace_bt_plugins.planner.common` (first window: ``window_margin`` around start and goal — it is
+meant for local windows). What it is not: a global planner for a whole city (the cost grows with
+window area × iterations).
 """
 
 from __future__ import annotations

@@ -22,10 +22,11 @@ Nodes (integer window cells):
   junctions (clearance maxima along the graph) survive and samples are stable under local
   changes.
 
-Edges: visibility (the segment's cells all outside the inflated obstacles, sampled every half
-cell, all candidate segments tested at once): every bitangent box–box pair, and pairs with a
-Voronoi sample closer than ``max_edge``. Each edge stores its length and its clearance (least
-obstacle distance along it). Edge cost is ``length · (1 + w · max(0, 1 − clear' / c_ref))``
+Edges: visibility (the segment's cells all outside the inflated obstacles, sampled every half cell,
+all candidate segments tested at once): every bitangent box–box pair, and pairs with a Voronoi
+sample closer than ``max_edge``; an edge between two Voronoi samples must keep ``voronoi_keep`` of
+its ends' clearance (it follows the Voronoi graph). Each edge stores its length and its clearance
+(least obstacle distance along it). Edge cost is ``length · (1 + w · max(0, 1 − clear' / c_ref))``
 with ``clear'`` the clearance beyond the inflation; ``w = 0`` (default) is the paper's plain
 Euclidean cost.
 """
@@ -58,6 +59,7 @@ class GraphParams:
     max_edge: float = 15.0
     clearance_weight: float = 0.0
     clearance_ref: float = 0.3
+    voronoi_keep: float = 0.9
 
 
 @dataclass
@@ -214,12 +216,19 @@ def bitangent(nodes, signs, i, j) -> np.ndarray:
     return (si * prod <= 0) & (sj * prod <= 0)
 
 
-def test_pairs(g: VisGraph, pairs: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Visible pairs, their lengths (m) and clearances (m)."""
+def test_pairs(
+    g: VisGraph, pairs: np.ndarray, p: GraphParams
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Visible pairs, their lengths (m) and clearances (m). A pair of two Voronoi samples
+    must also keep ``voronoi_keep`` of its ends' clearance (so that it follows the Voronoi
+    graph instead of cutting the corners of a narrow passage)."""
     a = g.nodes[pairs[:, 0]]
     b = g.nodes[pairs[:, 1]]
     clear = segment_min(g.dist, a, b)
-    vis = ~_hits(g.inflated, a, b) if len(pairs) else np.zeros(0, bool)
+    vis = clear > p.inflation + 1e-6
+    vv = (g.kind[pairs[:, 0]] == VORONOI) & (g.kind[pairs[:, 1]] == VORONOI)
+    ends = np.minimum(g.dist[a[:, 0], a[:, 1]], g.dist[b[:, 0], b[:, 1]])
+    vis &= ~vv | (clear >= p.voronoi_keep * ends)
     length = np.linalg.norm((b - a).astype(float), axis=1) * g.resolution
     return pairs[vis], length[vis], clear[vis]
 
@@ -277,7 +286,7 @@ def build_graph(
     nodes, kind, signs, dist = _nodes(raw, inflated, resolution, p, roadmap, to_rc)
     g = VisGraph(raw, inflated, dist, resolution, nodes, kind, signs, *_empty_edges())
     pairs = candidate_pairs(nodes, kind, signs, p.max_edge / resolution)
-    g.edges, g.length, g.clear = test_pairs(g, pairs)
+    g.edges, g.length, g.clear = test_pairs(g, pairs, p)
     return g
 
 
@@ -332,7 +341,7 @@ def update_graph(
     keep = ~retest & found
     kept_idx = order[pos[keep]] if len(order) else np.zeros(0, np.int64)
     e1_, l1, c1 = pairs[keep], old.length[kept_idx], old.clear[kept_idx]
-    e2_, l2, c2 = test_pairs(g, pairs[retest])
+    e2_, l2, c2 = test_pairs(g, pairs[retest], p)
     g.edges = np.concatenate([e1_, e2_])
     g.length = np.concatenate([l1, l2])
     g.clear = np.concatenate([c1, c2]).astype(np.float32)
@@ -410,4 +419,5 @@ def query(g: VisGraph, s: tuple[int, int], t: tuple[int, int], p: GraphParams) -
     path = [n + 1]
     while path[-1] != n:
         path.append(int(pred[path[-1]]))
-    return pts[path[::-1]]
+    order = np.array(path[::-1])
+    return pts[order], order

@@ -65,6 +65,8 @@ class VisibilityVoronoiParams:
     clearances apart for the cells to count as Voronoi."""
     max_edge: float = 15.0
     """Longest visibility edge that involves a Voronoi sample (box–box edges are unlimited)."""
+    voronoi_keep: float = 0.9
+    """An edge between two Voronoi samples must keep this fraction of its ends' clearance."""
     clearance_weight: float = 0.0
     """Optional extra cost of low-clearance edges (0: the paper's Euclidean cost)."""
     clearance_ref: float = 0.3
@@ -94,10 +96,13 @@ class VisibilityVoronoi:
             max_edge=params.max_edge,
             clearance_weight=params.clearance_weight,
             clearance_ref=params.clearance_ref,
+            voronoi_keep=params.voronoi_keep,
         )
         self._cache: _Cache | None = None
         self.last_retested = -1
         """Pairs re-tested by the last query's graph update (-1: full build; 0: reused)."""
+        self.last_node_kinds: np.ndarray | None = None
+        """visgraph.BOX / VORONOI of the last path's inner nodes (None: grid A* fallback)."""
 
     # -- windows and the cached graph ---------------------------------------------------
     def _window(self, grid: OccupancyGrid, pts: np.ndarray, margin: float) -> Window:
@@ -146,12 +151,16 @@ class VisibilityVoronoi:
             win = self._window(grid, pts, margin)
             g = self.graph_for(grid, win, roadmap)
             prob = problem_from(win, g.raw, g.inflated, start, goal, escape)
-            cells = query(g, prob.start_rc, prob.goal_rc, self.gparams)
-            if cells is not None:
+            found = query(g, prob.start_rc, prob.goal_rc, self.gparams)
+            if found is not None:
+                cells, idx = found
+                inner = idx[1:-1]
+                self.last_node_kinds = g.kind[inner[inner < len(g.nodes)]]
                 return Path(stamp=fused.stamp, waypoints=prob.waypoints(cells))
             same, open_border = connectivity(~g.inflated, prob.start_rc, prob.goal_rc)
             if same:
                 log.info("visibility_voronoi: graph has no path; grid A* fallback in window")
+                self.last_node_kinds = None
                 raw_path = astar_cells(~g.inflated, prob.start_rc, prob.goal_rc)
                 cells = shortcut_path(g.inflated, raw_path.astype(float))
                 return Path(stamp=fused.stamp, waypoints=prob.waypoints(cells))
