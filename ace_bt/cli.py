@@ -68,7 +68,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         print(f"ace-bt: {note}")
     source = WorldSource(path=Path(args.world)) if args.world else exp.worlds[0]
     if source.path is not None and not source.path.is_file():
-        raise InputError("no such world file", str(source.path))
+        raise InputError("no such file", str(source.path))
     seed = args.seed if args.seed is not None else exp.seeds[0]
     course = bool(args.course or exp.course)
     selections = exp.selections(registry, args.variant)
@@ -170,9 +170,9 @@ def _kind_of(doc: Any) -> str | None:
     if not isinstance(doc, dict):
         return None
     for key, kind in (
+        ("experiment", "experiment"),  # first: an experiment also names a world and a tree
         ("tree", "tree"),
         ("world", "world"),
-        ("experiment", "experiment"),
         ("answers", "dialogue"),
     ):
         if key in doc:

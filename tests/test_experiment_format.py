@@ -1,0 +1,182 @@
+"""Experiment files: structure, stage selection with SPEC defaults, and each mistake's error."""
+
+from __future__ import annotations
+
+import textwrap
+
+import pytest
+from test_runner_fakes import fake_registry
+
+from ace_bt.errors import InputError
+from ace_bt.experiment import REQUIRED_STAGES, load_experiment, validate_experiment
+from ace_bt.paths import data_dir
+
+
+@pytest.fixture
+def registry():
+    return fake_registry()[1]
+
+
+def write(tmp_path, text, name="exp.yaml"):
+    path = tmp_path / name
+    path.write_text(textwrap.dedent(text))
+    return path
+
+
+GOOD = """\
+    experiment: demo
+    world: w.yaml
+    seeds: [1, 2]
+    stages: {slam: fake_slam, fusion: fake_fusion, planner: line, local: chase}
+    params: {line: {fail_calls: 1}}
+    variants:
+      - {name: frozen, stages: {local: frozen}}
+      - {name: patient, params: {line: {fail_calls: 3}}}
+    """
+
+
+def test_good_experiment_resolves_paths_and_variants(tmp_path, registry):
+    (tmp_path / "w.yaml").write_text("world: x\n")
+    exp = load_experiment(write(tmp_path, GOOD))
+    assert exp.worlds[0].path == tmp_path / "w.yaml"
+    assert exp.seeds == (1, 2)
+    assert exp.variant_names() == ["frozen", "patient"]
+    base = exp.selections(registry)
+    assert {s: sel.plugin.name for s, sel in base.items()} == {
+        "slam": "fake_slam",
+        "fusion": "fake_fusion",
+        "planner": "line",
+        "local": "chase",
+    }  # optional stages whose default is not installed are skipped
+    assert base["planner"].params.fail_calls == 1
+    assert exp.selections(registry, "frozen")["local"].plugin.name == "frozen"
+    assert exp.selections(registry, "patient")["planner"].params.fail_calls == 3
+
+
+def test_generated_world_and_list_of_worlds(tmp_path):
+    (tmp_path / "a.yaml").write_text("world: a\n")
+    exp = load_experiment(
+        write(
+            tmp_path,
+            """\
+            experiment: e
+            world: [a.yaml, {generate: {blocks: [2, 3], seed: 5}}]
+            """,
+        )
+    )
+    assert [w.label for w in exp.worlds] == ["a", "gen2x3s5"]
+    assert exp.worlds[1].blocks == (2, 3)
+
+
+BAD = [
+    ("experiment: e\nstages: {slma: fake_slam}\n", 2, "unknown stage 'slma'", "slam"),
+    (
+        "experiment: e\nstages: {slam: fake_slan}\n",
+        2,
+        "unknown slam plugin 'fake_slan'",
+        "fake_slam",
+    ),
+    (
+        "experiment: e\nstages: {slam: fake_slam, fusion: fake_fusion, planner: line, local: chase}\n"
+        "params:\n  line: {fail_calls: 'two'}\n",
+        4,
+        "wrong type: expected an integer",
+        None,
+    ),
+    (
+        "experiment: e\nstages: {slam: fake_slam, fusion: fake_fusion, planner: line, local: chase}\n"
+        "params:\n  line: {fail_call: 2}\n",
+        4,
+        "unknown parameter 'fail_call'",
+        "fail_calls",
+    ),
+    (
+        "experiment: e\nstages: {slam: fake_slam, fusion: fake_fusion, planner: line, local: chase}\n"
+        "params:\n  lien: {fail_calls: 2}\n",
+        4,
+        "params for unknown plugin 'lien'",
+        "line",
+    ),
+    ("experiment: e\nseed: [1]\n", 2, "unknown key 'seed'", "seeds"),
+    ("experiment: e\nseeds: [1, x]\n", 2, "seeds must be a list of integers", None),
+    ("experiment: e\nworld: nowhere.yaml\n", 2, "no such world file", None),
+    ("experiment: e\nworld: {generate: {blocks: [0, 2], seed: 1}}\n", 2, "blocks must be", None),
+    (
+        "experiment: e\nvariants:\n  - {name: a}\n  - {name: a}\n",
+        4,
+        "duplicate variant name 'a'",
+        None,
+    ),
+    ("experiment: e\nvariants:\n  - {nme: a}\n", 3, "unknown key 'nme'", "name"),
+    (
+        "experiment: e\nstages: {slam: fake_slam, fusion: fake_fusion, planner: line, local: null}\n",
+        2,
+        "cannot be skipped",
+        None,
+    ),
+    ("experiment: e\ntree: missing.yaml\n", 2, "no such tree file", None),
+    ("experiment: e\ncourse: yes please\n", 2, "course must be true or false", None),
+    ("experiment: [e\n", 2, "YAML syntax error", None),
+]
+
+
+@pytest.mark.parametrize(("text", "line", "message", "hint"), BAD)
+def test_each_mistake_has_its_error(tmp_path, registry, text, line, message, hint):
+    path = write(tmp_path, text)
+    with pytest.raises(InputError) as info:
+        exp = load_experiment(path)
+        exp.selections(registry)
+        for v in exp.variants:
+            exp.selections(registry, v.name)
+    err = info.value
+    assert message in str(err)
+    assert err.file == str(path)
+    assert err.line == line, str(err)
+    assert err.hint == hint
+
+
+def test_unknown_variant_has_did_you_mean(tmp_path, registry):
+    (tmp_path / "w.yaml").write_text("world: x\n")
+    exp = load_experiment(write(tmp_path, GOOD))
+    with pytest.raises(InputError, match="unknown variant 'frozn'") as info:
+        exp.selections(registry, "frozn")
+    assert info.value.hint == "frozen"
+
+
+def test_missing_required_default_is_reported(tmp_path):
+    from ace_bt.plugins import Registry, make_plugin_manager
+
+    empty = Registry.collect(make_plugin_manager(autoload=False))
+    exp = load_experiment(write(tmp_path, "experiment: e\n"))
+    with pytest.raises(InputError, match="default slam plugin 'rbpf_grid' is not installed"):
+        exp.selections(empty)
+    assert "slam" in REQUIRED_STAGES
+
+
+def test_validate_collects_errors_of_every_variant(tmp_path, registry):
+    (tmp_path / "sub").mkdir()
+    path = write(
+        tmp_path,
+        """\
+        experiment: e
+        world: ../w.yaml
+        stages: {slam: fake_slam, fusion: fake_fusion, planner: line, local: chase}
+        variants:
+          - {name: a, stages: {local: nope}}
+          - {name: b, stages: {planner: nada}}
+        """,
+        name="sub/e.yaml",
+    )
+    (tmp_path / "w.yaml").write_text("world: x\n")
+    errors = validate_experiment(path, registry)
+    messages = [str(e) for e in errors]
+    assert any("unknown local plugin 'nope'" in m for m in messages)
+    assert any("unknown planner plugin 'nada'" in m for m in messages)
+
+
+def test_shipped_experiments_load():
+    for name in ("baseline.yaml", "planners.yaml", "slam.yaml"):
+        exp = load_experiment(data_dir("experiments") / name)
+        assert exp.course and exp.worlds[0].path.name == "munich_mini.yaml"
+    base = load_experiment(data_dir("experiments") / "baseline.yaml")
+    assert base.stages["slam"] == "ground_truth" and base.stages["planner"] == "grid_astar"
