@@ -68,6 +68,9 @@ def test_generated_world_and_list_of_worlds(tmp_path):
     assert exp.worlds[1].blocks == (2, 3)
 
 
+HEAD = (
+    "experiment: e\nstages: {slam: fake_slam, fusion: fake_fusion, planner: line, local: chase}\n"
+)
 BAD = [
     ("experiment: e\nstages: {slma: fake_slam}\n", 2, "unknown stage 'slma'", "slam"),
     (
@@ -77,22 +80,19 @@ BAD = [
         "fake_slam",
     ),
     (
-        "experiment: e\nstages: {slam: fake_slam, fusion: fake_fusion, planner: line, local: chase}\n"
-        "params:\n  line: {fail_calls: 'two'}\n",
+        HEAD + "params:\n  line: {fail_calls: 'two'}\n",
         4,
         "wrong type: expected an integer",
         None,
     ),
     (
-        "experiment: e\nstages: {slam: fake_slam, fusion: fake_fusion, planner: line, local: chase}\n"
-        "params:\n  line: {fail_call: 2}\n",
+        HEAD + "params:\n  line: {fail_call: 2}\n",
         4,
         "unknown parameter 'fail_call'",
         "fail_calls",
     ),
     (
-        "experiment: e\nstages: {slam: fake_slam, fusion: fake_fusion, planner: line, local: chase}\n"
-        "params:\n  lien: {fail_calls: 2}\n",
+        HEAD + "params:\n  lien: {fail_calls: 2}\n",
         4,
         "params for unknown plugin 'lien'",
         "line",
@@ -109,7 +109,7 @@ BAD = [
     ),
     ("experiment: e\nvariants:\n  - {nme: a}\n", 3, "unknown key 'nme'", "name"),
     (
-        "experiment: e\nstages: {slam: fake_slam, fusion: fake_fusion, planner: line, local: null}\n",
+        HEAD.replace("local: chase", "local: null"),
         2,
         "cannot be skipped",
         None,
