@@ -1,1 +1,147 @@
-"""Plugin module `lvd` (placeholder: not implemented yet; registers nothing)."""
+"""Roadmap plugin ``lvd``: Castejón's local Voronoi diagram with its incremental global model
+(ALGORITHMS §7).
+
+What it is: the stage layer over :mod:`~.lvd_core`. Each call where the grid changed in the
+local window builds one local diagram there and merges its edge and node points into the
+centre-of-mass model; the roadmap is that model. What it is not: a maximum-clearance graph
+with exact geometry (that is ``extended_voronoi``): nodes are centres of mass, edges straight
+segments between them.
+
+Choices where the paper is open, or differs from our setting:
+
+- **Local window**: the roadmap stage gets no pose, so the local model is the square of side
+  ``window_m`` centred on the middle of the fused grid's newest changed window (where the
+  sensors are looking, i.e. around the robot); before any change, on the observed cells'
+  bounding box. It is snapped to multiples of the pooling factor so that coarse cells keep
+  their place from one call to the next. The window is rebuilt only when its obstacle or
+  observed cells differ from the last build.
+- **Global coordinates**: the paper maps LVD points to global ones with GPS; here the fused
+  grid already is in the map frame (the SLAM estimate), so LVD points are placed with the
+  grid's origin.
+- **Connecting the centres of mass**: two centres are joined by an edge when, in some local
+  diagram, an edge or node cell of one is 8-adjacent to an edge or node cell of the other
+  (the diagram's own connectivity, carried over to the merged model). An edge's clearance is
+  the smaller of its two centres' mean clearances; a centre is a junction when at least
+  ``node_fraction`` of its points were Voronoi nodes. Centres without edges are left out.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ace_bt import StagePlugin, hookimpl
+from ace_bt.grid import OccupancyGrid
+from ace_bt.messages import FusedGrid, Roadmap
+from ace_bt.stages import StageContext
+
+from .lvd_core import CentreOfMassModel, LocalLvd, LvdParams, label_lvd, pool
+
+__all__ = ["Lvd", "LvdParams"]
+
+
+class Lvd:
+    """Follows :class:`ace_bt.stages.RoadmapStage`."""
+
+    def __init__(self, params: LvdParams, ctx: StageContext) -> None:
+        self.params = params
+        self.period_s = params.period_s
+        self.model: CentreOfMassModel | None = None
+        self.centre: tuple[float, float] | None = None
+        self.last: LocalLvd | None = None
+        self._last_key: tuple | None = None
+        self._roadmap: Roadmap | None = None
+
+    def update(self, fused: FusedGrid) -> Roadmap:
+        """Build a local diagram where the grid changed, merge it, return the model."""
+        grid = fused.grid
+        if fused.changed is not None:
+            r0, r1, c0, c1 = fused.changed
+            self.centre = tuple(grid.cell_to_world(np.array([(r0 + r1) / 2, (c0 + c1) / 2])))
+        elif self.centre is None:
+            self.centre = _observed_centre(grid)
+        if self.centre is not None:
+            self._local(grid)
+        return self.roadmap(fused.stamp)
+
+    def _local(self, grid: OccupancyGrid) -> None:
+        res = grid.resolution
+        factor = max(1, round(self.params.cell_m / res))
+        half = self.params.window_m / 2.0
+        cx, cy = self.centre
+        (r0, c0), (r1, c1) = grid.world_to_cell(
+            np.array([[cx - half, cy - half], [cx + half, cy + half]])
+        )
+        ny, nx = grid.shape
+        r0, c0 = max(0, r0 // factor * factor), max(0, c0 // factor * factor)
+        r1, c1 = min(ny, r1 + 1), min(nx, c1 + 1)
+        if r1 <= r0 or c1 <= c0:
+            return
+        occ = grid.occupied(self.params.p_occ)[r0:r1, c0:c1]
+        obs = grid.observed[r0:r1, c0:c1]
+        key = (r0, r1, c0, c1, grid.origin, res)
+        last = self._last_key
+        if last is not None and last[0] == key and _same(last[1], occ) and _same(last[2], obs):
+            return
+        self._last_key = (key, occ.copy(), obs.copy())
+        origin = (grid.origin[0] + c0 * res, grid.origin[1] + r0 * res)
+        if self.model is None:
+            self.model = CentreOfMassModel(self.params.r_max(factor * res))
+        self.last = label_lvd(
+            pool(occ, factor), pool(obs, factor), factor * res, self.params, origin
+        )
+        self.model.add(self.last)
+        self._roadmap = None
+
+    def roadmap(self, stamp: float) -> Roadmap:
+        """The centre-of-mass model as a roadmap."""
+        if self._roadmap is None:
+            model = self.model or CentreOfMassModel(self.params.r_max_m)
+            self._roadmap = model_roadmap(model, self.params.node_fraction)
+        r = self._roadmap
+        return Roadmap(stamp, r.nodes, r.edges, r.clearance, r.polylines, r.junction)
+
+
+def model_roadmap(model: CentreOfMassModel, node_fraction: float, stamp: float = 0.0) -> Roadmap:
+    """The centres of mass joined by their links (see the module docstring)."""
+    pairs = sorted(model.links)
+    used = sorted({n for p in pairs for n in p})
+    index = {n: i for i, n in enumerate(used)}
+    centres = model.centres[used] if used else np.zeros((0, 2))
+    count = model.count[used]
+    mean_clear = model.clear_sum[used] / np.maximum(count, 1)
+    edges = np.array([(index[a], index[b]) for a, b in pairs], dtype=np.int64).reshape(-1, 2)
+    return Roadmap(
+        stamp=stamp,
+        nodes=centres,
+        edges=edges,
+        clearance=np.minimum(mean_clear[edges[:, 0]], mean_clear[edges[:, 1]]),
+        polylines=tuple(centres[[a, b]] for a, b in edges),
+        junction=model.nodes[used] >= node_fraction * np.maximum(count, 1),
+    )
+
+
+def _same(a: np.ndarray, b: np.ndarray) -> bool:
+    return bool(np.array_equal(a, b))
+
+
+def _observed_centre(grid: OccupancyGrid) -> tuple[float, float] | None:
+    rows, cols = np.nonzero(grid.observed)
+    if rows.size == 0:
+        return None
+    rc = np.array([(rows.min() + rows.max()) / 2, (cols.min() + cols.max()) / 2])
+    x, y = grid.cell_to_world(rc)
+    return (float(x), float(y))
+
+
+@hookimpl
+def ace_roadmap_plugins() -> list[StagePlugin]:
+    return [
+        StagePlugin(
+            name="lvd",
+            stage="roadmap",
+            factory=Lvd,
+            params=LvdParams,
+            summary="Castejon's local Voronoi diagram (generator clusters, 2E labelling) "
+            "merged into a centre-of-mass global model",
+        )
+    ]
