@@ -363,6 +363,10 @@ def _pedestrians(c: _Ctx, doc: Any, inters: dict, source: str | None) -> tuple[P
             d = p["dialogue"]
             if isinstance(d, str):
                 path = resolve_path(d, source)
+                if not path.is_file():
+                    raise c.error(
+                        f"dialogue file not found: {path}", p, "dialogue", f"{w}.dialogue"
+                    )
                 dialogue = load_dialogue(path)
                 dfile = str(path)
             elif isinstance(d, dict):

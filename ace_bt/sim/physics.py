@@ -21,6 +21,7 @@ ROBOT_TYPE = 1
 STATIC_TYPE = 2
 PEDESTRIAN_TYPE = 3
 CURB_RADIUS = 0.02
+EDGE_RADIUS = 0.01
 PEDESTRIAN_RADIUS = 0.25
 
 
@@ -44,10 +45,12 @@ class Physics:
                 continue
             if ob.circle is not None:
                 cx, cy, r = ob.circle
-                shape: pymunk.Shape = pymunk.Circle(static, r, (cx, cy))
-            else:
-                shape = pymunk.Poly(static, [tuple(p) for p in ob.polygon])
-            self._add_static(shape, ob.kind)
+                self._add_static(pymunk.Circle(static, r, (cx, cy)), ob.kind)
+                continue
+            else:  # edges, not pymunk.Poly: that would take the convex hull of an L-shape
+                pts = [tuple(map(float, p)) for p in ob.polygon]
+                for a, b in zip(pts, pts[1:] + pts[:1], strict=True):
+                    self._add_static(pymunk.Segment(static, a, b, EDGE_RADIUS), ob.kind)
         for c in ground.curbs():
             self._add_static(pymunk.Segment(static, c.a, c.b, CURB_RADIUS), "curb")
         mass = 80.0
@@ -58,6 +61,8 @@ class Physics:
         self.robot_shape.friction = 0.0
         self.robot_shape.collision_type = ROBOT_TYPE
         self.space.add(self.robot, self.robot_shape)
+        self._target = (0.0, 0.0)
+        self.robot.velocity_func = self._velocity_func
         self.pedestrians: dict[str, pymunk.Body] = {}
         self.space.on_collision(ROBOT_TYPE, None, begin=self._begin)
 
@@ -83,16 +88,24 @@ class Physics:
         other = b if a is self.robot_shape else a
         self.contacts.append(self.labels.get(id(other), "unknown"))
 
-    def drive(self, v: float, omega: float) -> None:
-        """Set the robot's body velocity for the next step (forward along its heading)."""
-        th = self.robot.angle
-        self.robot.velocity = (v * math.cos(th), v * math.sin(th))
-        self.robot.angular_velocity = omega
+    def _velocity_func(self, body: pymunk.Body, gravity, damping: float, dt: float) -> None:
+        # Chipmunk integrates positions, finds contacts, then calls this before the impulse
+        # solver: the commanded velocity set here is corrected for contacts before it moves
+        # the robot (setting body.velocity before step() would push it into walls).
+        v, omega = self._target
+        th = body.angle
+        body.velocity = (v * math.cos(th), v * math.sin(th))
+        body.angular_velocity = omega
 
-    def step(self, dt: float) -> list[str]:
+    def drive(self, v: float, omega: float) -> None:
+        """Command the robot's forward speed and turn rate (differential drive)."""
+        self._target = (v, omega)
+
+    def step(self, dt: float, substeps: int = 2) -> list[str]:
         """Advance the space by dt; returns the labels of contacts that started."""
         self.contacts = []
-        self.space.step(dt)
+        for _ in range(substeps):
+            self.space.step(dt / substeps)
         return self.contacts
 
     @property
