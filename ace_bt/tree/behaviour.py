@@ -25,6 +25,10 @@ A minimal behaviour::
             self._set_output("utterance", self.params.text)
             return py_trees.common.Status.SUCCESS
 
+Read inputs with ``self.get_input(port)`` (py_trees: raises when the key holds no data, or
+None) or ``self.read(port, default)`` (never raises; for runner keys that may hold None, such
+as ``/error`` or ``/hri/reply``); write outputs with ``self._set_output(port, value)``.
+
 The same class is built from py_trees' XML format (:func:`ace_bt.tree.to_xml`): there each
 parameter is one attribute holding its value as JSON (strings may be written bare), and the
 parser hands them to ``__init__`` as keyword strings.

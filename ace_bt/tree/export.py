@@ -14,9 +14,11 @@ subtree's namespace are passed down through the ``SubTree`` attributes under an 
 (``abs__nav__goal`` for ``/nav/goal``). Two nodes have no py_trees XML form and are written as
 their equivalent: ``eternal_guard`` as a memoryless sequence of condition then child, and
 ``timeout`` as ``<Timeout>`` (read back as ace-bt's simulated-time timeout through the
-registry). Limits of py_trees' parser: a parallel's ``synchronise`` and ``selected`` are
-written but ignored on reading, and mapping-valued parameters cannot be written (its parser
-reads braces as keys).
+registry). Limits of py_trees' format and parser: a parallel's ``synchronise`` is written but
+ignored on reading (py_trees' default applies); ``success_on_selected`` is written with a
+``selected`` attribute, which py_trees' parser cannot read (it has no way to name the selected
+children); mapping-valued parameters cannot be written (its parser reads braces as keys), so
+:func:`to_xml` raises ValueError for them.
 """
 
 from __future__ import annotations
