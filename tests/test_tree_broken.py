@@ -394,6 +394,14 @@ BROKEN = [
         "subtree namespace /ask is used twice",
         None,
     ),
+    (
+        "python_tag.yaml",
+        "python_tag.yaml",
+        4,
+        None,
+        "could not determine a constructor for the tag",
+        None,
+    ),
 ]
 
 
