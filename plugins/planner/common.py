@@ -18,9 +18,11 @@ Endpoint rule (the same for start and goal):
   qualifies, the point counts as occupied.
 
 Window rule: plan inside the box around start and goal plus ``margin_m``; if the start's free
-component in that window does not contain the goal but touches the window's border, double
-the margin and retry (up to ``max_window_m``); if it does not touch the border, no path exists
-anywhere and :class:`~ace_bt.errors.NoPathFound` is raised at once.
+component in that window does not contain the goal but both the start's and the goal's
+components touch the window's border, double the margin and retry (up to ``max_window_m``);
+otherwise one of them is enclosed, no path exists anywhere, and
+:class:`~ace_bt.errors.NoPathFound` is raised at once. (Beyond the grid everything is unknown,
+hence free, so growth ends at the latest once the window holds the whole grid.)
 """
 
 from __future__ import annotations
@@ -159,12 +161,16 @@ def problem_from(
 
 
 def connectivity(free: np.ndarray, a: tuple[int, int], b: tuple[int, int]) -> tuple[bool, bool]:
-    """(a and b in one 8-connected free component, a's component touches the border)."""
+    """(a and b lie in one 8-connected free component, growing the window could join them).
+
+    Growing can help only if both a's and b's components touch the window's border.
+    """
     labels, _ = ndimage.label(free, structure=_EIGHT)
-    la = labels[a]
-    same = la != 0 and la == labels[b]
-    border = np.concatenate([labels[0], labels[-1], labels[:, 0], labels[:, -1]])
-    return bool(same), bool(la != 0 and np.any(border == la))
+    la, lb = labels[a], labels[b]
+    same = la != 0 and la == lb
+    border = np.unique(np.concatenate([labels[0], labels[-1], labels[:, 0], labels[:, -1]]))
+    open_ = la != 0 and lb != 0 and la in border and lb in border
+    return bool(same), bool(open_)
 
 
 def plan_growing(
