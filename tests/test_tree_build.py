@@ -394,3 +394,40 @@ def test_behaviour_init_is_light_and_params_default() -> None:
             NAME = "bad"
             Params = BEHAVIOURS["produce"].Params
             OUTPUT_PORTS = {"value": py_trees.ports.PortInformation(int)}  # noqa: RUF012
+
+
+def test_selected_follows_renamed_default_names(tmp_path) -> None:
+    spec, tree = tree_from(
+        tmp_path,
+        """
+        tree: t
+        root:
+          type: parallel
+          name: Par
+          policy: success_on_selected
+          selected: [Succeed]
+          children:
+            - {type: succeed}
+            - {type: running}
+            - type: sequence
+              memory: true
+              children: [{type: succeed}]
+        """,
+    )
+    assert spec.root.selected == ("Par.Succeed",)
+    assert tick_statuses(tree, 1) == ["SUCCESS"]
+
+
+def test_errors_of_a_subtree_included_twice_are_reported_once(tmp_path) -> None:
+    (tmp_path / "sub.yaml").write_text("tree: sub\nroot: {type: drive, params: {speed: x}}\n")
+    path = tmp_path / "t.yaml"
+    path.write_text(
+        "tree: t\nroot:\n  type: sequence\n  memory: true\n  children:\n"
+        "    - {type: subtree, file: sub.yaml, name: a}\n"
+        "    - {type: subtree, file: sub.yaml, name: b}\n"
+    )
+    from ace_bt.tree import validate_tree_file
+
+    (error,) = validate_tree_file(path, BEHAVIOURS)
+    assert error.where == "/Sequence/a/Drive"
+    assert error.file == str(tmp_path / "sub.yaml")

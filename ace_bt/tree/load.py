@@ -245,7 +245,14 @@ def _errors_only(
     spec = loader.load(Path(path), params)
     if spec is not None:
         loader.errors.extend(check_tree(spec, frozenset(provided)))
-    return spec, loader.errors
+    # a subtree included twice repeats its mistakes: report each place once
+    seen: set[tuple] = set()
+    errors = []
+    for e in loader.errors:
+        if (e.file, e.line, e.message) not in seen:
+            seen.add((e.file, e.line, e.message))
+            errors.append(e)
+    return spec, errors
 
 
 def load_tree(

@@ -69,6 +69,10 @@ def _settle_names(spec: TreeSpec) -> list[InputError]:
                 prefix = f"{parent.name}." if parent else ""
                 renames.append((node, f"{prefix}{node.name}{suffix}"))
         for node, name in renames:
+            parent = parents.get(id(node))
+            if parent is not None and node.name in parent.selected:
+                i = parent.selected.index(node.name)
+                parent.selected = (*parent.selected[:i], name, *parent.selected[i + 1 :])
             node.name = name
         if not renames:
             break
