@@ -81,6 +81,8 @@ class AceBehaviour(PortsMixin, py_trees.behaviour.Behaviour, register=False):
         # plugin registry (an explicit dict is passed to the XML parser).
         kwargs["register"] = False
         super().__init_subclass__(**kwargs)
+        if not dataclasses.is_dataclass(cls.Params):
+            raise TypeError(f"{cls.__name__}.Params must be a (frozen) dataclass")
         fields = {f.name for f in dataclasses.fields(cls.Params)}
         clash = fields & ({*cls.INPUT_PORTS, *cls.OUTPUT_PORTS, "name", "behaviour_class_name"})
         if clash:
