@@ -72,11 +72,13 @@ class EventLog:
             Path(path).parent.mkdir(parents=True, exist_ok=True)
             self._file = open(path, "w", encoding="utf-8")  # noqa: SIM115 (closed in close())
 
-    def emit(self, t: float, type_: str, **fields: Any) -> dict[str, Any]:
-        """Record one event at simulated time ``t``; returns the event as logged."""
+    def emit(self, t: float, type_: str, /, **fields: Any) -> dict[str, Any]:
+        """Record one event at simulated time ``t``; returns the event as logged (fields
+        named ``t`` or ``type`` are ignored: those two are the log's own)."""
         event: dict[str, Any] = {"t": round(float(t), DIGITS), "type": type_}
         for key, value in fields.items():
-            event[key] = jsonable(value)
+            if key not in ("t", "type"):
+                event[key] = jsonable(value)
         self.events.append(event)
         if self._file is not None:
             self._file.write(json.dumps(event, separators=(",", ":")) + "\n")

@@ -1,0 +1,139 @@
+"""Written the way a user would: a test-only behaviour asks a scripted pedestrian, and the
+event log shows the question and the reply in order (ace_bt.testing fixtures)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import ClassVar
+
+import pytest
+from py_trees.common import Status
+
+from ace_bt import hookimpl
+from ace_bt.messages import HriReply, Question, Utterance
+from ace_bt.paths import data_dir
+from ace_bt.plugins import Registry, make_plugin_manager
+from ace_bt.testing import check_plugin
+from ace_bt.tree import AceBehaviour, PortInformation
+from ace_bt.yamlio import load_yaml
+
+
+@dataclass(frozen=True)
+class AskOnceParams:
+    goal: str = "Cafe"  # the place to ask about
+
+
+class AskOnce(AceBehaviour):
+    """Ask "how do I get to <goal>?" once; SUCCESS when a reply came."""
+
+    NAME = "ask_once"
+    Params = AskOnceParams
+    INPUT_PORTS: ClassVar = {
+        "reply": PortInformation(HriReply, required=False),
+        "time": PortInformation(float),
+    }
+    OUTPUT_PORTS: ClassVar = {"say": PortInformation(Utterance)}
+    DEFAULT_KEYS: ClassVar = {"reply": "/hri/reply", "time": "/time", "say": "/hri/say"}
+
+    def initialise(self) -> None:
+        self.asked = False
+
+    def update(self) -> Status:
+        if not self.asked:
+            t = self.get_input("time")
+            self._set_output("say", Utterance(t, Question.DIRECTION, self.params.goal))
+            self.asked = True
+            return Status.RUNNING
+        if self.blackboard_client.exists("reply"):
+            return Status.SUCCESS
+        return Status.RUNNING
+
+
+class MyBehaviours:
+    @hookimpl
+    def ace_behaviours(self):
+        return [AskOnce]
+
+
+@pytest.fixture
+def registry():
+    pm = make_plugin_manager()
+    pm.register(MyBehaviours(), name="my-behaviours")
+    return Registry.collect(pm)
+
+
+STAGES = {
+    "slam": "rbpf_grid",
+    "traversability": None,
+    "roadmap": None,
+    "exploration": None,
+    "planner": "grid_astar",
+    "local": "pure_pursuit",
+}
+
+
+def test_scripted_pedestrian_answers_in_order(
+    tmp_path, registry, ace_world, ace_dialogue, ace_episode
+):
+    base = dict(load_yaml(data_dir("worlds") / "tiny.yaml"))
+    # anna stands 1.5 m in front of the robot's start (0.85 m edge to edge), facing it
+    base["pedestrians"] = [{"id": "anna", "at": [5.5, 14.0], "knows": True}]
+    doc = ace_dialogue(base, "anna", [{"ask": "direction", "reply": "dont_know"}])
+    world = ace_world(doc)
+    tree = tmp_path / "ask.yaml"
+    tree.write_text("tree: ask\nroot: {type: ask_once, params: {goal: Cafe}}\n")
+    result = ace_episode(world, tree=tree, stages=STAGES, registry=registry, time_limit_s=10)
+    assert result.summary["success"], result.summary
+    assert result.summary["interactions"] == 1
+    said = result.events.of("dialogue", role="robot")
+    heard = result.events.of("dialogue", role="person")
+    assert [e["question"] for e in said] == ["direction"] and said[0]["goal"] == "Cafe"
+    assert [e["kind"] for e in heard] == ["dont_know"]
+    result.events.assert_order(
+        lambda e: e["type"] == "dialogue" and e["role"] == "robot",
+        lambda e: e["type"] == "dialogue" and e["role"] == "person",
+        lambda e: e["type"] == "end",
+    )
+    assert heard[0]["t"] > said[0]["t"]  # replies arrive on a later tick
+
+
+def test_pedestrian_out_of_earshot_gives_no_reply(
+    tmp_path, registry, ace_world, ace_dialogue, ace_episode
+):
+    base = dict(load_yaml(data_dir("worlds") / "tiny.yaml"))
+    base["pedestrians"] = [{"id": "anna", "at": [7.5, 14.0], "knows": True}]  # 2.85 m apart
+    world = ace_world(ace_dialogue(base, "anna", [{"ask": "any", "reply": "yes"}]))
+    tree = tmp_path / "ask.yaml"
+    tree.write_text("tree: ask\nroot: {type: ask_once}\n")
+    result = ace_episode(world, tree=tree, stages=STAGES, registry=registry, time_limit_s=3)
+    assert result.summary["reason"] == "time_limit"
+    assert len(result.events.of("dialogue", role="robot")) == 1
+    assert result.events.of("dialogue", role="person") == []
+
+
+def test_check_plugin_accepts_my_behaviours():
+    assert check_plugin(MyBehaviours()) == ["behaviour ask_once"]
+
+
+def test_check_plugin_reports_a_nondeterministic_stage():
+    import random
+
+    from ace_bt import StagePlugin
+    from ace_bt.messages import Path
+
+    class Jittery:
+        def __init__(self, params, ctx):
+            pass
+
+        def plan(self, fused, roadmap, start, goal):
+            import numpy as np
+
+            return Path(0.0, np.array([start, (goal[0] + random.random(), goal[1])]))
+
+    class P:
+        @hookimpl
+        def ace_planner_plugins(self):
+            return [StagePlugin("jittery", "planner", Jittery, summary="random")]
+
+    with pytest.raises(AssertionError, match="jittery: not deterministic"):
+        check_plugin(P())
