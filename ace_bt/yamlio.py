@@ -99,7 +99,10 @@ _Loader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_SEQUENCE_TAG, _constr
 
 def parse_yaml(text: str, source: str | None = None) -> Any:
     """Parse YAML text; errors become :class:`InputError` naming ``source`` and the line."""
-    loader = _Loader(text)
+    try:
+        loader = _Loader(text)  # the reader rejects control characters here already
+    except yaml.YAMLError as exc:
+        raise InputError(f"YAML error: {exc}", source) from None
     loader.source = source
     try:
         return loader.get_single_data()
