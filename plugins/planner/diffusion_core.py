@@ -192,7 +192,8 @@ def ascend(
     log_u: np.ndarray, start: tuple[int, int], goal: tuple[int, int], free: np.ndarray
 ) -> np.ndarray | None:
     """Steepest ascent of log u from ``start`` (slope per unit length over the 8 neighbours;
-    diagonal moves may not cut a blocked corner). Returns the (K, 2) cell path, or None if
+    like the 8-neighbour update, a diagonal step may pass between two blocked cells' corners,
+    which stays inside the inflation margin). Returns the (K, 2) cell path, or None if
     the start is unreached or the ascent stalls before the goal."""
     rows, cols = log_u.shape
     r, c = start
@@ -208,8 +209,6 @@ def ascend(
         for dr, dc in moves:
             vr, vc = r + dr, c + dc
             if not (0 <= vr < rows and 0 <= vc < cols) or not free[vr, vc]:
-                continue
-            if dr and dc and not (free[r, vc] and free[vr, c]):
                 continue
             slope = (log_u[vr, vc] - here) / (1.4142135623730951 if dr and dc else 1.0)
             if slope > best_slope:

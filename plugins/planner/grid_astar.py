@@ -44,8 +44,9 @@ class GridAstarParams:
 
 
 def astar_cells(free: np.ndarray, start: tuple[int, int], goal: tuple[int, int]) -> np.ndarray:
-    """8-connected A* over ``free`` (True = traversable); diagonal moves may not cut a blocked
-    corner. Returns the (K, 2) cell path start..goal.
+    """8-connected A* over ``free`` (True = traversable). A diagonal step may pass between
+    two blocked cells' corners (half a cell diagonal from their centres, inside the inflation
+    margin), so that A* agrees with 8-connected labelling. Returns the (K, 2) cell path.
 
     Raises:
         NoPathFound: if the goal is unreachable.
@@ -76,8 +77,6 @@ def astar_cells(free: np.ndarray, start: tuple[int, int], goal: tuple[int, int])
                 continue
             v = vr * cols + vc
             if not fl[v] or v in closed:
-                continue
-            if dr and dc and not (fl[ur * cols + vc] and fl[vr * cols + uc]):
                 continue
             nd = gcost + w
             if nd < dist.get(v, math.inf):
