@@ -1,1 +1,107 @@
-"""Plugin module `ace_neighbours` (placeholder: not implemented yet; registers nothing)."""
+"""Plugin ``ace_neighbours``: the ACE traversability rule (ALGORITHMS §2), the default.
+
+What it is: the thin stage layer over :func:`.ace_core.classify_scan` — each LMS400 cloud
+is put into the map frame with the pose estimate (never the truth), classified against the
+previous scan, and counted into the grid g^t (:mod:`.counting_grid`). What it is not: the
+rule itself (documented, with its open choices, in :mod:`.ace_core`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from ace_bt_plugins.traversability.ace_core import AceRule, classify_scan
+from ace_bt_plugins.traversability.stage_base import PointClassifierStage
+
+from ace_bt import StagePlugin, hookimpl
+from ace_bt.geometry import Pose2D
+from ace_bt.messages import PointCloud, TraversabilityEstimate
+from ace_bt.stages import StageContext
+
+
+@dataclass(frozen=True)
+class AceNeighboursParams:
+    """Parameters (k, z_lower, z_upper, z_diff: the paper's values).
+
+    Attributes:
+        k: neighbourhood half-width in beam indices.
+        z_lower: condition (a) lower bound (m, relative to the driving plane).
+        z_upper: condition (a) upper bound (m).
+        z_diff: condition (b) largest step to a traversable nearest neighbour (m).
+        rule: "components" (default) or "paper" (literal single nearest neighbour).
+        vote: share of a component's cross-scan links needed to inherit traversability.
+        slope_max: cross-scan links steeper than this (dz / horizontal distance) are refused;
+            a large value (e.g. 1e9) switches the guard off.
+        slope_tol: height tolerance of that guard (m).
+        chord_slope_max: points where the scan line climbs faster than this over the chord
+            x_{i-2}..x_{i+2} (a face seen obliquely) neither link nor inherit; a large value
+            switches it off.
+        veto: points failing the slope guard also lose their within-scan links.
+        max_incline: points whose surface spanned by the chord and the previous-scan
+            neighbour is inclined more than this (degrees) neither link nor inherit; 90: off.
+        resolution: cell size of g^t (m); may be finer than g^b's.
+    """
+
+    k: int = 5
+    z_lower: float = -0.02
+    z_upper: float = 0.02
+    z_diff: float = 0.025
+    rule: str = "components"
+    vote: float = 0.5
+    slope_max: float = 1.5
+    slope_tol: float = 0.008
+    chord_slope_max: float = 0.25
+    veto: bool = True
+    max_incline: float = 90.0
+    resolution: float = 0.1
+
+    def to_rule(self) -> AceRule:
+        """The :class:`AceRule` these parameters describe."""
+        return AceRule(
+            k=self.k,
+            z_lower=self.z_lower,
+            z_upper=self.z_upper,
+            z_diff=self.z_diff,
+            rule=self.rule,
+            vote=self.vote,
+            slope_max=self.slope_max,
+            slope_tol=self.slope_tol,
+            chord_slope_max=self.chord_slope_max,
+            veto=self.veto,
+            max_incline=self.max_incline,
+        )
+
+
+class AceNeighbours:
+    """Follows :class:`ace_bt.stages.TraversabilityStage`."""
+
+    def __init__(self, params: AceNeighboursParams, ctx: StageContext) -> None:
+        self.params = params
+        self.rule = params.to_rule()
+        self._prev: tuple[np.ndarray, np.ndarray] | None = None
+        self._stage = PointClassifierStage(self._classify, params.resolution)
+
+    def _classify(self, points: np.ndarray) -> np.ndarray:
+        prev_pts, prev_trav = self._prev if self._prev is not None else (None, None)
+        trav = classify_scan(points, prev_pts, prev_trav, self.rule)
+        self._prev = (points, trav)
+        return trav
+
+    def update(self, cloud: PointCloud, pose: Pose2D) -> TraversabilityEstimate:
+        """Classify one cloud against the previous one and count it into g^t."""
+        return self._stage.update(cloud, pose)
+
+
+@hookimpl
+def ace_traversability_plugins() -> list[StagePlugin]:
+    return [
+        StagePlugin(
+            name="ace_neighbours",
+            stage="traversability",
+            factory=AceNeighbours,
+            params=AceNeighboursParams,
+            summary="ACE rule: height band, or a small step to a traversable neighbour "
+            "in this or the previous scan; counting grid g^t",
+        )
+    ]

@@ -1,0 +1,43 @@
+"""What the three traversability plugins share: frames, the counting grid, the output.
+
+What it is: :class:`PointClassifierStage`, which turns each LMS400 cloud into map-frame
+points with the pose estimate, asks a ``classify(points) -> bool array`` function for their
+classes, counts them into g^t and returns the :class:`ace_bt.messages.TraversabilityEstimate`.
+What it is not: a classification rule (each plugin brings its own).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+from ace_bt_plugins.traversability.counting_grid import CountingGrid, cloud_to_map
+
+from ace_bt.geometry import Pose2D
+from ace_bt.messages import PointCloud, TraversabilityEstimate
+
+Classifier = Callable[[np.ndarray], np.ndarray]
+
+
+class PointClassifierStage:
+    """Follows :class:`ace_bt.stages.TraversabilityStage` for a given point classifier.
+
+    Args:
+        classify: (N, 3) map-frame points (NaN rows possible) -> (N,) bool traversable.
+        resolution: g^t cell size (m).
+    """
+
+    def __init__(self, classify: Classifier, resolution: float = 0.1) -> None:
+        self._classify = classify
+        self.counts = CountingGrid(resolution)
+
+    def update(self, cloud: PointCloud, pose: Pose2D) -> TraversabilityEstimate:
+        """Classify one cloud with the pose estimate and count it into g^t."""
+        points = cloud_to_map(cloud, pose)
+        trav = np.asarray(self._classify(points), dtype=bool)
+        trav &= ~np.isnan(points).any(axis=1)
+        here = np.array([pose.x, pose.y])
+        self.counts.cover(here, here)
+        self.counts.add(points[:, :2], trav, cloud.stamp)
+        assert self.counts.grid is not None
+        return TraversabilityEstimate(cloud.stamp, points, trav, self.counts.grid)

@@ -1,0 +1,181 @@
+"""ace_neighbours and height_threshold on synthetic LMS400-like scans (ALGORITHMS §2)."""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+import pytest
+from ace_bt_plugins.traversability.ace_core import AceRule, classify_scan
+from ace_bt_plugins.traversability.ace_neighbours import AceNeighbours, AceNeighboursParams
+from ace_bt_plugins.traversability.height_threshold import (
+    HeightThreshold,
+    HeightThresholdParams,
+)
+from ace_bt_plugins.traversability.synthetic_scans import (
+    Scanner,
+    crossing_scene,
+    drive,
+    sidewalk_scene,
+    traversable_share,
+)
+
+from ace_bt.geometry import Pose2D
+from ace_bt.stages import StageContext
+
+
+def _run(stage, data):
+    labels, trav = [], []
+    for pose, cloud, lab in data:
+        est = stage.update(cloud, pose)
+        labels.append(lab)
+        trav.append(est.traversable)
+    return traversable_share(labels, trav), est
+
+
+def _ace():
+    return AceNeighbours(AceNeighboursParams(), StageContext(np.random.default_rng(0)))
+
+
+def _thr():
+    return HeightThreshold(HeightThresholdParams(), StageContext(np.random.default_rng(0)))
+
+
+@pytest.fixture(scope="module")
+def crossing():
+    """Street -> ramp up -> sidewalk, curb faces head-on beside the ramp."""
+    return {
+        shake: drive(
+            crossing_scene(), Pose2D(0, 0, 0), 6.0, Scanner(shake=shake), np.random.default_rng(1)
+        )
+        for shake in (False, True)
+    }
+
+
+@pytest.fixture(scope="module")
+def sidewalk():
+    """Along a sidewalk past a lowered curb (ramp down to the street) and a bench."""
+    return {
+        shake: drive(
+            sidewalk_scene(), Pose2D(0, 0, 0), 14.0, Scanner(shake=shake), np.random.default_rng(2)
+        )
+        for shake in (False, True)
+    }
+
+
+def test_first_scan_uses_condition_a_alone() -> None:
+    pts = np.array([[0, 0, 0.0], [0.01, 0, 0.03], [0.02, 0, 0.031], [0.03, 0, -0.019]])
+    assert classify_scan(pts, None, None, AceRule()).tolist() == [True, False, False, True]
+
+
+def test_small_step_to_traversable_previous_point_is_traversable() -> None:
+    prev = np.array([[0.0, 0.0, 0.015]])
+    cur = np.array([[0.05, 0.0, 0.035]])  # 2 cm above a traversable point 5 cm behind
+    for rule in ("components", "paper"):
+        r = AceRule(rule=rule)
+        assert classify_scan(cur, prev, np.array([True]), r).tolist() == [True]
+        assert classify_scan(cur, prev, np.array([False]), r).tolist() == [False]
+    big = np.array([[0.05, 0.0, 0.045]])  # 3 cm: more than z_diff
+    assert classify_scan(big, prev, np.array([True]), AceRule()).tolist() == [False]
+
+
+def test_nan_rows_are_never_traversable_and_keep_indices() -> None:
+    pts = np.array([[0, 0, 0.0], [np.nan] * 3, [0.02, 0, 0.0]])
+    out = classify_scan(pts, pts, np.array([True, False, True]), AceRule())
+    assert out.tolist() == [True, False, True]
+
+
+def test_within_scan_propagation_reaches_along_a_lateral_slope() -> None:
+    # One scan line going down a lateral ramp from z = 0 to z = -0.12 in 1.3 cm steps;
+    # the previous scan saw only the top part as traversable.
+    y = np.arange(100) * 0.013
+    cur = np.stack([np.full(100, 1.0), y, -0.12 * y / y[-1]], axis=1)
+    prev = cur - [0.05, 0, 0]
+    prev_trav = cur[:, 2] > -0.02
+    out = classify_scan(cur, prev, prev_trav, AceRule())
+    assert out.all()
+
+
+def test_paper_rule_chain_of_nearest_neighbours_stays_unclassified_without_a_seed() -> None:
+    # Three points 1 cm apart at z = 5 cm; the previous scan (traversable) 5 cm behind at
+    # z = 4 cm. The literal rule's nearest neighbours are in-scan: the chain has no seed.
+    cur = np.array([[0.05, 0.00, 0.05], [0.05, 0.01, 0.05], [0.05, 0.02, 0.05]])
+    prev = cur - [0.05, 0, 0.01]
+    out = classify_scan(cur, prev, np.ones(3, bool), AceRule(rule="paper"))
+    assert not out.any()
+    # One seed (a) at the end of the chain propagates along it.
+    cur[0, 2] = 0.0
+    cur[1, 2] = 0.01
+    out = classify_scan(cur, prev, np.ones(3, bool), AceRule(rule="paper"))
+    assert out[0] and out[1]
+
+
+def test_curb_seen_across_the_scan_splits_sidewalk_from_street(sidewalk) -> None:
+    share, _ = _run(_ace(), sidewalk[False])
+    assert share["level"][0] >= 0.98
+    assert share["obstacle"][0] == 0.0  # bench seat and car body
+    # The street below the curb is not reachable until the scans reach the lowered curb
+    # (x = 6, scanned from x = 3.2); after it, it is (reported separately, not scored).
+    before, _ = _run(_ace(), [d for d in sidewalk[False] if d[0].x < 3.0])
+    assert before["lower"][0] <= 0.01
+
+
+def test_ramp_grows_traversable_scan_after_scan_and_head_on_curb_is_not(crossing) -> None:
+    ace, _ = _run(_ace(), crossing[False])
+    thr, _ = _run(_thr(), crossing[False])
+    assert ace["ramp"][0] >= 0.98
+    assert thr["ramp"][0] < 0.3  # static thresholds lose the ramp above 2 cm
+    # Head-on curb faces beside the ramp (all traversable without the slope guard, which
+    # z_diff alone cannot stop: the face climbs ~2 cm per scan).
+    assert ace["face"][0] <= 0.10
+    unguarded = AceNeighboursParams(slope_max=math.inf, chord_slope_max=math.inf)
+    plain, _ = _run(
+        AceNeighbours(unguarded, StageContext(np.random.default_rng(0))), crossing[False]
+    )
+    assert plain["face"][0] >= 0.9
+    assert ace["level"][0] >= 0.98
+
+
+@pytest.mark.parametrize("scene", ["crossing", "sidewalk"])
+def test_shaking_ace_keeps_level_and_ramp_where_thresholds_fail(scene, crossing, sidewalk) -> None:
+    data = {"crossing": crossing, "sidewalk": sidewalk}[scene][True]
+    ace, _ = _run(_ace(), data)
+    thr, _ = _run(_thr(), data)
+    assert ace["level"][0] >= 0.98
+    assert ace["ramp"][0] >= 0.95
+    assert thr["level"][0] < 0.5
+    assert thr["ramp"][0] < 0.5
+
+
+def test_grid_counts_hits_of_the_estimate(crossing) -> None:
+    _, est = _run(_ace(), crossing[False][:20])
+    g = est.grid
+    assert g.observed.any()
+    assert ((g.prob[g.observed] >= 0) & (g.prob[g.observed] <= 1)).all()
+    assert (g.prob[~g.observed] == 0.5).all()
+    # Points lie in observed cells.
+    ok = ~np.isnan(est.points).any(axis=1)
+    rc = g.world_to_cell(est.points[ok, :2])
+    assert g.observed[rc[:, 0], rc[:, 1]].all()
+
+
+def test_pose_estimate_is_used_for_the_map_frame(crossing) -> None:
+    _, cloud, _ = crossing[False][0]
+    est = _ace().update(cloud, Pose2D(10.0, 5.0, math.pi / 2))
+    ok = ~np.isnan(est.points).any(axis=1)
+    # Sensor looks along +x of the robot: with theta = 90 deg the points lie north.
+    assert (est.points[ok, 1] > 6.0).all()
+    assert np.abs(est.points[ok, 0] - 10.0).max() < 2.5
+
+
+def test_one_scan_is_classified_quickly(crossing) -> None:
+    # Not a benchmark (bench/bench_perception.py): a generous guard against regressions.
+    rule = AceRule()
+    scans = [d[1].points for d in crossing[False][30:40]]
+    prev, prev_t = scans[0], classify_scan(scans[0], None, None, rule)
+    t = time.perf_counter()
+    for s in scans[1:]:
+        prev_t = classify_scan(s, prev, prev_t, rule)
+        prev = s
+    assert (time.perf_counter() - t) / 9 < 0.02
