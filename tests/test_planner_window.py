@@ -1,0 +1,125 @@
+"""Planning in windows on a city-sized grid, window growth, the cached incremental graph, and
+a roadmap given by the roadmap stage."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from ace_bt_plugins.planner.diffusion import Diffusion, DiffusionParams
+from ace_bt_plugins.planner.grid_astar import GridAstar, GridAstarParams
+from ace_bt_plugins.planner.visgraph import VORONOI, build_graph, node_keys
+from ace_bt_plugins.planner.visibility_voronoi import VisibilityVoronoi, VisibilityVoronoiParams
+
+from ace_bt.grid import OccupancyGrid
+from ace_bt.messages import FusedGrid, Roadmap
+from ace_bt.stages import StageContext
+
+
+def _ctx():
+    return StageContext(rng=np.random.default_rng(0))
+
+
+@pytest.fixture(scope="module")
+def city():
+    """240 m × 160 m at 0.1 m (3.84 M cells), mostly unknown, a few blocks and a long wall."""
+    p = np.full((1600, 2400), 0.5, np.float32)
+    rng = np.random.default_rng(3)
+    for _ in range(60):
+        r, c = rng.integers(0, 1550), rng.integers(0, 2350)
+        p[r : r + 40, c : c + 40] = 1.0
+    p[700:710, 200:1400] = 1.0  # a 120 m wall at y = 70 m, x = 20..140 m
+    return OccupancyGrid((0.0, 0.0), 0.1, p)
+
+
+def _clear(grid, xy, r=1.5):
+    (row, col) = grid.world_to_cell(np.array([xy]))[0]
+    k = int(r / grid.resolution)
+    grid.prob[row - k : row + k, col - k : col + k] = 0.0
+
+
+def test_each_planner_plans_in_a_small_window_on_a_city_grid(city):
+    grid = city.copy()
+    start, goal = (150.0, 30.0), (170.0, 40.0)
+    _clear(grid, start)
+    _clear(grid, goal)
+    fused = FusedGrid(0.0, grid, None)
+    vv = VisibilityVoronoi(VisibilityVoronoiParams(), _ctx())
+    df = Diffusion(DiffusionParams(), _ctx())
+    for pl in (GridAstar(GridAstarParams(), _ctx()), vv, df):
+        path = pl.plan(fused, None, start, goal)
+        assert np.allclose(path.waypoints[0], start) and np.allclose(path.waypoints[-1], goal)
+        assert 22.0 <= path.length < 40.0
+    x0, y0, x1, y1 = vv._cache.extent
+    assert (x1 - x0) * (y1 - y0) <= 90.0 * 90.0
+    assert df.last_field.size <= 400 * 400
+
+
+@pytest.mark.slow
+def test_window_grows_around_a_long_wall(city):
+    grid = city.copy()
+    start, goal = (80.0, 66.0), (80.0, 74.0)  # either side of the wall, its ends 60 m away
+    _clear(grid, start, 1.0)
+    _clear(grid, goal, 1.0)
+    fused = FusedGrid(0.0, grid, None)
+    for pl in (
+        GridAstar(GridAstarParams(), _ctx()),
+        VisibilityVoronoi(VisibilityVoronoiParams(), _ctx()),
+    ):
+        path = pl.plan(fused, None, start, goal)
+        assert path.length > 120.0  # around an end of the wall
+        assert np.allclose(path.waypoints[-1], goal)
+
+
+def _corridor():
+    p = np.ones((300, 600), np.float32)
+    p[100:130, 20:580] = 0.0  # a 3 m wide sidewalk, 56 m long
+    return OccupancyGrid((0.0, 0.0), 0.1, p)
+
+
+def test_cached_graph_is_reused_and_updated_incrementally():
+    grid = _corridor()
+    vv = VisibilityVoronoi(VisibilityVoronoiParams(), _ctx())
+    start, goal = (4.0, 11.5), (55.0, 11.5)
+    p1 = vv.plan(FusedGrid(0.0, grid, None), None, start, goal)
+    assert vv.last_retested == -1  # built
+    vv.plan(FusedGrid(1.0, grid, None), None, (5.0, 11.5), (54.0, 11.5))
+    assert vv.last_retested == 0  # reused as is
+    g2 = grid.copy()
+    g2.prob[112:118, 300:306] = 1.0  # a 0.6 m box appears on the centre line
+    fused = FusedGrid(2.0, g2, (112, 118, 300, 306))
+    p2 = vv.plan(fused, None, start, goal)
+    inc = vv._cache.graph
+    assert 0 < vv.last_retested < len(inc.edges)
+    assert p2.length > p1.length
+    # the incrementally updated graph equals a fresh build on the new grid
+    fresh = build_graph(inc.raw, inc.inflated, 0.1, vv.gparams)
+    assert np.array_equal(
+        np.sort(node_keys(fresh.nodes, fresh.kind, fresh.raw.shape)), np.sort(inc.keys())
+    )
+
+    def edge_set(g):
+        k = g.keys()
+        return {tuple(sorted((k[i], k[j]))) for i, j in g.edges}
+
+    assert edge_set(fresh) == edge_set(inc)
+
+
+def test_roadmap_samples_are_used_when_given():
+    grid = _corridor()
+    line = np.stack([np.linspace(3.0, 57.0, 55), np.full(55, 11.5)], axis=1)
+    roadmap = Roadmap(
+        stamp=0.0,
+        nodes=line[[0, -1]],
+        edges=np.array([[0, 1]]),
+        clearance=np.array([1.5]),
+        polylines=(line,),
+        junction=np.array([False, False]),
+    )
+    vv = VisibilityVoronoi(VisibilityVoronoiParams(), _ctx())
+    path = vv.plan(FusedGrid(0.0, grid, roadmap), roadmap, (4.0, 10.8), (55.0, 12.2))
+    g = vv._cache.graph
+    _x0, y0, _, _ = vv._cache.extent
+    vor_y = y0 + (g.nodes[g.kind == VORONOI, 0] + 0.5) * 0.1
+    assert len(vor_y) >= 20
+    assert np.all(np.abs(vor_y - 11.5) <= 0.1)  # on the roadmap's line
+    assert np.allclose(path.waypoints[-1], (55.0, 12.2))
