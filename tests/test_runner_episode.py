@@ -213,3 +213,27 @@ def test_episode_observer_hooks_are_called(registry):
     res = run_episode(course_config(reg, pm=pm, time_limit_s=2.0))
     assert seen["start"] == 1 and seen["end"] == 1
     assert seen["event"] == len(res.events)
+
+
+def test_exploration_is_skipped_when_no_behaviour_reads_it(registry):
+    from ace_bt.runner.episode import Episode
+
+    ep = Episode(course_config(registry, sels=selections(registry, exploration="count_goals")))
+    res = ep.run()
+    assert ep.perception.stages.objects["exploration"].calls == 0
+    assert res.events.first("stage_skipped")["stage"] == "exploration"
+
+    class ReadsGoals(py_trees.behaviour.Behaviour):
+        def __init__(self):
+            super().__init__("reads")
+            self.bb = self.attach_blackboard_client()
+            self.bb.register_key("/exploration/goals", access=py_trees.common.Access.READ)
+
+        def update(self):
+            return Status.RUNNING
+
+    cfg = course_config(registry, sels=selections(registry, exploration="count_goals"))
+    cfg.tree, cfg.time_limit_s = ReadsGoals(), 1.0
+    ep = Episode(cfg)
+    ep.run()
+    assert ep.perception.stages.objects["exploration"].calls == ep.steps

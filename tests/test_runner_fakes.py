@@ -242,6 +242,15 @@ class SlowTracker:
         return ()
 
 
+class CountGoals:
+    def __init__(self, params, ctx) -> None:
+        self.calls = 0
+
+    def goals(self, fused, pose, stamp):
+        self.calls += 1
+        return ()
+
+
 class TestPlugins:
     """Registers every fake stage (pluggy plugin object)."""
 
@@ -269,6 +278,10 @@ class TestPlugins:
             StagePlugin("frozen", "local", Frozen, summary="never moves"),
             StagePlugin("boom_local", "local", BoomLocal, BoomParams, "raises"),
         ]
+
+    @hookimpl
+    def ace_exploration_plugins(self):
+        return [StagePlugin("count_goals", "exploration", CountGoals, summary="no goals")]
 
     @hookimpl
     def ace_tracking_plugins(self):

@@ -62,6 +62,9 @@ SUMMARY_FIELDS = (
 )
 """The fields SPEC requires in summary.json (more follow them)."""
 
+OPTIONAL_TREE_STAGES = {"exploration": "/exploration/goals"}
+"""Stages only behaviours consume: skipped when no node of the tree reads their key."""
+
 _STORAGE = Blackboard.storage
 _Behaviour = py_trees.behaviour.Behaviour
 
@@ -174,6 +177,7 @@ class Episode:
         self.tree.setup(timeout=15.0)
         self.nodes = list(self.tree.root.iterate())
         self._status = [n.status for n in self.nodes]
+        self.skipped = self._skip_unread_stages()
         self.metrics = EpisodeMetrics()
         self.plugin_errors: list[dict[str, str]] = []
         self.command = VelocityCommand(0.0, 0.0, 0.0)
@@ -192,6 +196,19 @@ class Episode:
 
         self.recorder = Recorder(config.record, config.seed) if config.record else None
         self.gif = GifFrames() if config.gif else None
+
+    def _skip_unread_stages(self) -> list[str]:
+        """Stages whose output only the tree reads, and no node of this tree reads it."""
+        read: set[str] = set()
+        for node in self.nodes:
+            for client in getattr(node, "blackboards", ()):
+                read.update(client.remappings.get(k, k) for k in client.read)
+        skipped = []
+        for stage, key in OPTIONAL_TREE_STAGES.items():
+            if self.perception.active.get(stage) and key not in read:
+                self.perception.active[stage] = False
+                skipped.append(stage)
+        return skipped
 
     # ------------------------------------------------------------------ blackboard --
     def _register_runner_keys(self) -> None:
@@ -258,6 +275,8 @@ class Episode:
             self.config.pm.hook.ace_episode_start(
                 info={**info, "out_dir": str(self.out_dir) if self.out_dir else None}
             )
+        for stage in self.skipped:
+            self.log.emit(0.0, "stage_skipped", stage=stage, why="no behaviour reads its output")
         for name, plugin in sorted(self.names.items()):
             if plugin == "ground_truth":
                 self.log.emit(0.0, "oracle", stage=name, plugin=plugin)

@@ -67,6 +67,7 @@ def save_map_png(
             ax.legend(loc="upper right", fontsize=8)
             if grid is None:
                 ax.set_aspect("equal")
+        _crop(ax, grid, trajectory)
         ax.set_xlabel("x (m, map frame)")
         ax.set_ylabel("y (m)")
         if title:
@@ -75,6 +76,26 @@ def save_map_png(
         fig.savefig(path)
     finally:
         plt.close(fig)
+
+
+def _crop(ax: Any, grid: OccupancyGrid | None, trajectory: list, margin: float = 5.0) -> None:
+    """Limit the axes to what was observed and driven (plus a margin)."""
+    xs: list[float] = []
+    ys: list[float] = []
+    if grid is not None and grid.observed.any():
+        rows = np.flatnonzero(grid.observed.any(axis=1))
+        cols = np.flatnonzero(grid.observed.any(axis=0))
+        corners = grid.cell_to_world(np.array([[rows[0], cols[0]], [rows[-1], cols[-1]]]))
+        xs += list(corners[:, 0])
+        ys += list(corners[:, 1])
+    if trajectory:
+        tr = np.asarray(trajectory)
+        xs += [float(tr[:, 1:4:2].min()), float(tr[:, 1:4:2].max())]
+        ys += [float(tr[:, 2:5:2].min()), float(tr[:, 2:5:2].max())]
+    if xs:
+        ax.set_xlim(min(xs) - margin, max(xs) + margin)
+        ax.set_ylim(min(ys) - margin, max(ys) + margin)
+        ax.set_aspect("equal")
 
 
 def write_episode_pngs(episode: Any) -> list[Path]:
