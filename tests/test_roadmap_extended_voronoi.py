@@ -151,7 +151,7 @@ def _equal(a: ExtendedVoronoiGraph, b: ExtendedVoronoiGraph) -> None:
 def test_incremental_equals_full_rebuild(seed):
     rng = np.random.default_rng(seed)
     occ, observed = _random_scene(rng)
-    inc = ExtendedVoronoiGraph(ExtendedVoronoiParams())
+    inc = ExtendedVoronoiGraph(ExtendedVoronoiParams(rebuild_fraction=10.0))
     inc.build(occ, observed, (0.0, 0.0), RES)
     for _ in range(3):
         occ, observed = occ.copy(), observed.copy()
@@ -169,7 +169,7 @@ def test_incremental_equals_full_rebuild(seed):
 def test_plugin_updates_incrementally_and_caches():
     rng = np.random.default_rng(7)
     occ, observed = _random_scene(rng)
-    plugin = _plugin()
+    plugin = _plugin(rebuild_fraction=10.0)
     grid = to_grid(occ, RES, observed)
     first = plugin.update(FusedGrid(0.0, grid, None))
     again = plugin.update(FusedGrid(1.0, grid, None))
@@ -188,6 +188,20 @@ def test_plugin_updates_incrementally_and_caches():
     assert plugin.evg.full_builds == 2
     shifted = {(round(x, 4), round(y, 4)) for x, y in grown.nodes}
     assert shifted == {(round(x, 4), round(y, 4)) for x, y in fresh.nodes}
+
+
+def test_large_changes_rebuild_instead():
+    rng = np.random.default_rng(8)
+    occ, observed = _random_scene(rng)
+    g = ExtendedVoronoiGraph(ExtendedVoronoiParams())
+    g.build(occ, observed, (0.0, 0.0), RES)
+    occ = occ.copy()
+    occ[100:104, 100:104] = True
+    g.update(occ, observed)
+    assert g.full_builds == 2 and g.window_updates == 0
+    ref = ExtendedVoronoiGraph(ExtendedVoronoiParams())
+    ref.build(occ, observed, (0.0, 0.0), RES)
+    _equal(g, ref)
 
 
 def test_change_windows_split_distant_changes():

@@ -20,7 +20,8 @@ window W:
 3. the graph re-derives the nodes and edges that touch B (:meth:`SkeletonGraph.replace`).
 
 The result equals a full rebuild on the final grid (tested): same skeleton cells, and the
-same nodes and edges up to their ids.
+same nodes and edges up to their ids. When the windows would cover more than
+``rebuild_fraction`` of the grid, a full rebuild is cheaper and is done instead.
 """
 
 from __future__ import annotations
@@ -31,7 +32,7 @@ import math
 import numpy as np
 from scipy import ndimage
 
-from .gvd import ExtendedVoronoiParams, candidates, reach_cells
+from .gvd import ExtendedVoronoiParams, candidates, clearance, reach_cells
 from .skeleton import fill_small_holes, frontier_cells, prune_spurs, thin
 from .skeleton_graph import SkeletonGraph
 
@@ -82,11 +83,11 @@ class ExtendedVoronoiGraph:
         self.observed = observed.copy()
         self.origin = (float(origin[0]), float(origin[1]))
         self.resolution = float(resolution)
-        self.cand, self.clear = candidates(occupied, observed, resolution, self.params)
+        self.cand, self.d2 = candidates(occupied, observed, resolution, self.params)
         whole = (0, occupied.shape[0], 0, occupied.shape[1])
         skel, _ = self._skeletonize(whole)
         self.graph = SkeletonGraph(occupied.shape, self.origin, self.resolution)
-        self.graph.replace(whole, skel, self.clear)
+        self.graph.replace(whole, skel, self._clear_at(skel, whole))
         self.full_builds += 1
 
     def update(self, occupied: np.ndarray, observed: np.ndarray) -> int:
@@ -99,18 +100,21 @@ class ExtendedVoronoiGraph:
         windows = change_windows(diff)
         if not windows:
             return 0
-        self.occupied = occupied.copy()
-        self.observed = observed.copy()
         reach = reach_cells(self.params, self.resolution)
         inner = [self._grow(w, reach + 2) for w in windows]
+        m = 2 * (self._fixed_margin() + self.params.thin_margin_cells)
+        work = sum(_area(self._grow(a, m + reach)) for a in inner)
+        if work > self.params.rebuild_fraction * occupied.size:
+            self.build(occupied, observed, self.origin, self.resolution)
+            return len(windows)
+        self.occupied = occupied.copy()
+        self.observed = observed.copy()
         for a in inner:  # all candidates first, so that every skeleton window sees them
             e = self._grow(a, reach + 2)
-            cand, clear = candidates(
-                occupied[_sl(e)], observed[_sl(e)], self.resolution, self.params
-            )
+            cand, d2 = candidates(occupied[_sl(e)], observed[_sl(e)], self.resolution, self.params)
             crop = (slice(a[0] - e[0], a[1] - e[0]), slice(a[2] - e[2], a[3] - e[2]))
             self.cand[_sl(a)] = cand[crop]
-            self.clear[_sl(a)] = clear[crop]
+            self.d2[_sl(a)] = d2[crop]
         for a in inner:
             self._update_skeleton(a)
         self.window_updates += len(windows)
@@ -139,7 +143,13 @@ class ExtendedVoronoiGraph:
             log.debug("thinning reached %d cells; enlarging the window", active)
             thin_reach = active
         crop = (slice(b[0] - c[0], b[1] - c[0]), slice(b[2] - c[2], b[3] - c[2]))
-        self.graph.replace(b, skel[crop], self.clear[_sl(b)])
+        skel = skel[crop]
+        self.graph.replace(b, skel, self._clear_at(skel, b))
+
+    def _clear_at(self, skel: np.ndarray, w: Window) -> np.ndarray:
+        out = np.zeros(skel.shape, dtype=np.float32)
+        out[skel] = clearance(self.d2[_sl(w)][skel], self.resolution)
+        return out
 
     def _skeletonize(self, c: Window) -> tuple[np.ndarray, int]:
         filled = fill_small_holes(self.cand[_sl(c)], self.params.max_hole_cells)
@@ -158,6 +168,10 @@ class ExtendedVoronoiGraph:
         return (max(0, w[0] - m), min(ny, w[1] + m), max(0, w[2] - m), min(nx, w[3] + m))
 
 
+def _area(w: Window) -> int:
+    return (w[1] - w[0]) * (w[3] - w[2])
+
+
 def _sl(w: Window) -> tuple[slice, slice]:
     return (slice(w[0], w[1]), slice(w[2], w[3]))
 
@@ -172,16 +186,18 @@ def change_windows(diff: np.ndarray, tile: int = TILE) -> list[Window]:
     Returns:
         Half-open (row0, row1, col0, col1) windows, empty when nothing changed.
     """
-    rows, cols = np.nonzero(diff)
-    if rows.size == 0:
-        return []
     ny, nx = diff.shape
-    tiles = np.zeros(((ny + tile - 1) // tile, (nx + tile - 1) // tile), dtype=bool)
+    changed_rows = np.flatnonzero(diff.any(axis=1))
+    if changed_rows.size == 0:
+        return []
+    sub_r, cols = np.nonzero(diff[changed_rows])
+    rows = changed_rows[sub_r]
+    tiles = np.zeros((-(-ny // tile), -(-nx // tile)), dtype=bool)
     tiles[rows // tile, cols // tile] = True
-    labels, n = ndimage.label(tiles, structure=np.ones((3, 3), dtype=bool))
-    lab = labels[rows // tile, cols // tile]
+    labels, _ = ndimage.label(tiles, structure=np.ones((3, 3), dtype=bool))
     out = []
-    for k in range(1, n + 1):
+    lab = labels[rows // tile, cols // tile]
+    for k in range(1, int(lab.max()) + 1):
         sel = lab == k
         r, c = rows[sel], cols[sel]
         out.append((int(r.min()), int(r.max()) + 1, int(c.min()), int(c.max()) + 1))

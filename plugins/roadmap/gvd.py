@@ -64,6 +64,8 @@ class ExtendedVoronoiParams:
     """Holes in the candidate cells up to this many cells are filled before thinning."""
     thin_margin_cells: int = 12
     """Window margin allowed for thinning's reach; exceeded windows are enlarged."""
+    rebuild_fraction: float = 0.5
+    """When the windows to recompute cover more than this fraction of the grid, rebuild."""
     period_s: float = 1.0
     """The runner calls the roadmap at most this often (seconds of simulated time)."""
 
@@ -76,7 +78,7 @@ def reach_cells(params: ExtendedVoronoiParams, resolution: float) -> int:
 def candidates(
     occupied: np.ndarray, observed: np.ndarray, resolution: float, params: ExtendedVoronoiParams
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Candidate cells of the extended GVD and the clearance raster.
+    """Candidate cells of the extended GVD and the squared obstacle distances.
 
     Exact in the cells whose distance to the raster's border exceeds :func:`reach_cells`
     (beyond that an obstacle outside the raster could matter).
@@ -88,32 +90,36 @@ def candidates(
         params: the roadmap's parameters.
 
     Returns:
-        ``(cand, clearance)``: the boolean candidate mask and the clearance (m, float32,
-        clamped at ``(reach_cells) * resolution``).
+        ``(cand, d2)``: the boolean candidate mask, and the squared distance (in cells²) from
+        each cell centre to the nearest occupied cell centre, int32, clamped at
+        ``reach_cells² ``; see :func:`clearance`.
     """
     reach = reach_cells(params, resolution)
-    cap = reach * resolution
     free = ~occupied
     if not occupied.any():
-        return np.zeros(occupied.shape, dtype=bool), np.full(occupied.shape, cap, np.float32)
+        return np.zeros(occupied.shape, dtype=bool), np.full(occupied.shape, reach**2, np.int32)
     feat = ndimage.distance_transform_edt(free, return_distances=False, return_indices=True)
-    feat = feat.astype(np.int32, copy=False)
     ny, nx = occupied.shape
-    dr = feat[0] - np.arange(ny, dtype=np.int32)[:, None]
+    d2 = feat[0] - np.arange(ny, dtype=np.int32)[:, None]
+    d2 *= d2
     dc = feat[1] - np.arange(nx, dtype=np.int32)[None, :]
-    d2 = dr * dr
-    d2 += dc * dc
-    del dr, dc
+    dc *= dc
+    d2 += dc
+    del dc
     ext2 = (params.extension_m / resolution) ** 2
-    ridge = _ridges(d2, feat, free, params, resolution)
-    ridge &= d2 <= ext2
-    contour = (d2 >= ext2) & (_min4(d2) < ext2)
-    clear = np.sqrt(np.minimum(d2, reach * reach).astype(np.float32))
-    clear *= np.float32(resolution)
-    clear -= np.float32(0.5 * resolution)
-    clear = np.minimum(clear, np.float32(cap))
-    cand = (ridge | contour) & observed & free & (clear >= params.min_clearance_m)
-    return cand, clear
+    cand = _ridges(d2, feat, free, params, resolution)
+    cand &= d2 <= ext2
+    cand |= (d2 >= ext2) & (_min4(d2) < ext2)
+    cand &= observed
+    cand &= free
+    cand &= d2 >= ((params.min_clearance_m + 0.5 * resolution) / resolution) ** 2
+    np.minimum(d2, reach * reach, out=d2)
+    return cand, d2
+
+
+def clearance(d2: np.ndarray, resolution: float) -> np.ndarray:
+    """Clearance (m) from squared cell distances: centre distance less half a cell."""
+    return np.sqrt(d2.astype(np.float64)) * resolution - 0.5 * resolution
 
 
 def _ridges(
@@ -131,22 +137,31 @@ def _ridges(
     for axis in (0, 1):
         a = (slice(None, -1), slice(None)) if axis == 0 else (slice(None), slice(None, -1))
         b = (slice(1, None), slice(None)) if axis == 0 else (slice(None), slice(1, None))
-        er = fr[a] - fr[b]
+        sep2 = fr[a] - fr[b]
+        sep2 *= sep2
         ec = fc[a] - fc[b]
-        sep2 = er * er
-        sep2 += ec * ec
-        dm2 = np.maximum(d2[a], d2[b]).astype(np.float32)
-        dm2 *= ratio2
-        np.clip(dm2, min_sep2, pass_sep2, out=dm2)
-        jump = sep2 > dm2
-        jump &= free[a]
-        jump &= free[b]
-        first = d2[a] >= d2[b]
-        ridge[a] |= jump & first
-        ridge[b] |= jump & ~first
+        ec *= ec
+        sep2 += ec
+        del ec
+        # most neighbours share (nearly) the same nearest obstacle: test the rest only
+        i, j = np.nonzero(sep2 > min_sep2)
+        sep = sep2[i, j]
+        ia, ja = i, j
+        ib, jb = (i + 1, j) if axis == 0 else (i, j + 1)
+        da, db = d2[ia, ja], d2[ib, jb]
+        thr = np.clip(ratio2 * np.maximum(da, db), min_sep2, pass_sep2)
+        jump = (sep > thr) & free[ia, ja] & free[ib, jb]
+        first = da >= db
+        ridge[ia[jump & first], ja[jump & first]] = True
+        ridge[ib[jump & ~first], jb[jump & ~first]] = True
     return ridge
 
 
 def _min4(d: np.ndarray) -> np.ndarray:
-    p = np.pad(d, 1, constant_values=np.iinfo(d.dtype).max)
-    return np.minimum.reduce([p[:-2, 1:-1], p[2:, 1:-1], p[1:-1, :-2], p[1:-1, 2:]])
+    """The smallest of each cell's 4 neighbours (the maximum value beyond the border)."""
+    out = np.full(d.shape, np.iinfo(d.dtype).max, dtype=d.dtype)
+    np.minimum(out[1:], d[:-1], out=out[1:])
+    np.minimum(out[:-1], d[1:], out=out[:-1])
+    np.minimum(out[:, 1:], d[:, :-1], out=out[:, 1:])
+    np.minimum(out[:, :-1], d[:, 1:], out=out[:, :-1])
+    return out

@@ -179,5 +179,7 @@ def frontier_cells(observed_ring: np.ndarray) -> np.ndarray:
     Returns:
         The frontier mask of the inner cells (the ring dropped).
     """
-    near = ndimage.binary_dilation(~observed_ring, structure=np.ones((3, 3), dtype=bool))
-    return (observed_ring & near)[1:-1, 1:-1]
+    u = ~observed_ring
+    rows = u[:-2] | u[1:-1] | u[2:]
+    near = rows[:, :-2] | rows[:, 1:-1] | rows[:, 2:]
+    return observed_ring[1:-1, 1:-1] & near
