@@ -29,7 +29,7 @@ class GenParams:
     ramp_width: float = 2.4
     crossing_offset: float = 2.5  # from the intersection box to the crossing's centre line
     wall: float = 1.0
-    course_offset: float = 2.0  # course line from the curb
+    course_offset: float = 2.2  # course line from the curb
     ramps: bool = True
     benches: bool = True
     cars: bool = True
@@ -193,7 +193,7 @@ class _City:
         if p.benches and rng.random() < 0.7:  # a bench against the facade
             s = float(rng.uniform(length * 0.3, length * 0.7))
             depth = 0.5 if p.sidewalk >= 3.0 else 0.4
-            gap = 0.3 if p.sidewalk >= 3.0 else 0.0
+            gap = 0.1 if p.sidewalk >= 3.0 else 0.0
             c = a + u * s + n * (p.sidewalk - gap - depth / 2)
             self.obstacles.append(
                 {

@@ -1,0 +1,166 @@
+"""Sensor streams: determinism, odometry drift, the vision detectors, LMS400 shaking."""
+
+from __future__ import annotations
+
+import itertools
+import math
+
+import numpy as np
+import pytest
+
+from ace_bt.messages import VelocityCommand
+from ace_bt.paths import default_file
+from ace_bt.sim import Simulator, load_world
+from ace_bt.sim.odometry import OdometryParams, OdometrySensor
+from ace_bt.yamlio import load_yaml
+
+TINY = default_file("worlds", "tiny.yaml")
+
+
+def commands(n):
+    return [
+        VelocityCommand(0.6, 0.4 * math.sin(0.05 * k), 0.3 * math.sin(0.1 * k)) for k in range(n)
+    ]
+
+
+def stream(seed, n=80):
+    sim = Simulator(load_world(TINY), seed, shaking=True)
+    out = []
+    for cmd in commands(n):
+        f = sim.step(cmd)
+        out.append(
+            (
+                tuple(sim.true_pose_world()),
+                tuple(f.odometry.pose),
+                None if f.scan is None else f.scan.ranges.tobytes(),
+                f.cloud.points.tobytes(),
+                None if f.persons is None else f.persons.positions.tobytes(),
+                None
+                if f.intersection is None
+                else (f.intersection.position, f.intersection.bearings),
+            )
+        )
+    return out
+
+
+def test_same_world_and_seed_give_identical_streams_and_other_seeds_differ():
+    a, b, c = stream(5), stream(5), stream(6)
+    assert a == b
+    assert [x[0] for x in a] == [x[0] for x in c]  # the true trajectory depends on commands
+    assert [x[1] for x in a] != [x[1] for x in c]  # odometry noise differs
+    assert [x[2] for x in a if x[2]] != [x[2] for x in c if x[2]]
+
+
+def course_motion(course, v=1.0, omega=1.0, dt=0.05):
+    """Per-step true motion (dx, dy, dth) of a robot driving the course: turn on the spot,
+    then straight, at full speed."""
+    pts = np.asarray(course, dtype=float)
+    heading = math.atan2(*(pts[1] - pts[0])[::-1])
+    for a, b in itertools.pairwise(pts):
+        want = math.atan2(b[1] - a[1], b[0] - a[0])
+        turn = (want - heading + math.pi) % (2 * math.pi) - math.pi
+        for _ in range(int(abs(turn) / (omega * dt))):
+            yield 0.0, 0.0, math.copysign(omega * dt, turn)
+        heading = want
+        for _ in range(int(np.hypot(*(b - a)) / (v * dt))):
+            yield v * dt, 0.0, 0.0
+
+
+def test_odometry_only_drifts_more_than_a_metre_on_the_default_course():
+    spec = load_world(default_file("worlds", "munich_mini.yaml"))
+    course = load_yaml(default_file("worlds", "munich_mini.yaml"))["course"]
+    assert sum(np.hypot(*np.subtract(b, a)) for a, b in itertools.pairwise(course)) >= 300
+    errors = []
+    for seed in range(3):
+        odo = OdometrySensor(OdometryParams(), np.random.default_rng(seed))
+        x = y = th = 0.0
+        for dx, dy, dth in course_motion(course):
+            x += dx * math.cos(th) - dy * math.sin(th)
+            y += dx * math.sin(th) + dy * math.cos(th)
+            th += dth
+            m = odo.measure(0.0, dx, dy, dth, 0.05)
+        errors.append(math.hypot(m.pose.x - x, m.pose.y - y))
+    assert min(errors) > 1.0
+    del spec
+
+
+def test_odometry_bias_turns_right_on_a_straight_line():
+    odo = OdometrySensor(OdometryParams(alpha=(0, 0, 0, 0)), np.random.default_rng(0))
+    for _ in range(200):  # 10 m straight
+        m = odo.measure(0.0, 0.05, 0.0, 0.0, 0.05)
+    # right wheel 0.5% too large reads 0.5% short: -0.01 rad per metre
+    assert m.pose.theta == pytest.approx(-0.1, rel=0.01)
+
+
+def test_intersection_detector_anonymous_noisy_with_carriageway_bearings():
+    sim2_doc = load_yaml(TINY)
+    sim2_doc["robot"]["start"] = [14.5, 14.5, 45]  # 7.8 m
+    sim2 = Simulator(load_world(sim2_doc, source=str(TINY)), 0)
+    dets = [sim2.step(VelocityCommand(0.0, 0.0)).intersection for _ in range(40)]
+    dets = [d for d in dets if d is not None]
+    assert len(dets) in (0, 20)  # a whole pass is missed (p = 0.1) or every frame reports
+    if not dets:
+        pytest.skip("missed pass")
+    pos = np.array([d.position for d in dets])
+    true = np.array([5.5 * math.sqrt(2), 0.0])  # robot frame, 45° heading towards C
+    assert np.linalg.norm(pos.mean(axis=0) - true) < 0.4
+    assert 0.2 < pos.std(axis=0).mean() < 0.8
+    b = np.sort(np.array([d.bearings for d in dets]).mean(axis=0))
+    # carriageways leave C east, north, west, south: in the robot frame (yaw 45°)
+    assert np.degrees(b) == pytest.approx([-135, -45, 45, 135], abs=4)
+
+
+def test_intersection_missed_with_probability_point_one_per_pass():
+    doc = load_yaml(TINY)
+    doc["robot"]["start"] = [14.5, 14.5, 45]
+    spec = load_world(doc, source=str(TINY))
+    misses = 0
+    for seed in range(120):
+        sim = Simulator(spec, seed)
+        sim.step(VelocityCommand(0, 0))
+        f = sim.step(VelocityCommand(0, 0))
+        misses += f.intersection is None
+    assert 3 <= misses <= 24  # 120 passes, p = 0.1: 12 ± 3.3
+
+
+def test_person_detector_follows_the_head_pan():
+    doc = load_yaml(TINY)
+    doc["robot"]["start"] = [10.0, 14.0, 90]  # anna at (15, 12.5): to the right
+    doc["pedestrians"] = doc["pedestrians"][:1]
+    sim = Simulator(load_world(doc, source=str(TINY)), 0)
+    ahead = [sim.step(VelocityCommand(0, 0, 0.0)).persons for _ in range(2)][1]
+    assert ahead.positions.shape == (0, 2)
+    sim.step(VelocityCommand(0, 0, -math.pi / 2))
+    right = sim.step(VelocityCommand(0, 0, -math.pi / 2)).persons
+    assert right.positions.shape == (1, 2)
+    assert right.positions[0] == pytest.approx([-1.5, -5.0], abs=0.4)  # robot frame
+    assert right.head_pan == pytest.approx(-math.pi / 2)
+
+
+def test_place_recognised_within_ten_metres():
+    doc = load_yaml(TINY)
+    doc["robot"]["start"] = [30, 21, 90]  # Cafe at (26, 30): 9.8 m
+    sim = Simulator(load_world(doc, source=str(TINY)), 0)
+    places = [sim.step(VelocityCommand(0, 0)).place for _ in range(2)]
+    assert places[1] is not None and places[1].name == "Cafe"
+    doc["robot"]["start"] = [30, 19.5, 90]  # 11.2 m
+    sim = Simulator(load_world(doc, source=str(TINY)), 0)
+    assert all(sim.step(VelocityCommand(0, 0)).place is None for _ in range(4))
+
+
+def test_lms400_shaking_moves_the_ground_line():
+    doc = load_yaml(TINY)
+    doc["robot"]["start"] = [20, 10, 90]
+    spec = load_world(doc, source=str(TINY))
+    still = Simulator(spec, 0)
+    shaky = Simulator(spec, 0, shaking=True)
+    r0, r1 = [], []
+    for _ in range(20):  # one second: one period of the 1 Hz shake
+        r0.append(
+            np.nanmedian(np.linalg.norm(still.step(VelocityCommand(0, 0)).cloud.points, axis=1))
+        )
+        r1.append(
+            np.nanmedian(np.linalg.norm(shaky.step(VelocityCommand(0, 0)).cloud.points, axis=1))
+        )
+    assert np.ptp(r0) < 0.01
+    assert 0.1 < np.ptp(r1) < 0.6  # ±1° of pitch at ~22° moves the line by ~±0.13 m of range
