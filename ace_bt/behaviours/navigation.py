@@ -61,19 +61,24 @@ class FollowCourse(AceBehaviour):
     }
 
     def initialise(self) -> None:
-        """Start from the first waypoint the robot has not yet passed."""
+        """Start from the first waypoint; the course is an instruction read once."""
         self.index = 0
+        self._goal: NavGoal | None = None
+        try:
+            self._course = self.get_input("course")
+        except py_trees.ports.NoDataAvailable:
+            self._course = None
 
     def update(self) -> Status:
         """Advance along the course; never blocks."""
+        course = self._course
         try:
-            course = self.get_input("course")
             pose = self.get_input("pose")
         except py_trees.ports.NoDataAvailable:
-            self.feedback_message = "no course or pose yet"
+            self.feedback_message = "no pose yet"
             return Status.FAILURE
         if not course:
-            self.feedback_message = "the world has no course"
+            self.feedback_message = "no course (run with --course on a world that has one)"
             return Status.FAILURE
         last = len(course) - 1
         status = self._nav_status()
@@ -92,12 +97,9 @@ class FollowCourse(AceBehaviour):
         x, y = course[self.index]
         tol = self.params.tolerance if self.index == last else min(self.params.lookahead, 1.0)
         goal = NavGoal(float(x), float(y), tolerance=tol)
-        if self.blackboard_client.exists("goal"):
-            current = self.blackboard_client.get("goal")
-        else:
-            current = None
-        if current != goal:
+        if goal != self._goal:
             self._set_output("goal", goal)
+            self._goal = goal
         self.feedback_message = f"waypoint {self.index + 1}/{last + 1}"
         return Status.RUNNING
 
