@@ -39,28 +39,36 @@ from ace_bt.stages import StageContext
 
 def best(fn, repeat: int) -> float:
     """Best wall time of ``repeat`` calls (seconds)."""
-    times = []
+    return interleaved([fn], repeat)[0]
+
+
+def interleaved(fns, repeat: int) -> list[float]:
+    """Best wall time of each function, the functions taking turns (so that a change of the
+    machine's load hits all of them alike)."""
+    times = [[] for _ in fns]
     for _ in range(repeat):
-        t = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t)
-    return min(times)
+        for k, fn in enumerate(fns):
+            t = time.perf_counter()
+            fn()
+            times[k].append(time.perf_counter() - t)
+    return [min(t) for t in times]
 
 
-def grids(rng: np.random.Generator) -> list[tuple[str, OccupancyGrid]]:
-    """The benchmark grids."""
+def grids(rng: np.random.Generator) -> list[tuple[str, OccupancyGrid, tuple[float, float]]]:
+    """The benchmark grids, each with the centre of its LVD window (map frame)."""
     occ = city(200.0, 150.0, 0.1, rng)
-    out = [("city 200x150 m", to_grid(occ, 0.1))]
+    out = [("city 200x150 m", to_grid(occ, 0.1), (100.0, 75.0))]
     observed = np.ones(occ.shape, dtype=bool)
     observed[:, 2 * occ.shape[1] // 3 :] = False
-    out.append(("city, east third unknown", to_grid(occ, 0.1, observed)))
+    out.append(("city, east third unknown", to_grid(occ, 0.1, observed), (100.0, 75.0)))
     try:
         from ace_bt.paths import data_dir
         from ace_bt.sim.parse import load_world
         from ace_bt.sim.simulator import Simulator
 
         spec = load_world(data_dir("worlds") / "munich_mini.yaml")
-        out.append(("munich_mini truth raster", Simulator(spec, 0).truth_raster(0.1)))
+        truth = Simulator(spec, 0).truth_raster(0.1)
+        out.append(("munich_mini truth raster", truth, (0.0, 0.0)))  # around the start
     except Exception as exc:  # the world or the simulator is not there yet
         print(f"(munich_mini truth raster unavailable: {exc!r})")
     return out
@@ -74,9 +82,9 @@ def bench_full(name: str, grid: OccupancyGrid, repeat: int) -> None:
     def ours():
         ExtendedVoronoiGraph(params).build(occ, grid.observed, grid.origin, grid.resolution)
 
-    t_ours = best(ours, repeat)
-    t_ma = best(lambda: medial_axis(free), repeat)
-    t_sk = best(lambda: skeletonize(free), repeat)
+    t_ours, t_ma, t_sk = interleaved(
+        [ours, lambda: medial_axis(free), lambda: skeletonize(free)], repeat
+    )
     g = ExtendedVoronoiGraph(params)
     g.build(occ, grid.observed, grid.origin, grid.resolution)
     rm = g.graph.roadmap(0.0)
@@ -112,7 +120,9 @@ def _changes(grid: OccupancyGrid, rng: np.random.Generator, n: int) -> list[Occu
     return out
 
 
-def bench_incremental(name: str, grid: OccupancyGrid, rng: np.random.Generator, n: int) -> None:
+def bench_incremental(
+    name: str, grid: OccupancyGrid, rng: np.random.Generator, n: int, repeat: int
+) -> None:
     ctx = StageContext(np.random.default_rng(0))
     plugin = ExtendedVoronoi(ExtendedVoronoiParams(), ctx)
     t = time.perf_counter()
@@ -125,10 +135,11 @@ def bench_incremental(name: str, grid: OccupancyGrid, rng: np.random.Generator, 
         rm = plugin.update(FusedGrid(float(i + 1), nxt, None))
         steps.append(time.perf_counter() - t)
         last = nxt
-    fresh = ExtendedVoronoi(ExtendedVoronoiParams(), ctx)
-    t = time.perf_counter()
-    ref = fresh.update(FusedGrid(0.0, last, None))
-    t_full = min(t_full, time.perf_counter() - t)
+    for _ in range(repeat):
+        fresh = ExtendedVoronoi(ExtendedVoronoiParams(), ctx)
+        t = time.perf_counter()
+        ref = fresh.update(FusedGrid(0.0, last, None))
+        t_full = min(t_full, time.perf_counter() - t)
     same = (plugin.evg.skeleton() == fresh.evg.skeleton()).all() and _canon(rm) == _canon(ref)
     med = float(np.median(steps))
     print(
@@ -146,27 +157,33 @@ def _canon(rm) -> set:
     return out
 
 
-def bench_lvd(name: str, grid: OccupancyGrid, repeat: int) -> None:
+def bench_lvd(name: str, grid: OccupancyGrid, centre, repeat: int) -> None:
     params = LvdParams()
     ny, nx = grid.shape
     h, w = round(20.0 / grid.resolution), round(40.0 / grid.resolution)
-    r0, c0 = (ny - h) // 2, (nx - w) // 2
+    rc, cc = grid.world_to_cell(np.array(centre))
+    r0 = int(np.clip(rc - h // 2, 0, ny - h))
+    c0 = int(np.clip(cc - w // 2, 0, nx - w))
     occ = grid.occupied()[r0 : r0 + h, c0 : c0 + w]
     obs = grid.observed[r0 : r0 + h, c0 : c0 + w]
-    times, out = {}, {}
+    runs = {}
     for cell in (0.2, 0.5):
         f = round(cell / grid.resolution)
 
         def run(f=f):
             return label_lvd(pool(occ, f), pool(obs, f), f * grid.resolution, params)
 
-        times[cell] = best(run, repeat)
-        out[cell] = run()
+        runs[cell] = run
+    times = dict(zip(runs, interleaved(list(runs.values()), 3 * repeat), strict=True))
+    out = {cell: run() for cell, run in runs.items()}
     a, b = out[0.2].points()[1], out[0.5].points()[1]
     if len(a) and len(b):
         d_ab = cKDTree(b).query(a)[0]
         d_ba = cKDTree(a).query(b)[0]
-        shape = f"20->50 cm max {d_ab.max():.2f} m, 50->20 cm p95 {np.percentile(d_ba, 95):.2f} m"
+        shape = (
+            f"shape: 20->50 cm p95 {np.percentile(d_ab, 95):.2f} / max {d_ab.max():.2f} m, "
+            f"50->20 cm p95 {np.percentile(d_ba, 95):.2f} / max {d_ba.max():.2f} m"
+        )
     else:
         shape = "no Voronoi points"
     print(
@@ -182,10 +199,10 @@ def main() -> None:
     parser.add_argument("--changes", type=int, default=10, help="incremental updates timed")
     args = parser.parse_args()
     rng = np.random.default_rng(0)
-    for name, grid in grids(rng):
+    for name, grid, centre in grids(rng):
         bench_full(name, grid, args.repeat)
-        bench_incremental(name, grid, np.random.default_rng(1), args.changes)
-        bench_lvd(name, grid, args.repeat)
+        bench_incremental(name, grid, np.random.default_rng(1), args.changes, args.repeat)
+        bench_lvd(name, grid, centre, args.repeat)
 
 
 if __name__ == "__main__":

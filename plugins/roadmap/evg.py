@@ -14,7 +14,7 @@ window W:
    matters, see :mod:`gvd`); they are recomputed there from a distance transform over
    ``A + reach``;
 2. the skeleton can change only within ``B = A + m``, where m bounds how far hole filling,
-   thinning and pruning carry a change (``max_hole_cells`` + the thinning sub-iterations +
+   thinning and pruning carry a change (the filled holes' extent + the thinning sub-iterations +
    twice the pruning length + 3); it is recomputed on ``C = B + m`` and spliced in on B
    (if thinning took more sub-iterations than ``thin_margin_cells``, C is enlarged);
 3. the graph re-derives the nodes and edges that touch B (:meth:`SkeletonGraph.replace`).
@@ -33,7 +33,7 @@ import numpy as np
 from scipy import ndimage
 
 from .gvd import ExtendedVoronoiParams, candidates, clearance, reach_cells
-from .skeleton import fill_small_holes, frontier_cells, prune_spurs, thin
+from .skeleton import fill_small_holes, frontier_cells, hole_extent, prune_spurs, thin
 from .skeleton_graph import SkeletonGraph
 
 log = logging.getLogger(__name__)
@@ -60,6 +60,7 @@ class ExtendedVoronoiGraph:
         self.resolution = 0.0
         self.full_builds = 0
         self.window_updates = 0
+        self.enlarged = 0
 
     # ------------------------------------------------------------------- public --
     def matches(self, shape: tuple[int, int], origin: tuple[float, float], res: float) -> bool:
@@ -128,7 +129,7 @@ class ExtendedVoronoiGraph:
     # ----------------------------------------------------------------- internals --
     def _fixed_margin(self) -> int:
         prune = math.ceil(self.params.prune_length_m / self.resolution)
-        return self.params.max_hole_cells + 2 * prune + 3
+        return hole_extent(self.params.max_hole_cells) + 2 * prune + 3
 
     def _update_skeleton(self, a: Window) -> None:
         assert self.graph is not None
@@ -141,6 +142,7 @@ class ExtendedVoronoiGraph:
             if active <= thin_reach or c == (0, self.cand.shape[0], 0, self.cand.shape[1]):
                 break
             log.debug("thinning reached %d cells; enlarging the window", active)
+            self.enlarged += 1
             thin_reach = active
         crop = (slice(b[0] - c[0], b[1] - c[0]), slice(b[2] - c[2], b[3] - c[2]))
         skel = skel[crop]

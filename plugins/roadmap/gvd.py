@@ -62,7 +62,7 @@ class ExtendedVoronoiParams:
     """End branches up to this long are removed (unless they end at a frontier)."""
     max_hole_cells: int = 16
     """Holes in the candidate cells up to this many cells are filled before thinning."""
-    thin_margin_cells: int = 12
+    thin_margin_cells: int = 6
     """Window margin allowed for thinning's reach; exceeded windows are enlarged."""
     rebuild_fraction: float = 0.5
     """When the windows to recompute cover more than this fraction of the grid, rebuild."""

@@ -17,6 +17,8 @@ until nothing changes. The result is one pixel wide with no redundant corner pix
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from scipy import ndimage
 
@@ -153,9 +155,15 @@ def prune_spurs(skel: np.ndarray, protect: np.ndarray, length: int) -> np.ndarra
     return (padded | grown)[1:-1, 1:-1].astype(bool)
 
 
+def hole_extent(max_area: int) -> int:
+    """The largest bounding-box side of a hole that :func:`fill_small_holes` fills."""
+    return math.isqrt(max(0, max_area)) + 1
+
+
 def fill_small_holes(mask: np.ndarray, max_area: int) -> np.ndarray:
-    """Fill background components of at most ``max_area`` pixels that do not touch the border
-    (4-connected background), so that thinning leaves no tiny loops."""
+    """Fill background components (4-connected) of at most ``max_area`` pixels whose bounding
+    box fits in :func:`hole_extent` pixels and which do not touch the border, so that
+    thinning leaves no tiny loops. (The extent bound keeps the operation local.)"""
     if max_area <= 0:
         return mask.copy()
     labels, n = ndimage.label(~mask)
@@ -166,6 +174,12 @@ def fill_small_holes(mask: np.ndarray, max_area: int) -> np.ndarray:
     small[0] = False
     border = np.unique(np.concatenate([labels[0], labels[-1], labels[:, 0], labels[:, -1]]))
     small[border] = False
+    ext = hole_extent(max_area)
+    boxes = ndimage.find_objects(labels)
+    for k in np.flatnonzero(small):
+        rs, cs = boxes[k - 1]
+        if rs.stop - rs.start > ext or cs.stop - cs.start > ext:
+            small[k] = False
     return mask | small[labels]
 
 
