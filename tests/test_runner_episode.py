@@ -237,3 +237,19 @@ def test_exploration_is_skipped_when_no_behaviour_reads_it(registry):
     ep = Episode(cfg)
     ep.run()
     assert ep.perception.stages.objects["exploration"].calls == ep.steps
+
+
+def test_a_raising_behaviour_ends_the_episode_with_plugin_error(registry):
+    class Broken(py_trees.behaviour.Behaviour):
+        def update(self):
+            if Blackboard.storage["/time"] > 0.5:
+                raise KeyError("no such thing (test)")
+            return Status.RUNNING
+
+    root = py_trees.composites.Sequence("Seq", memory=False, children=[Broken("broken")])
+    res = run_episode(course_config(registry, tree=root))
+    assert res.summary["reason"] == "plugin_error"
+    err = res.events.first("plugin_error")
+    assert err["node"] == "broken" and err["stage"] == "behaviour"
+    assert "KeyError" in err["message"]
+    assert res.summary["sim_time_s"] == pytest.approx(0.55, abs=0.051)

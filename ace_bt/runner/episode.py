@@ -303,7 +303,11 @@ class Episode:
         if self.navigator.broken is not None:
             nav_status = NavStatus(t, NavState.FAILED, self.navigator.goal, "plugin_error")
         self._write_keys(t, error, nav_status)
-        self.tree.tick()
+        try:
+            self.tree.tick()
+        except Exception as exc:  # a behaviour raised: report it, end cleanly
+            self._behaviour_failure(t, exc)
+            return True
         self._log_status_changes(t)
         self._speak(t)
         est = self.perception.pose if self.perception.estimate is not None else None
@@ -356,6 +360,21 @@ class Episode:
         self.log.emit(t, "plugin_error", **entry)
         if failure.stage in NAV_STAGES and self.navigator.broken is None:
             self.navigator.fail_for_good(failure)
+
+    def _behaviour_failure(self, t: float, exc: Exception) -> None:
+        node = _raising_behaviour(exc)
+        name = node.name if node is not None else "?"
+        kind = getattr(node, "NAME", None) or type(node).__name__ if node is not None else "?"
+        entry = {
+            "stage": "behaviour",
+            "plugin": kind,
+            "message": f"behaviour {name!r} ({kind}) raised {type(exc).__name__}: {exc}",
+        }
+        self.plugin_errors.append(entry)
+        self.log.emit(t, "plugin_error", node=name, **entry)
+        self._log_status_changes(t)
+        self.reason, self.success = ErrorCode.PLUGIN_ERROR.value, False
+        self.command = VelocityCommand(0.0, 0.0, 0.0)
 
     def _speak(self, t: float) -> None:
         say = _STORAGE.get("/hri/say")
@@ -510,6 +529,17 @@ class Episode:
             self.gif.save(self.out_dir / "episode.gif")
         if self.recorder is not None:
             self.recorder.save()
+
+
+def _raising_behaviour(exc: BaseException) -> Any:
+    """The innermost py_trees behaviour on the traceback of ``exc`` (None if none)."""
+    tb, found = exc.__traceback__, None
+    while tb is not None:
+        candidate = tb.tb_frame.f_locals.get("self")
+        if isinstance(candidate, _Behaviour):
+            found = candidate
+        tb = tb.tb_next
+    return found
 
 
 def run_episode(
