@@ -181,13 +181,22 @@ def test_plugin_updates_incrementally_and_caches():
     assert plugin.evg.full_builds == 1 and plugin.evg.window_updates == 1
     fresh = _plugin().update(FusedGrid(2.0, grid2, None))
     assert _canon(out) == _canon(fresh)
-    # growth moves every index: the plugin rebuilds
+    # growth moves every index: the caches are padded and the graph moved, not rebuilt
     grid3 = grid2.copy()
     grid3.ensure_contains(-5.0, -5.0, 5.0, 5.0)
     grown = plugin.update(FusedGrid(3.0, grid3, None))
-    assert plugin.evg.full_builds == 2
-    shifted = {(round(x, 4), round(y, 4)) for x, y in grown.nodes}
-    assert shifted == {(round(x, 4), round(y, 4)) for x, y in fresh.nodes}
+    assert plugin.evg.full_builds == 1
+    assert _canon(grown) == _canon(fresh)
+    grid4 = grid3.copy()
+    grid4.prob[:40, :40] = 0.0  # the new area observed free, with an obstacle at its edge
+    grid4.observed[:40, :40] = True
+    grid4.prob[5:9, 30:60] = 1.0
+    grid4.observed[5:9, 30:60] = True
+    after = plugin.update(FusedGrid(4.0, grid4, None))
+    assert plugin.evg.full_builds == 1
+    ref = _plugin()
+    assert _canon(after) == _canon(ref.update(FusedGrid(4.0, grid4, None)))
+    assert (plugin.evg.skeleton() == ref.evg.skeleton()).all()
 
 
 def test_large_changes_rebuild_instead():

@@ -72,6 +72,33 @@ class ExtendedVoronoiGraph:
             and res == self.resolution
         )
 
+    def regrid(self, shape: tuple[int, int], origin: tuple[float, float]) -> bool:
+        """Follow a grid that grew (:meth:`OccupancyGrid.ensure_contains`): pad the caches
+        and move the graph, which stays exact because the new cells are unknown.
+
+        Returns:
+            False if the new geometry is not a whole-cell enlargement of the cached one.
+        """
+        if self.graph is None:
+            return False
+        res = self.resolution
+        dr = round((self.origin[1] - origin[1]) / res)
+        dc = round((self.origin[0] - origin[0]) / res)
+        ny, nx = self.occupied.shape
+        exact = abs(self.origin[1] - dr * res - origin[1]) < 1e-6 * max(1.0, abs(origin[1]))
+        exact &= abs(self.origin[0] - dc * res - origin[0]) < 1e-6 * max(1.0, abs(origin[0]))
+        if not exact or dr < 0 or dc < 0 or shape[0] < ny + dr or shape[1] < nx + dc:
+            return False
+        pads = ((dr, shape[0] - ny - dr), (dc, shape[1] - nx - dc))
+        reach = reach_cells(self.params, res)
+        self.occupied = np.pad(self.occupied, pads)
+        self.observed = np.pad(self.observed, pads)
+        self.cand = np.pad(self.cand, pads)
+        self.d2 = np.pad(self.d2, pads, constant_values=reach * reach)
+        self.origin = (float(origin[0]), float(origin[1]))
+        self.graph = self.graph.regrid(tuple(shape), (dr, dc), self.origin)
+        return True
+
     def build(
         self,
         occupied: np.ndarray,
@@ -155,7 +182,7 @@ class ExtendedVoronoiGraph:
 
     def _skeletonize(self, c: Window) -> tuple[np.ndarray, int]:
         filled = fill_small_holes(self.cand[_sl(c)], self.params.max_hole_cells)
-        skel, active = thin(filled, offset=(c[0], c[2]))
+        skel, active = thin(filled, offset=self._anchor(c))
         ring = np.zeros((c[1] - c[0] + 2, c[3] - c[2] + 2), dtype=bool)
         g = self._grow(c, 1)
         ring[g[0] - c[0] + 1 : g[1] - c[0] + 1, g[2] - c[2] + 1 : g[3] - c[2] + 1] = self.observed[
@@ -164,6 +191,12 @@ class ExtendedVoronoiGraph:
         protect = frontier_cells(ring)
         prune = math.ceil(self.params.prune_length_m / self.resolution)
         return prune_spurs(skel, protect, prune), active
+
+    def _anchor(self, c: Window) -> tuple[int, int]:
+        """World-anchored cell index of the window's corner (thinning parity must not change
+        when the grid grows)."""
+        res = self.resolution
+        return (c[0] + round(self.origin[1] / res), c[2] + round(self.origin[0] / res))
 
     def _grow(self, w: Window, m: int) -> Window:
         ny, nx = self.occupied.shape

@@ -1,9 +1,10 @@
 """Roadmap plugin ``extended_voronoi`` (the default): the extended Generalized Voronoi Graph of
 the fused grid (ALGORITHMS §4 step 2), updated incrementally.
 
-What it is: the thin stage layer over :class:`~.evg.ExtendedVoronoiGraph`. The first call (and
-any call after the grid grew, which moves every cell index) builds the graph from scratch;
-later calls compare the thresholded grid with the one they last saw and recompute only
+What it is: the thin stage layer over :class:`~.evg.ExtendedVoronoiGraph`. The first call
+builds the graph from scratch (as does a change of resolution); when the grid grew, the
+caches are padded and the graph moved to the new indices (exact: the new cells are unknown);
+then each call compares the thresholded grid with the one it last saw and recomputes only
 windows around the changed cells (exact: equal to a rebuild). The comparison, not
 ``FusedGrid.changed``, decides what to recompute, because the runner may call this stage less
 often than the fusion stage runs (``period_s``) and ``changed`` only covers the last fusion
@@ -37,10 +38,13 @@ class ExtendedVoronoi:
         """The roadmap of ``fused.grid`` (built or updated)."""
         grid = fused.grid
         occupied = grid.occupied(self.params.p_occ)
-        if not self.evg.matches(grid.shape, grid.origin, grid.resolution):
-            self.evg.build(occupied, grid.observed, grid.origin, grid.resolution)
-        else:
+        same = self.evg.matches(grid.shape, grid.origin, grid.resolution)
+        if same or (
+            self.evg.resolution == grid.resolution and self.evg.regrid(grid.shape, grid.origin)
+        ):
             self.evg.update(occupied, grid.observed)
+        else:
+            self.evg.build(occupied, grid.observed, grid.origin, grid.resolution)
         assert self.evg.graph is not None
         return self.evg.graph.roadmap(fused.stamp)
 

@@ -71,6 +71,31 @@ class SkeletonGraph:
         self._next_edge = 0
         self._cache: Roadmap | None = None
 
+    def regrid(
+        self, shape: tuple[int, int], shift: tuple[int, int], origin: tuple[float, float]
+    ) -> SkeletonGraph:
+        """The same graph on a grown grid whose old cells moved by ``shift`` (rows, cols)."""
+        new = SkeletonGraph(shape, origin, self.resolution)
+        old_w = self.width
+
+        def move(lin: np.ndarray) -> np.ndarray:
+            r, c = lin // old_w + shift[0], lin % old_w + shift[1]
+            return r * new.width + c
+
+        lin = np.flatnonzero(self.skel)
+        to = move(lin)
+        new.skel[to] = True
+        new.clear[to] = self.clear[lin]
+        new.node_of[to] = self.node_of[lin]
+        new.edge_of[to] = self.edge_of[lin]
+        for n, node in self.nodes.items():
+            new.nodes[n] = _Node(move(node.pixels), int(move(np.array([node.rep]))[0]), node.loop)
+            new.nodes[n].edges = set(node.edges)
+        for e, edge in self.edges.items():
+            new.edges[e] = _Edge(edge.a, edge.b, move(edge.chain), edge.clearance, edge.polyline)
+        new._next_node, new._next_edge = self._next_node, self._next_edge
+        return new
+
     # ------------------------------------------------------------------ windows --
     def _grow(self, window: tuple[int, int, int, int], m: int) -> tuple[int, int, int, int]:
         r0, r1, c0, c1 = window
