@@ -5,6 +5,8 @@ from __future__ import annotations
 import textwrap
 
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 from test_runner_fakes import fake_registry
 
 from ace_bt.errors import InputError
@@ -180,3 +182,36 @@ def test_shipped_experiments_load():
         assert exp.course and exp.worlds[0].path.name == "munich_mini.yaml"
     base = load_experiment(data_dir("experiments") / "baseline.yaml")
     assert base.stages["slam"] == "ground_truth" and base.stages["planner"] == "grid_astar"
+
+
+_leaf = st.one_of(
+    st.none(), st.booleans(), st.integers(-3, 3), st.floats(allow_nan=False), st.text(max_size=6)
+)
+_value = st.recursive(
+    _leaf,
+    lambda inner: (
+        st.lists(inner, max_size=3) | st.dictionaries(st.text(max_size=6), inner, max_size=3)
+    ),
+    max_leaves=8,
+)
+_keys = st.sampled_from(
+    ["experiment", "world", "tree", "seeds", "stages", "params", "variants", "course", "x"]
+)
+
+
+@settings(
+    max_examples=80, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
+)
+@given(doc=st.dictionaries(_keys, _value, max_size=6))
+def test_arbitrary_yaml_gives_an_experiment_or_a_clean_error(tmp_path, registry, doc):
+    import yaml
+
+    path = tmp_path / "h.yaml"
+    path.write_text(yaml.safe_dump(doc))
+    try:
+        exp = load_experiment(path)
+        for name in [None, *(v.name for v in exp.variants)]:
+            exp.selections(registry, name)
+    except InputError as exc:
+        assert exc.file == str(path)
+        assert str(exc)
