@@ -157,6 +157,8 @@ class Navigator:
         wp = self.path.waypoints
         if len(wp) == 0:
             return "empty"
+        if len(wp) == 1:  # a bare goal point: the local stage heads straight for it
+            return None
         seg, dist, foot = _nearest_segment(wp, self._progress, (pose.x, pose.y))
         self._progress = seg
         if dist > self.params.stray_m:
