@@ -217,6 +217,19 @@ def segment_min(
     return out
 
 
+def segment_mean(
+    values: np.ndarray, a_rc: np.ndarray, b_rc: np.ndarray, step: float = 0.5
+) -> np.ndarray:
+    """For many segments at once: the mean of ``values`` sampled along each segment (sampling
+    as in :func:`line_of_sight`; samples outside the raster count as 0). Times the segment's
+    length, this approximates the line integral of ``values``."""
+    flat = np.append(np.ascontiguousarray(values, dtype=np.float32).ravel(), 0.0)
+    out = np.zeros(len(np.atleast_2d(a_rc)), dtype=np.float32)
+    for sel, lin in _segment_samples(values.shape, a_rc, b_rc, step):
+        out[sel] = flat[lin].mean(axis=1)
+    return out
+
+
 def _segment_samples(shape: tuple[int, int], a_rc: np.ndarray, b_rc: np.ndarray, step: float):
     """Yield (segment indices, (n, K) flat sample indices); outside samples → rows*cols."""
     a = np.atleast_2d(np.asarray(a_rc, dtype=np.float32))

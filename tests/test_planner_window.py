@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from ace_bt_plugins.planner.diffusion import Diffusion, DiffusionParams
 from ace_bt_plugins.planner.grid_astar import GridAstar, GridAstarParams
-from ace_bt_plugins.planner.visgraph import VORONOI, build_graph, node_keys
+from ace_bt_plugins.planner.visgraph import VORONOI, build_graph, candidate_pairs, node_keys
 from ace_bt_plugins.planner.visibility_voronoi import VisibilityVoronoi, VisibilityVoronoiParams
 
 from ace_bt.grid import OccupancyGrid
@@ -85,14 +85,15 @@ def test_cached_graph_is_reused_and_updated_incrementally():
     vv.plan(FusedGrid(1.0, grid, None), None, (5.0, 11.5), (54.0, 11.5))
     assert vv.last_retested == 0  # reused as is
     g2 = grid.copy()
-    g2.prob[112:118, 300:306] = 1.0  # a 0.6 m box appears on the centre line
-    fused = FusedGrid(2.0, g2, (112, 118, 300, 306))
+    g2.prob[112:118, 450:456] = 1.0  # a 0.6 m box appears on the centre line
+    fused = FusedGrid(2.0, g2, (112, 118, 450, 456))
     p2 = vv.plan(fused, None, start, goal)
     inc = vv._cache.graph
-    assert 0 < vv.last_retested < len(inc.edges)
     assert p2.length > p1.length
     # the incrementally updated graph equals a fresh build on the new grid
     fresh = build_graph(inc.raw, inc.inflated, 0.1, vv.gparams)
+    n_pairs = len(candidate_pairs(fresh.nodes, fresh.kind, fresh.signs, 15.0 / 0.1))
+    assert 0 < vv.last_retested < n_pairs
     assert np.array_equal(
         np.sort(node_keys(fresh.nodes, fresh.kind, fresh.raw.shape)), np.sort(inc.keys())
     )

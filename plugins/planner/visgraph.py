@@ -26,9 +26,11 @@ Edges: visibility (the segment's cells all outside the inflated obstacles, sampl
 all candidate segments tested at once): every bitangent box–box pair, and pairs with a Voronoi
 sample closer than ``max_edge``; an edge between two Voronoi samples must keep ``voronoi_keep`` of
 its ends' clearance (it follows the Voronoi graph). Each edge stores its length and its clearance
-(least obstacle distance along it). Edge cost is ``length · (1 + w · max(0, 1 − clear' / c_ref))``
-with ``clear'`` the clearance beyond the inflation; ``w = 0`` (default) is the paper's plain
-Euclidean cost.
+(least obstacle distance along it). Edge cost is the line integral of ``1 + w·φ``, with the
+penalty φ = clip(1 − clear' / c_ref, 0, 1) and ``clear'`` a cell's clearance beyond the
+inflation (sampled along the edge); ``w = 0`` is the paper's plain Euclidean cost. Because the
+penalty is integrated, an edge that passes one corner briefly costs little more than its
+length, while one that hugs a wall along its length costs up to ``1 + w`` times it.
 """
 
 from __future__ import annotations
@@ -41,7 +43,7 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import dijkstra
 from scipy.spatial import cKDTree
 
-from ace_bt.gridops import inflate, line_of_sight, resample_polyline, segment_min
+from ace_bt.gridops import inflate, line_of_sight, resample_polyline, segment_mean, segment_min
 from ace_bt.messages import Roadmap
 
 BOX = 0
@@ -60,6 +62,8 @@ class GraphParams:
     clearance_weight: float = 0.0
     clearance_ref: float = 0.3
     voronoi_keep: float = 0.9
+    narrow_clearance: float = 1.0
+    narrow_spacing: float = 0.6
 
 
 @dataclass
@@ -76,6 +80,8 @@ class VisGraph:
     edges: np.ndarray
     length: np.ndarray
     clear: np.ndarray
+    cost: np.ndarray
+    penalty: np.ndarray | None = None
 
     def keys(self) -> np.ndarray:
         """One integer per node: kind and cell."""
@@ -168,26 +174,38 @@ def tile_samples(mask: np.ndarray, dist: np.ndarray, tile: int) -> np.ndarray:
     return np.stack([r[pick], c[pick]], axis=1).astype(np.int64)
 
 
-def roadmap_samples(roadmap: Roadmap, to_rc, shape, inflated: np.ndarray, spacing: float):
-    """Voronoi samples from a roadmap: junction nodes and polylines every ``spacing``."""
-    pts = []
+def roadmap_samples(roadmap: Roadmap, to_rc, inflated: np.ndarray, resolution: float):
+    """A roadmap as Voronoi cells: (mask of its polylines' free cells, its junction cells)."""
+    rows, cols = inflated.shape
     nodes = np.asarray(roadmap.nodes, dtype=float).reshape(-1, 2)
     junction = np.asarray(roadmap.junction, dtype=bool)
-    if len(junction) == len(nodes) and len(nodes):
-        pts.append(nodes[junction])
-    else:
-        pts.append(nodes)
-    pts.extend(
-        resample_polyline(np.asarray(pl, float).reshape(-1, 2), spacing) for pl in roadmap.polylines
-    )
-    xy = np.concatenate([p.reshape(-1, 2) for p in pts]) if pts else np.zeros((0, 2))
-    rc = np.floor(to_rc(xy) + 0.5).astype(np.int64)
-    rows, cols = shape
-    ok = (rc[:, 0] >= 0) & (rc[:, 0] < rows) & (rc[:, 1] >= 0) & (rc[:, 1] < cols)
-    rc = rc[ok]
-    rc = rc[~inflated[rc[:, 0], rc[:, 1]]]
-    _, first = np.unique(rc[:, 0] * cols + rc[:, 1], return_index=True)
-    return rc[np.sort(first)]
+    junc = nodes[junction] if len(junction) == len(nodes) else nodes
+    lines = [
+        resample_polyline(np.asarray(pl, float).reshape(-1, 2), resolution / 2)
+        for pl in roadmap.polylines
+    ]
+    mask = np.zeros((rows, cols), bool)
+
+    def cells(xy):
+        rc = np.floor(to_rc(xy.reshape(-1, 2)) + 0.5).astype(np.int64)
+        ok = (rc[:, 0] >= 0) & (rc[:, 0] < rows) & (rc[:, 1] >= 0) & (rc[:, 1] < cols)
+        rc = rc[ok]
+        return rc[~inflated[rc[:, 0], rc[:, 1]]]
+
+    for line in lines:
+        rc = cells(line)
+        mask[rc[:, 0], rc[:, 1]] = True
+    return mask, cells(junc)
+
+
+def sample_voronoi(mask: np.ndarray, dist: np.ndarray, resolution: float, p: GraphParams):
+    """Tile samples of Voronoi cells: every ``spacing`` in open places, every
+    ``narrow_spacing`` where the clearance is below ``narrow_clearance`` (there the Voronoi
+    graph bends round furniture and straight edges between far samples would cut corners)."""
+    narrow = dist < p.narrow_clearance
+    wide = tile_samples(mask & ~narrow, dist, max(1, round(p.spacing / resolution)))
+    tight = tile_samples(mask & narrow, dist, max(1, round(p.narrow_spacing / resolution)))
+    return np.concatenate([wide, tight])
 
 
 # ------------------------------------------------------------------------- edges --
@@ -216,12 +234,10 @@ def bitangent(nodes, signs, i, j) -> np.ndarray:
     return (si * prod <= 0) & (sj * prod <= 0)
 
 
-def test_pairs(
-    g: VisGraph, pairs: np.ndarray, p: GraphParams
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Visible pairs, their lengths (m) and clearances (m). A pair of two Voronoi samples
-    must also keep ``voronoi_keep`` of its ends' clearance (so that it follows the Voronoi
-    graph instead of cutting the corners of a narrow passage)."""
+def test_pairs(g: VisGraph, pairs: np.ndarray, p: GraphParams):
+    """Visible pairs with their lengths (m), clearances (m) and costs. A pair of two Voronoi
+    samples must also keep ``voronoi_keep`` of its ends' clearance (so that it follows the
+    Voronoi graph instead of cutting the corners of a narrow passage)."""
     a = g.nodes[pairs[:, 0]]
     b = g.nodes[pairs[:, 1]]
     clear = segment_min(g.dist, a, b)
@@ -229,20 +245,28 @@ def test_pairs(
     vv = (g.kind[pairs[:, 0]] == VORONOI) & (g.kind[pairs[:, 1]] == VORONOI)
     ends = np.minimum(g.dist[a[:, 0], a[:, 1]], g.dist[b[:, 0], b[:, 1]])
     vis &= ~vv | (clear >= p.voronoi_keep * ends)
+    a, b = a[vis], b[vis]
     length = np.linalg.norm((b - a).astype(float), axis=1) * g.resolution
-    return pairs[vis], length[vis], clear[vis]
+    return pairs[vis], length, clear[vis], edge_cost(g, a, b, length, p)
 
 
 def _hits(inflated: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return ~line_of_sight(inflated, a, b)
 
 
-def edge_cost(length: np.ndarray, clear: np.ndarray, p: GraphParams) -> np.ndarray:
-    """Edge cost (module docstring)."""
+def penalty_map(dist: np.ndarray, p: GraphParams) -> np.ndarray | None:
+    """Per-cell low-clearance penalty in [0, 1]: 1 at the inflation, 0 from ``clearance_ref``
+    beyond it (None when ``clearance_weight`` is 0)."""
     if p.clearance_weight <= 0:
-        return length
-    extra = np.clip(1.0 - (clear - p.inflation) / p.clearance_ref, 0.0, 1.0)
-    return length * (1.0 + p.clearance_weight * extra)
+        return None
+    return np.clip(1.0 - (dist - p.inflation) / p.clearance_ref, 0.0, 1.0).astype(np.float32)
+
+
+def edge_cost(g: VisGraph, a: np.ndarray, b: np.ndarray, length: np.ndarray, p: GraphParams):
+    """Cost of segments a→b (module docstring): length × (1 + w × mean penalty along)."""
+    if p.clearance_weight <= 0 or g.penalty is None or len(a) == 0:
+        return length.copy()
+    return length * (1.0 + p.clearance_weight * segment_mean(g.penalty, a, b))
 
 
 # ------------------------------------------------------------------- build/update --
@@ -259,8 +283,11 @@ def voronoi_nodes(
 ) -> np.ndarray:
     """Voronoi samples: from the roadmap if it has any nodes, else from the raster's GVD."""
     if roadmap is not None and to_rc is not None and len(np.asarray(roadmap.nodes).reshape(-1, 2)):
-        return roadmap_samples(roadmap, to_rc, inflated.shape, inflated, p.spacing)
-    return tile_samples(vor, dist, max(1, round(p.spacing / resolution)))
+        mask, junc = roadmap_samples(roadmap, to_rc, inflated, resolution)
+        both = np.concatenate([junc, sample_voronoi(mask, dist, resolution, p)])
+        _, first = np.unique(both[:, 0] * inflated.shape[1] + both[:, 1], return_index=True)
+        return both[np.sort(first)]
+    return sample_voronoi(vor, dist, resolution, p)
 
 
 def _nodes(raw, inflated, resolution, p, roadmap, to_rc):
@@ -285,8 +312,9 @@ def build_graph(
     only with a roadmap)."""
     nodes, kind, signs, dist = _nodes(raw, inflated, resolution, p, roadmap, to_rc)
     g = VisGraph(raw, inflated, dist, resolution, nodes, kind, signs, *_empty_edges())
+    g.penalty = penalty_map(dist, p)
     pairs = candidate_pairs(nodes, kind, signs, p.max_edge / resolution)
-    g.edges, g.length, g.clear = test_pairs(g, pairs, p)
+    g.edges, g.length, g.clear, g.cost = test_pairs(g, pairs, p)
     return g
 
 
@@ -321,6 +349,7 @@ def update_graph(
     inflated[a0:a1, b0:b1] = sub[a0 - e0 : a1 - e0, b0 - f0 : b1 - f0]
     nodes, kind, signs, dist = _nodes(raw, inflated, res, p, roadmap, to_rc)
     g = VisGraph(raw, inflated, dist, res, nodes, kind, signs, *_empty_edges())
+    g.penalty = penalty_map(dist, p)
     pairs = candidate_pairs(nodes, kind, signs, p.max_edge / res)
     keys = g.keys()
     okeys = old.keys()
@@ -340,11 +369,12 @@ def update_graph(
         found = old_ek[order][pos] == pk
     keep = ~retest & found
     kept_idx = order[pos[keep]] if len(order) else np.zeros(0, np.int64)
-    e1_, l1, c1 = pairs[keep], old.length[kept_idx], old.clear[kept_idx]
-    e2_, l2, c2 = test_pairs(g, pairs[retest], p)
+    e1_, l1, c1, w1 = pairs[keep], old.length[kept_idx], old.clear[kept_idx], old.cost[kept_idx]
+    e2_, l2, c2, w2 = test_pairs(g, pairs[retest], p)
     g.edges = np.concatenate([e1_, e2_])
     g.length = np.concatenate([l1, l2])
     g.clear = np.concatenate([c1, c2]).astype(np.float32)
+    g.cost = np.concatenate([w1, w2])
     return g, int(retest.sum())
 
 
@@ -355,7 +385,7 @@ def _pair_keys(keys: np.ndarray, pairs: np.ndarray, big: np.int64) -> np.ndarray
 
 
 def _empty_edges():
-    return np.zeros((0, 2), np.int64), np.zeros(0), np.zeros(0, np.float32)
+    return np.zeros((0, 2), np.int64), np.zeros(0), np.zeros(0, np.float32), np.zeros(0)
 
 
 def segments_hit_rect(a: np.ndarray, b: np.ndarray, rect: tuple[int, int, int, int]) -> np.ndarray:
@@ -407,10 +437,9 @@ def query(g: VisGraph, s: tuple[int, int], t: tuple[int, int], p: GraphParams) -
     a, b = pts[pairs[:, 0]], pts[pairs[:, 1]]
     vis = ~_hits(g.inflated, a, b)
     pairs, a, b = pairs[vis], a[vis], b[vis]
-    clear = segment_min(g.dist, a, b)
     length = np.linalg.norm((b - a).astype(float), axis=1) * g.resolution
     ei = np.concatenate([g.edges, pairs])
-    w = np.concatenate([edge_cost(g.length, g.clear, p), edge_cost(length, clear, p)])
+    w = np.concatenate([g.cost, edge_cost(g, a, b, length, p)])
     w = np.maximum(w, 1e-9)
     m = coo_matrix((w, (ei[:, 0], ei[:, 1])), shape=(n + 2, n + 2)).tocsr()
     dist, pred = dijkstra(m, directed=False, indices=n, return_predecessors=True)

@@ -67,8 +67,9 @@ class VisibilityVoronoiParams:
     """Longest visibility edge that involves a Voronoi sample (box–box edges are unlimited)."""
     voronoi_keep: float = 0.9
     """An edge between two Voronoi samples must keep this fraction of its ends' clearance."""
-    clearance_weight: float = 0.0
-    """Optional extra cost of low-clearance edges (0: the paper's Euclidean cost)."""
+    clearance_weight: float = 1.0
+    """Extra cost per metre where the clearance beyond the inflation is below
+    ``clearance_ref`` (integrated along each edge; 0 gives the paper's Euclidean cost)."""
     clearance_ref: float = 0.3
     """Clearance beyond the inflation at which that extra cost vanishes."""
     use_roadmap: bool = True

@@ -1,0 +1,247 @@
+"""Planner benchmarks (issue 5): prints figures and ratios measured in one run.
+
+Run: ``.venv/bin/python bench/bench_planner.py [--quick]``
+
+1. diffusion: time per cell-iteration; the paper's case (8000 cells of 10 cm, 400 iterations;
+   the paper reports 2.5 s on a 90 MHz Pentium).
+2. diffusion steady state on a 40 m × 40 m window at 0.1 m vs scikit-fmm's travel time on the
+   same free mask and goal.
+3. per planner, over 10 fixed start–goal pairs on the default (munich_mini) and the
+   narrow-sidewalk worlds (truth rasters at 0.1 m): path length relative to grid_astar and
+   clearance (distance from the path to the nearest true obstacle minus the robot radius;
+   minimum and mean), with the narrow-sidewalk goal checked.
+4. one visibility_voronoi query inside a 60 m window with the graph cached, and the re-plan
+   after a local change (incremental graph update).
+
+Start–goal pairs: course waypoints i and i + 2 (i = 0..9, wrapping), each moved to the cell of
+largest clearance within 1.5 m that it sees (course points hug the furniture on purpose; the
+clearance of a path is bounded by that of its ends for every planner alike).
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import time
+from pathlib import Path
+
+import numpy as np
+from ace_bt_plugins.planner.diffusion import Diffusion, DiffusionParams
+from ace_bt_plugins.planner.diffusion_core import diffuse, steady_state
+from ace_bt_plugins.planner.grid_astar import GridAstar, GridAstarParams
+from ace_bt_plugins.planner.visibility_voronoi import VisibilityVoronoi, VisibilityVoronoiParams
+
+from ace_bt.grid import OccupancyGrid
+from ace_bt.gridops import distance_m, line_of_sight, path_clearance
+from ace_bt.messages import FusedGrid
+from ace_bt.stages import StageContext
+
+ROOT = Path(__file__).resolve().parents[1]
+RADIUS = 0.4
+
+
+def _best(fn, repeat: int = 5) -> float:
+    times = []
+    for _ in range(repeat):
+        t = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t)
+    return min(times)
+
+
+def bench_diffusion() -> None:
+    print("== diffusion (unsteady update)")
+    free = np.ones((80, 100), bool)  # 8000 cells of 10 cm
+    free[20:60, 45:50] = False
+    t = _best(lambda: diffuse(free, (40, 5), 400, 0.01))
+    n = free.size * 400
+    print(
+        f"paper case 8000 cells x 400 iterations: {t * 1e3:.1f} ms "
+        f"({t / n * 1e9:.2f} ns per cell-iteration); paper 2.5 s -> {2.5 / t:.0f}x faster"
+    )
+    big = np.ones((400, 400), bool)
+    big[100:300, 190:200] = False
+    t = _best(lambda: diffuse(big, (200, 20), 100, 0.01), repeat=3)
+    print(
+        f"400x400 window x 100 iterations: {t * 1e3:.1f} ms "
+        f"({t / (big.size * 100) * 1e9:.2f} ns per cell-iteration)"
+    )
+
+
+def bench_steady() -> None:
+    import skfmm
+
+    print("== diffusion steady state vs scikit-fmm, 40 m x 40 m at 0.1 m")
+    free = np.ones((400, 400), bool)
+    free[100:300, 190:200] = False
+    free[50:60, 50:150] = False
+    goal = (200, 20)
+    t_ss = _best(lambda: steady_state(free, goal, 0.01), repeat=2)
+    phi = np.ones(free.shape)
+    phi[goal] = -1.0
+    masked = np.ma.MaskedArray(phi, ~free)
+    speed = np.ones(free.shape)
+    t_fmm = _best(lambda: skfmm.travel_time(masked, speed, dx=0.1), repeat=3)
+    print(
+        f"steady state {t_ss * 1e3:.0f} ms, skfmm.travel_time {t_fmm * 1e3:.1f} ms, "
+        f"ratio {t_ss / t_fmm:.1f}x (goal <= 10x)"
+    )
+
+
+def _world_grid(name: str) -> tuple[OccupancyGrid, list[tuple[float, float]]]:
+    from ace_bt.sim import Simulator, load_world
+
+    sim = Simulator(load_world(ROOT / "worlds" / name), 1)
+    return sim.truth_raster(0.1), sim.course_in_map_frame()
+
+
+def _settle(grid: OccupancyGrid, dist: np.ndarray, xy, radius: float = 1.5):
+    """The cell of largest clearance within ``radius`` of xy that xy sees."""
+    rc = grid.world_to_cell(np.array([xy]))[0]
+    k = int(radius / grid.resolution)
+    rr, cc = np.mgrid[-k : k + 1, -k : k + 1]
+    ok = rr**2 + cc**2 <= k * k
+    cand = np.stack([rr[ok] + rc[0], cc[ok] + rc[1]], axis=1)
+    cand = cand[grid.in_bounds(cand)]
+    vis = line_of_sight(grid.prob >= 0.65, np.repeat(rc[None], len(cand), 0), cand)
+    cand = cand[vis]
+    best = cand[np.argmax(dist[cand[:, 0], cand[:, 1]])]
+    return tuple(float(v) for v in grid.cell_to_world(best))
+
+
+def _pairs(grid, course):
+    dist = distance_m(grid.prob >= 0.65, grid.resolution)
+    n = len(course)
+    return [
+        (_settle(grid, dist, course[i % n]), _settle(grid, dist, course[(i + 2) % n]))
+        for i in range(10)
+    ]
+
+
+def _planners(quick: bool):
+    ctx = StageContext(rng=np.random.default_rng(0))
+    out = {
+        "grid_astar": GridAstar(GridAstarParams(), ctx),
+        "visibility_voronoi": VisibilityVoronoi(VisibilityVoronoiParams(), ctx),
+        "vis_vor(paper,w=0)": VisibilityVoronoi(VisibilityVoronoiParams(clearance_weight=0.0), ctx),
+    }
+    if not quick:
+        out["diffusion"] = Diffusion(DiffusionParams(), ctx)
+    return out
+
+
+def bench_worlds(quick: bool) -> None:
+    for world in ("munich_mini.yaml", "narrow.yaml"):
+        grid, course = _world_grid(world)
+        blocked = grid.prob >= 0.65
+        fused = FusedGrid(0.0, grid, None)
+        pairs = _pairs(grid, course)
+        print(f"== {world}: 10 start-goal pairs, truth raster {grid.shape} at 0.1 m")
+        res = {}
+        for name, pl in _planners(quick).items():
+            rows = []
+            for s, g in pairs:
+                t = time.perf_counter()
+                try:
+                    p = pl.plan(fused, None, s, g)
+                except Exception as e:
+                    rows.append((np.nan, np.nan, np.nan, time.perf_counter() - t, type(e).__name__))
+                    continue
+                dt = time.perf_counter() - t
+                c = path_clearance(p.waypoints, blocked, grid.origin, grid.resolution) - RADIUS
+                rows.append((p.length, c.min(), c.mean(), dt, ""))
+            res[name] = rows
+        base = np.array([r[0] for r in res["grid_astar"]])
+        base_min = np.array([r[1] for r in res["grid_astar"]])
+        print(
+            f"{'planner':22s} {'len/astar':>9s} {'(max)':>6s} {'min clr':>8s} {'worst':>6s} "
+            f"{'mean clr':>8s} {'min/astar':>9s} {'ms/plan':>8s} fails"
+        )
+        for name, rows in res.items():
+            ln = np.array([r[0] for r in rows])
+            mn = np.array([r[1] for r in rows])
+            me = np.array([r[2] for r in rows])
+            ms = np.array([r[3] for r in rows]) * 1e3
+            fails = [r[4] for r in rows if r[4]]
+            rel = ln / base
+            ratio = mn / np.maximum(base_min, 1e-3)
+            print(
+                f"{name:22s} {np.nanmean(rel):9.3f} {np.nanmax(rel):6.3f} "
+                f"{np.nanmean(mn):8.3f} {np.nanmin(mn):6.3f} {np.nanmean(me):8.3f} "
+                f"{np.nanmedian(ratio):9.2f} {np.nanmedian(ms):8.0f} {fails or ''}"
+            )
+        if world == "narrow.yaml":
+            for name in ("visibility_voronoi", "vis_vor(paper,w=0)"):
+                rows = res[name]
+                ln = np.array([r[0] for r in rows])
+                mn = np.array([r[1] for r in rows])
+                ok_len = np.nanmax(ln / base) <= 1.10
+                ok_clr = np.all(mn >= 1.5 * base_min) and np.nanmin(mn) >= 0.15
+                print(
+                    f"narrow goal for {name}: length within 10%: {ok_len}; min clearance "
+                    f">= 1.5x astar and >= 0.15 m on every pair: {ok_clr} "
+                    f"(pairs passing: {int(np.sum((mn >= 1.5 * base_min) & (mn >= 0.15)))}/10)"
+                )
+
+
+def bench_query() -> None:
+    print("== visibility_voronoi: one query in a 60 m window, graph cached")
+    grid, course = _world_grid("munich_mini.yaml")
+    fused = FusedGrid(0.0, grid, None)
+    pairs = _pairs(grid, course)
+    vv = VisibilityVoronoi(VisibilityVoronoiParams(), StageContext(rng=np.random.default_rng(0)))
+    s, g = pairs[0]
+    t = time.perf_counter()
+    vv.plan(fused, None, s, g)
+    build = time.perf_counter() - t
+    x0, y0, x1, y1 = vv._cache.extent
+    rng = np.random.default_rng(1)
+    times = []
+    dist = distance_m(grid.prob >= 0.65, 0.1)
+    for _ in range(30):
+        for _ in range(1000):
+            a = rng.uniform([x0 + 12, y0 + 12], [x1 - 12, y1 - 12], (2, 2))
+            rc = grid.world_to_cell(a)
+            if grid.in_bounds(rc).all() and (dist[rc[:, 0], rc[:, 1]] > 0.6).all():
+                break
+        t = time.perf_counter()
+        try:
+            vv.plan(fused, None, tuple(a[0]), tuple(a[1]))
+        except Exception:
+            pass
+        times.append(time.perf_counter() - t)
+        assert vv.last_retested == 0
+    g2 = grid.copy()
+    cx, cy = (x0 + x1) / 2, (y0 + y1) / 2
+    rc = g2.world_to_cell(np.array([[cx, cy]]))[0]
+    g2.prob[rc[0] : rc[0] + 10, rc[1] : rc[1] + 10] = 1.0
+    t = time.perf_counter()
+    vv.plan(FusedGrid(1.0, g2, None), None, s, g)
+    upd = time.perf_counter() - t
+    gsz = vv._cache.graph
+    print(
+        f"window {x1 - x0:.0f} m x {y1 - y0:.0f} m, {len(gsz.nodes)} nodes, "
+        f"{len(gsz.edges)} edges; build {build * 1e3:.0f} ms"
+    )
+    print(
+        f"cached query: median {statistics.median(times) * 1e3:.1f} ms, "
+        f"max {max(times) * 1e3:.1f} ms (goal <= 20 ms)"
+    )
+    print(
+        f"re-plan after a 1 m x 1 m change: {upd * 1e3:.0f} ms "
+        f"({vv.last_retested} pairs re-tested); build/update {build / upd:.1f}x"
+    )
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="skip the diffusion planner on worlds")
+    args = ap.parse_args()
+    bench_diffusion()
+    bench_steady()
+    bench_query()
+    bench_worlds(args.quick)
+
+
+if __name__ == "__main__":
+    main()
