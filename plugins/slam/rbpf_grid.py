@@ -1,1 +1,251 @@
-"""Plugin module `rbpf_grid` (placeholder: not implemented yet; registers nothing)."""
+"""Plugin ``rbpf_grid``: grid-based Rao-Blackwellized particle-filter SLAM (ALGORITHMS §1).
+
+What it is: each particle carries a pose and its own log-odds occupancy grid (0.1 m cells by
+default, growing with the explored area) in a copy-on-write tile pool shared by all
+particles (:mod:`tiles`), so descendants of one ancestor share memory until they write. One
+filter update, when the robot has travelled ``update_distance`` or turned ``update_angle``
+since the last one and a scan is at hand:
+
+1. **scan matching** (once, not per particle): the newest LMS200 scan is matched against the
+   best particle's map from the best pose moved by the odometry (:mod:`scanmatch`); the
+   matched motion replaces the odometry motion for this update (kept if the match fails);
+2. **sampling**: every particle moves by that motion through Thrun's odometry motion model
+   with α1..α4 (:mod:`motion`);
+3. **weighting**: the map correlation ρ of eq 3-5 between the local map of the scan at the
+   particle's pose and the particle's map over their overlap (:mod:`mapping`); negative ρ is
+   clipped to ``rho_floor``; since the proposal is the motion model, eq 2 reduces to
+   w_t = w_t-1 · p(z|m,x), with p(z|m,x) = ρ^``sharpness`` (``sharpness`` = 1 is the paper's
+   p ∝ ρ; a larger value sharpens the weak discrimination of ρ, see
+   :class:`RbpfGridParams`); a particle whose overlap is too small keeps its weight;
+4. **map integration** with free-space ray tracing into every particle's grid;
+5. **adaptive resampling** (low-variance, with the plugin's generator) when
+   N_eff = 1/Σw² < ``resample_ratio`` · N.
+
+Between updates the pose is dead-reckoned from odometry. The output is the best particle
+(largest weight before resampling): its pose, and its grid as probabilities with the observed
+mask. The grid object is updated in place on every filter update (``PoseEstimate.updated``
+says when; its ``stamp`` is that update's time). Scans with fewer than ``min_returns``
+returns (a burst of max-range readings) are not integrated; the update waits for a good one.
+
+What it is not: per-particle scan matching (the paper found it not worth its cost), or a
+loop-closure back end. It never reads the world: only odometry and scans.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from ace_bt import StagePlugin, hookimpl
+from ace_bt.geometry import Pose2D
+from ace_bt.grid import OccupancyGrid
+from ace_bt.messages import LaserScan, Odometry, PoseEstimate
+from ace_bt.stages import StageContext
+
+from .mapping import MapModel, integrate, map_correlation, place, scan_samples
+from .motion import Trigger, as_pose, sample_motion
+from .scanmatch import MatchParams, match
+from .tiles import TileStore
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class RbpfGridParams:
+    """Parameters of ``rbpf_grid``.
+
+    ``sharpness`` is the one tempering knob: the likelihood is ρ^sharpness. With the paper's
+    ρ (sharpness 1) weights of well and badly placed particles differ by a few per cent per
+    scan, so resampling is rare and the best particle is nearly arbitrary; the default sharpens
+    it (measured in tests/test_slam_rbpf.py and bench/bench_slam.py).
+    """
+
+    particles: int = 30  # number of particles (the paper used 200)
+    resolution: float = 0.1  # grid cell edge (m)
+    alpha1: float = 0.005  # rot noise from rotation (of the scan-matched motion)
+    alpha2: float = 0.002  # rot noise from translation (rad/m)
+    alpha3: float = 0.005  # trans noise from translation
+    alpha4: float = 0.002  # trans noise from rotation (m/rad)
+    update_distance: float = 0.5  # travel that triggers an update (m)
+    update_angle: float = 0.3  # turn that triggers an update (rad)
+    min_returns: int = 20  # scans with fewer returns are not integrated
+    rho_floor: float = 0.01  # negative/small correlations are clipped to this
+    sharpness: float = 8.0  # likelihood = rho ** sharpness (1: the paper's p ∝ ρ)
+    min_overlap: int = 30  # cells of overlap needed to weight a particle
+    resample_ratio: float = 0.5  # resample when N_eff < ratio * N
+    l_occ: float = 0.85  # log-odds of a return
+    l_free: float = -0.4  # log-odds of a beam passing
+    l_clamp: float = 4.0  # log-odds clamp (±)
+    max_range_free: float = 10.0  # free space along max-range beams (m)
+    scan_matching: bool = True  # correct the odometry by scan matching once per update
+    match_range: float = 20.0  # returns used for matching (m)
+    match_sigma: float = 0.1  # likelihood-field width (m)
+    match_accept: float = 0.5  # below this score the wide search runs
+    match_min_score: float = 0.3  # below this the match is rejected
+    match_window_xy: float = 0.7  # wide search half-width (m)
+    match_window_theta: float = 0.26  # wide search half-angle (rad)
+
+    def map_model(self) -> MapModel:
+        """The inverse sensor model."""
+        return MapModel(
+            self.resolution, self.l_occ, self.l_free, -self.l_clamp, self.l_clamp,
+            self.max_range_free,
+        )  # fmt: skip
+
+    def match_params(self) -> MatchParams:
+        """The scan matcher's settings."""
+        return MatchParams(
+            match_range=self.match_range, sigma=self.match_sigma, accept=self.match_accept,
+            min_score=self.match_min_score, window_xy=self.match_window_xy,
+            window_theta=self.match_window_theta,
+        )  # fmt: skip
+
+
+def low_variance_resample(weights: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """Indices of the particles kept (Thrun's low-variance sampler)."""
+    n = weights.shape[0]
+    cum = np.cumsum(weights)
+    cum[-1] = 1.0
+    u = rng.uniform(0.0, 1.0 / n) + np.arange(n) / n
+    return np.minimum(np.searchsorted(cum, u), n - 1)
+
+
+class RbpfGrid:
+    """The filter; follows :class:`ace_bt.stages.SlamStage`."""
+
+    def __init__(self, params: RbpfGridParams, ctx: StageContext) -> None:
+        if params.particles < 1:
+            raise ValueError("rbpf_grid needs at least one particle")
+        self.params = params
+        self.rng = ctx.rng
+        self.model = params.map_model()
+        self.match_params = params.match_params()
+        n = params.particles
+        self.store = TileStore(n)
+        self.poses = np.zeros((n, 3))
+        self.logw = np.zeros(n)
+        self.best = 0
+        self.trigger = Trigger(params.update_distance, params.update_angle)
+        self.last_odom: Pose2D | None = None
+        self.grid: OccupancyGrid | None = None
+        self._shown: np.ndarray | None = None
+        self.timings: dict[str, float] = {}  # seconds per part of the last update
+        self.last_match = None
+        self.updates = 0
+        self.resamplings = 0
+
+    # -- the stage protocol -----------------------------------------------------------
+    def update(self, odom: Odometry, scan: LaserScan | None) -> PoseEstimate:
+        """One control step: dead-reckon, and run a filter update when due."""
+        self.trigger.observe(odom.pose)
+        updated = False
+        if scan is not None and (self.last_odom is None or self.trigger.due):
+            samples = scan_samples(scan, self.model)
+            if samples.n_occ >= self.params.min_returns:
+                if self.last_odom is None:
+                    self._first(samples)
+                else:
+                    self._step(odom.pose, samples)
+                self.last_odom = odom.pose
+                self.trigger.reset()
+                self._render(odom.stamp)
+                updated = True
+        if self.grid is None:
+            self._render(odom.stamp)
+        return PoseEstimate(odom.stamp, self.pose_now(odom.pose), self.grid, updated)
+
+    def pose_now(self, odom: Pose2D) -> Pose2D:
+        """The best particle's pose moved by the odometry since the last update."""
+        if self.last_odom is None:
+            return odom  # nothing integrated yet: the map frame is the odometry frame
+        return as_pose(self.poses[self.best]).compose(odom.relative_to(self.last_odom))
+
+    # -- parts of an update -----------------------------------------------------------
+    def _first(self, samples) -> None:
+        # every particle starts at the origin: integrate once and share the tiles
+        one = TileStore(1)
+        flat = place(one, samples, self.poses[:1], self.params.resolution)
+        integrate(one, flat, samples, self.model)
+        self.store = one.broadcast(self.params.particles)
+
+    def _step(self, odom: Pose2D, samples) -> None:
+        p, t = self.params, {}
+        t0 = time.perf_counter()
+        motion = odom.relative_to(self.last_odom)
+        best_prev = as_pose(self.poses[self.best])
+        self.last_match = None
+        if p.scan_matching:
+            predicted = best_prev.compose(motion)
+            self.last_match = match(
+                self.store, self.best, p.resolution, samples.hits, predicted, self.match_params
+            )
+            if self.last_match is not None:
+                motion = self.last_match.pose.relative_to(best_prev)
+        t1 = time.perf_counter()
+        self.poses = sample_motion(
+            self.poses, motion, (p.alpha1, p.alpha2, p.alpha3, p.alpha4), self.rng
+        )
+        t2 = time.perf_counter()
+        flat = place(self.store, samples, self.poses, p.resolution)
+        self._weigh(map_correlation(self.store, flat, samples, p.min_overlap))
+        t3 = time.perf_counter()
+        integrate(self.store, flat, samples, self.model)
+        t4 = time.perf_counter()
+        self._maybe_resample()
+        t5 = time.perf_counter()
+        t.update(scan_matching=t1 - t0, sampling=t2 - t1, weighting=t3 - t2)
+        t.update(integration=t4 - t3, resampling=t5 - t4)
+        self.timings = t
+        self.updates += 1
+
+    def _weigh(self, rho: np.ndarray) -> None:
+        ok = np.isfinite(rho)
+        if not ok.any():
+            return
+        lik = np.maximum(np.where(ok, rho, 0.0), self.params.rho_floor)
+        loglik = self.params.sharpness * np.log(lik)
+        loglik[~ok] = loglik[ok].mean()  # no overlap: neutral
+        self.logw = self.logw + loglik
+        self.logw -= self.logw.max()
+        self.best = int(np.argmax(self.logw))
+
+    def _maybe_resample(self) -> None:
+        w = np.exp(self.logw - self.logw.max())
+        w /= w.sum()
+        n = w.shape[0]
+        if 1.0 / float(np.sum(w * w)) >= self.params.resample_ratio * n:
+            return
+        idx = low_variance_resample(w, self.rng)
+        self.poses = self.poses[idx]
+        self.store.resample(idx)
+        self.logw = np.zeros(n)
+        self.best = int(np.flatnonzero(idx == self.best)[0])
+        self.resamplings += 1
+
+    def _render(self, stamp: float) -> None:
+        if self.store.table.shape[1] == 0:
+            self.store.ensure_cells(0, 0, 0, 0)
+        self.grid, self._shown = self.store.render(
+            self.best, self.grid, self._shown, self.params.resolution
+        )
+        self.store.clear_written()
+        self.grid.stamp = stamp
+
+
+@hookimpl
+def ace_slam_plugins() -> list[StagePlugin]:
+    return [
+        StagePlugin(
+            name="rbpf_grid",
+            stage="slam",
+            factory=RbpfGrid,
+            params=RbpfGridParams,
+            summary="Rao-Blackwellized particle filter with per-particle grids (ACE §III.A)",
+        )
+    ]
+
+
+__all__ = ["RbpfGrid", "RbpfGridParams", "low_variance_resample"]

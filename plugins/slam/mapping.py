@@ -1,0 +1,240 @@
+"""Log-odds occupancy mapping of LMS200 scans with free-space ray tracing, for many poses.
+
+What it is: the inverse sensor model shared by the three SLAM plugins. A scan is traced ONCE
+in the robot frame (:func:`scan_samples`): every robot-frame cell a beam crosses before its
+end point gives one free sample (a point on the beam in that cell, the one nearest the
+return), every return one occupied sample (at the measured point). For P poses the samples
+are transformed into global cells together (:func:`sample_cells`, numpy over poses x
+samples), written to a :class:`~tiles.TileStore` (:func:`integrate`), and compared with each
+pose's map by the map correlation of ALGORITHMS §1 eq 3-5 (:func:`map_correlation`).
+:class:`SinglePoseMapper` is the one-grid mapper the baselines use.
+
+Choices (the paper leaves them open): free samples are deduplicated in the robot frame, so a
+transformed pose sees about one sample per cell (rare duplicates or holes after rotation are
+accepted and filled by the next scans); a cell crossed and hit in the same scan ends occupied
+(occupied samples are written last); free space stops ``free_stop`` before a return, and
+further before returns at grazing incidence (``grazing_clearance``; measured: without it,
+grazing beams erode walls and bias the scan matcher's heading by about 0.15° per match);
+max-range beams clear free space only up to ``max_range_free`` metres; log-odds are clamped
+to [l_min, l_max]; a cell is observed once its log-odds is non-zero.
+
+What it is not: a scan matcher (:mod:`scanmatch`) or a particle filter (:mod:`rbpf_grid`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ace_bt.geometry import Pose2D
+from ace_bt.grid import OccupancyGrid
+from ace_bt.messages import LaserScan
+
+from .tiles import TileStore
+
+
+@dataclass(frozen=True)
+class MapModel:
+    """Inverse sensor model in log-odds."""
+
+    resolution: float = 0.1  # cell edge (m)
+    l_occ: float = 0.85  # log-odds added where a beam ends
+    l_free: float = -0.4  # log-odds added where a beam passes
+    l_min: float = -4.0  # clamp (keeps the map able to change)
+    l_max: float = 4.0
+    max_range_free: float = 10.0  # free space cleared along max-range beams (m); 0: none
+    free_stop: float = 0.2  # free space stops this far before a return (m)
+    grazing_clearance: float = 3.0  # a beam hitting a surface at incidence angle a (judged
+    # from the neighbouring returns) stops clearing free_stop + clearance * res * (1/sin a - 1)
+    # before its return: a beam grazing a wall would otherwise erode the wall cells it passes
+    corr_band: float = 0.3  # m_local: the returns and the free cells this close before them
+
+
+@dataclass(frozen=True)
+class ScanSamples:
+    """One scan traced in the robot frame, in cell units (metres / resolution).
+
+    ``points`` is (S, 2): free samples first, then ``n_occ`` occupied ones; ``value`` is the
+    local map m_local at each sample (0 free, 1 occupied); ``delta`` the log-odds increment.
+    """
+
+    points: np.ndarray
+    value: np.ndarray
+    delta: np.ndarray
+    n_occ: int
+    hits: np.ndarray  # (K, 2) metric return points in the robot frame (for scan matching)
+    band: np.ndarray  # indices of the samples that form the local map m_local (eq 3)
+
+    @property
+    def size(self) -> int:
+        """Number of samples."""
+        return int(self.points.shape[0])
+
+
+def scan_samples(scan: LaserScan, model: MapModel) -> ScanSamples:
+    """Trace a scan in the robot frame: one free sample per crossed cell, and the returns.
+
+    Args:
+        scan: the LMS200 scan (NaN or non-finite ranges are treated as max range).
+        model: resolution, free-space limits and the correlation band.
+    """
+    res = model.resolution
+    ranges = np.asarray(scan.ranges, dtype=float)
+    ranges = np.where(np.isfinite(ranges), ranges, scan.range_max)
+    ang = scan.angles
+    hit = (ranges < scan.range_max) & (ranges > 0.0)
+    m = scan.mount
+    dirs = np.stack([np.cos(ang + m.theta), np.sin(ang + m.theta)], axis=1)
+    origin = np.array([m.x, m.y])
+    ends = origin + dirs * ranges[:, None]
+    stop = model.free_stop + model.grazing_clearance * res * (
+        1.0 / _incidence(ends, hit, dirs) - 1.0
+    )
+    free_len = np.where(hit, ranges - stop, min(model.max_range_free, scan.range_max))
+    free_len = np.clip(free_len, 0.0, None)
+    hits = ends[hit]
+    step = 0.5 * res
+    n_steps = np.ceil(free_len / step).astype(int)
+    total = int(n_steps.sum())
+    free = np.zeros((0, 2))
+    to_hit = np.zeros(0)
+    if total:
+        beam = np.repeat(np.arange(ranges.size), n_steps)
+        first = np.repeat(np.cumsum(n_steps) - n_steps, n_steps)
+        t = (np.arange(total) - first + 0.5) * step
+        pts = origin + dirs[beam] * t[:, None]
+        cells = np.floor(pts / res).astype(np.int64)
+        key = cells[:, 0] * 1_000_003 + cells[:, 1]
+        hit_cells = np.floor(hits / res).astype(np.int64)
+        # a cell holding a return of this scan ends occupied: no free sample there
+        keep = ~np.isin(key, hit_cells[:, 0] * 1_000_003 + hit_cells[:, 1])
+        # one point ON a beam per robot-frame cell: the one closest to its beam's return
+        remaining = np.where(hit[beam], ranges[beam] - t, np.inf)
+        order = np.lexsort((remaining, key))
+        order = order[keep[order]]
+        first_in_cell = order[np.r_[True, key[order][1:] != key[order][:-1]]]
+        free = pts[first_in_cell] / res
+        to_hit = remaining[first_in_cell]
+    pts = np.concatenate([free, hits / res]).astype(np.float32)
+    n_free, n_occ = free.shape[0], hits.shape[0]
+    value = np.concatenate([np.zeros(n_free), np.ones(n_occ)]).astype(np.float32)
+    delta = np.concatenate([np.full(n_free, model.l_free), np.full(n_occ, model.l_occ)])
+    band = np.concatenate([np.flatnonzero(to_hit <= model.corr_band), n_free + np.arange(n_occ)])
+    return ScanSamples(pts, value, delta.astype(np.float32), n_occ, hits, band)
+
+
+def _incidence(ends: np.ndarray, hit: np.ndarray, dirs: np.ndarray) -> np.ndarray:
+    """sin of the angle between each beam and the surface it hit (from the neighbouring
+    returns; 1 where the surface direction is unknown), floored at 0.05."""
+    out = np.ones(ends.shape[0])
+    if ends.shape[0] < 3:
+        return out
+    tangent = ends[2:] - ends[:-2]
+    length = np.hypot(tangent[:, 0], tangent[:, 1])
+    ok = hit[2:] & hit[:-2] & hit[1:-1] & (length > 1e-6) & (length < 3.0)
+    cross = np.abs(dirs[1:-1, 0] * tangent[:, 1] - dirs[1:-1, 1] * tangent[:, 0])
+    out[1:-1] = np.where(ok, cross / np.maximum(length, 1e-9), 1.0)
+    return np.maximum(out, 0.05)
+
+
+def sample_cells(
+    samples: ScanSamples, poses: np.ndarray, resolution: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Global (rows, cols) of every sample for every pose, each (P, S) int32.
+
+    Args:
+        samples: the traced scan.
+        poses: (P, 3) robot poses (x, y, theta) in the map frame.
+        resolution: cell edge (m).
+    """
+    q = samples.points
+    c = np.cos(poses[:, 2]).astype(np.float32)[:, None]
+    s = np.sin(poses[:, 2]).astype(np.float32)[:, None]
+    tx = (poses[:, 0] / resolution).astype(np.float32)[:, None]
+    ty = (poses[:, 1] / resolution).astype(np.float32)[:, None]
+    qx, qy = q[None, :, 0], q[None, :, 1]
+    cols = np.floor(c * qx - s * qy + tx).astype(np.int32)
+    rows = np.floor(s * qx + c * qy + ty).astype(np.int32)
+    return rows, cols
+
+
+def place(store: TileStore, samples: ScanSamples, poses: np.ndarray, res: float) -> np.ndarray:
+    """Transform the samples to every pose, grow the store to fit, make the touched tiles
+    private to each grid (copy on write), and return (P, S) indices into ``pool.ravel()``."""
+    rows, cols = sample_cells(samples, poses, res)
+    store.ensure_cells(int(rows.min()), int(rows.max()), int(cols.min()), int(cols.max()))
+    tiles = store.tile_index(rows, cols)
+    store.make_writable(tiles)
+    return store.flat_index(store.slots(tiles), rows, cols)
+
+
+def integrate(store: TileStore, flat: np.ndarray, samples: ScanSamples, model: MapModel) -> None:
+    """Add the scan's log-odds to every grid at its pose (``flat`` from :func:`place`)."""
+    pool = store.pool.reshape(-1)
+    new = pool[flat]
+    new += samples.delta[None, :]
+    np.clip(new, model.l_min, model.l_max, out=new)
+    # duplicates: the last write wins, and occupied samples come last
+    pool[flat.ravel()] = new.ravel()
+
+
+def map_correlation(
+    store: TileStore, flat: np.ndarray, samples: ScanSamples, min_overlap: int = 20
+) -> np.ndarray:
+    """ALGORITHMS §1 eq 3-4: correlation ρ of each particle's map with the scan's local map.
+
+    The local map m_local is the scan's returns (1) and the free cells within
+    ``MapModel.corr_band`` before them (0), at the particle's pose; the overlap is the part of
+    it the particle's map has observed; m is the map's occupancy probability there, m̄ the
+    mean of both maps over the overlap. Returns (P,) ρ in [-1, 1]; NaN where the overlap has
+    fewer than ``min_overlap`` cells or either map has no variance over it.
+    """
+    lo = store.pool.reshape(-1)[flat[:, samples.band]]
+    mask = lo != 0.0
+    m = np.where(mask, 1.0 / (1.0 + np.exp(-lo)), 0.0)
+    ml = np.where(mask, samples.value[samples.band][None, :], 0.0)
+    n = mask.sum(axis=1).astype(float)
+    sm, sl = m.sum(axis=1), ml.sum(axis=1)
+    smm, sml = (m * m).sum(axis=1), (m * ml).sum(axis=1)
+    sll = sl  # ml is 0 or 1
+    with np.errstate(invalid="ignore", divide="ignore"):
+        mbar = (sm + sl) / (2.0 * n)
+        cov = sml - mbar * (sm + sl) + n * mbar**2
+        vm = smm - 2.0 * mbar * sm + n * mbar**2
+        vl = sll - 2.0 * mbar * sl + n * mbar**2
+        rho = cov / np.sqrt(vm * vl)
+    bad = (n < min_overlap) | ~(vm > 1e-9) | ~(vl > 1e-9) | ~np.isfinite(rho)
+    return np.where(bad, np.nan, rho)
+
+
+class SinglePoseMapper:
+    """One log-odds grid built at externally given poses (odometry or ground truth).
+
+    Args:
+        model: the inverse sensor model.
+    """
+
+    def __init__(self, model: MapModel) -> None:
+        self.model = model
+        self.store = TileStore(1)
+        self.grid: OccupancyGrid | None = None
+        self._shown: np.ndarray | None = None
+
+    def add_scan(self, scan: LaserScan, pose: Pose2D, stamp: float) -> OccupancyGrid:
+        """Integrate ``scan`` taken at ``pose`` and return the (in-place updated) grid."""
+        samples = scan_samples(scan, self.model)
+        if samples.size:
+            poses = np.array([[pose.x, pose.y, pose.theta]])
+            flat = place(self.store, samples, poses, self.model.resolution)
+            integrate(self.store, flat, samples, self.model)
+        return self.render(stamp)
+
+    def render(self, stamp: float) -> OccupancyGrid:
+        """The grid as probabilities with its observed mask."""
+        if self.store.table.shape[1] == 0:
+            self.store.ensure_cells(0, 0, 0, 0)
+        self.grid, self._shown = self.store.render(0, self.grid, self._shown, self.model.resolution)
+        self.store.clear_written()
+        self.grid.stamp = stamp
+        return self.grid

@@ -1,0 +1,176 @@
+"""Scan matching of one LMS200 scan against one log-odds map (the best particle's).
+
+What it is: a likelihood-field matcher. The map's occupied cells (log-odds above a
+threshold) in a window around the predicted scan are turned into a distance field with
+``scipy.ndimage.distance_transform_edt``; a scan pose scores the mean of
+exp(-d²/2σ²) over its returns. From the predicted pose a Gauss-Newton refinement (bilinear
+field and gradient, Levenberg damping) runs first; if its score stays below ``accept``, a
+correlative search over a wide window (±``window_xy``, ±``window_theta``) on a wider field
+(σ_coarse) finds the basin and Gauss-Newton refines from there (this is what recovers a wheel
+slip). A result below ``min_score`` is rejected (the caller keeps the odometry).
+
+What it is not: a particle filter; it is called once per filter update, not per particle
+(ALGORITHMS §1).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.ndimage import distance_transform_edt
+
+from ace_bt.geometry import Pose2D
+
+from .tiles import TileStore
+
+
+@dataclass(frozen=True)
+class MatchParams:
+    """Scan-matcher settings."""
+
+    match_range: float = 20.0  # use returns closer than this (m)
+    max_points: int = 150  # subsample returns to at most this many
+    min_points: int = 15  # fewer usable returns or map obstacles: no matching
+    occ_logodds: float = 0.5  # map cells above this log-odds are obstacles
+    sigma: float = 0.1  # fine likelihood-field width (m)
+    sigma_coarse: float = 0.25  # field width for the wide search (m)
+    iterations: int = 12  # Gauss-Newton iterations
+    accept: float = 0.5  # score under which the wide search runs
+    min_score: float = 0.3  # score under which the result is rejected
+    window_xy: float = 0.7  # wide search half-width (m)
+    window_theta: float = 0.26  # wide search half-angle (rad)
+    step_xy: float = 0.1  # wide search translation step (m)
+    step_theta: float = 0.02  # wide search rotation step (rad)
+
+
+@dataclass(frozen=True)
+class MatchResult:
+    """The matched pose, its score (mean field value, 0..1) and how it was found."""
+
+    pose: Pose2D
+    score: float
+    method: str  # "local" | "wide"
+
+
+class _Field:
+    """Likelihood fields over a cell window whose cell (0, 0) is global cell (r0, c0)."""
+
+    def __init__(self, occ: np.ndarray, r0: int, c0: int, res: float, p: MatchParams) -> None:
+        d = distance_transform_edt(~occ) * res
+        self.fine = np.exp(-(d**2) / (2 * p.sigma**2)).astype(np.float32)
+        self.coarse = np.exp(-(d**2) / (2 * p.sigma_coarse**2)).astype(np.float32)
+        self.r0, self.c0, self.res = r0, c0, res
+
+    def sample(self, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, ...]:
+        """Bilinear fine field and its metric gradient at map points (0 outside)."""
+        f = self.fine
+        u = x / self.res - self.c0 - 0.5
+        v = y / self.res - self.r0 - 0.5
+        j0, i0 = np.floor(u).astype(np.int64), np.floor(v).astype(np.int64)
+        ok = (i0 >= 0) & (j0 >= 0) & (i0 < f.shape[0] - 1) & (j0 < f.shape[1] - 1)
+        i0, j0 = np.where(ok, i0, 0), np.where(ok, j0, 0)
+        a, b = u - j0, v - i0
+        f00, f01, f10, f11 = f[i0, j0], f[i0, j0 + 1], f[i0 + 1, j0], f[i0 + 1, j0 + 1]
+        val = (1 - a) * (1 - b) * f00 + a * (1 - b) * f01 + (1 - a) * b * f10 + a * b * f11
+        gx = ((1 - b) * (f01 - f00) + b * (f11 - f10)) / self.res
+        gy = ((1 - a) * (f10 - f00) + a * (f11 - f01)) / self.res
+        return np.where(ok, val, 0.0), np.where(ok, gx, 0.0), np.where(ok, gy, 0.0)
+
+
+def _score(field: _Field, pts: np.ndarray, pose: np.ndarray) -> float:
+    c, s = math.cos(pose[2]), math.sin(pose[2])
+    wx = c * pts[:, 0] - s * pts[:, 1] + pose[0]
+    wy = s * pts[:, 0] + c * pts[:, 1] + pose[1]
+    return float(field.sample(wx, wy)[0].mean())
+
+
+def _refine(field: _Field, pts: np.ndarray, pose: np.ndarray, iterations: int) -> np.ndarray:
+    """Gauss-Newton on Σ (1 - f)², damped."""
+    x = pose.astype(float).copy()
+    px, py = pts[:, 0], pts[:, 1]
+    for _ in range(iterations):
+        c, s = math.cos(x[2]), math.sin(x[2])
+        wx, wy = c * px - s * py + x[0], s * px + c * py + x[1]
+        f, gx, gy = field.sample(wx, wy)
+        jac = np.stack([gx, gy, gx * (-s * px - c * py) + gy * (c * px - s * py)], axis=1)
+        h = jac.T @ jac
+        h += np.diag(np.maximum(np.diag(h), 1e-6)) * 0.1 + np.eye(3) * 1e-6
+        step = np.linalg.solve(h, jac.T @ (1.0 - f))
+        step[:2] = np.clip(step[:2], -0.2, 0.2)
+        step[2] = np.clip(step[2], -0.1, 0.1)
+        x += step
+        if abs(step[0]) + abs(step[1]) < 1e-4 and abs(step[2]) < 1e-4:
+            break
+    return x
+
+
+def _wide(field: _Field, pts: np.ndarray, pose: np.ndarray, p: MatchParams) -> np.ndarray:
+    """Correlative search on the coarse field, nearest-cell lookups."""
+    res, fc = field.res, field.coarse
+    k = round(p.window_xy / p.step_xy)
+    offs = np.arange(-k, k + 1) * p.step_xy
+    dx, dy = (a.ravel() for a in np.meshgrid(offs, offs))
+    thetas = pose[2] + np.arange(-p.window_theta, p.window_theta + 1e-9, p.step_theta)
+    best, best_pose = -1.0, pose
+    for th in thetas:
+        c, s = math.cos(th), math.sin(th)
+        wx = c * pts[:, 0] - s * pts[:, 1] + pose[0]
+        wy = s * pts[:, 0] + c * pts[:, 1] + pose[1]
+        cols = np.floor((wx[None, :] + dx[:, None]) / res).astype(np.int64) - field.c0
+        rows = np.floor((wy[None, :] + dy[:, None]) / res).astype(np.int64) - field.r0
+        ok = (rows >= 0) & (cols >= 0) & (rows < fc.shape[0]) & (cols < fc.shape[1])
+        vals = np.where(ok, fc[np.where(ok, rows, 0), np.where(ok, cols, 0)], 0.0)
+        scores = vals.mean(axis=1)
+        # tie-break towards the prediction
+        scores -= 1e-3 * (np.hypot(dx, dy) / p.window_xy + abs(th - pose[2]) / p.window_theta)
+        m = int(np.argmax(scores))
+        if scores[m] > best:
+            best, best_pose = float(scores[m]), np.array([pose[0] + dx[m], pose[1] + dy[m], th])
+    return best_pose
+
+
+def match(
+    store: TileStore,
+    grid: int,
+    resolution: float,
+    hits: np.ndarray,
+    predicted: Pose2D,
+    params: MatchParams,
+) -> MatchResult | None:
+    """Match the returns ``hits`` (robot frame, metres) against grid ``grid`` of ``store``.
+
+    Returns:
+        The matched pose, or None when there is too little to match against (or the best
+        score is under ``min_score``).
+    """
+    if hits.shape[0] == 0:
+        return None
+    near = hits[np.hypot(hits[:, 0], hits[:, 1]) < params.match_range]
+    if near.shape[0] < params.min_points:
+        return None
+    if near.shape[0] > params.max_points:
+        near = near[np.linspace(0, near.shape[0] - 1, params.max_points).astype(int)]
+    x0 = np.array(predicted, dtype=float)
+    c, s = math.cos(x0[2]), math.sin(x0[2])
+    wx = c * near[:, 0] - s * near[:, 1] + x0[0]
+    wy = s * near[:, 0] + c * near[:, 1] + x0[1]
+    margin = params.window_xy + math.hypot(*near.max(axis=0)) * params.window_theta + 1.0
+    r0, r1 = (math.floor((v - margin) / resolution) for v in (wy.min(), wy.max() + 2 * margin))
+    c0, c1 = (math.floor((v - margin) / resolution) for v in (wx.min(), wx.max() + 2 * margin))
+    occ = store.window(grid, r0, r1, c0, c1) > params.occ_logodds
+    if np.count_nonzero(occ) < params.min_points:
+        return None
+    field = _Field(occ, r0, c0, resolution, params)
+    local = _refine(field, near, x0, params.iterations)
+    score = _score(field, near, local)
+    method = "local"
+    if score < params.accept:
+        wide = _refine(field, near, _wide(field, near, x0, params), params.iterations)
+        wide_score = _score(field, near, wide)
+        if wide_score > score:
+            local, score, method = wide, wide_score, "wide"
+    if score < params.min_score:
+        return None
+    return MatchResult(Pose2D(float(local[0]), float(local[1]), float(local[2])), score, method)
