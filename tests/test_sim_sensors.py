@@ -157,10 +157,10 @@ def test_lms400_shaking_moves_the_ground_line():
     r0, r1 = [], []
     for _ in range(20):  # one second: one period of the 1 Hz shake
         r0.append(
-            np.nanmedian(np.linalg.norm(still.step(VelocityCommand(0, 0)).cloud.points, axis=1))
+            np.nanmean(np.linalg.norm(still.step(VelocityCommand(0, 0)).cloud.points, axis=1))
         )
         r1.append(
-            np.nanmedian(np.linalg.norm(shaky.step(VelocityCommand(0, 0)).cloud.points, axis=1))
+            np.nanmean(np.linalg.norm(shaky.step(VelocityCommand(0, 0)).cloud.points, axis=1))
         )
-    assert np.ptp(r0) < 0.01
+    assert np.ptp(r0) < 0.005
     assert 0.1 < np.ptp(r1) < 0.6  # ±1° of pitch at ~22° moves the line by ~±0.13 m of range

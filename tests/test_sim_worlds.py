@@ -90,7 +90,9 @@ def test_generated_worlds_load_with_a_course(nx, ny, seed):
     spec = load_world(doc, source="generated")
     assert len(spec.intersections) == (nx + 1) * (ny + 1)
     assert len(spec.streets) == nx * (ny + 1) + ny * (nx + 1)
-    length = sum(np.hypot(*np.subtract(b, a)) for a, b in zip(spec.course, spec.course[1:], strict=False))
+    length = sum(
+        np.hypot(*np.subtract(b, a)) for a, b in zip(spec.course, spec.course[1:], strict=False)
+    )
     assert length >= (300 if nx > 1 else 150)
     assert generate_world((nx, ny), seed) == doc  # deterministic
 

@@ -25,8 +25,8 @@ CLEARANCE_LOW = 0.03
 """A prism blocks when it reaches below ground + 1.5 and above ground + this (m)."""
 SAMPLE_STEP = 0.05
 """Spacing of the samples along area edges when looking for curbs (m)."""
-TILE_CELLS = 256
-TILE_RES = 0.04
+WINDOW_RES = 0.04
+WINDOW_HALF = 6.0
 
 
 @dataclass(frozen=True)
@@ -56,7 +56,8 @@ class Ground:
                 for a in areas
             ]
         )
-        self._tiles: dict[tuple[int, int], np.ndarray] = {}
+        self._window: tuple | None = None
+        self._rect = [_is_axis_rect(a.polygon) for a in areas]
         self._curbs: tuple[Curb, ...] | None = None
 
     # -- heights --------------------------------------------------------------------
@@ -86,6 +87,18 @@ class Ground:
             top[idx] = i
         return h, top
 
+    def point(self, x: float, y: float) -> tuple[float, int]:
+        """(height, top area index or -1) at one point; faster than :meth:`compose` for one."""
+        b = self.bbox
+        cand = np.nonzero((b[:, 0] <= x) & (b[:, 2] >= x) & (b[:, 1] <= y) & (b[:, 3] >= y))[0]
+        for i in cand[::-1]:
+            area = self.areas[i]
+            if self._rect[i] or _inside(area.polygon, x, y):
+                return float(area.height_at(np.array([[x, y]]))[0]) if area.axis else float(
+                    area.height
+                ), int(i)  # type: ignore[arg-type]
+        return 0.0, -1
+
     def height_at(self, xy: np.ndarray) -> np.ndarray:
         """Exact composed height at (N, 2) points."""
         return self.compose(xy)[0]
@@ -97,33 +110,55 @@ class Ground:
         return kinds[top]
 
     def lookup(self, xy: np.ndarray) -> np.ndarray:
-        """Height at (N, 2) points from cached rasters (TILE_RES cells): fast, ±2 cm in xy."""
+        """Height at (N, 2) points from a cached raster (WINDOW_RES cells) round the points:
+        fast, exact to ±WINDOW_RES/2 in xy. The window is rebuilt when points leave it."""
         xy = np.asarray(xy, dtype=float)
-        size = TILE_CELLS * TILE_RES
-        cx = np.floor(xy[:, 0] / TILE_RES).astype(np.int64)
-        cy = np.floor(xy[:, 1] / TILE_RES).astype(np.int64)
-        tx, ty = cx // TILE_CELLS, cy // TILE_CELLS
-        out = np.empty(xy.shape[0])
-        keys = tx * 1_000_003 + ty
-        for key in np.unique(keys):
-            sel = keys == key
-            t = (int(tx[sel][0]), int(ty[sel][0]))
-            tile = self._tiles.get(t)
-            if tile is None:
-                tile = self._make_tile(t, size)
-            out[sel] = tile[cy[sel] - t[1] * TILE_CELLS, cx[sel] - t[0] * TILE_CELLS]
-        return out
+        lo, hi = xy.min(axis=0), xy.max(axis=0)
+        w = self._window
+        if w is None or lo[0] < w[0] or lo[1] < w[1] or hi[0] >= w[2] or hi[1] >= w[3]:
+            centre = (lo + hi) / 2.0
+            half = max(WINDOW_HALF, float((hi - lo).max()) / 2.0 + 1.0)
+            n = math.ceil(2.0 * half / WINDOW_RES)
+            x0, y0 = centre[0] - half, centre[1] - half
+            w = (
+                x0,
+                y0,
+                x0 + n * WINDOW_RES,
+                y0 + n * WINDOW_RES,
+                self.raster(x0, y0, n, n, WINDOW_RES),
+            )
+            self._window = w
+        col = ((xy[:, 0] - w[0]) / WINDOW_RES).astype(np.int64)
+        row = ((xy[:, 1] - w[1]) / WINDOW_RES).astype(np.int64)
+        return w[4][row, col]
 
-    def _make_tile(self, t: tuple[int, int], size: float) -> np.ndarray:
-        if len(self._tiles) > 64:
-            self._tiles.pop(next(iter(self._tiles)))
-        c = (np.arange(TILE_CELLS) + 0.5) * TILE_RES
-        gx, gy = np.meshgrid(t[0] * size + c, t[1] * size + c)
-        tile = self.height_at(np.stack([gx.ravel(), gy.ravel()], axis=1)).reshape(
-            TILE_CELLS, TILE_CELLS
-        )
-        self._tiles[t] = tile
-        return tile
+    def raster(self, x0: float, y0: float, nx: int, ny: int, res: float) -> np.ndarray:
+        """(ny, nx) composed heights at the centres of cells of size ``res`` from (x0, y0)."""
+        out = np.zeros((ny, nx))
+        xs = x0 + (np.arange(nx) + 0.5) * res
+        ys = y0 + (np.arange(ny) + 0.5) * res
+        for i in self._candidates(x0, y0, x0 + nx * res, y0 + ny * res):
+            b = self.bbox[i]
+            c0, c1 = np.searchsorted(xs, b[0]), np.searchsorted(xs, b[2], side="right")
+            r0, r1 = np.searchsorted(ys, b[1]), np.searchsorted(ys, b[3], side="right")
+            if c0 >= c1 or r0 >= r1:
+                continue
+            gx, gy = np.meshgrid(xs[c0:c1], ys[r0:r1])
+            area = self.areas[i]
+            sub = out[r0:r1, c0:c1]
+            pts = None
+            if self._rect[i]:
+                mask = np.ones(gx.shape, dtype=bool)
+            else:
+                pts = np.stack([gx.ravel(), gy.ravel()], axis=1)
+                mask = contains(area.polygon, pts).reshape(gx.shape)
+            if area.axis is None:
+                sub[mask] = float(area.height)  # type: ignore[arg-type]
+            else:
+                if pts is None:
+                    pts = np.stack([gx.ravel(), gy.ravel()], axis=1)
+                sub[mask] = area.height_at(pts).reshape(gx.shape)[mask]
+        return out
 
     def height_range_near(self, x: float, y: float, radius: float) -> tuple[float, float]:
         """(min, max) surface height of the areas within ``radius`` (0 included)."""
@@ -222,3 +257,23 @@ def _local_curbs(g: Ground, x: float, y: float, r: float) -> tuple[np.ndarray, n
     if not out:
         return np.zeros((0, 2)), np.zeros((0, 2))
     return np.array([c.a for c in out]), np.array([c.b for c in out])
+
+
+def _is_axis_rect(poly: np.ndarray) -> bool:
+    """True for a 4-vertex polygon whose edges are all axis-parallel."""
+    if poly.shape[0] != 4:
+        return False
+    d = np.roll(poly, -1, axis=0) - poly
+    return bool(np.all((np.abs(d[:, 0]) < 1e-12) | (np.abs(d[:, 1]) < 1e-12)))
+
+
+def _inside(poly: np.ndarray, x: float, y: float) -> bool:
+    """Point in polygon for one point (crossing number), in plain Python."""
+    inside = False
+    pts = poly.tolist()
+    xj, yj = pts[-1]
+    for xi, yi in pts:
+        if (yi > y) != (yj > y) and x < (xj - xi) * (y - yi) / (yj - yi) + xi:
+            inside = not inside
+        xj, yj = xi, yi
+    return inside

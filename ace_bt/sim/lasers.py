@@ -45,9 +45,9 @@ class Lms200Params:
 
 @dataclass(frozen=True)
 class Lms400Params:
-    """The tilted scanner: 70° fan, 281 beams, centre beam on the ground ~2.8 m ahead."""
+    """The tilted scanner: 70° fan, 211 beams, centre beam on the ground ~2.8 m ahead."""
 
-    beams: int = 281
+    beams: int = 211
     fov_deg: float = 70.0
     range_max: float = 4.0
     sigma: float = 0.005
@@ -232,24 +232,41 @@ class Lms400:
         return t
 
     def _ground(self, o: np.ndarray, d: np.ndarray, x: float, y: float) -> np.ndarray:
+        """Range to the height field along each beam: a fixed-point iteration from the highest
+        surface nearby (exact on flat ground and ramps), and a march with interpolation for
+        the beams where it does not settle (a curb face)."""
         g = self.scene.ground
         hmin, hmax = g.height_range_near(x, y, self.p.range_max + 1.0)
         dz = np.minimum(d[:, 2], -1e-6)
+        t = (o[2] - hmax) / -dz
         if hmax - hmin < 1e-9:
-            return (o[2] - hmax) / -dz
+            return t
+        t = np.minimum(t, self.p.range_max + 0.5)
+        for _ in range(3):
+            p = o[None, :2] + t[:, None] * d[:, :2]
+            t = np.minimum((o[2] - g.lookup(p)) / -dz, self.p.range_max + 0.5)
+        p = o[None, :2] + t[:, None] * d[:, :2]
+        f = o[2] + t * dz - g.lookup(p)
+        bad = np.abs(f) > 0.002
+        if bad.any():
+            t[bad] = self._march(o, d[bad], dz[bad], hmin, hmax)
+        return t
+
+    def _march(
+        self, o: np.ndarray, d: np.ndarray, dz: np.ndarray, hmin: float, hmax: float
+    ) -> np.ndarray:
+        g = self.scene.ground
         t0 = (o[2] - hmax) / -dz - 0.01
         t1 = np.minimum((o[2] - hmin) / -dz + 0.01, self.p.range_max + 0.5)
-        k = self.p.march_samples
-        frac = np.linspace(0.0, 1.0, k)
+        frac = np.linspace(0.0, 1.0, self.p.march_samples)
         ts = t0[:, None] + (t1 - t0)[:, None] * frac[None, :]  # (B, K)
         pts = o[None, None, :] + ts[..., None] * d[:, None, :]
         h = g.lookup(pts[..., :2].reshape(-1, 2)).reshape(ts.shape)
         f = pts[..., 2] - h
         below = f <= 0.0
         first = np.argmax(below, axis=1)
-        hit = below.any(axis=1)
         out = np.full(d.shape[0], np.inf)
-        rows = np.nonzero(hit)[0]
+        rows = np.nonzero(below.any(axis=1))[0]
         j = first[rows]
         jm = np.maximum(j - 1, 0)
         fa, fb = f[rows, jm], f[rows, j]

@@ -75,30 +75,47 @@ class Crowd:
         self.p = params
         self.robot_radius = robot_radius
         self.events: list[dict] = []
+        self._states: np.ndarray | None = None
+
+    def refresh(self) -> None:
+        """Read every body's position once (after each physics step)."""
+        if self.peds:
+            self._states = np.array([(*p.body.position, p.heading) for p in self.peds])
 
     def states(self) -> np.ndarray:
-        """(P, 3) rows (x, y, heading)."""
+        """(P, 3) rows (x, y, heading) as of the last :meth:`refresh`."""
         if not self.peds:
             return np.zeros((0, 3))
-        return np.array([[*p.xy, p.heading] for p in self.peds])
+        if self._states is None:
+            self.refresh()
+        return self._states
 
     def step(self, t: float, dt: float, robot_xy: np.ndarray) -> None:
         """Choose every pedestrian's velocity for the next physics step."""
+        n = len(self.peds)
+        if n == 0:
+            return
+        vel = np.zeros((n, 2))
+        free = np.zeros(n, dtype=bool)  # exempt from giving way (leading)
         for k, ped in enumerate(self.peds):
             goal, speed = self._goal(ped, t, robot_xy)
-            vel = np.zeros(2)
-            if goal is not None:
-                d = np.asarray(goal) - ped.xy
-                dist = float(np.hypot(*d))
-                if dist > 1e-6:
-                    step = min(speed * dt, dist)
-                    vel = d / dist * (step / dt)
-                    ped.heading = math.atan2(d[1], d[0])
-                    if self._blocked(k, ped, vel, dt, robot_xy):
-                        vel = np.zeros(2)
-                else:
-                    self._arrived(ped, t)
-            ped.body.velocity = (float(vel[0]), float(vel[1]))
+            if goal is None:
+                continue
+            p = ped.body.position
+            dx, dy = goal[0] - p.x, goal[1] - p.y
+            dist = math.hypot(dx, dy)
+            if dist > 1e-6:
+                v = min(speed * dt, dist) / dt
+                vel[k] = (dx / dist * v, dy / dist * v)
+                ped.heading = math.atan2(dy, dx)
+                free[k] = ped.state == LEADING
+            else:
+                self._arrived(ped, t)
+        moving = np.any(vel != 0.0, axis=1) & ~free
+        if moving.any():
+            vel[moving & self._blocked(vel, dt, robot_xy)] = 0.0
+        for k, ped in enumerate(self.peds):
+            ped.body.velocity = (float(vel[k, 0]), float(vel[k, 1]))
 
     def _goal(
         self, ped: Pedestrian, t: float, robot_xy: np.ndarray
@@ -153,23 +170,19 @@ class Crowd:
             else:
                 ped.path = []
 
-    def _blocked(
-        self, k: int, ped: Pedestrian, vel: np.ndarray, dt: float, robot_xy: np.ndarray
-    ) -> bool:
-        if ped.state == LEADING:
-            return False
-        nxt = ped.xy + vel * dt * 6.0  # look a few steps ahead
-        gap_r = float(np.hypot(*(nxt - robot_xy))) - self.robot_radius - self.p.radius
-        if gap_r < self.p.robot_gap and float(vel @ (robot_xy - ped.xy)) > 0:
-            return True
-        for j, other in enumerate(self.peds):
-            if j == k:
-                continue
-            d = other.xy - ped.xy
-            if (
-                float(np.hypot(*(nxt - other.xy))) - 2 * self.p.radius < self.p.person_gap
-                and float(vel @ d) > 0
-                and j < k
-            ):
-                return True
-        return False
+    def _blocked(self, vel: np.ndarray, dt: float, robot_xy: np.ndarray) -> np.ndarray:
+        """(P,) True where walking on would come too close to the robot, or to a person
+        with a lower index (who has right of way), while heading towards them."""
+        pos = self.states()[:, :2]
+        nxt = pos + vel * dt * 6.0  # look a few steps ahead
+        r = self.p.radius
+        to_robot = robot_xy[None, :] - pos
+        gap_r = np.hypot(*(nxt - robot_xy[None, :]).T) - self.robot_radius - r
+        blocked = (gap_r < self.p.robot_gap) & ((vel * to_robot).sum(axis=1) > 0.0)
+        if len(self.peds) > 1:
+            d = pos[None, :, :] - pos[:, None, :]  # [k, j] = pos_j - pos_k
+            gap = np.linalg.norm(pos[None, :, :] - nxt[:, None, :], axis=2) - 2 * r
+            towards = (vel[:, None, :] * d).sum(axis=2) > 0.0
+            lower = np.tri(len(self.peds), k=-1, dtype=bool)  # j < k
+            blocked |= ((gap < self.p.person_gap) & towards & lower).any(axis=1)
+        return blocked

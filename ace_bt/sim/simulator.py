@@ -156,8 +156,9 @@ class Simulator:
         dx, dy = c * dxw + s * dyw, -s * dxw + c * dyw
         self._speed = (math.hypot(dx, dy) / self.dt, dth / self.dt)
         odom = self.odometry.measure(t, dx, dy, dth, self.dt)
+        self.crowd.refresh()
         peds = self.crowd.states()
-        gz = float(self.ground.height_at(np.array([pose[:2]]))[0])
+        gz, top = self.ground.point(pose[0], pose[1])
         p = self.params
         scan = self.lms200.scan(t, pose, gz, peds) if self.steps % p.lms200_every == 0 else None
         cloud = self.lms400.scan(t, pose, gz, peds) if self.steps % p.lms400_every == 0 else None
@@ -167,7 +168,7 @@ class Simulator:
             persons = self.vision.persons(t, pose, self._head_pan, peds, gz)
             place = self.vision.place(t, pose)
         replies = self.hri.deliver(t, pose, np.array(pose[:2]))
-        self._track_crossings(t)
+        self._track_crossings(t, top)
         return SensorFrame(t, odom, scan, cloud, inter, persons, place, replies)
 
     @inside
@@ -179,13 +180,10 @@ class Simulator:
 
     # -- bookkeeping ------------------------------------------------------------------
     def _sidewalk_here(self) -> int | None:
-        _, top = self.ground.compose(np.array([self.physics.pose[:2]]))
-        i = int(top[0])
+        _, i = self.ground.point(*self.physics.pose[:2])
         return i if i >= 0 and self.ground.areas[i].kind == "sidewalk" else None
 
-    def _track_crossings(self, t: float) -> None:
-        _, top = self.ground.compose(np.array([self.physics.pose[:2]]))
-        i = int(top[0])
+    def _track_crossings(self, t: float, i: int) -> None:
         kind = self.ground.areas[i].kind if i >= 0 else "street"
         if kind in ("street", "crosswalk"):
             if not self._in_street:
