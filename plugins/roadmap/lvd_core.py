@@ -24,7 +24,9 @@ Steps, as implemented:
    ``E = d_max - d``; for the nearest clusters A, B, C (distances d1 <= d2 <= d3) with E the
    largest error of the pairs involved: **node** if ``d3 - d1 <= 2E``, else **edge** if
    ``d2 - d1 <= 2E``, else **region** of A. Only observed free cells within
-   ``max_distance_m`` of a generator and at least ``min_clearance_m`` from one are labelled.
+   ``max_distance_m`` of a generator and with a clearance (distance to the nearest
+   generator cell's edge, i.e. the centre distance less half a cell) of at least
+   ``min_clearance_m`` are labelled.
 """
 
 from __future__ import annotations
@@ -79,7 +81,7 @@ class LocalLvd:
     """One local diagram: labels on the coarse image and its geometry."""
 
     labels: np.ndarray  # (rows, cols) uint8: 0, REGION, EDGE, NODE
-    clearance: np.ndarray  # (rows, cols) distance to the nearest generator (m), inf if none
+    clearance: np.ndarray  # (rows, cols) clearance (m) of labelled cells, inf elsewhere
     cluster_count: int
     origin: tuple[float, float]  # metric lower-left corner of cell (0, 0)
     cell: float
@@ -173,13 +175,14 @@ def label_lvd(
     with np.errstate(invalid="ignore"):  # inf - inf where fewer than three clusters reach
         node = dm[2] - dm[0] <= 2.0 * e123
         edge = (dm[1] - dm[0] <= 2.0 * e12) & ~node
+    clear = dm[0] - 0.5 * cell  # to the generator cell's edge, as extended_voronoi reports
     ok = ~occupied & observed & (dm[0] <= params.max_distance_m)
-    ok &= dm[0] >= params.min_clearance_m
+    ok &= clear >= params.min_clearance_m
     labels = np.zeros(shape, dtype=np.uint8)
     labels[ok] = REGION
     labels[ok & edge] = EDGE
     labels[ok & node] = NODE
-    return LocalLvd(labels, np.where(ok, dm[0], np.inf), k, origin, cell)
+    return LocalLvd(labels, np.where(ok, clear, np.inf), k, origin, cell)
 
 
 def _merge_cluster(d, gr, gc, rows, cols, reach, shape) -> None:
