@@ -21,6 +21,7 @@ clearance of a path is bounded by that of its ends for every planner alike).
 from __future__ import annotations
 
 import argparse
+import contextlib
 import statistics
 import time
 from pathlib import Path
@@ -205,16 +206,17 @@ def bench_query() -> None:
             if grid.in_bounds(rc).all() and (dist[rc[:, 0], rc[:, 1]] > 0.6).all():
                 break
         t = time.perf_counter()
-        try:
+        with contextlib.suppress(Exception):
             vv.plan(fused, None, tuple(a[0]), tuple(a[1]))
-        except Exception:
-            pass
         times.append(time.perf_counter() - t)
         assert vv.last_retested == 0
     g2 = grid.copy()
+    # a 1 m x 1 m box appears on free ground near the window's centre
     cx, cy = (x0 + x1) / 2, (y0 + y1) / 2
-    rc = g2.world_to_cell(np.array([[cx, cy]]))[0]
-    g2.prob[rc[0] : rc[0] + 10, rc[1] : rc[1] + 10] = 1.0
+    rr, cc = np.nonzero(dist > 1.0)
+    xy = grid.cell_to_world(np.stack([rr, cc], axis=1))
+    k = int(np.argmin(np.hypot(xy[:, 0] - cx, xy[:, 1] - cy)))
+    g2.prob[rr[k] - 5 : rr[k] + 5, cc[k] - 5 : cc[k] + 5] = 1.0
     t = time.perf_counter()
     vv.plan(FusedGrid(1.0, g2, None), None, s, g)
     upd = time.perf_counter() - t

@@ -9,6 +9,12 @@ distance transform) — and searches it. In open space the result hugs bounding 
 on narrow sidewalks the boxes of curbs and walls cover the sidewalk, their vertices are not
 free, and the path runs along the Voronoi samples (maximum clearance).
 
+Improvement over the paper (measured in ``bench/bench_planner.py``, where ``clearance_weight=0``
+is the paper's plain Euclidean cost as a variant): edges pay extra per metre where their
+clearance beyond the inflation is under ``clearance_ref`` (default weight 1). A path that only
+grazes a corner pays little, so open-space paths stay the shortest bounding-box paths, while on
+narrow sidewalks the path keeps to the Voronoi line past furniture instead of hugging it.
+
 Caching: the graph is kept with the window's raw raster. Each query crops the grid again and
 compares (under a millisecond); changed cells trigger :func:`visgraph.update_graph`, which
 re-tests only the pairs that touch new nodes or cross the changed region. This does not rely
