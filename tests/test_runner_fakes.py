@@ -258,10 +258,7 @@ class TestPlugins:
 
     @hookimpl
     def ace_slam_plugins(self):
-        return [
-            StagePlugin("fake_slam", "slam", FakeSlam, FakeSlamParams, "odometry as estimate"),
-            StagePlugin("ground_truth", "slam", FakeSlam, FakeSlamParams, "oracle pose"),
-        ]
+        return [StagePlugin("fake_slam", "slam", FakeSlam, FakeSlamParams, "odometry as estimate")]
 
     @hookimpl
     def ace_fusion_plugins(self):
@@ -291,10 +288,21 @@ class TestPlugins:
         ]
 
 
+class FakeGroundTruth:
+    """A slam plugin named ground_truth (gets the oracle); only in :func:`fake_registry`."""
+
+    __test__ = False
+
+    @hookimpl
+    def ace_slam_plugins(self):
+        return [StagePlugin("ground_truth", "slam", FakeSlam, FakeSlamParams, "oracle pose")]
+
+
 def fake_registry() -> tuple[object, Registry]:
     pm = make_plugin_manager(autoload=False)
     pm.register(ace_bt.behaviours, name="behaviours")
     pm.register(TestPlugins(), name="test-plugins")
+    pm.register(FakeGroundTruth(), name="test-ground-truth")
     return pm, Registry.collect(pm)
 
 

@@ -20,7 +20,6 @@ written as an absent key (py_trees ports cannot carry None).
 
 from __future__ import annotations
 
-import json
 import math
 import sys
 import time
@@ -38,29 +37,12 @@ from ace_bt.messages import NavGoal, NavState, NavStatus, Utterance, VelocityCom
 from ace_bt.plugins import Selection
 from ace_bt.robot import RobotSpec
 from ace_bt.runner.events import EventLog, Events
-from ace_bt.runner.metrics import EpisodeMetrics, map_metrics
+from ace_bt.runner.metrics import EpisodeMetrics
 from ace_bt.runner.navigation import Navigator, NavigatorParams
 from ace_bt.runner.pipeline import NAV_STAGES, Perception, build_stages
+from ace_bt.runner.summary import SUMMARY_FIELDS, build_summary, write_outputs
 
-SUMMARY_FIELDS = (
-    "success",
-    "reason",
-    "sim_time_s",
-    "wall_time_s",
-    "path_length_m",
-    "collisions",
-    "min_clearance_m",
-    "min_person_distance_m",
-    "interactions",
-    "wrong_answers",
-    "crossings",
-    "crossings_led",
-    "slam_ate_m",
-    "map_agreement",
-    "map_iou",
-    "oracles",
-)
-"""The fields SPEC requires in summary.json (more follow them)."""
+__all__ = ["SUMMARY_FIELDS", "Episode", "EpisodeConfig", "EpisodeResult", "run_episode"]
 
 OPTIONAL_TREE_STAGES = {"exploration": "/exploration/goals"}
 """Stages only behaviours consume: skipped when no node of the tree reads their key."""
@@ -453,8 +435,8 @@ class Episode:
             if bar is not None:
                 bar.close()
         self.log.emit(self.t, "end", reason=self.reason, success=self.success)
-        summary = self._summary(time.perf_counter() - wall0)
-        self._write_outputs(summary)
+        summary = build_summary(self, time.perf_counter() - wall0)
+        write_outputs(self, summary)
         self.log.close()
         if self.config.pm is not None:
             self.config.pm.hook.ace_episode_end(summary=summary)
@@ -477,58 +459,6 @@ class Episode:
             leave=False,
             bar_format="{l_bar}{bar}| {n:.0f}/{total:.0f} sim s [{elapsed}<{remaining}]",
         )
-
-    # -------------------------------------------------------------------- outputs --
-    def _summary(self, wall_time_s: float) -> dict[str, Any]:
-        stats = dict(self.sim.stats())
-        agreement = iou = None
-        fused = self.perception.fused
-        if fused is not None:
-            truth = self.sim.truth_raster(fused.grid.resolution)
-            agreement, iou = map_metrics(fused.grid, truth)
-        m = self.metrics.as_dict()
-        summary: dict[str, Any] = {
-            "success": bool(self.success),
-            "reason": self.reason,
-            "sim_time_s": round(self.t, 3),
-            "wall_time_s": round(wall_time_s, 3),
-            "path_length_m": m["path_length_m"],
-            "collisions": len(self.sim.collisions),
-            "min_clearance_m": m["min_clearance_m"],
-            "min_person_distance_m": m["min_person_distance_m"],
-            "interactions": int(stats.get("interactions", 0)),
-            "wrong_answers": int(stats.get("wrong_answers", 0)),
-            "crossings": int(stats.get("crossings", 0)),
-            "crossings_led": int(stats.get("crossings_led", 0)),
-            "slam_ate_m": m["slam_ate_m"],
-            "map_agreement": agreement,
-            "map_iou": iou,
-            "oracles": [f"{s}:{n}" for s, n in self.names.items() if n == "ground_truth"],
-            "seed": self.config.seed,
-            "course": self.config.course,
-            "stages": dict(self.names),
-            "plugin_errors": self.plugin_errors,
-            "steps": self.steps,
-        }
-        for key, value in self.config.meta.items():
-            summary.setdefault(key, value)
-        return summary
-
-    def _write_outputs(self, summary: dict[str, Any]) -> None:
-        if self.out_dir is None:
-            return
-        from ace_bt.runner.events import jsonable
-
-        with open(self.out_dir / "summary.json", "w", encoding="utf-8") as fh:
-            json.dump(jsonable(summary), fh, indent=2)
-            fh.write("\n")
-        from ace_bt.runner import plots
-
-        plots.write_episode_pngs(self)
-        if self.gif is not None:
-            self.gif.save(self.out_dir / "episode.gif")
-        if self.recorder is not None:
-            self.recorder.save()
 
 
 def _raising_behaviour(exc: BaseException) -> Any:

@@ -1,0 +1,87 @@
+"""What an episode leaves behind: summary.json (every SPEC field) and the files beside it.
+
+What it is: :data:`SUMMARY_FIELDS`, :func:`build_summary` (from the runner's metrics, the
+simulator's truth and its statistics) and :func:`write_outputs`. What it is not: the step
+loop (:mod:`ace_bt.runner.episode`) or the drawings (:mod:`ace_bt.runner.plots`).
+"""
+
+from __future__ import annotations
+
+import json
+from typing import Any
+
+from ace_bt.runner.events import jsonable
+from ace_bt.runner.metrics import map_metrics
+
+SUMMARY_FIELDS = (
+    "success",
+    "reason",
+    "sim_time_s",
+    "wall_time_s",
+    "path_length_m",
+    "collisions",
+    "min_clearance_m",
+    "min_person_distance_m",
+    "interactions",
+    "wrong_answers",
+    "crossings",
+    "crossings_led",
+    "slam_ate_m",
+    "map_agreement",
+    "map_iou",
+    "oracles",
+)
+"""The fields SPEC requires in summary.json (more follow them)."""
+
+
+def build_summary(ep: Any, wall_time_s: float) -> dict[str, Any]:
+    """summary.json of a finished episode (every SPEC field first, then extras)."""
+    stats = dict(ep.sim.stats())
+    agreement = iou = None
+    fused = ep.perception.fused
+    if fused is not None:
+        truth = ep.sim.truth_raster(fused.grid.resolution)
+        agreement, iou = map_metrics(fused.grid, truth)
+    m = ep.metrics.as_dict()
+    summary: dict[str, Any] = {
+        "success": bool(ep.success),
+        "reason": ep.reason,
+        "sim_time_s": round(ep.t, 3),
+        "wall_time_s": round(wall_time_s, 3),
+        "path_length_m": m["path_length_m"],
+        "collisions": len(ep.sim.collisions),
+        "min_clearance_m": m["min_clearance_m"],
+        "min_person_distance_m": m["min_person_distance_m"],
+        "interactions": int(stats.get("interactions", 0)),
+        "wrong_answers": int(stats.get("wrong_answers", 0)),
+        "crossings": int(stats.get("crossings", 0)),
+        "crossings_led": int(stats.get("crossings_led", 0)),
+        "slam_ate_m": m["slam_ate_m"],
+        "map_agreement": agreement,
+        "map_iou": iou,
+        "oracles": [f"{s}:{n}" for s, n in ep.names.items() if n == "ground_truth"],
+        "seed": ep.config.seed,
+        "course": ep.config.course,
+        "stages": dict(ep.names),
+        "plugin_errors": ep.plugin_errors,
+        "steps": ep.steps,
+    }
+    for key, value in ep.config.meta.items():
+        summary.setdefault(key, value)
+    return summary
+
+
+def write_outputs(ep: Any, summary: dict[str, Any]) -> None:
+    """summary.json, PNGs, the GIF and the recording into the episode's folder."""
+    if ep.out_dir is None:
+        return
+    with open(ep.out_dir / "summary.json", "w", encoding="utf-8") as fh:
+        json.dump(jsonable(summary), fh, indent=2)
+        fh.write("\n")
+    from ace_bt.runner import plots
+
+    plots.write_episode_pngs(ep)
+    if ep.gif is not None:
+        ep.gif.save(ep.out_dir / "episode.gif")
+    if ep.recorder is not None:
+        ep.recorder.save()
