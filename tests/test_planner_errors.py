@@ -84,3 +84,13 @@ def test_start_inside_the_inflation_escapes_and_goal_snaps_out(name):
 def test_start_equals_goal(name):
     path = _planner(name).plan(_room_grid(), None, (2.0, 2.0), (2.0, 2.0))
     assert path.length < 1e-9 and len(path.waypoints) >= 1
+
+
+@pytest.mark.parametrize("module", ["grid_astar", "visibility_voronoi", "diffusion"])
+def test_check_plugin_passes(module):
+    import importlib
+
+    from ace_bt.testing import check_plugin
+
+    mod = importlib.import_module(f"ace_bt_plugins.planner.{module}")
+    assert check_plugin(mod) == [f"planner/{module}: descriptor, protocol, smoke call, determinism"]
