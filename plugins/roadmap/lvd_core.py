@@ -31,6 +31,7 @@ Steps, as implemented:
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -224,72 +225,90 @@ class CentreOfMassModel:
 
     def __init__(self, r_max: float) -> None:
         self.r_max = r_max
-        self.sum = np.zeros((0, 2))
-        self.count = np.zeros(0, dtype=np.int64)
-        self.nodes = np.zeros(0, dtype=np.int64)
-        self.clear_sum = np.zeros(0)
+        self._sx: list[float] = []
+        self._sy: list[float] = []
+        self._n: list[int] = []
+        self._nodes: list[int] = []
+        self._clear: list[float] = []
         self.links: dict[tuple[int, int], int] = {}
-        self._buckets: dict[tuple[int, int], set[int]] = {}
+        self._buckets: dict[tuple[int, int], list[int]] = {}
         self._bucket_of: list[tuple[int, int]] = []
 
     def __len__(self) -> int:
-        return len(self.count)
+        return len(self._n)
 
     @property
     def centres(self) -> np.ndarray:
-        """(K, 2) centres of mass."""
-        return self.sum / np.maximum(self.count, 1)[:, None]
+        """(K, 2) centres of mass (eq 6.29)."""
+        n = np.maximum(np.array(self._n, dtype=float), 1.0)
+        return np.stack([np.array(self._sx) / n, np.array(self._sy) / n], axis=1).reshape(-1, 2)
+
+    @property
+    def count(self) -> np.ndarray:
+        """(K,) points per centre."""
+        return np.array(self._n, dtype=np.int64)
+
+    @property
+    def nodes(self) -> np.ndarray:
+        """(K,) Voronoi-node points per centre."""
+        return np.array(self._nodes, dtype=np.int64)
+
+    @property
+    def clear_sum(self) -> np.ndarray:
+        """(K,) summed clearance of each centre's points (m)."""
+        return np.array(self._clear, dtype=float)
 
     def add(self, local: LocalLvd) -> None:
         """Merge one local diagram (its points already in the map frame)."""
         rc, xy, is_node, clear = local.points()
         if len(xy) == 0:
             return
-        grow = len(xy)
-        self.sum = np.concatenate([self.sum, np.zeros((grow, 2))])
-        self.count = np.concatenate([self.count, np.zeros(grow, dtype=np.int64)])
-        self.nodes = np.concatenate([self.nodes, np.zeros(grow, dtype=np.int64)])
-        self.clear_sum = np.concatenate([self.clear_sum, np.zeros(grow)])
-        n_used = len(self._bucket_of)
         assign = np.empty(len(xy), dtype=np.int64)
-        for i, (x, y) in enumerate(xy.tolist()):
+        sx, sy, n = self._sx, self._sy, self._n
+        for i, (x, y, nd, c) in enumerate(
+            zip(xy[:, 0].tolist(), xy[:, 1].tolist(), is_node.tolist(), clear.tolist(), strict=True)
+        ):
             j = self._nearest(x, y)
             if j < 0:
-                j = n_used
-                n_used += 1
+                j = len(n)
+                sx.append(0.0)
+                sy.append(0.0)
+                n.append(0)
+                self._nodes.append(0)
+                self._clear.append(0.0)
                 self._bucket_of.append(self._key(x, y))
-                self._buckets.setdefault(self._bucket_of[j], set()).add(j)
-            self.sum[j] += (x, y)
-            self.count[j] += 1
-            self.nodes[j] += bool(is_node[i])
-            self.clear_sum[j] += clear[i]
+                self._buckets.setdefault(self._bucket_of[j], []).append(j)
+            sx[j] += x
+            sy[j] += y
+            n[j] += 1
+            self._nodes[j] += nd
+            self._clear[j] += c
             self._rebucket(j)
             assign[i] = j
-        self.sum, self.count = self.sum[:n_used], self.count[:n_used]
-        self.nodes, self.clear_sum = self.nodes[:n_used], self.clear_sum[:n_used]
         self._link(rc, assign, local.labels.shape)
 
     def _key(self, x: float, y: float) -> tuple[int, int]:
-        return (int(np.floor(x / self.r_max)), int(np.floor(y / self.r_max)))
+        return (math.floor(x / self.r_max), math.floor(y / self.r_max))
 
     def _nearest(self, x: float, y: float) -> int:
+        """The nearest centre within r_max (eq 6.30), -1 if none (ties: the older one)."""
         kx, ky = self._key(x, y)
         best, best_d = -1, self.r_max
+        sx, sy, n = self._sx, self._sy, self._n
         for bx in (kx - 1, kx, kx + 1):
             for by in (ky - 1, ky, ky + 1):
                 for j in self._buckets.get((bx, by), ()):
-                    cx, cy = self.sum[j] / self.count[j]
-                    dist = float(np.hypot(x - cx, y - cy))
+                    dist = math.hypot(x - sx[j] / n[j], y - sy[j] / n[j])
                     if dist < best_d or (dist == best_d and j < best):
                         best, best_d = j, dist
         return best
 
     def _rebucket(self, j: int) -> None:
-        cx, cy = self.sum[j] / self.count[j]
-        key = self._key(cx, cy)
-        if key != self._bucket_of[j]:
-            self._buckets[self._bucket_of[j]].discard(j)
-            self._buckets.setdefault(key, set()).add(j)
+        key = self._key(self._sx[j] / self._n[j], self._sy[j] / self._n[j])
+        old = self._bucket_of[j]
+        if key != old:
+            self._buckets[old].remove(j)
+            self._buckets.setdefault(key, []).append(j)
             self._bucket_of[j] = key
 
     def _link(self, rc: np.ndarray, assign: np.ndarray, shape: tuple[int, int]) -> None:
