@@ -173,3 +173,28 @@ def test_registered_through_the_entry_points() -> None:
     pm = make_plugin_manager()
     names = {p.name for group in pm.hook.ace_local_plugins() for p in group}
     assert {"dynamic_window", "pure_pursuit"} <= names
+
+
+def test_turns_out_of_a_corner_where_every_forward_arc_is_blocked() -> None:
+    """Standing in a doorway with a wall corner just ahead on the left: plain DWA would stay
+    put (only turning on the spot is admissible and turning scores no progress)."""
+    dw = DynamicWindow(DynamicWindowParams(), StageContext(rng=np.random.default_rng(0)))
+    segs = corridor()
+    path = Path(0.0, np.array([[0.0, 0.0], [20.0, 0.0]]))
+    pose, v, w = Pose2D(12.83, 0.91, -0.34), 0.0, 0.0
+    for k in range(200):
+        scan = tw.laser_scan(pose, segs, np.zeros((0, 3)), k * 0.05)
+        v, w = dw.command(pose, (v, w), path, scan, (), k * 0.05)
+        pose = tw.unicycle_step(pose, v, w, 0.05)
+        assert tw.segment_distance(np.array([pose.x, pose.y]), segs) - 0.4 >= 0.2
+    assert pose.x > 15.0
+
+
+def test_follows_a_curved_path() -> None:
+    from test_local_pure_pursuit import follow, s_curve
+
+    dw = DynamicWindow(DynamicWindowParams(), StageContext(rng=np.random.default_rng(0)))
+    wp = s_curve()
+    pose, _, _, xte = follow(dw, wp)
+    assert math.hypot(pose.x - wp[-1, 0], pose.y - wp[-1, 1]) < 0.25
+    assert xte.max() < 0.35

@@ -23,11 +23,11 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from ace_bt_plugins.local.path_follow import lookahead
+from ace_bt_plugins.local.path_follow import lookahead, resample
 from scipy.spatial import cKDTree
 
 from ace_bt import StagePlugin, hookimpl
-from ace_bt.geometry import Pose2D
+from ace_bt.geometry import Pose2D, wrap_angle
 from ace_bt.messages import LaserScan, Path, Track
 from ace_bt.robot import RobotSpec
 from ace_bt.stages import StageContext
@@ -50,7 +50,7 @@ class DynamicWindowParams:
     person_radius: float = 0.25  # a tracked person's disc (m)
     person_margin: float = 0.5  # least gap to a person, edge to edge (m)
     buffer: float = 0.03  # added to both margins for roll-out and scan discretisation (m)
-    person_horizon_s: float = 2.5  # constant-velocity prediction is held after this (s)
+    person_horizon_s: float = 3.5  # constant-velocity prediction is held after this (s)
     clearance_cap: float = 0.8  # obstacle gaps beyond this score no better (m)
     person_clearance_cap: float = 1.5  # person gaps beyond this score no better (m)
     w_progress: float = 1.0  # weight: approach to the lookahead point
@@ -58,8 +58,10 @@ class DynamicWindowParams:
     w_clearance: float = 0.3  # weight: obstacle clearance
     w_person: float = 0.5  # weight: person clearance
     w_speed: float = 0.2  # weight: speed at the horizon
+    w_path: float = 0.3  # weight: distance of the horizon's end from the path (capped at 1 m)
     rotate_threshold: float = 1.2  # turn in place above this bearing to the path (rad)
     rotate_speed: float = 0.15  # ... once slower than this (m/s)
+    escape_m: float = 1.0  # a blocked robot turns towards a direction clear this far (m)
     memory_s: float = 1.0  # keep older scan points this long for the blind rear half (s)
     goal_tolerance: float = 0.2  # stop within this distance of the last waypoint (m)
 
@@ -134,6 +136,8 @@ class DynamicWindow:
         self._k_tail = math.ceil(self.robot.v_max / self.robot.acc_max / p.sim_dt) + 1
         self._rotating = False
         self._memory: list[tuple[float, np.ndarray]] = []
+        self._escape: float | None = None  # set by choose(): turn this far (robot frame)
+        self._escape_to: float | None = None  # the heading (map frame) being turned to
 
     # -- the stage ----------------------------------------------------------------------
     def command(
@@ -156,6 +160,7 @@ class DynamicWindow:
         la = lookahead(local, np.zeros(2), self.params.lookahead)
         if math.hypot(*la.goal) < self.params.goal_tolerance:
             self._rotating = False
+            self._escape_to = None
             return self._step_towards(v0, w0, 0.0, 0.0)
         bearing = math.atan2(la.point[1], la.point[0])
         if abs(bearing) > self.params.rotate_threshold and abs(v0) < self.params.rotate_speed:
@@ -165,9 +170,19 @@ class DynamicWindow:
         if self._rotating:
             return self._rotate(v0, w0, bearing)
         points = self._remember(pose, scan, stamp)
+        if self._escape_to is not None:  # finish turning towards the clear direction
+            err = float(wrap_angle(self._escape_to - pose.theta))
+            if abs(err) > math.radians(2.0):
+                return self._rotate(v0, w0, err)
+            self._escape_to = None
         ppos, pvel = people_in_robot_frame(tracks, pose)
         remaining = max(la.remaining, math.hypot(*la.goal))
-        return self.choose(v0, w0, la.point, remaining, points, ppos, pvel)
+        near_path = resample(local, la.along, self.params.lookahead, 0.25)
+        self._escape = None
+        cmd = self.choose(v0, w0, la.point, remaining, points, ppos, pvel, near_path)
+        if self._escape is not None:
+            self._escape_to = float(wrap_angle(pose.theta + self._escape))
+        return cmd
 
     def _remember(self, pose: Pose2D, scan: LaserScan | None, stamp: float) -> np.ndarray:
         """The scan's points plus remembered ones now behind the scanner (robot frame)."""
@@ -213,16 +228,31 @@ class DynamicWindow:
         points: np.ndarray,
         ppos: np.ndarray,
         pvel: np.ndarray,
+        near_path: np.ndarray | None = None,
     ) -> tuple[float, float]:
         """Score the window against scan points and people (all robot frame); return the
-        first step of the best admissible roll-out (or of the least bad one)."""
+        first step of the best admissible roll-out (or of the least bad one). ``near_path``
+        are points of the path ahead (robot frame), for the path-distance term."""
         p, r = self.params, self.robot
         vt, wt = self.window(v0, w0, remaining)
         ro = rollout(v0, w0, vt, wt, r, p.sim_dt, self._k_h, self._k_tail)
         obs_ok, obs_score = self._obstacles(ro, points)
         per_ok, per_score, per_gap = self._people(ro, ppos, pvel)
         score = self._progress(ro, target) + p.w_clearance * obs_score + p.w_person * per_score
+        if near_path is not None and len(near_path) and p.w_path > 0.0:
+            h = ro.k_h - 1
+            dx = ro.x[:, h, None] - near_path[None, :, 0]
+            dy = ro.y[:, h, None] - near_path[None, :, 1]
+            score -= p.w_path * np.minimum(np.sqrt(dx * dx + dy * dy).min(axis=1), 1.0)
         ok = obs_ok & per_ok
+        moving = vt > 0.05
+        if abs(v0) < 0.05 and not (obs_ok & moving).any():
+            # obstacles block every forward arc from standstill: turn on the spot towards the
+            # clear direction nearest the target (a local minimum of plain DWA)
+            heading = self.escape_heading(points, math.atan2(target[1], target[0]))
+            if heading is not None:
+                self._escape = heading
+                return self._rotate(v0, w0, heading)
         if ok.any():
             best = int(np.argmax(np.where(ok, score, -np.inf)))
         elif obs_ok.any():  # a person closes in whatever we do: keep as far as we can
@@ -230,6 +260,29 @@ class DynamicWindow:
         else:
             return self._step_towards(v0, w0, 0.0, 0.0)
         return self._step_towards(v0, w0, float(vt[best]), float(wt[best]))
+
+    def escape_heading(self, points: np.ndarray, bearing: float) -> float | None:
+        """The direction (robot frame) nearest ``bearing`` along which a straight move of
+        ``escape_m`` keeps the obstacle margin (or does not reduce the current gap); None if
+        no direction does, or the best one needs less than 2° of turning."""
+        p, r = self.params, self.robot
+        if len(points) == 0:
+            return None
+        need = r.radius + p.obstacle_margin + p.buffer
+        d_now = float(np.min(np.hypot(points[:, 0], points[:, 1])))
+        phi = np.linspace(-math.pi, math.pi, 72, endpoint=False)
+        steps = np.linspace(0.1, p.escape_m, 8)
+        ray = np.stack(
+            [np.cos(phi)[:, None] * steps[None, :], np.sin(phi)[:, None] * steps[None, :]], -1
+        ).reshape(-1, 2)
+        d, _ = cKDTree(points).query(ray, distance_upper_bound=need + 1.0)
+        # a little extra room, so that arcs close to the chosen direction are clear too
+        clear = d.reshape(len(phi), len(steps)).min(axis=1) >= min(need + 0.05, d_now)
+        if not clear.any():
+            return None
+        err = (phi - bearing + math.pi) % (2.0 * math.pi) - math.pi
+        best = int(np.argmin(np.where(clear, np.abs(err), np.inf)))
+        return None if abs(phi[best]) < math.radians(2.0) else float(phi[best])
 
     def _progress(self, ro: Rollouts, target: np.ndarray) -> np.ndarray:
         p, h = self.params, ro.k_h - 1

@@ -77,3 +77,17 @@ def lookahead(waypoints: np.ndarray, p: np.ndarray, distance: float) -> Lookahea
     i, t, dist = project(wp, p)
     along = float(cum[i] + t * (cum[i + 1] - cum[i]))
     return Lookahead(point_at(wp, cum, along + distance), along, float(cum[-1] - along), dist, goal)
+
+
+def resample(waypoints: np.ndarray, start: float, length: float, step: float) -> np.ndarray:
+    """Points every ``step`` metres along the path from arc length ``start`` for ``length``
+    metres (clamped to the path's ends); (K, 2)."""
+    wp = np.asarray(waypoints, dtype=float)
+    if len(wp) == 1:
+        return wp.copy()
+    cum = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(wp, axis=0).T))])
+    s = np.clip(start + np.arange(0.0, length + 1e-9, step), 0.0, cum[-1])
+    i = np.clip(np.searchsorted(cum, s, side="right") - 1, 0, len(wp) - 2)
+    seg = cum[i + 1] - cum[i]
+    t = np.where(seg > 0.0, (s - cum[i]) / np.where(seg > 0.0, seg, 1.0), 0.0)
+    return wp[i] + t[:, None] * (wp[i + 1] - wp[i])

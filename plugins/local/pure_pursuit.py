@@ -26,8 +26,8 @@ from ace_bt.stages import StageContext
 class PurePursuitParams:
     """Parameters of :class:`PurePursuit`."""
 
-    lookahead_min: float = 0.8  # lookahead at standstill (m)
-    lookahead_gain: float = 1.0  # lookahead grows by this many seconds of travel (s)
+    lookahead_min: float = 0.6  # lookahead at standstill (m)
+    lookahead_gain: float = 0.6  # lookahead grows by this many seconds of travel (s)
     speed: float = 1.0  # cruise speed, capped by the robot's v_max (m/s)
     rotate_threshold: float = 1.2  # turn in place above this bearing (rad)
     goal_tolerance: float = 0.2  # stop within this distance of the last waypoint (m)

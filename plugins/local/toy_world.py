@@ -91,9 +91,9 @@ class Pedestrian:
     """A disc walking a polyline at ``speed`` from ``start_s`` on, standing at its ends.
 
     It pauses while the robot is within ``courtesy`` (edge to edge) in front of it, or within
-    ``courtesy_standing`` when the robot stands still, so that a robot which waits is not run
-    over (a harness rule standing in for people's own avoidance; the controller's margins
-    are larger, so a controller that keeps them never relies on it)."""
+    ``courtesy_standing`` while the robot stands or creeps (< 0.2 m/s), so that a robot which
+    waits is not run over: a harness rule standing in for people's own avoidance (people here
+    never step aside, so two who wait for each other wait for ever)."""
 
     path: list[tuple[float, float]]
     speed: float = 1.2
@@ -125,7 +125,7 @@ class Pedestrian:
         heading = to_goal / dist
         rel = np.array([robot.x, robot.y]) - self.pos
         gap = float(np.hypot(*rel)) - robot_radius - self.radius
-        courtesy = self.courtesy_standing if abs(robot_speed) < 0.05 else self.courtesy
+        courtesy = self.courtesy_standing if abs(robot_speed) < 0.2 else self.courtesy
         if gap < courtesy and float(rel @ heading) > 0.0:
             return
         stride = min(self.speed * dt, dist)
