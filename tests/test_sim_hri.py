@@ -17,8 +17,8 @@ TINY = default_file("worlds", "tiny.yaml")
 STOP = VelocityCommand(0.0, 0.0)
 
 
-def tiny(start=(13.7, 12.5, 0.0), anna_dialogue=None, **changes):
-    """tiny.yaml with the robot at ``start`` (anna stands at (15, 12.5))."""
+def tiny(start=(15.2, 13.7, 90.0), anna_dialogue=None, **changes):
+    """tiny.yaml with the robot at ``start`` (anna stands at (15.2, 15), 0.65 m ahead)."""
     doc = load_yaml(TINY)
     doc["robot"]["start"] = list(start)
     if anna_dialogue is not None:
@@ -45,7 +45,7 @@ def test_heard_when_stopped_close_and_facing():
 
 @pytest.mark.parametrize(
     ("start", "why"),
-    [((12.4, 12.5, 0.0), "too far: 1.85 m edge to edge"), ((13.7, 12.5, 180.0), "facing away")],
+    [((15.2, 12.4, 90.0), "too far: 1.95 m edge to edge"), ((15.2, 13.7, -90.0), "facing away")],
 )
 def test_not_heard_too_far_or_not_facing(start, why):
     sim = Simulator(tiny(start), 1)
@@ -56,8 +56,8 @@ def test_not_heard_too_far_or_not_facing(start, why):
 
 def test_not_heard_while_moving():
     sim = Simulator(tiny(), 1)
-    sim = Simulator(tiny((13.0, 12.5, 0.0)), 1)
-    for _ in range(8):  # 0.2 m/s after 8 steps at 0.5 m/s²: 1.1 m edge to edge, moving
+    sim = Simulator(tiny((15.2, 13.4, 90.0)), 1)
+    for _ in range(8):  # 0.2 m/s after 8 steps at 0.5 m/s²: < 1 m edge to edge, moving
         sim.step(VelocityCommand(0.2, 0.0))
     sim.say(Utterance(sim.time, Question.DIRECTION, "Cafe"))
     assert [r for _ in range(40) for r in sim.step(STOP).replies] == []
@@ -70,14 +70,14 @@ def test_script_matching_rule_then_fallback_to_knows():
     assert r.kind == ReplyKind.YES
     (r,) = ask(sim, Question.DIRECTION)
     assert r.kind == ReplyKind.ANSWER and r.route == (Turn.LEFT,)
-    w = math.atan2(20 - 12.5, 2 - 13.7)  # bearing to W from the robot, robot yaw 0
+    w = math.atan2(20 - 13.7, 2 - 15.2) - math.pi / 2  # to W, robot frame (yaw 90°)
     assert abs(r.fine_bearing - w) < math.radians(12)
     assert sim.stats()["wrong_answers"] == 1  # W is not on the way to the Cafe
     # the script has no more direction entries: anna answers from the street graph
     (r,) = ask(sim, Question.DIRECTION)
     assert r.kind == ReplyKind.ANSWER
     assert r.route == (Turn.STRAIGHT, Turn.RIGHT)  # via C, then N, then right to the Cafe
-    c = math.atan2(20 - 12.5, 20 - 13.7)
+    c = math.atan2(20 - 13.7, 20 - 15.2) - math.pi / 2
     assert abs(r.fine_bearing - c) < math.radians(12)
     assert sim.stats()["wrong_answers"] == 1
     events = [e for e in sim.drain_events() if e["event"] == "pedestrian_heard"]
@@ -106,8 +106,8 @@ def test_any_entries_ignore_refuse_walk_away():
 
 def test_dont_know_when_knows_false():
     doc = load_yaml(TINY)
-    doc["robot"]["start"] = [13.7, 12.5, 0.0]
-    doc["pedestrians"] = [{"id": "zed", "at": [15, 12.5], "knows": False}]
+    doc["robot"]["start"] = [15.2, 13.7, 90.0]
+    doc["pedestrians"] = [{"id": "zed", "at": [15.2, 15.0], "knows": False}]
     sim = Simulator(load_world(doc, source=str(TINY)), 1)
     (r,) = ask(sim, Question.DIRECTION)
     assert r.kind == ReplyKind.DONT_KNOW

@@ -125,16 +125,16 @@ def test_intersection_missed_with_probability_point_one_per_pass():
 
 def test_person_detector_follows_the_head_pan():
     doc = load_yaml(TINY)
-    doc["robot"]["start"] = [10.0, 14.0, 90]  # anna at (15, 12.5): to the right
+    doc["robot"]["start"] = [10.0, 14.0, 0]  # anna at (15.2, 15): ahead, to the left
     doc["pedestrians"] = doc["pedestrians"][:1]
     sim = Simulator(load_world(doc, source=str(TINY)), 0)
-    ahead = [sim.step(VelocityCommand(0, 0, 0.0)).persons for _ in range(2)][1]
-    assert ahead.positions.shape == (0, 2)
-    sim.step(VelocityCommand(0, 0, -math.pi / 2))
-    right = sim.step(VelocityCommand(0, 0, -math.pi / 2)).persons
-    assert right.positions.shape == (1, 2)
-    assert right.positions[0] == pytest.approx([-1.5, -5.0], abs=0.4)  # robot frame
-    assert right.head_pan == pytest.approx(-math.pi / 2)
+    away = [sim.step(VelocityCommand(0, 0, math.pi / 2)).persons for _ in range(2)][1]
+    assert away.positions.shape == (0, 2)  # camera panned to the left: she is out of view
+    sim.step(VelocityCommand(0, 0, 0.0))
+    ahead = sim.step(VelocityCommand(0, 0, 0.0)).persons
+    assert ahead.positions.shape == (1, 2)
+    assert ahead.positions[0] == pytest.approx([5.2, 1.0], abs=0.4)  # robot frame
+    assert ahead.head_pan == 0.0
 
 
 def test_place_recognised_within_ten_metres():

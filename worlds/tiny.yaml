@@ -27,7 +27,7 @@ robot: {start: [4, 14, 0], goal: Cafe}
 course: [[4, 14], [14, 14], [14, 4]]
 pedestrians:
   - id: anna
-    at: [15, 12.5]
+    at: [15.2, 15.0]
     knows: true
     dialogue: tiny_anna.yaml
   - id: bob
