@@ -105,3 +105,33 @@ def test_sweep_with_bad_experiment_runs_nothing(tmp_path, capsys):
     assert cli.main(["sweep", str(bad), "--out", str(tmp_path / "o")]) == 2
     assert "unknown planner plugin 'nope'" in capsys.readouterr().err
     assert not (tmp_path / "o" / "results.csv").exists()
+
+
+@pytest.mark.slow
+def test_sweep_on_a_local_dask_cluster(tmp_path):
+    pytest.importorskip("dask.distributed")
+    out = tmp_path / "out"
+    exp = experiment(tmp_path)
+    text = exp.read_text().replace("seeds: [1, 2]", "seeds: [1]")
+    exp.write_text(text)
+    rows_ = sweep.run_sweep(exp, out=out, workers=1, dask="local")
+    assert sorted(r["variant"] for r in rows_) == ["dwa", "pp"]
+    assert all(r["reason"] == "time_limit" for r in rows_)
+
+
+def test_dask_missing_is_a_clear_message(tmp_path, monkeypatch, capsys):
+    import builtins
+
+    real_import = builtins.__import__
+
+    def no_dask(name, *args, **kwargs):
+        if name.startswith("dask"):
+            raise ImportError("no dask (test)")
+        return real_import(name, *args, **kwargs)
+
+    monkeypatch.setattr(builtins, "__import__", no_dask)
+    code = cli.main(
+        ["sweep", str(experiment(tmp_path)), "--dask", "local", "--out", str(tmp_path / "o")]
+    )
+    assert code == 2
+    assert 'pip install "ace-bt[dask]"' in capsys.readouterr().err

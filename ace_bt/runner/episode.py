@@ -156,7 +156,9 @@ class Episode:
                 _STORAGE.pop(key, None)
         self._register_runner_keys()
         self.tree = _build_tree(config.tree)
-        self.tree.setup(timeout=15.0)
+        # No timeout: py_trees would arm a signal (main thread only, e.g. not in Dask workers);
+        # behaviours set up without blocking (STYLE: setup stays light).
+        self.tree.setup(timeout=py_trees.common.Duration.INFINITE)
         self.nodes = list(self.tree.root.iterate())
         self._status = [n.status for n in self.nodes]
         self.skipped = self._skip_unread_stages()
