@@ -18,6 +18,8 @@ import pymunk
 from ace_bt.sim.spec import PedestrianSpec
 
 IDLE, TALKING, LEAVING, LEADING, WAITING = "idle", "talking", "leaving", "leading", "waiting"
+LOOK_AHEAD = 6.0  # steps
+SWERVE = math.radians(50.0)  # how far people bear right to pass each other
 
 
 @dataclass(frozen=True)
@@ -113,7 +115,18 @@ class Crowd:
                 self._arrived(ped, t)
         moving = np.any(vel != 0.0, axis=1) & ~free
         if moving.any():
-            vel[moving & self._blocked(vel, dt, robot_xy)] = 0.0
+            # people heading for each other both bear right; whoever still conflicts waits
+            # (the later index gives way); everyone waits for the robot in their way
+            swerve = moving & self._conflicts(vel, dt).any(axis=1)
+            if swerve.any():
+                c, s = math.cos(-SWERVE), math.sin(-SWERVE)
+                vx, vy = vel[swerve, 0].copy(), vel[swerve, 1].copy()
+                vel[swerve, 0], vel[swerve, 1] = c * vx - s * vy, s * vx + c * vy
+            lower = np.tri(n, k=-1, dtype=bool)
+            wait = (self._conflicts(vel, dt) & lower).any(axis=1) | self._robot_ahead(
+                vel, dt, robot_xy
+            )
+            vel[moving & wait] = 0.0
         for k, ped in enumerate(self.peds):
             ped.body.velocity = (float(vel[k, 0]), float(vel[k, 1]))
 
@@ -170,19 +183,21 @@ class Crowd:
             else:
                 ped.path = []
 
-    def _blocked(self, vel: np.ndarray, dt: float, robot_xy: np.ndarray) -> np.ndarray:
-        """(P,) True where walking on would come too close to the robot, or to a person
-        with a lower index (who has right of way), while heading towards them."""
+    def _robot_ahead(self, vel: np.ndarray, dt: float, robot_xy: np.ndarray) -> np.ndarray:
+        """(P,) True where walking on would come within robot_gap of the robot, heading for it."""
         pos = self.states()[:, :2]
-        nxt = pos + vel * dt * 6.0  # look a few steps ahead
-        r = self.p.radius
-        to_robot = robot_xy[None, :] - pos
-        gap_r = np.hypot(*(nxt - robot_xy[None, :]).T) - self.robot_radius - r
-        blocked = (gap_r < self.p.robot_gap) & ((vel * to_robot).sum(axis=1) > 0.0)
-        if len(self.peds) > 1:
-            d = pos[None, :, :] - pos[:, None, :]  # [k, j] = pos_j - pos_k
-            gap = np.linalg.norm(pos[None, :, :] - nxt[:, None, :], axis=2) - 2 * r
-            towards = (vel[:, None, :] * d).sum(axis=2) > 0.0
-            lower = np.tri(len(self.peds), k=-1, dtype=bool)  # j < k
-            blocked |= ((gap < self.p.person_gap) & towards & lower).any(axis=1)
-        return blocked
+        nxt = pos + vel * dt * LOOK_AHEAD
+        gap = np.hypot(*(nxt - robot_xy[None, :]).T) - self.robot_radius - self.p.radius
+        return (gap < self.p.robot_gap) & ((vel * (robot_xy[None, :] - pos)).sum(axis=1) > 0.0)
+
+    def _conflicts(self, vel: np.ndarray, dt: float) -> np.ndarray:
+        """(P, P) [k, j]: k heads for j and would come within person_gap of them."""
+        pos = self.states()[:, :2]
+        n = pos.shape[0]
+        if n < 2:
+            return np.zeros((n, n), dtype=bool)
+        nxt = pos + vel * dt * LOOK_AHEAD
+        d = pos[None, :, :] - pos[:, None, :]  # [k, j] = pos_j - pos_k
+        gap = np.linalg.norm(pos[None, :, :] - nxt[:, None, :], axis=2) - 2 * self.p.radius
+        towards = (vel[:, None, :] * d).sum(axis=2) > 0.0
+        return (gap < self.p.person_gap) & towards & ~np.eye(n, dtype=bool)
