@@ -27,6 +27,7 @@ import time
 import numpy as np
 from ace_bt_plugins.roadmap.evg import ExtendedVoronoiGraph
 from ace_bt_plugins.roadmap.extended_voronoi import ExtendedVoronoi, ExtendedVoronoiParams
+from ace_bt_plugins.roadmap.lvd import Lvd
 from ace_bt_plugins.roadmap.lvd_core import LvdParams, label_lvd, pool
 from ace_bt_plugins.roadmap.synthetic import city, to_grid
 from scipy.spatial import cKDTree
@@ -174,7 +175,7 @@ def bench_lvd(name: str, grid: OccupancyGrid, centre, repeat: int) -> None:
             return label_lvd(pool(occ, f), pool(obs, f), f * grid.resolution, params)
 
         runs[cell] = run
-    times = dict(zip(runs, interleaved(list(runs.values()), 3 * repeat), strict=True))
+    times = dict(zip(runs, interleaved(list(runs.values()), 5 * repeat), strict=True))
     out = {cell: run() for cell, run in runs.items()}
     a, b = out[0.2].points()[1], out[0.5].points()[1]
     if len(a) and len(b):
@@ -186,11 +187,24 @@ def bench_lvd(name: str, grid: OccupancyGrid, centre, repeat: int) -> None:
         )
     else:
         shape = "no Voronoi points"
+    plugin = Lvd(LvdParams(), StageContext(np.random.default_rng(0)))
+    steps = []
+    for i in range(5):  # the robot moving 3 m between local models, as in the paper
+        r = int(np.clip(rc + i * round(3.0 / grid.resolution), 0, ny - 1))
+        c = int(np.clip(cc, 0, nx - 1))
+        t = time.perf_counter()
+        rm = plugin.update(FusedGrid(float(i), grid, (r, r + 1, c, c + 1)))
+        steps.append(time.perf_counter() - t)
+    model = (
+        f"plugin update (30 m window + centre-of-mass merge) median "
+        f"{np.median(steps) * 1e3:.1f} ms; model {len(rm.nodes)} centres, {len(rm.edges)} links"
+    )
     print(
         f"[lvd]   {name:28s} 20x40 m window: 20 cm {out[0.2].labels.shape} "
         f"{times[0.2] * 1e3:6.1f} ms, 50 cm {out[0.5].labels.shape} {times[0.5] * 1e3:6.1f} ms;"
         f" ratio 50/20 = {times[0.5] / times[0.2]:.2f} (paper 0.20); {shape}"
     )
+    print(f"        {model}")
 
 
 def main() -> None:

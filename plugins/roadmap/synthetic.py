@@ -84,7 +84,7 @@ def city(
             bx0, bx1 = x0, min(nx, x0 + period - st)
             by0, by1 = y0, min(ny, y0 + period - st)
             _block(occ, rng, (by0, by1, bx0, bx1), sw, r, clutter)
-    edge = ndimage_edge(occ)
+    edge = free_edge_cells(occ)
     occ |= edge & (rng.random(occ.shape) < noise)
     return occ
 
@@ -132,7 +132,7 @@ def _put(occ: np.ndarray, y: int, x: int, hy: int, hx: int) -> None:
     occ[max(0, y - hy) : min(ny, y + hy + 1), max(0, x - hx) : min(nx, x + hx + 1)] = True
 
 
-def ndimage_edge(occ: np.ndarray) -> np.ndarray:
+def free_edge_cells(occ: np.ndarray) -> np.ndarray:
     """Free cells 4-adjacent to an obstacle."""
     p = np.pad(occ, 1)
     near = p[:-2, 1:-1] | p[2:, 1:-1] | p[1:-1, :-2] | p[1:-1, 2:]
