@@ -164,3 +164,15 @@ def test_lms400_shaking_moves_the_ground_line():
         )
     assert np.ptp(r0) < 0.005
     assert 0.1 < np.ptp(r1) < 0.6  # ±1° of pitch at ~22° moves the line by ~±0.13 m of range
+
+
+def test_a_world_reused_after_another_episode_gives_the_same_clouds():
+    fresh = Simulator(load_world(TINY), 3)
+    shared = load_world(TINY)
+    other = Simulator(shared, 9)
+    for _ in range(40):  # another episode moves the world's cached ground raster elsewhere
+        other.step(VelocityCommand(1.0, -0.5))
+    again = Simulator(shared, 3)
+    for cmd in commands(60):
+        fa, fb = fresh.step(cmd), again.step(cmd)
+        assert np.array_equal(fa.cloud.points, fb.cloud.points, equal_nan=True)

@@ -119,7 +119,9 @@ class Ground:
             centre = (lo + hi) / 2.0
             half = max(WINDOW_HALF, float((hi - lo).max()) / 2.0 + 1.0)
             n = math.ceil(2.0 * half / WINDOW_RES)
-            x0, y0 = centre[0] - half, centre[1] - half
+            # on a fixed lattice, so heights never depend on where earlier windows were
+            x0 = math.floor((centre[0] - half) / WINDOW_RES) * WINDOW_RES
+            y0 = math.floor((centre[1] - half) / WINDOW_RES) * WINDOW_RES
             w = (
                 x0,
                 y0,

@@ -99,6 +99,8 @@ class StreetGraph:
         """What a knowing pedestrian says: point at the next intersection on the shortest route
         to the intersection nearest the place, and the turns at it and each one after (the last
         one towards the place); or straight at the place, route [], when already there."""
+        if not self.ids:
+            return GeneratedAnswer((float(place_xy[0]), float(place_xy[1])), None, ())
         goal = self.nearest(place_xy)
         dist, parent = self.dijkstra(goal)
         r = np.asarray(robot_xy, dtype=float)
