@@ -258,3 +258,34 @@ def test_graph_invariants(boxes, unknown_cols, clearance):
         assert observed[cells[:, 0], cells[:, 1]].all()
         assert c >= clearance - 1e-6
         assert c == pytest.approx(dist[cells[:, 0], cells[:, 1]].min(), abs=1e-4)
+
+
+@pytest.mark.slow
+def test_incremental_equals_full_on_a_growing_city():
+    """Exploration-like sequence on a city: cells become observed strip by strip, clutter
+    appears, the grid grows; the windowed graph equals a rebuild at every step."""
+    from ace_bt_plugins.roadmap.synthetic import city
+
+    rng = np.random.default_rng(11)
+    truth = city(60.0, 50.0, RES, rng)
+    grid = to_grid(truth, RES, np.zeros_like(truth))
+    plugin = _plugin()
+    plugin.update(FusedGrid(0.0, grid, None))
+    for step in range(8):
+        grid = grid.copy()
+        if step == 4:
+            grid.ensure_contains(-3.0, -3.0, 61.0, 51.0)
+        r0, c0 = grid.world_to_cell(np.array([5.0 + 6 * step, 10.0]))
+        seen = np.zeros(grid.shape, dtype=bool)
+        seen[r0 : r0 + 150, c0 : c0 + 60] = True
+        tr0, tc0 = grid.world_to_cell(np.array([0.05, 0.05]))
+        truth_in = np.zeros(grid.shape, dtype=bool)
+        truth_in[tr0 : tr0 + truth.shape[0], tc0 : tc0 + truth.shape[1]] = truth
+        grid.observed |= seen
+        grid.prob[seen] = np.where(truth_in[seen], 1.0, 0.0)
+        out = plugin.update(FusedGrid(float(step + 1), grid, None))
+        ref = _plugin()
+        expect = ref.update(FusedGrid(float(step + 1), grid, None))
+        assert (plugin.evg.skeleton() == ref.evg.skeleton()).all()
+        assert _canon(out) == _canon(expect)
+    assert plugin.evg.full_builds == 1 and plugin.evg.window_updates >= 8
