@@ -40,13 +40,20 @@ def goals(g, xy=(2.0, 5.0), **kw):
     return frontier_goals(g, xy, FrontiersParams(**kw), radius=0.4)
 
 
-def test_half_known_room_has_one_goal_at_the_boundary_looking_into_the_unknown() -> None:
-    out = goals(room(5.0))
+def test_half_known_room_has_goals_at_the_boundary_looking_into_the_unknown() -> None:
+    out = goals(room(5.0), segment_m=20.0)
     assert len(out) == 1
     g = out[0]
     assert abs(g.x - 4.95) < 0.11 and 1.0 < g.y < 9.0
     assert abs(g.heading) < 0.1  # looking +x, into the unknown half
     assert g.rating > 0
+
+
+def test_long_frontiers_are_split_into_pieces() -> None:
+    out = goals(room(5.0))  # the 9.4 m frontier, in tiles of 5 m
+    assert len(out) == 2
+    assert all(abs(g.x - 4.95) < 0.11 and abs(g.heading) < 0.1 for g in out)
+    assert sorted(round(g.y) for g in out) == [3, 7]
 
 
 def test_goal_keeps_clearance_from_walls() -> None:
@@ -96,7 +103,7 @@ def test_unreachable_frontier_is_dropped_by_geodesic_cost_only() -> None:
     g = room(5.0)
     g.prob[:, 18:22] = 0.95  # a wall across the room at x = 2: the robot is shut in at x < 1.8
     assert goals(g, xy=(1.0, 5.0)) == []
-    assert len(goals(g, xy=(1.0, 5.0), cost="euclidean")) == 1
+    assert len(goals(g, xy=(1.0, 5.0), cost="euclidean")) == 2
 
 
 def test_geodesic_cost_goes_round_a_wall() -> None:
@@ -120,7 +127,7 @@ def test_plugin_follows_the_protocol() -> None:
     stage = Frontiers(FrontiersParams(period_s=2.0), StageContext(np.random.default_rng(0)))
     assert isinstance(stage, ExplorationStage) and stage.period_s == 2.0
     out = stage.goals(FusedGrid(0.0, room(5.0), None), Pose2D(2.0, 5.0, 0.0), 0.0)
-    assert len(out) == 1
+    assert len(out) == 2
     with pytest.raises(ValueError, match="geodesic"):
         Frontiers(FrontiersParams(cost="astar"), StageContext(np.random.default_rng(0)))
 
@@ -146,3 +153,11 @@ def ndimage_blobs(rng, shape, fraction):
 
     noise = ndimage.gaussian_filter(rng.random(shape), 4.0)
     return noise < np.quantile(noise, fraction)
+
+
+def test_the_raster_edge_counts_as_unknown() -> None:
+    g = OccupancyGrid.empty(0.0, 0.0, 4.0, 4.0, RES)
+    g.observed[:] = True
+    g.prob[:] = 0.05  # all seen free, no walls: the map simply ends
+    out = goals(g, xy=(2.0, 2.0), segment_m=1.0)
+    assert out and all(min(x.x, x.y, 4.0 - x.x, 4.0 - x.y) < 0.6 for x in out)

@@ -40,6 +40,7 @@ class FrontiersParams:
     p_free: float = P_FREE  # observed cells below this are free
     p_occ: float = P_OCC  # cells at or above this are occupied
     min_size_m: float = 0.6  # frontiers shorter than this are ignored (m)
+    segment_m: float = 5.0  # longer frontiers are split into pieces within tiles this big (m)
     clearance: float = 0.5  # a goal keeps this distance from occupied cells (m)
     cost: str = "geodesic"  # "geodesic" (through known free space) or "euclidean"
     coarse: float = 0.4  # cell size of the geodesic cost grid (m)
@@ -47,41 +48,69 @@ class FrontiersParams:
     max_goals: int = 20  # at most this many goals, best first
 
 
+_NEIGHBOURS = np.array([(dr, dc) for dr in (-1, 0, 1) for dc in (-1, 0, 1) if dr or dc])
+
+
 def frontier_cells(grid: OccupancyGrid, p_free: float = P_FREE) -> np.ndarray:
     """Boolean raster: observed free cells with an unknown 8-neighbour (outside = unknown)."""
-    free = grid.observed & (grid.prob < p_free)
-    near_unknown = ndimage.binary_dilation(~grid.observed, _EIGHT, border_value=1)
-    return free & near_unknown
+    u = np.pad(~grid.observed, 1, constant_values=True)
+    ny, nx = grid.shape
+    near = np.zeros((ny, nx), dtype=bool)
+    for dr, dc in _NEIGHBOURS:
+        near |= u[1 + dr : 1 + dr + ny, 1 + dc : 1 + dc + nx]
+    return near & grid.observed & (grid.prob < p_free)
 
 
-def _view_direction(unknown: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Per cell: the sum of the (dx, dy) offsets to its unknown 8-neighbours."""
-    u = np.pad(unknown.astype(np.float32), 1, constant_values=1.0)
-    kx = np.array([[-1.0, 0.0, 1.0]] * 3, dtype=np.float32)
-    ux = ndimage.correlate(u, kx, mode="constant")[1:-1, 1:-1]
-    uy = ndimage.correlate(u, kx.T, mode="constant")[1:-1, 1:-1]
-    return ux, uy
+def _gather(raster: np.ndarray, rr: np.ndarray, cc: np.ndarray, offsets: np.ndarray, pad_value):
+    """``raster[rr + dr, cc + dc]`` for every offset: (M, K), ``pad_value`` outside."""
+    k = int(np.abs(offsets).max()) if len(offsets) else 0
+    padded = np.pad(raster, k, constant_values=pad_value)
+    return padded[rr[:, None] + k + offsets[None, :, 0], cc[:, None] + k + offsets[None, :, 1]]
 
 
-def geodesic_cost(
-    traversable: np.ndarray, resolution: float, start_rc: tuple[int, int], coarse: float
+def _disk(radius_cells: float) -> np.ndarray:
+    """Offsets (K, 2) of the cells whose centres lie closer than ``radius_cells``."""
+    k = math.ceil(radius_cells)
+    dr, dc = np.mgrid[-k : k + 1, -k : k + 1]
+    inside = dr**2 + dc**2 < radius_cells**2
+    return np.stack([dr[inside], dc[inside]], axis=1)
+
+
+def coarse_traversable(
+    grid: OccupancyGrid, p_free: float, p_occ: float, coarse: float, radius: float
 ) -> tuple[np.ndarray, int]:
-    """Travel distance (m) from ``start_rc`` through ``traversable`` cells, on cells
-    ``factor`` times coarser (a coarse cell is traversable if any of its cells is).
-
-    Returns:
-        (coarse distance raster, inf where unreachable; the factor).
-    """
-    f = max(1, round(coarse / resolution))
-    ny, nx = traversable.shape
+    """Cells ``factor`` times coarser, traversable where one of their cells is free and has
+    no occupied cell closer than ``radius`` in either axis (a square footprint: conservative
+    on diagonals). Returns (raster, factor)."""
+    f = max(1, round(coarse / grid.resolution))
+    ny, nx = grid.shape
     cy, cx = -(-ny // f), -(-nx // f)
+    occ = grid.prob >= p_occ
+    k = max(0, math.ceil(radius / grid.resolution - 1e-9) - 1)
+    if k > 0 and occ.any():
+        occ = ndimage.maximum_filter(occ.view(np.uint8), size=2 * k + 1).astype(bool)
     pad = np.zeros((cy * f, cx * f), dtype=bool)
-    pad[:ny, :nx] = traversable
-    trav = pad.reshape(cy, f, cx, f).any(axis=(1, 3))
+    pad[:ny, :nx] = grid.observed & (grid.prob < p_free) & ~occ
+    return pad.reshape(cy, f, cx, f).any(axis=(1, 3)), f
+
+
+def geodesic_cost(trav: np.ndarray, step: float, start: tuple[int, int]) -> np.ndarray:
+    """Travel distance (m) over 8-connected ``trav`` cells of size ``step`` from ``start``
+    (moved to the nearest traversable cell within 1 m); inf where unreachable."""
+    cy, cx = trav.shape
+    out = np.full(trav.shape, np.inf)
+    sr, sc = start
+    if not trav.any() or not (0 <= sr < cy and 0 <= sc < cx):
+        return out
+    if not trav[sr, sc]:
+        d, (ir, ic) = ndimage.distance_transform_edt(~trav, return_indices=True)
+        if d[sr, sc] * step > 1.0:
+            return out
+        sr, sc = int(ir[sr, sc]), int(ic[sr, sc])
     idx = np.full(trav.shape, -1, dtype=np.int64)
-    idx[trav] = np.arange(int(trav.sum()))
+    n = int(trav.sum())
+    idx[trav] = np.arange(n)
     rows, cols, wts = [], [], []
-    step = f * resolution
     for dr, dc in ((0, 1), (1, 0), (1, 1), (1, -1)):
         a = idx[: cy - dr, max(0, -dc) : cx - max(0, dc)]
         b = idx[dr:, max(0, dc) : cx - max(0, -dc)]
@@ -89,21 +118,10 @@ def geodesic_cost(
         rows.append(a[ok])
         cols.append(b[ok])
         wts.append(np.full(int(ok.sum()), step * math.hypot(dr, dc)))
-    n = int(trav.sum())
-    out = np.full(trav.shape, np.inf)
-    sr, sc = start_rc[0] // f, start_rc[1] // f
-    if n == 0 or not (0 <= sr < cy and 0 <= sc < cx):
-        return out, f
-    if idx[sr, sc] < 0:  # start just off the traversable set: take the nearest within 1 m
-        d, (ir, ic) = ndimage.distance_transform_edt(~trav, return_indices=True)
-        if d[sr, sc] * step > 1.0:
-            return out, f
-        sr, sc = int(ir[sr, sc]), int(ic[sr, sc])
     r, c, w = np.concatenate(rows), np.concatenate(cols), np.concatenate(wts)
     graph = coo_matrix((w, (r, c)), shape=(n, n)).tocsr()
-    dist = dijkstra(graph, directed=False, indices=int(idx[sr, sc]))
-    out[trav] = dist
-    return out, f
+    out[trav] = dijkstra(graph, directed=False, indices=int(idx[sr, sc]))
+    return out
 
 
 def frontier_goals(
@@ -115,31 +133,38 @@ def frontier_goals(
     labels, n = ndimage.label(frontier, structure=_EIGHT)
     if n == 0:
         return []
-    index = np.arange(1, n + 1)
-    size_m = ndimage.sum_labels(frontier, labels, index) * res
-    occupied = grid.prob >= p.p_occ
-    d_occ = ndimage.distance_transform_edt(~occupied) * res if occupied.any() else None
     rr, cc = np.nonzero(frontier)
-    lab = labels[rr, cc]
-    cen_r = ndimage.mean(rr, lab, index)  # per-cluster centroid (cells)
+    # split long frontiers into pieces no larger than a tile of segment_m
+    tile = max(1, round(p.segment_m / res))
+    key = (labels[rr, cc].astype(np.int64) * (grid.shape[0] // tile + 1) + rr // tile) * (
+        grid.shape[1] // tile + 1
+    ) + cc // tile
+    _, lab = np.unique(key, return_inverse=True)
+    lab = lab.ravel() + 1
+    index = np.arange(1, int(lab.max()) + 1)
+    size_m = np.bincount(lab, minlength=len(index) + 1)[1:] * res
+    cen_r = ndimage.mean(rr, lab, index)
     cen_c = ndimage.mean(cc, lab, index)
-    d2 = (rr - cen_r[lab - 1]) ** 2 + (cc - cen_c[lab - 1]) ** 2
-    if d_occ is not None:
-        d2 = np.where(d_occ[rr, cc] >= p.clearance, d2, np.inf)
+    d2 = ((rr - cen_r[lab - 1]) ** 2 + (cc - cen_c[lab - 1]) ** 2).astype(float)
+    occupied = grid.prob >= p.p_occ
+    if p.clearance > 0.0:
+        blocked = _gather(occupied, rr, cc, _disk(p.clearance / res), False).any(axis=1)
+        d2[blocked] = np.inf
     best = ndimage.minimum_position(d2, lab, index)
     best_d2 = ndimage.minimum(d2, lab, index)
-    ux, uy = _view_direction(~grid.observed)
-    sx = ndimage.sum_labels(ux[rr, cc], lab, index)
-    sy = ndimage.sum_labels(uy[rr, cc], lab, index)
+    unknown_nb = _gather(~grid.observed, rr, cc, _NEIGHBOURS, True)
+    sx = ndimage.sum_labels(unknown_nb @ _NEIGHBOURS[:, 1].astype(float), lab, index)
+    sy = ndimage.sum_labels(unknown_nb @ _NEIGHBOURS[:, 0].astype(float), lab, index)
     cost_raster, factor = None, 1
     if p.cost == "geodesic":
-        trav = grid.observed & (grid.prob < p.p_free)
-        if d_occ is not None:
-            trav &= d_occ >= radius
+        trav, factor = coarse_traversable(grid, p.p_free, p.p_occ, p.coarse, radius)
         start = grid.world_to_cell(np.array(robot_xy))
-        cost_raster, factor = geodesic_cost(trav, res, (int(start[0]), int(start[1])), p.coarse)
+        start_c = (int(start[0]) // factor, int(start[1]) // factor)
+        cost_raster = geodesic_cost(trav, factor * res, start_c)
+        # a goal next to a wall may sit in a blocked coarse cell: reach it from a neighbour
+        cost_raster = ndimage.minimum_filter(cost_raster, size=3, mode="nearest")
     goals = []
-    for k in range(n):
+    for k in range(len(index)):
         if size_m[k] < p.min_size_m or not np.isfinite(best_d2[k]):
             continue
         i = int(best[k][0])
