@@ -119,6 +119,24 @@ def _pairs(grid, course):
     ]
 
 
+def _ceiling(grid: OccupancyGrid, dist: np.ndarray, s, g) -> float:
+    """The best minimum clearance any path from s to g can have (the bottleneck: largest c
+    with s and g connected through cells of clearance >= c), by bisection."""
+    from scipy import ndimage
+
+    clear = dist - grid.resolution / 2 - RADIUS
+    a, b = grid.world_to_cell(np.array([s, g]))
+    lo, hi = 0.0, float(min(clear[a[0], a[1]], clear[b[0], b[1]]))
+    for _ in range(14):
+        mid = (lo + hi) / 2
+        lab, _ = ndimage.label(clear >= mid, structure=np.ones((3, 3), bool))
+        if lab[a[0], a[1]] and lab[a[0], a[1]] == lab[b[0], b[1]]:
+            lo = mid
+        else:
+            hi = mid
+    return lo
+
+
 def _planners(quick: bool):
     ctx = StageContext(rng=np.random.default_rng(0))
     out = {
@@ -171,6 +189,12 @@ def bench_worlds(quick: bool) -> None:
                 f"{np.nanmean(mn):8.3f} {np.nanmin(mn):6.3f} {np.nanmean(me):8.3f} "
                 f"{np.nanmedian(ratio):9.2f} {np.nanmedian(ms):8.0f} {fails or ''}"
             )
+        dist = distance_m(blocked, grid.resolution)
+        ceil = np.array([_ceiling(grid, dist, s, g) for s, g in pairs])
+        print(
+            f"{'best possible':22s} {'':9s} {'':6s} {np.mean(ceil):8.3f} {np.min(ceil):6.3f} "
+            "(bottleneck clearance of each pair)"
+        )
         if world == "narrow.yaml":
             for name in ("visibility_voronoi", "vis_vor(paper,w=0)"):
                 rows = res[name]

@@ -63,7 +63,7 @@ class GraphParams:
     clearance_ref: float = 0.3
     voronoi_keep: float = 0.9
     narrow_clearance: float = 1.0
-    narrow_spacing: float = 0.6
+    narrow_spacing: float = 0.4
 
 
 @dataclass

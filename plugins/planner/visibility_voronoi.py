@@ -66,6 +66,10 @@ class VisibilityVoronoiParams:
     """Largest window side before giving up with no_path."""
     voronoi_spacing: float = 2.0
     """Spacing of the Voronoi samples inserted into the graph."""
+    narrow_spacing: float = 0.4
+    """Spacing of the Voronoi samples where the clearance is under ``narrow_clearance``."""
+    narrow_clearance: float = 1.0
+    """Clearance (m) under which a place counts as narrow."""
     voronoi_ratio: float = 0.75
     """Pruning: feature points of neighbouring cells must be this fraction of their summed
     clearances apart for the cells to count as Voronoi."""
@@ -104,6 +108,8 @@ class VisibilityVoronoi:
             clearance_weight=params.clearance_weight,
             clearance_ref=params.clearance_ref,
             voronoi_keep=params.voronoi_keep,
+            narrow_clearance=params.narrow_clearance,
+            narrow_spacing=params.narrow_spacing,
         )
         self._cache: _Cache | None = None
         self.last_retested = -1
