@@ -17,7 +17,8 @@ from __future__ import annotations
 
 from typing import Any
 
-from ace_bt.sim.parse import load_dialogue, load_world
+from ace_bt.sim.dialogue import load_dialogue
+from ace_bt.sim.parse import load_world
 from ace_bt.sim.simulator import SimParams, Simulator
 from ace_bt.sim.spec import Answer, Area, Dialogue, PedestrianSpec, Prism, Walk, WorldSpec
 from ace_bt.sim.wall import WallViolation, enforce

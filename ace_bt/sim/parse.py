@@ -1,8 +1,8 @@
-"""Loading and validating world files and dialogue scripts (SPEC "World format", "Dialogue
-script format").
+"""Loading and validating world files (SPEC "World format").
 
-What it is: :func:`load_world` and :func:`load_dialogue`, turning YAML (a path, or an
-already-parsed mapping) into :class:`WorldSpec` / :class:`Dialogue`. Every mistake is an
+What it is: :func:`load_world`, turning YAML (a path, or an already-parsed mapping) into a
+:class:`WorldSpec`; dialogue scripts named or inlined there go through
+:mod:`ace_bt.sim.dialogue`. Every mistake is an
 :class:`~ace_bt.errors.InputError` naming the file, the line and the key path (``areas[3].
 polygon``), with a "did you mean" where one fits. Angles are degrees in YAML, radians after.
 What it is not: the geometry checks that need the composed ground (start free of prisms and
@@ -15,15 +15,11 @@ import math
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from ace_bt.errors import InputError
+from ace_bt.sim.dialogue import load_dialogue, parse_dialogue
+from ace_bt.sim.reader import Reader, source_of
 from ace_bt.sim.spec import (
     AREA_KINDS,
-    ASK_VALUES,
-    REPLY_VALUES,
-    TURN_VALUES,
-    Answer,
     Area,
     Dialogue,
     PedestrianSpec,
@@ -35,102 +31,10 @@ from ace_bt.sim.spec import (
     circle_polygon,
 )
 from ace_bt.validation import did_you_mean
-from ace_bt.yamlio import line_of, load_yaml, resolve_path
+from ace_bt.yamlio import resolve_path
 
 WORLD_KEYS_REQUIRED = ("world", "bounds", "areas", "places", "robot")
 WORLD_KEYS_OPTIONAL = ("obstacles", "intersections", "streets", "course", "pedestrians")
-
-
-class _Ctx:
-    """Where we are: the file, for error messages."""
-
-    def __init__(self, file: str | None) -> None:
-        self.file = file
-
-    def error(
-        self, message: str, container: Any, key: Any, where: str, hint: str | None = None
-    ) -> InputError:
-        line = line_of(container, key) if key is not None else line_of(container)
-        return InputError(message, self.file, line, where or None, hint)
-
-    # -- typed readers ------------------------------------------------------------
-    def keys(self, m: Any, where: str, required: tuple, optional: tuple = ()) -> None:
-        if not isinstance(m, dict):
-            raise InputError("expected a mapping", self.file, line_of(m), where or None)
-        allowed = (*required, *optional)
-        for k in m:
-            if k not in allowed:
-                raise self.error(
-                    f"unknown key {k!r}",
-                    m,
-                    k,
-                    f"{where}.{k}" if where else str(k),
-                    did_you_mean(str(k), allowed),
-                )
-        for k in required:
-            if k not in m:
-                raise self.error(f"missing key {k!r}", m, None, where)
-
-    def number(self, parent: Any, key: Any, where: str) -> float:
-        v = parent[key]
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-            raise self.error(f"expected a number, got {v!r}", parent, key, where)
-        return float(v)
-
-    def numbers(self, parent: Any, key: Any, where: str, n: int, what: str) -> list[float]:
-        v = parent[key]
-        if not isinstance(v, list) or len(v) != n:
-            raise self.error(f"expected {what}, got {v!r}", parent, key, where)
-        return [self.number(v, i, f"{where}[{i}]") for i in range(n)]
-
-    def point(self, parent: Any, key: Any, where: str) -> tuple[float, float]:
-        x, y = self.numbers(parent, key, where, 2, "a point [x, y]")
-        return (x, y)
-
-    def points(self, parent: Any, key: Any, where: str, min_n: int, what: str) -> np.ndarray:
-        v = parent[key]
-        if not isinstance(v, list):
-            raise self.error(
-                f"expected a list of points [[x, y], ...], got {v!r}", parent, key, where
-            )
-        if len(v) < min_n:
-            raise self.error(
-                f"{what} needs {min_n} or more points, got {len(v)}", parent, key, where
-            )
-        return np.array([self.point(v, i, f"{where}[{i}]") for i in range(len(v))], dtype=float)
-
-    def string(self, parent: Any, key: Any, where: str) -> str:
-        v = parent[key]
-        if not isinstance(v, str) or not v:
-            raise self.error(f"expected a name (a string), got {v!r}", parent, key, where)
-        return v
-
-    def boolean(self, parent: Any, key: Any, where: str) -> bool:
-        v = parent[key]
-        if not isinstance(v, bool):
-            raise self.error(f"expected true or false, got {v!r}", parent, key, where)
-        return v
-
-    def mapping(self, parent: Any, key: Any, where: str) -> dict:
-        v = parent[key]
-        if not isinstance(v, dict):
-            raise self.error(f"expected a mapping, got {v!r}", parent, key, where)
-        return v
-
-    def seq(self, parent: Any, key: Any, where: str) -> list:
-        v = parent[key]
-        if not isinstance(v, list):
-            raise self.error(f"expected a list, got {v!r}", parent, key, where)
-        return v
-
-
-# ============================================================================= world ==
-
-
-def _source_of(path_or_mapping: Any, source: str | None) -> tuple[Any, str | None]:
-    if isinstance(path_or_mapping, (str, Path)):
-        return load_yaml(path_or_mapping), str(path_or_mapping)
-    return path_or_mapping, source or getattr(path_or_mapping, "file", None)
 
 
 def load_world(path_or_mapping: str | Path | dict, source: str | None = None) -> WorldSpec:
@@ -148,8 +52,8 @@ def load_world(path_or_mapping: str | Path | dict, source: str | None = None) ->
     Raises:
         InputError: naming file, line and key path of the first mistake.
     """
-    doc, source = _source_of(path_or_mapping, source)
-    c = _Ctx(source)
+    doc, source = source_of(path_or_mapping, source)
+    c = Reader(source)
     c.keys(doc, "", WORLD_KEYS_REQUIRED, WORLD_KEYS_OPTIONAL)
     name = c.string(doc, "world", "world")
     bounds = _bounds(c, doc)
@@ -188,7 +92,7 @@ def load_world(path_or_mapping: str | Path | dict, source: str | None = None) ->
     return spec
 
 
-def _bounds(c: _Ctx, doc: Any) -> tuple[float, float, float, float]:
+def _bounds(c: Reader, doc: Any) -> tuple[float, float, float, float]:
     x0, y0, x1, y1 = c.numbers(doc, "bounds", "bounds", 4, "[xmin, ymin, xmax, ymax]")
     if not (x1 > x0 and y1 > y0):
         raise c.error(
@@ -200,7 +104,7 @@ def _bounds(c: _Ctx, doc: Any) -> tuple[float, float, float, float]:
     return (x0, y0, x1, y1)
 
 
-def _area(c: _Ctx, a: Any, where: str, parent: Any, i: int) -> Area:
+def _area(c: Reader, a: Any, where: str, parent: Any, i: int) -> Area:
     if not isinstance(a, dict):
         raise c.error(f"expected a mapping, got {a!r}", parent, i, where)
     kind = a.get("kind")
@@ -241,7 +145,7 @@ def _area(c: _Ctx, a: Any, where: str, parent: Any, i: int) -> Area:
     return Area(kind, poly, c.number(a, "height", f"{where}.height"))
 
 
-def _prism(c: _Ctx, o: Any, where: str, parent: Any, i: int) -> Prism:
+def _prism(c: Reader, o: Any, where: str, parent: Any, i: int) -> Prism:
     if not isinstance(o, dict):
         raise c.error(f"expected a mapping, got {o!r}", parent, i, where)
     shapes = [k for k in ("polygon", "box", "circle") if k in o]
@@ -281,7 +185,7 @@ def _prism(c: _Ctx, o: Any, where: str, parent: Any, i: int) -> Prism:
     return Prism(kind, poly, bottom, top, circle)
 
 
-def _named_points(c: _Ctx, doc: Any, key: str) -> dict[str, tuple[float, float]]:
+def _named_points(c: Reader, doc: Any, key: str) -> dict[str, tuple[float, float]]:
     if key not in doc or doc[key] is None:
         return {}
     m = c.mapping(doc, key, key)
@@ -293,7 +197,7 @@ def _named_points(c: _Ctx, doc: Any, key: str) -> dict[str, tuple[float, float]]
     return out
 
 
-def _streets(c: _Ctx, doc: Any, inters: dict) -> tuple[tuple[str, str], ...]:
+def _streets(c: Reader, doc: Any, inters: dict) -> tuple[tuple[str, str], ...]:
     if "streets" not in doc or doc["streets"] is None:
         return ()
     seq = c.seq(doc, "streets", "streets")
@@ -317,7 +221,7 @@ def _streets(c: _Ctx, doc: Any, inters: dict) -> tuple[tuple[str, str], ...]:
     return tuple(out)
 
 
-def _robot(c: _Ctx, doc: Any, places: dict) -> tuple[tuple[float, float, float], str]:
+def _robot(c: Reader, doc: Any, places: dict) -> tuple[tuple[float, float, float], str]:
     r = doc["robot"]
     c.keys(r, "robot", ("start", "goal"))
     x, y, yaw = c.numbers(r, "start", "robot.start", 3, "start: [x, y, yaw]")
@@ -329,7 +233,9 @@ def _robot(c: _Ctx, doc: Any, places: dict) -> tuple[tuple[float, float, float],
     return (x, y, math.radians(yaw)), goal
 
 
-def _pedestrians(c: _Ctx, doc: Any, inters: dict, source: str | None) -> tuple[PedestrianSpec, ...]:
+def _pedestrians(
+    c: Reader, doc: Any, inters: dict, source: str | None
+) -> tuple[PedestrianSpec, ...]:
     if "pedestrians" not in doc or doc["pedestrians"] is None:
         return ()
     seq = c.seq(doc, "pedestrians", "pedestrians")
@@ -370,7 +276,7 @@ def _pedestrians(c: _Ctx, doc: Any, inters: dict, source: str | None) -> tuple[P
                 dialogue = load_dialogue(path)
                 dfile = str(path)
             elif isinstance(d, dict):
-                dialogue = _dialogue(_Ctx(c.file), d, f"{w}.dialogue")
+                dialogue = parse_dialogue(Reader(c.file), d, f"{w}.dialogue")
                 dfile = c.file
             else:
                 raise c.error(
@@ -397,7 +303,7 @@ def _check_point_to(dialogue: Dialogue, inters: dict, file: str | None, prefix: 
             )
 
 
-def _check_start(c: _Ctx, doc: Any, spec: WorldSpec) -> None:
+def _check_start(c: Reader, doc: Any, spec: WorldSpec) -> None:
     from ace_bt.sim.ground import start_problem  # local: ground imports spec types
 
     x, y, _ = spec.robot_start
@@ -408,96 +314,3 @@ def _check_start(c: _Ctx, doc: Any, spec: WorldSpec) -> None:
     problem = start_problem(spec)
     if problem:
         raise c.error(f"the start is not free: {problem}", r, "start", "robot.start")
-
-
-# ========================================================================== dialogue ==
-
-
-def load_dialogue(path_or_mapping: str | Path | dict, source: str | None = None) -> Dialogue:
-    """Load and validate a dialogue script (SPEC "Dialogue script format").
-
-    Intersection ids in ``point_to`` are checked against a world only when the script is
-    loaded through :func:`load_world`. Bearings are degrees in YAML, radians after.
-
-    Raises:
-        InputError: naming file, line and key path (``answers[1].reply``).
-    """
-    doc, source = _source_of(path_or_mapping, source)
-    return _dialogue(_Ctx(source), doc, "")
-
-
-def _dialogue(c: _Ctx, doc: Any, prefix: str) -> Dialogue:
-    c.keys(doc, prefix, ("answers",))
-    seq = c.seq(doc, "answers", f"{prefix}.answers" if prefix else "answers")
-    out = []
-    for i, a in enumerate(seq):
-        w = f"{prefix}.answers[{i}]" if prefix else f"answers[{i}]"
-        if not isinstance(a, dict):
-            raise c.error(f"expected a mapping, got {a!r}", seq, i, w)
-        c.keys(a, w, ("ask",), ("reply", "point_to", "route"))
-        ask = a["ask"]
-        if ask not in ASK_VALUES:
-            raise c.error(
-                f"unknown question {ask!r}",
-                a,
-                "ask",
-                f"{w}.ask",
-                did_you_mean(str(ask), ASK_VALUES),
-            )
-        reply = a.get("reply")
-        if isinstance(reply, bool):
-            reply = "yes" if reply else "no"
-        if reply is not None and reply not in REPLY_VALUES:
-            raise c.error(
-                f"unknown reply {reply!r}",
-                a,
-                "reply",
-                f"{w}.reply",
-                did_you_mean(str(reply), REPLY_VALUES),
-            )
-        point_to: str | float | None = None
-        if "point_to" in a:
-            pt = a["point_to"]
-            if isinstance(pt, str):
-                point_to = pt
-            elif isinstance(pt, dict):
-                c.keys(pt, f"{w}.point_to", ("bearing",))
-                point_to = math.radians(c.number(pt, "bearing", f"{w}.point_to.bearing"))
-            else:
-                raise c.error(
-                    f"point_to is an intersection id or {{bearing: degrees}}, got {pt!r}",
-                    a,
-                    "point_to",
-                    f"{w}.point_to",
-                )
-        route: tuple[str, ...] = ()
-        if "route" in a:
-            rs = c.seq(a, "route", f"{w}.route")
-            for j, t in enumerate(rs):
-                if t not in TURN_VALUES:
-                    raise c.error(
-                        f"unknown turn {t!r}",
-                        rs,
-                        j,
-                        f"{w}.route[{j}]",
-                        did_you_mean(str(t), TURN_VALUES),
-                    )
-            route = tuple(rs)
-        if (point_to is not None or route) and ask not in ("direction", "any"):
-            raise c.error(
-                f"point_to and route answer a direction question, not {ask!r}", a, "ask", f"{w}.ask"
-            )
-        if point_to is None and route:
-            raise c.error(
-                "a route needs point_to (where the first leg goes)", a, "route", f"{w}.route"
-            )
-        if point_to is None and reply is None:
-            raise c.error("an answer needs reply or point_to", a, None, w)
-        if point_to is not None and reply not in (None, "answer"):
-            raise c.error(
-                f"point_to goes with reply 'answer', not {reply!r}", a, "reply", f"{w}.reply"
-            )
-        if point_to is not None:
-            reply = "answer"
-        out.append(Answer(ask, reply, point_to, route, line_of(seq, i)))
-    return Dialogue(tuple(out), c.file)
