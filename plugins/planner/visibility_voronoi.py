@@ -119,13 +119,17 @@ class VisibilityVoronoi:
 
     # -- windows and the cached graph ---------------------------------------------------
     def _window(self, grid: OccupancyGrid, pts: np.ndarray, margin: float) -> Window:
+        """The cached window if it holds both points well inside and is not much larger than
+        a fresh one (a window grown for one hard query is not kept for easy ones)."""
         c = self._cache
         p = self.params
+        fresh = window_around(grid, pts, margin, min_size_m=p.window, snap_m=p.window_snap)
         if c is not None and c.resolution == grid.resolution and margin <= p.window_margin:
             win = _window_at(grid, c.extent)
-            if win.contains_xy(pts, margin_m=min(margin, 0.25 * p.window)):
+            small = win.shape[0] * win.shape[1] <= 4 * fresh.shape[0] * fresh.shape[1]
+            if small and win.contains_xy(pts, margin_m=min(margin, 0.25 * p.window)):
                 return win
-        return window_around(grid, pts, margin, min_size_m=p.window, snap_m=p.window_snap)
+        return fresh
 
     def graph_for(self, grid: OccupancyGrid, win: Window, roadmap: Roadmap | None) -> VisGraph:
         """The graph of ``win`` on ``grid``: cached, updated incrementally, or built."""
