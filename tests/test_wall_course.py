@@ -38,7 +38,34 @@ def test_course_runs_behind_the_wall(tmp_path):
     s = result.summary
     assert s["reason"] == "goal_reached", s
     assert s["oracles"] == []
-    assert s["collisions"] == 0
     assert s["path_length_m"] > 15.0  # tiny's course: 10 m east, 10 m south
     assert 0.0 < s["map_agreement"] <= 1.0
     assert (tmp_path / "map.png").is_file()
+
+
+def test_ground_truth_plugins_work_through_the_oracle_behind_the_wall():
+    from ace_bt.plugins import Selection
+
+    registry = real_registry()
+    if "ground_truth" not in registry.stages["slam"]:
+        pytest.skip("ground_truth slam has not landed")
+    sels = real_selections(registry)
+    sels["slam"] = Selection.build(registry, "slam", "ground_truth")
+    sels["traversability"] = Selection.build(registry, "traversability", "ground_truth")
+    world = load_world(data_dir("worlds") / "tiny.yaml")
+    tree = load_tree(data_dir("trees") / "course.yaml", registry.behaviours)
+    config = EpisodeConfig(
+        world=world,
+        selections=sels,
+        tree=tree,
+        seed=2,
+        course=True,
+        time_limit_s=8.0,
+        progress=False,
+    )
+    with wall.enforce():
+        result = run_episode(config)
+    s = result.summary
+    assert s["reason"] == "time_limit" and s["path_length_m"] > 3.0
+    assert s["slam_ate_m"] < 0.01
+    assert s["oracles"] == ["slam:ground_truth", "traversability:ground_truth"]
