@@ -64,6 +64,7 @@ class GraphParams:
     voronoi_keep: float = 0.9
     narrow_clearance: float = 1.0
     narrow_spacing: float = 0.4
+    local_pad: float = 6.0
 
 
 @dataclass
@@ -82,6 +83,7 @@ class VisGraph:
     clear: np.ndarray
     cost: np.ndarray
     penalty: np.ndarray | None = None
+    vor: np.ndarray | None = None
 
     def keys(self) -> np.ndarray:
         """One integer per node: kind and cell."""
@@ -290,14 +292,13 @@ def voronoi_nodes(
     return sample_voronoi(vor, dist, resolution, p)
 
 
-def _nodes(raw, inflated, resolution, p, roadmap, to_rc):
-    vor, dist = voronoi_mask(raw, resolution, p.inflation, p.ratio)
+def _nodes(inflated, vor, dist, resolution, p, roadmap, to_rc):
     bv, bs = box_vertices(inflated)
     vv = voronoi_nodes(inflated, vor, dist, resolution, p, roadmap, to_rc)
     nodes = np.concatenate([bv, vv]).astype(np.int64)
     kind = np.concatenate([np.full(len(bv), BOX, np.int8), np.full(len(vv), VORONOI, np.int8)])
     signs = np.concatenate([bs, np.zeros((len(vv), 2), np.int8)])
-    return nodes, kind, signs, dist
+    return nodes, kind, signs
 
 
 def build_graph(
@@ -310,9 +311,11 @@ def build_graph(
 ) -> VisGraph:
     """The graph on one window's rasters (``to_rc`` maps metric points to window cells; needed
     only with a roadmap)."""
-    nodes, kind, signs, dist = _nodes(raw, inflated, resolution, p, roadmap, to_rc)
+    vor, dist = voronoi_mask(raw, resolution, p.inflation, p.ratio)
+    nodes, kind, signs = _nodes(inflated, vor, dist, resolution, p, roadmap, to_rc)
     g = VisGraph(raw, inflated, dist, resolution, nodes, kind, signs, *_empty_edges())
     g.penalty = penalty_map(dist, p)
+    g.vor = vor
     pairs = candidate_pairs(nodes, kind, signs, p.max_edge / resolution)
     g.edges, g.length, g.clear, g.cost = test_pairs(g, pairs, p)
     return g
@@ -329,8 +332,10 @@ def update_graph(
     involve a new node or cross the region whose inflation changed.
 
     The inflation is recomputed only in the changed cells' bounding box padded by the
-    inflation radius; the distance map, the boxes and the Voronoi samples are recomputed over
-    the window (vectorised, a few milliseconds), and nodes are matched to the old ones by
+    inflation radius; the distance map and the Voronoi cells only in that box padded by
+    ``local_pad`` (exact wherever the clearance is below ``local_pad``; farther from every
+    obstacle the distances are upper bounds until the next full build); boxes and samples
+    are then taken over the window (vectorised), and nodes are matched to the old ones by
     (kind, cell). Returns the graph and the number of pairs re-tested (0: nothing changed).
     """
     diff = raw != old.raw
@@ -347,9 +352,11 @@ def update_graph(
     inflated = old.inflated.copy()
     sub = inflate(raw[e0:e1, f0:f1], p.inflation, res)
     inflated[a0:a1, b0:b1] = sub[a0 - e0 : a1 - e0, b0 - f0 : b1 - f0]
-    nodes, kind, signs, dist = _nodes(raw, inflated, res, p, roadmap, to_rc)
+    vor, dist = _local_voronoi(old, raw, (rr.min(), rr.max() + 1, cc.min(), cc.max() + 1), p)
+    nodes, kind, signs = _nodes(inflated, vor, dist, res, p, roadmap, to_rc)
     g = VisGraph(raw, inflated, dist, res, nodes, kind, signs, *_empty_edges())
     g.penalty = penalty_map(dist, p)
+    g.vor = vor
     pairs = candidate_pairs(nodes, kind, signs, p.max_edge / res)
     keys = g.keys()
     okeys = old.keys()
@@ -376,6 +383,23 @@ def update_graph(
     g.clear = np.concatenate([c1, c2]).astype(np.float32)
     g.cost = np.concatenate([w1, w2])
     return g, int(retest.sum())
+
+
+def _local_voronoi(old: VisGraph, raw: np.ndarray, box, p: GraphParams):
+    """Distance map and Voronoi cells after a change inside ``box`` (row0, row1, col0, col1),
+    recomputed in the box padded by ``local_pad`` from the raw cells within twice that pad."""
+    rows, cols = raw.shape
+    k = int(np.ceil(p.local_pad / old.resolution))
+    r0, r1 = max(box[0] - k, 0), min(box[1] + k, rows)
+    c0, c1 = max(box[2] - k, 0), min(box[3] + k, cols)
+    o0, o1 = max(r0 - k, 0), min(r1 + k, rows)
+    q0, q1 = max(c0 - k, 0), min(c1 + k, cols)
+    vsub, dsub = voronoi_mask(raw[o0:o1, q0:q1], old.resolution, p.inflation, p.ratio)
+    dist = old.dist.copy()
+    vor = old.vor.copy() if old.vor is not None else np.zeros(raw.shape, bool)
+    dist[r0:r1, c0:c1] = dsub[r0 - o0 : r1 - o0, c0 - q0 : c1 - q0]
+    vor[r0:r1, c0:c1] = vsub[r0 - o0 : r1 - o0, c0 - q0 : c1 - q0]
+    return vor, dist
 
 
 def _pair_keys(keys: np.ndarray, pairs: np.ndarray, big: np.int64) -> np.ndarray:
