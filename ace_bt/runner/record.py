@@ -83,7 +83,7 @@ class Recorder:
 def save_recording(recording: Recording, path: str | Path) -> None:
     """Write a recording (gzip pickle)."""
     Path(path).parent.mkdir(parents=True, exist_ok=True)
-    with gzip.open(path, "wb") as fh:
+    with gzip.open(path, "wb", compresslevel=1) as fh:
         pickle.dump(recording, fh, protocol=pickle.HIGHEST_PROTOCOL)
 
 
