@@ -112,3 +112,18 @@ def test_single_and_multi_waypoint_paths(n):
             0.5 * i, Pose2D(0.4 * i, 0, 0), (0, 0), NavGoal(10, 0), grid(), None, None, ()
         )
     assert nav.stages.plans == 1 and res.status.state is NavState.ACTIVE
+
+
+def test_an_obstacle_beside_the_path_within_the_body_blocks_it():
+    st = FakeStages()
+    nav = Navigator(st)
+    fused, goal = grid(), NavGoal(10.0, 0.0)
+    nav.step(0.0, Pose2D(0, 0, 0), (0, 0), goal, fused, None, None, ())
+    far = fused.grid.world_to_cell(np.array([[5.0, 0.6]]))[0]  # 0.6 m off: the robot passes
+    fused.grid.prob[far[0], far[1]] = 0.9
+    res = nav.step(1.0, Pose2D(1, 0, 0), (0, 0), goal, fused, None, None, ())
+    assert not res.events and st.plans == 1
+    near = fused.grid.world_to_cell(np.array([[5.0, 0.3]]))[0]  # 0.3 m off: it would hit it
+    fused.grid.prob[near[0], near[1]] = 0.9
+    res = nav.step(2.0, Pose2D(2, 0, 0), (0, 0), goal, fused, None, None, ())
+    assert res.events[0]["why"] == "blocked" and st.plans == 2

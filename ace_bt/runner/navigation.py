@@ -16,6 +16,7 @@ makes the status FAILED with ``plugin_error`` for good and the robot stops.
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -38,6 +39,8 @@ class NavigatorParams:
     check_period_s: float = 0.5  # how often the remaining path is checked against the grid
     stray_m: float = 2.0  # replan when the robot is farther than this from its path
     check_ahead_m: float = 8.0  # only this much of the remaining path is checked
+    body_m: float = 0.35  # an occupied cell this close to the path blocks it (robot radius
+    # less a margin, so a path the planner inflated by the radius never blocks itself)
 
 
 @dataclass
@@ -171,10 +174,22 @@ class Navigator:
             return None
         grid = fused.grid
         rc = grid.world_to_cell(ahead)
+        rc = (rc[:, None, :] + _disc(self.params.body_m, grid.resolution)[None, :, :]).reshape(
+            -1, 2
+        )
         ok = grid.in_bounds(rc)
         if np.any(grid.prob[rc[ok, 0], rc[ok, 1]] >= P_OCC):
             return "blocked"
         return None
+
+
+@functools.lru_cache(maxsize=8)
+def _disc(radius: float, resolution: float) -> np.ndarray:
+    """(K, 2) cell offsets within ``radius`` of a cell centre."""
+    n = int(np.ceil(radius / resolution))
+    r, c = np.mgrid[-n : n + 1, -n : n + 1]
+    keep = (r * r + c * c) * resolution**2 <= radius * radius
+    return np.stack([r[keep], c[keep]], axis=1)
 
 
 def _nearest_segment(
