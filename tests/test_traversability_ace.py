@@ -69,15 +69,31 @@ def test_first_scan_uses_condition_a_alone() -> None:
     assert classify_scan(pts, None, None, AceRule()).tolist() == [True, False, False, True]
 
 
+def _line(z: np.ndarray, x: float, spacing: float = 0.013) -> np.ndarray:
+    """A scan line across +y at x, ``spacing`` between beams, heights z."""
+    return np.stack([np.full(len(z), x), np.arange(len(z)) * spacing, z], axis=1)
+
+
 def test_small_step_to_traversable_previous_point_is_traversable() -> None:
-    prev = np.array([[0.0, 0.0, 0.015]])
-    cur = np.array([[0.05, 0.0, 0.035]])  # 2 cm above a traversable point 5 cm behind
-    for rule in ("components", "paper"):
-        r = AceRule(rule=rule)
-        assert classify_scan(cur, prev, np.array([True]), r).tolist() == [True]
-        assert classify_scan(cur, prev, np.array([False]), r).tolist() == [False]
-    big = np.array([[0.05, 0.0, 0.045]])  # 3 cm: more than z_diff
-    assert classify_scan(big, prev, np.array([True]), AceRule()).tolist() == [False]
+    # "paper": the previous scan must be nearer than the in-scan neighbours (here 5 mm
+    # behind, beams 3 cm apart), as with the real scanner's hundreds of scans per second.
+    for rule, gap, spacing in (("components", 0.05, 0.013), ("paper", 0.005, 0.03)):
+        prev = _line(np.zeros(20), 0.0, spacing)
+        for step, expected in ((0.022, True), (0.03, False)):
+            z = np.zeros(20)
+            z[14:] = step
+            cur = _line(z, gap, spacing)
+            out = classify_scan(cur, prev, np.ones(20, bool), AceRule(rule=rule))
+            assert out[16:].all() == expected, (rule, step)  # 14, 15: the step edge
+            assert not classify_scan(cur, prev, np.zeros(20, bool), AceRule(rule=rule))[14:].any()
+
+
+def test_a_whole_scan_shifted_by_shaking_keeps_its_classes() -> None:
+    prev = _line(np.full(30, 0.015), 0.0)
+    cur = _line(np.full(30, 0.05), 0.04)  # the whole scan 3.5 cm higher: pitch shake
+    assert classify_scan(cur, prev, np.ones(30, bool), AceRule()).all()
+    plain = AceRule(common_mode=False, guard_compensated=False)
+    assert not classify_scan(cur, prev, np.ones(30, bool), plain).any()
 
 
 def test_nan_rows_are_never_traversable_and_keep_indices() -> None:

@@ -32,12 +32,22 @@ until nothing changes" in closed form); a component is traversable if one of its
 passes (a) or if at least ``vote`` of its points that have a previous-scan candidate hold a
 cross-scan link (``vote = 0``: any one link, the literal "propagation" semantics).
 
-Improvement, measured in bench/bench_perception.py (``slope_max = inf`` switches it off):
-a cross-scan link also needs ``|dz| <= slope_max * d_xy + slope_tol`` with ``d_xy`` the
-horizontal distance to the candidate. A vertical curb face seen head-on by the tilted scanner
-climbs by ``travel * tan(depression)`` per scan with no horizontal displacement, which
-``z_diff`` alone lets through scan after scan; shaking moves the reconstructed points along
-the beam (a slope of ``tan(depression)``), a ramp along its surface, and both pass.
+Additions to the paper's rule, each measured in bench/bench_perception.py (each can be
+switched off, which gives the paper's rule in its components form):
+
+- ``common_mode``: cross-scan height changes are taken relative to the scan's median change.
+  The shaking pitch (1° at 2.8 m ≈ ±5 cm, up to 1.5 cm per scan) moves a whole scan at once;
+  on a ramp, that drift plus the ramp's own change per scan exceeds ``z_diff`` now and then,
+  and one broken scan loses the ramp for good (nothing re-seeds it: it is outside (a)).
+- ``slope_max``/``slope_tol`` (with ``veto``): a cross-scan link also needs
+  ``|dz| <= slope_max * d_xy + slope_tol``. A vertical curb face seen head-on by the tilted
+  scanner climbs by ``travel * tan(depression)`` per scan (~1.4 cm at 0.8 m/s) with no
+  horizontal displacement, which ``z_diff`` alone lets through scan after scan; a point that
+  climbs so also loses its within-scan links (``veto``).
+- ``chord_slope_max``: a point where the scan line climbs faster than this over the chord
+  x_{i-2} .. x_{i+2} neither links nor inherits: a face seen obliquely is a chain of small
+  in-scan steps (slope ``tan(depression)``) that ``z_diff`` alone would propagate along.
+  Condition (a) still holds for such points (the paper's rule).
 """
 
 from __future__ import annotations
@@ -46,8 +56,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import connected_components
 
 RULES = ("components", "paper")
 
@@ -74,12 +82,13 @@ class AceRule:
     z_diff: float = 0.025
     rule: str = "components"
     vote: float = 0.5
-    slope_max: float = 1.5
-    slope_tol: float = 0.008
-    max_incline: float = 90.0
+    slope_max: float = 1.0
+    slope_tol: float = 0.002
     chord: int = 2
     chord_slope_max: float = 0.25
     veto: bool = True
+    common_mode: bool = True
+    guard_compensated: bool = True
 
     def __post_init__(self) -> None:
         if self.rule not in RULES:
@@ -128,45 +137,50 @@ def classify_scan(
 # ------------------------------------------------------------------------ candidates --
 
 
+def _band(points: np.ndarray, n: int, lo: int, hi: int) -> np.ndarray:
+    """(N, 3, hi - lo + 1) view: [i, :, j] is points[i + lo + j], NaN outside."""
+    m, w = len(points), hi - lo + 1
+    pre, post = max(0, -lo), max(0, n - 1 + hi - (m - 1))
+    if pre or post:
+        points = np.concatenate([np.full((pre, 3), np.nan), points, np.full((post, 3), np.nan)])
+    view = np.lib.stride_tricks.sliding_window_view(points, w, axis=0)
+    return view[lo + pre : lo + pre + n]
+
+
 def _window(points: np.ndarray, n: int, offsets: np.ndarray) -> np.ndarray:
-    """(N, len(offsets), 3): points[i + d] for each i < n, NaN outside the array."""
-    m = len(points)
-    idx = np.arange(n)[:, None] + offsets[None, :]
-    out = points[np.clip(idx, 0, max(m - 1, 0))]
-    out[(idx < 0) | (idx >= m)] = np.nan
-    return out
+    """(N, 3, len(offsets)): points[i + d] for each i < n, NaN outside the array."""
+    band = _band(points, n, int(offsets.min()), int(offsets.max()))
+    return band[:, :, offsets - offsets.min()]
+
+
+def _dist2(points: np.ndarray, band: np.ndarray) -> np.ndarray:
+    """(N, W) squared distances from each point to its band, inf where NaN."""
+    d2 = (band[:, 0] - points[:, :1]) ** 2
+    d2 += (band[:, 1] - points[:, 1:2]) ** 2
+    d2 += (band[:, 2] - points[:, 2:3]) ** 2
+    d2[np.isnan(d2)] = np.inf
+    return d2
 
 
 def _nearest(points: np.ndarray, cands: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Column of the nearest candidate per row, and its distance (inf when none)."""
-    d2 = np.sum((cands - points[:, None, :]) ** 2, axis=2)
-    d2 = np.where(np.isnan(d2), np.inf, d2)
+    d2 = _dist2(points, cands)
     col = np.argmin(d2, axis=1)
     return col, np.sqrt(d2[np.arange(len(points)), col])
 
 
-def _steep(points: np.ndarray, nn_prev: np.ndarray, rule: AceRule) -> np.ndarray:
-    """Points whose local surface, spanned by the in-scan chord x_{i+c} - x_{i-c} and the
-    vector to the nearest previous-scan candidate, is inclined more than ``max_incline``.
-    Degenerate spans (short or parallel vectors, NaN) are never steep."""
-    c = rule.chord
-    n = len(points)
-    t1 = _window(points, n, np.array([c]))[:, 0] - _window(points, n, np.array([-c]))[:, 0]
-    out = np.zeros(n, dtype=bool)
-    if math.isfinite(rule.chord_slope_max):
-        with np.errstate(invalid="ignore", divide="ignore"):
-            slope = np.abs(t1[:, 2]) / np.hypot(t1[:, 0], t1[:, 1])
-        out |= slope > rule.chord_slope_max
-    if rule.max_incline >= 90.0:
+def _steep(points: np.ndarray, rule: AceRule) -> np.ndarray:
+    """Points where the scan line climbs faster than ``chord_slope_max`` over the chord
+    x_{i-c} .. x_{i+c} (a face seen obliquely); NaN chords are never steep."""
+    out = np.zeros(len(points), dtype=bool)
+    if not math.isfinite(rule.chord_slope_max):
         return out
-    t2 = nn_prev - points
-    nrm = np.cross(t1, t2)
+    ends = _band(points, len(points), -rule.chord, rule.chord)
+    t1 = ends[:, :, -1] - ends[:, :, 0]
     with np.errstate(invalid="ignore", divide="ignore"):
-        size = np.linalg.norm(nrm, axis=1)
-        ok = size > 0.3 * np.linalg.norm(t1, axis=1) * np.linalg.norm(t2, axis=1)
-        ok &= np.linalg.norm(t2, axis=1) > 0.01
-        cos_tilt = np.abs(nrm[:, 2]) / size
-        return out | (ok & (cos_tilt < math.cos(math.radians(rule.max_incline))))
+        slope = np.abs(t1[:, 2]) / np.hypot(t1[:, 0], t1[:, 1])
+    out |= slope > rule.chord_slope_max
+    return out
 
 
 def _cross_links(
@@ -179,17 +193,20 @@ def _cross_links(
     is steep (see :func:`_steep`)."""
     n, k = len(points), rule.k
     offsets = np.arange(-k, k + 1)
-    col, dist = _nearest(points, _window(prev_points, n, offsets))
+    col, dist = _nearest(points, _band(prev_points, n, -k, k))
     has = np.isfinite(dist)
     j = np.clip(np.arange(n) + offsets[col], 0, len(prev_points) - 1)
     nn = prev_points[j]
-    steep = _steep(points, np.where(has[:, None], nn, np.nan), rule)
+    steep = _steep(points, rule)
     with np.errstate(invalid="ignore"):
-        dz = np.abs(points[:, 2] - nn[:, 2])
+        raw = points[:, 2] - nn[:, 2]
+        common = float(np.median(raw[has])) if rule.common_mode and has.any() else 0.0
+        dz = np.abs(raw - common)
         ok = has & (dz < rule.z_diff) & prev_traversable[j]
         if math.isfinite(rule.slope_max):
             dxy = np.hypot(points[:, 0] - nn[:, 0], points[:, 1] - nn[:, 1])
-            climbs = has & (dz < rule.z_diff) & (dz > rule.slope_max * dxy + rule.slope_tol)
+            dzs = dz if rule.guard_compensated else np.abs(raw)
+            climbs = has & (dz < rule.z_diff) & (dzs > rule.slope_max * dxy + rule.slope_tol)
             ok &= ~climbs
             if rule.veto:
                 steep |= climbs
@@ -208,31 +225,45 @@ def _classify_components(
 ) -> np.ndarray:
     n, k = len(points), rule.k
     valid = ~np.isnan(points).any(axis=1)
-    # Nearest in-scan candidate on the right (i+1..i+k); the left one follows by symmetry.
-    right = _window(points, n, np.arange(1, k + 1))
-    d2 = np.sum((right - points[:, None, :]) ** 2, axis=2)
-    d2 = np.where(np.isnan(d2), np.inf, d2)
-    src_r = np.arange(n)
-    dst_r = src_r + 1 + np.argmin(d2, axis=1)
-    ok_r = np.isfinite(d2.min(axis=1))
-    # Left: for each i, argmin over d of d2[i - d, d - 1].
-    idx = np.arange(n)[:, None] - np.arange(1, k + 1)[None, :]
-    dl = np.where(idx >= 0, d2[np.clip(idx, 0, n - 1), np.arange(k)[None, :]], np.inf)
-    dst_l = np.arange(n) - 1 - np.argmin(dl, axis=1)
-    ok_l = np.isfinite(dl.min(axis=1))
-    src = np.concatenate([src_r[ok_r], src_r[ok_l]])
-    dst = np.concatenate([dst_r[ok_r], dst_l[ok_l]])
+    # Nearest in-scan candidate on the left (i-k..i-1) and on the right (i+1..i+k).
+    d2 = _dist2(points, _band(points, n, -k, k))
+    i = np.arange(n)
+    left, right = d2[:, :k], d2[:, k + 1 :]
+    jl, jr = np.argmin(left, axis=1), np.argmin(right, axis=1)
+    ok_l = np.isfinite(left[i, jl])
+    ok_r = np.isfinite(right[i, jr])
+    src = np.concatenate([i[ok_r], i[ok_l]])
+    dst = np.concatenate([(i + 1 + jr)[ok_r], (i - k + jl)[ok_l]])
     has, link, steep = _cross_links(points, prev_points, prev_traversable, rule)
     z = points[:, 2]
     keep = (np.abs(z[src] - z[dst]) < rule.z_diff) & ~steep[src] & ~steep[dst]
     src, dst = src[keep], dst[keep]
-    graph = coo_matrix((np.ones(len(src), dtype=np.int8), (src, dst)), shape=(n, n))
-    ncomp, label = connected_components(graph, directed=False)
+    ncomp, label = _components(n, src, dst)
     seeded = np.bincount(label, weights=a, minlength=ncomp) > 0
     n_has = np.bincount(label, weights=has, minlength=ncomp)
     n_link = np.bincount(label, weights=link, minlength=ncomp)
     linked = (n_link > 0) & (n_link >= rule.vote * n_has)  # vote 0: any one link
     return valid & (a | ((seeded | linked)[label] & ~steep))
+
+
+def _components(n: int, src: np.ndarray, dst: np.ndarray) -> tuple[int, np.ndarray]:
+    """Connected components of an undirected graph on n nodes: minimum-label propagation
+    along the edges with pointer jumping (a few vectorised sweeps for scan-line graphs)."""
+    label = np.arange(n)
+    if len(src) == 0:
+        return n, label
+    while True:
+        m = np.minimum(label[src], label[dst])
+        new = label.copy()
+        np.minimum.at(new, src, m)
+        np.minimum.at(new, dst, m)
+        new = new[new]
+        new = new[new]
+        if np.array_equal(new, label):
+            break
+        label = new
+    _, label = np.unique(label, return_inverse=True)
+    return int(label.max()) + 1, label
 
 
 # --------------------------------------------------------------------- "paper" rule --
@@ -249,7 +280,7 @@ def _classify_paper(
     valid = ~np.isnan(points).any(axis=1)
     cur_off = np.concatenate([np.arange(-k, 0), np.arange(1, k + 1)])
     prev_off = np.arange(-k, k + 1)
-    cands = np.concatenate([_window(points, n, cur_off), _window(prev_points, n, prev_off)], axis=1)
+    cands = np.concatenate([_window(points, n, cur_off), _window(prev_points, n, prev_off)], axis=2)
     col, dist = _nearest(points, cands)
     found = np.isfinite(dist)
     in_prev = found & (col >= len(cur_off))

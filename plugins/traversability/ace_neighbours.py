@@ -38,8 +38,8 @@ class AceNeighboursParams:
             x_{i-2}..x_{i+2} (a face seen obliquely) neither link nor inherit; a large value
             switches it off.
         veto: points failing the slope guard also lose their within-scan links.
-        max_incline: points whose surface spanned by the chord and the previous-scan
-            neighbour is inclined more than this (degrees) neither link nor inherit; 90: off.
+        common_mode: compare heights across scans after removing the scan's median height
+            change (the shaking pitch moves a whole scan at once).
         resolution: cell size of g^t (m); may be finer than g^b's.
     """
 
@@ -49,11 +49,11 @@ class AceNeighboursParams:
     z_diff: float = 0.025
     rule: str = "components"
     vote: float = 0.5
-    slope_max: float = 1.5
-    slope_tol: float = 0.008
+    slope_max: float = 1.0
+    slope_tol: float = 0.002
     chord_slope_max: float = 0.25
     veto: bool = True
-    max_incline: float = 90.0
+    common_mode: bool = True
     resolution: float = 0.1
 
     def to_rule(self) -> AceRule:
@@ -69,7 +69,8 @@ class AceNeighboursParams:
             slope_tol=self.slope_tol,
             chord_slope_max=self.chord_slope_max,
             veto=self.veto,
-            max_incline=self.max_incline,
+            common_mode=self.common_mode,
+            guard_compensated=self.common_mode,
         )
 
 
