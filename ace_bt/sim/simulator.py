@@ -21,7 +21,7 @@ from ace_bt.grid import OccupancyGrid
 from ace_bt.messages import SensorFrame, Utterance, VelocityCommand
 from ace_bt.robot import RobotSpec
 from ace_bt.sim.detectors import Vision, VisionParams
-from ace_bt.sim.geom import polygon_distance, segment_distance
+from ace_bt.sim.geom import segment_distance
 from ace_bt.sim.ground import ground_of
 from ace_bt.sim.hri import Hri, HriParams
 from ace_bt.sim.lasers import LaserScene, Lms200, Lms200Params, Lms400, Lms400Params
@@ -277,25 +277,59 @@ class Simulator:
         return {p.id: (float(p.xy[0]), float(p.xy[1]), p.heading) for p in self.crowd.peds}
 
 
-def _nearest_block(sim: Simulator, x: float, y: float, radius: float = 30.0) -> float:
-    """Centre distance from (x, y) to the nearest blocking prism or curb (within radius)."""
-    pt = np.array([[x, y]])
-    best = math.inf
-    cache = sim.spec._data.setdefault("_cache", {})
-    if "blocking" not in cache:
+REUSE = 1.0  # m: clearance queries reuse their candidate edges within this distance
+
+
+class _Blockers:
+    """Every blocking edge (prism sides and curbs) and circle as arrays, for fast clearance."""
+
+    def __init__(self, sim: Simulator) -> None:
         g = sim.ground
-        cache["blocking"] = [ob for ob in sim.spec.obstacles if g.blocks(ob)]
-        cache["curbs"] = g.curb_arrays()
-    for ob in cache["blocking"]:
-        b = ob.bbox()
-        if b[0] - radius > x or b[2] + radius < x or b[1] - radius > y or b[3] + radius < y:
-            continue
-        if ob.circle is not None:
-            d = math.hypot(x - ob.circle[0], y - ob.circle[1]) - ob.circle[2]
-            best = min(best, max(0.0, d))
-        else:
-            best = min(best, float(polygon_distance(ob.polygon, pt)[0]))
-    a, b = cache["curbs"]
-    if a.shape[0]:
-        best = min(best, float(segment_distance(pt, a, b).min()))
-    return best
+        a, b, cc, cr = [], [], [], []
+        for ob in sim.spec.obstacles:
+            if not g.blocks(ob):
+                continue
+            if ob.circle is not None:
+                cc.append(ob.circle[:2])
+                cr.append(ob.circle[2])
+            else:
+                a.extend(ob.polygon)
+                b.extend(np.roll(ob.polygon, -1, axis=0))
+        ca, cb = g.curb_arrays()
+        self.a = np.concatenate([np.array(a).reshape(-1, 2), ca])
+        self.b = np.concatenate([np.array(b).reshape(-1, 2), cb])
+        self.mid = (self.a + self.b) / 2.0
+        self.half = np.linalg.norm(self.b - self.a, axis=1) / 2.0
+        self.cc = np.array(cc, dtype=float).reshape(-1, 2)
+        self.cr = np.array(cr, dtype=float)
+        self._centre: np.ndarray | None = None
+        self._near = np.zeros(0, dtype=np.int64)
+
+    def distance(self, x: float, y: float) -> float:
+        """Centre distance from (x, y) to the nearest blocking edge or circle (inf if none)."""
+        p = np.array([x, y])
+        best = math.inf
+        if self.cc.shape[0]:
+            best = float(np.maximum(np.hypot(*(self.cc - p).T) - self.cr, 0.0).min())
+        if self.a.shape[0]:
+            if self._centre is None or np.hypot(*(p - self._centre)) > REUSE:
+                self._refresh(p)
+            idx = self._near
+            best = min(best, float(segment_distance(p[None], self.a[idx], self.b[idx]).min()))
+        return best
+
+    def _refresh(self, c: np.ndarray) -> None:
+        # edges that can be nearest anywhere within REUSE of c: within best(c) + 2 REUSE
+        lower = np.linalg.norm(self.mid - c, axis=1) - self.half
+        near = lower < float(lower.min()) + 2.0 * float(self.half.max()) + 1e-9
+        best = float(segment_distance(c[None], self.a[near], self.b[near]).min())
+        self._near = np.nonzero(lower <= best + 2.0 * REUSE)[0]
+        self._centre = c
+
+
+def _nearest_block(sim: Simulator, x: float, y: float) -> float:
+    """Centre distance from (x, y) to the nearest blocking prism or curb."""
+    cache = sim.spec._data.setdefault("_cache", {})
+    if "blockers" not in cache:
+        cache["blockers"] = _Blockers(sim)
+    return cache["blockers"].distance(x, y)
