@@ -215,3 +215,11 @@ def test_arbitrary_yaml_gives_an_experiment_or_a_clean_error(tmp_path, registry,
     except InputError as exc:
         assert exc.file == str(path)
         assert str(exc)
+
+
+def test_shipped_experiments_validate_against_the_installed_plugins():
+    from ace_bt.plugins import Registry, make_plugin_manager
+
+    registry = Registry.collect(make_plugin_manager())
+    for path in sorted(data_dir("experiments").glob("*.yaml")):
+        assert validate_experiment(path, registry) == [], path
