@@ -6,7 +6,7 @@ import pytest
 
 from ace_bt.messages import Question, Utterance, VelocityCommand
 from ace_bt.paths import default_file
-from ace_bt.sim import Simulator, WallViolation, enforce, load_world
+from ace_bt.sim import Simulator, WallViolation, draw_world, enforce, load_world
 
 GUARDED = (
     "areas",
@@ -47,3 +47,11 @@ def test_the_simulator_and_its_oracle_work_behind_the_wall():
         with pytest.raises(WallViolation):
             sim.spec.obstacles  # noqa: B018 - the spec reached through the simulator too
     assert len(spec.obstacles) == 7
+
+
+def test_worlds_load_and_draw_while_the_wall_is_enforced(tmp_path):
+    with enforce():
+        spec = load_world(default_file("worlds", "tiny.yaml"))
+        draw_world(spec, tmp_path / "w.png")
+        with pytest.raises(WallViolation):
+            spec.areas  # noqa: B018

@@ -30,6 +30,7 @@ from ace_bt.sim.spec import (
     ccw,
     circle_polygon,
 )
+from ace_bt.sim.wall import inside
 from ace_bt.validation import did_you_mean
 from ace_bt.yamlio import resolve_path
 
@@ -37,6 +38,7 @@ WORLD_KEYS_REQUIRED = ("world", "bounds", "areas", "places", "robot")
 WORLD_KEYS_OPTIONAL = ("obstacles", "intersections", "streets", "course", "pedestrians")
 
 
+@inside
 def load_world(path_or_mapping: str | Path | dict, source: str | None = None) -> WorldSpec:
     """Load and validate a world (SPEC "World format").
 
