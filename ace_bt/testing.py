@@ -8,7 +8,8 @@ What it is: registered as the ``ace_bt`` pytest plugin (``pytest11`` entry point
 - ``ace_dialogue`` — script a pedestrian: ``ace_dialogue(world_dict, "anna", [{"ask":
   "direction", "point_to": "I3", "route": ["left"]}])`` returns the world dict with that
   script inline;
-- ``ace_episode`` — run an episode to an end condition and get an
+- ``ace_episode`` — run an episode to an end condition (``until=until_event("dialogue")``
+  stops at the first matching event) and get an
   :class:`~ace_bt.runner.episode.EpisodeResult` whose ``events`` answer
   ``events.of("dialogue")`` and ``events.assert_order(...)``;
 - ``ace_registry`` — the plugin registry; ``ace_blackboard`` — a cleared py_trees blackboard;
@@ -30,7 +31,7 @@ from typing import Any
 import numpy as np
 import pytest
 
-__all__ = ["check_plugin", "make_world", "run_test_episode", "script_pedestrian"]
+__all__ = ["check_plugin", "make_world", "run_test_episode", "script_pedestrian", "until_event"]
 
 
 # ============================================================================ helpers ==
@@ -61,6 +62,19 @@ def script_pedestrian(world: Mapping[str, Any], pedestrian: str, answers: list[A
             return doc
     known = ", ".join(str(p.get("id")) for p in peds) or "none"
     raise KeyError(f"no pedestrian {pedestrian!r} in the world (pedestrians: {known})")
+
+
+def until_event(type_: str, **match: Any) -> Callable[[Any], bool]:
+    """An ``until`` predicate: stop once an event of ``type_`` with fields ``match`` was
+    logged, e.g. ``until=until_event("dialogue", role="person")``."""
+
+    def done(episode: Any) -> bool:
+        return any(
+            e["type"] == type_ and all(e.get(k) == v for k, v in match.items())
+            for e in reversed(episode.log.events)
+        )
+
+    return done
 
 
 def run_test_episode(

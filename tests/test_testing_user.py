@@ -137,3 +137,22 @@ def test_check_plugin_reports_a_nondeterministic_stage():
 
     with pytest.raises(AssertionError, match="jittery: not deterministic"):
         check_plugin(P())
+
+
+def test_until_event_stops_at_the_reply(tmp_path, registry, ace_world, ace_dialogue, ace_episode):
+    from ace_bt.testing import until_event
+
+    base = dict(load_yaml(data_dir("worlds") / "tiny.yaml"))
+    base["pedestrians"] = [{"id": "anna", "at": [5.5, 14.0], "knows": True}]
+    world = ace_world(ace_dialogue(base, "anna", [{"ask": "any", "reply": "refuse"}]))
+    tree = tmp_path / "ask.yaml"
+    tree.write_text("tree: ask\nroot: {type: ask_once}\n")
+    result = ace_episode(
+        world,
+        tree=tree,
+        stages=STAGES,
+        registry=registry,
+        until=until_event("dialogue", role="person"),
+    )
+    assert result.summary["reason"] in ("until", "goal_reached")
+    assert result.events.of("dialogue", role="person")[0]["kind"] == "refuse"
