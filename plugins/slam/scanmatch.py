@@ -4,7 +4,9 @@ What it is: a likelihood-field matcher. The map's occupied cells (log-odds above
 threshold) in a window around the predicted scan are turned into a distance field with
 ``scipy.ndimage.distance_transform_edt``; a scan pose scores the mean of
 exp(-d²/2σ²) over its returns. From the predicted pose a Gauss-Newton refinement (bilinear
-field and gradient, Levenberg damping) runs first; if its score stays below ``accept``, a
+field and gradient, Levenberg damping, and a weak pull towards the prediction so that
+directions the scan leaves unconstrained — along a featureless street — follow the odometry)
+runs first; if its score stays below ``accept``, a
 correlative search over a wide window (±``window_xy``, ±``window_theta``) on a wider field
 (σ_coarse) finds the basin and Gauss-Newton refines from there (this is what recovers a wheel
 slip). A result below ``min_score`` is rejected (the caller keeps the odometry).
@@ -16,7 +18,7 @@ What it is not: a particle filter; it is called once per filter update, not per 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from scipy.ndimage import distance_transform_edt
@@ -43,6 +45,9 @@ class MatchParams:
     window_theta: float = 0.26  # wide search half-angle (rad)
     step_xy: float = 0.1  # wide search translation step (m)
     step_theta: float = 0.02  # wide search rotation step (rad)
+    prior_xy: float = 0.05  # scale of the pull towards the odometry prediction (m)
+    prior_theta: float = 0.05  # the same for heading (rad)
+    fault_margin: float = 0.05  # score gain that overrides the pull (odometry fault)
 
 
 @dataclass(frozen=True)
@@ -51,16 +56,17 @@ class MatchResult:
 
     pose: Pose2D
     score: float
-    method: str  # "local" | "wide"
+    method: str  # "local" | "unpulled" (odometry overridden) | "wide"
 
 
 class _Field:
     """Likelihood fields over a cell window whose cell (0, 0) is global cell (r0, c0)."""
 
-    def __init__(self, occ: np.ndarray, r0: int, c0: int, res: float, p: MatchParams) -> None:
+    def __init__(self, lo: np.ndarray, r0: int, c0: int, res: float, p: MatchParams) -> None:
+        occ = lo > p.occ_logodds
         d = distance_transform_edt(~occ) * res
-        self.fine = np.exp(-(d**2) / (2 * p.sigma**2)).astype(np.float32)
         self.coarse = np.exp(-(d**2) / (2 * p.sigma_coarse**2)).astype(np.float32)
+        self.fine = np.exp(-(d**2) / (2 * p.sigma**2)).astype(np.float32)
         self.r0, self.c0, self.res = r0, c0, res
 
     def sample(self, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, ...]:
@@ -86,18 +92,25 @@ def _score(field: _Field, pts: np.ndarray, pose: np.ndarray) -> float:
     return float(field.sample(wx, wy)[0].mean())
 
 
-def _refine(field: _Field, pts: np.ndarray, pose: np.ndarray, iterations: int) -> np.ndarray:
-    """Gauss-Newton on Σ (1 - f)², damped."""
+def _refine(
+    field: _Field, pts: np.ndarray, pose: np.ndarray, p: MatchParams, prior: np.ndarray
+) -> np.ndarray:
+    """Gauss-Newton on Σ (1 - f)² + n·0.01·|ξ - prior|²_Σ (a weak pull towards the odometry
+    prediction ``prior``, so that directions the scan does not constrain — along a straight
+    street — follow the odometry instead of drifting), Levenberg-damped."""
     x = pose.astype(float).copy()
     px, py = pts[:, 0], pts[:, 1]
-    for _ in range(iterations):
+    w = 0.01 * pts.shape[0] / np.array([p.prior_xy, p.prior_xy, p.prior_theta]) ** 2
+    for _ in range(p.iterations):
         c, s = math.cos(x[2]), math.sin(x[2])
         wx, wy = c * px - s * py + x[0], s * px + c * py + x[1]
         f, gx, gy = field.sample(wx, wy)
         jac = np.stack([gx, gy, gx * (-s * px - c * py) + gy * (c * px - s * py)], axis=1)
-        h = jac.T @ jac
-        h += np.diag(np.maximum(np.diag(h), 1e-6)) * 0.1 + np.eye(3) * 1e-6
-        step = np.linalg.solve(h, jac.T @ (1.0 - f))
+        h = jac.T @ jac + np.diag(w)
+        h += np.diag(np.diag(h)) * 0.1
+        dx = x - prior
+        dx[2] = (dx[2] + math.pi) % (2 * math.pi) - math.pi
+        step = np.linalg.solve(h, jac.T @ (1.0 - f) - w * dx)
         step[:2] = np.clip(step[:2], -0.2, 0.2)
         step[2] = np.clip(step[2], -0.1, 0.1)
         x += step
@@ -159,15 +172,24 @@ def match(
     margin = params.window_xy + math.hypot(*near.max(axis=0)) * params.window_theta + 1.0
     r0, r1 = (math.floor((v - margin) / resolution) for v in (wy.min(), wy.max() + 2 * margin))
     c0, c1 = (math.floor((v - margin) / resolution) for v in (wx.min(), wx.max() + 2 * margin))
-    occ = store.window(grid, r0, r1, c0, c1) > params.occ_logodds
-    if np.count_nonzero(occ) < params.min_points:
+    lo = store.window(grid, r0, r1, c0, c1)
+    if np.count_nonzero(lo > params.occ_logodds) < params.min_points:
         return None
-    field = _Field(occ, r0, c0, resolution, params)
-    local = _refine(field, near, x0, params.iterations)
+    field = _Field(lo, r0, c0, resolution, params)
+    free = replace(params, prior_xy=1e3, prior_theta=1e3)
+    local = _refine(field, near, x0, params, x0)
     score = _score(field, near, local)
     method = "local"
+    # without the pull: if the scan fits clearly better far from the prediction, the
+    # odometry was wrong (a wheel slip) and the pull must not hold the pose back
+    unpulled = _refine(field, near, x0, free, x0)
+    unpulled_score = _score(field, near, unpulled)
+    if unpulled_score > score + params.fault_margin:
+        local, score, method = unpulled, unpulled_score, "unpulled"
     if score < params.accept:
-        wide = _refine(field, near, _wide(field, near, x0, params), params.iterations)
+        # a wide search means the odometry is not trusted: no pull towards it
+        start = _wide(field, near, x0, params)
+        wide = _refine(field, near, start, free, start)
         wide_score = _score(field, near, wide)
         if wide_score > score:
             local, score, method = wide, wide_score, "wide"

@@ -1,0 +1,83 @@
+"""Log-odds mapping with free-space ray tracing, and the map correlation of eq 3-5."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from ace_bt_plugins.slam import synthetic as syn
+from ace_bt_plugins.slam.mapping import (
+    MapModel,
+    SinglePoseMapper,
+    map_correlation,
+    place,
+    scan_samples,
+)
+
+from ace_bt.geometry import Pose2D
+from ace_bt.messages import LaserScan
+
+
+def _scan(ranges, range_max=30.0) -> LaserScan:
+    r = np.asarray(ranges, dtype=float)
+    n = r.size
+    return LaserScan(0.0, -math.pi / 2, math.pi / (n - 1), r, range_max, Pose2D(0, 0, 0), 0.12)
+
+
+def _wall_world():
+    """A 10 m x 10 m room around the origin, walls 5 m from it, noise-free."""
+    return syn.World(syn.box(0.0, 0.0, 10.0, 10.0), sigma=0.0, p_max_range=0)
+
+
+def test_a_wall_ahead_is_occupied_the_space_before_it_free_and_behind_it_unknown():
+    world = _wall_world()
+    scan = world.scan(Pose2D(-0.25, 0, 0), 0.0)
+    grid = SinglePoseMapper(MapModel()).add_scan(scan, Pose2D(-0.25, 0.0, 0.0), 1.0)
+    # the sensor sits 0.25 m ahead of the robot, so it is at the origin: the wall is at x = 5
+    assert grid.value_at(np.array([[5.02, 0.03]]))[0] > 0.65
+    assert grid.value_at(np.array([[2.5, 0.0]]))[0] < 0.45  # one free update: l = -0.4
+    rc = grid.world_to_cell(np.array([[7.0, 0.0], [2.5, 1.0], [-3.0, 0.0]]))
+    assert grid.observed[rc[:, 0], rc[:, 1]].tolist() == [False, True, False]
+    assert grid.stamp == 1.0
+
+
+def test_free_samples_are_about_one_per_cell_and_returns_come_last():
+    scan = _wall_world().scan(Pose2D(-0.25, 0, 0), 0.0)
+    s = scan_samples(scan, MapModel())
+    assert s.n_occ == 181
+    assert np.all(s.value[-s.n_occ :] == 1) and np.all(s.value[: -s.n_occ] == 0)
+    # the half room (50 m²) holds 5000 cells, less the strip before the walls
+    n_free = s.size - s.n_occ
+    assert 3500 < n_free < 5000
+    cells = np.floor(s.points[: -s.n_occ]).astype(int)
+    assert np.unique(cells, axis=0).shape[0] == n_free
+
+
+def test_max_range_beams_clear_only_up_to_max_range_free_and_a_blank_scan_is_empty():
+    s = scan_samples(_scan(np.full(181, 30.0)), MapModel(max_range_free=0.0))
+    assert s.size == 0
+    s = scan_samples(_scan(np.full(181, 30.0)), MapModel(max_range_free=3.0))
+    assert s.n_occ == 0
+    assert np.hypot(*(s.points.T * 0.1)).max() <= 3.0 + 1e-6
+
+
+def test_nan_ranges_are_treated_as_max_range():
+    r = np.full(181, 4.0)
+    r[10] = np.nan
+    s = scan_samples(_scan(r), MapModel())
+    assert s.n_occ == 180 and np.isfinite(s.points).all()
+
+
+def test_map_correlation_drops_away_from_the_pose_the_map_was_built_at():
+    world, _, start = syn.block_city(np.random.default_rng(2))
+    model = MapModel()
+    mapper = SinglePoseMapper(model)
+    for dx in np.arange(0.0, 3.0, 0.5):
+        pose = Pose2D(dx, 0.0, 0.0)
+        mapper.add_scan(world.scan(start.compose(pose), 0.0), pose, 0.0)
+    s = scan_samples(world.scan(start.compose(Pose2D(1.25, 0.0, 0.0)), 0.0), model)
+    poses = np.array([[1.25, 0, 0], [1.25, 0.1, 0], [1.25, -0.1, 0], [1.25, 0, 0.05]])
+    store = mapper.store
+    rho = np.array([map_correlation(store, place(store, s, p[None, :], 0.1), s)[0] for p in poses])
+    assert rho[0] > 0.7
+    assert np.all(rho[0] > rho[1:] + 0.05), rho
