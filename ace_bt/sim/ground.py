@@ -134,6 +134,14 @@ class Ground:
         row = ((xy[:, 1] - w[1]) / WINDOW_RES).astype(np.int64)
         return w[4][row, col]
 
+    def window(self, x: float, y: float, r: float) -> tuple:
+        """The cached raster, made to cover the square of half-size ``r`` round (x, y):
+        (x0, y0, x1, y1, heights); index it with :func:`window_lookup`."""
+        w = self._window
+        if w is None or x - r < w[0] or y - r < w[1] or x + r >= w[2] or y + r >= w[3]:
+            self.lookup(np.array([[x - r, y - r], [x + r, y + r]]))
+        return self._window  # type: ignore[return-value]
+
     def raster(self, x0: float, y0: float, nx: int, ny: int, res: float) -> np.ndarray:
         """(ny, nx) composed heights at the centres of cells of size ``res`` from (x0, y0)."""
         out = np.zeros((ny, nx))
@@ -279,3 +287,10 @@ def _inside(poly: np.ndarray, x: float, y: float) -> bool:
             inside = not inside
         xj, yj = xi, yi
     return inside
+
+
+def window_lookup(w: tuple, xy: np.ndarray) -> np.ndarray:
+    """Heights at (N, 2) points inside a window from :meth:`Ground.window` (unchecked)."""
+    col = ((xy[:, 0] - w[0]) * (1.0 / WINDOW_RES)).astype(np.int64)
+    row = ((xy[:, 1] - w[1]) * (1.0 / WINDOW_RES)).astype(np.int64)
+    return w[4][row, col]

@@ -19,7 +19,7 @@ import numpy as np
 from ace_bt.geometry import Pose2D, Pose3D
 from ace_bt.messages import LaserScan, PointCloud
 from ace_bt.sim.geom import contains, ray_circles, ray_segments
-from ace_bt.sim.ground import Ground
+from ace_bt.sim.ground import Ground, window_lookup
 from ace_bt.sim.spec import Prism
 
 PEDESTRIAN_HEIGHT = 1.7
@@ -241,12 +241,14 @@ class Lms400:
         t = (o[2] - hmax) / -dz
         if hmax - hmin < 1e-9:
             return t
-        t = np.minimum(t, self.p.range_max + 0.5)
+        tmax = self.p.range_max + 0.5
+        t = np.minimum(t, tmax)
+        w = g.window(o[0], o[1], tmax + 0.1)
         for _ in range(3):
             p = o[None, :2] + t[:, None] * d[:, :2]
-            t = np.minimum((o[2] - g.lookup(p)) / -dz, self.p.range_max + 0.5)
+            t = np.minimum((o[2] - window_lookup(w, p)) / -dz, tmax)
         p = o[None, :2] + t[:, None] * d[:, :2]
-        f = o[2] + t * dz - g.lookup(p)
+        f = o[2] + t * dz - window_lookup(w, p)
         bad = np.abs(f) > 0.002
         if bad.any():
             t[bad] = self._march(o, d[bad], dz[bad], hmin, hmax)
