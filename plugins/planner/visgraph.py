@@ -13,14 +13,17 @@ Nodes (integer window cells):
   Each remembers which corner it is (``signs``), for the bitangent test: an edge at a corner
   with row/col signs (sr, sc) is kept only if its direction (dr, dc) has
   ``sr·sc·dr·dc <= 0`` (the box's two sides at that corner lie on one side of the line).
-* **Voronoi samples** — from the roadmap stage when one is given (its junction nodes and its
-  polylines resampled every ``spacing``), else computed here: a cell is on the generalized
-  Voronoi graph when its nearest raw obstacle cell (EDT feature transform) and a 4-neighbour's
-  are farther apart than ``ratio`` times the sum of their clearances (this drops the spurious
-  branches that small bumps and concave corners cause), and its clearance exceeds the
-  inflation. In each ``spacing``-sized tile the Voronoi cell of largest clearance is kept, so
-  junctions (clearance maxima along the graph) survive and samples are stable under local
-  changes.
+* **Voronoi samples** — of the roadmap stage's graph when one is given (its junction nodes,
+  and its polylines' cells), else of one computed here: a cell is on the generalized Voronoi
+  graph when its nearest raw obstacle cell (EDT feature transform) and a 4-neighbour's are
+  farther apart than ``ratio`` times the sum of their clearances (this drops the spurious
+  branches that small bumps and concave corners cause; of the pair, the cell of larger
+  clearance is kept, so the line is about one cell thick), and its clearance exceeds the
+  inflation. Samples: in each tile, and for each Voronoi component crossing it, the cell of
+  largest clearance (junctions, open places) and of least clearance (bottlenecks, so a gap
+  between two pieces of furniture gets its node); tiles are ``spacing`` wide, or
+  ``narrow_spacing`` where the clearance is under ``narrow_clearance``. Tiles are anchored to
+  the window, so samples are stable under local changes.
 
 Edges: visibility (the segment's cells all outside the inflated obstacles, sampled every half cell,
 all candidate segments tested at once): every bitangent box–box pair, and pairs with a Voronoi
