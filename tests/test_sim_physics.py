@@ -3,7 +3,10 @@
 from __future__ import annotations
 
 import numpy as np
+import pymunk
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from ace_bt.messages import VelocityCommand
 from ace_bt.sim import Simulator, load_world
@@ -151,3 +154,50 @@ def test_clearance_and_truth_raster():
     assert grid.value_at(np.array([[0.0, -3.0]]))[0] == 1.0
     assert grid.value_at(np.array([[0.0, 0.0]]))[0] == 0.0
     assert grid.value_at(np.array([[0.0, 4.0]]))[0] == 1.0  # the curb at y = 10
+
+
+boxes = st.lists(
+    st.tuples(
+        st.floats(2, 28),
+        st.floats(12, 28),
+        st.floats(0.3, 5),
+        st.floats(0.3, 5),
+        st.floats(-180, 180),
+    ),
+    min_size=1,
+    max_size=6,
+)
+circles = st.lists(st.tuples(st.floats(2, 28), st.floats(12, 28), st.floats(0.05, 1.0)), max_size=4)
+
+
+@settings(max_examples=25, deadline=None)
+@given(boxes=boxes, circles=circles, yaw=st.floats(-180, 180))
+def test_lms200_caster_gives_pymunk_segment_query_ranges(boxes, circles, yaw):
+    extra = [{"kind": "box", "box": list(b), "z": [0, 2]} for b in boxes]
+    extra += [{"kind": "pole", "circle": list(c), "z": [0, 2]} for c in circles]
+    sim = sim_at((15, 5, yaw), extra_obstacles=extra, ramp=False)
+    pose = sim.true_pose_world()
+    ours = sim.lms200.true_ranges(tuple(pose), 0.12, np.zeros((0, 3)))
+    space = pymunk.Space()
+    for ob in sim.spec.obstacles:
+        if not ob.bottom < 0.24 < ob.top:
+            continue
+        if ob.circle is not None:
+            space.add(pymunk.Circle(space.static_body, ob.circle[2], ob.circle[:2]))
+        else:
+            pts = [tuple(p) for p in ob.polygon]
+            for a, b in zip(pts, pts[1:] + pts[:1], strict=True):
+                space.add(pymunk.Segment(space.static_body, a, b, 0.0))
+    o = pose.transform_points(np.array([[0.25, 0.0]]))[0]
+    peer = np.full(181, np.inf)
+    for i, a in enumerate(sim.lms200.angles + pose.theta):
+        end = (o[0] + 30 * np.cos(a), o[1] + 30 * np.sin(a))
+        hit = space.segment_query_first(tuple(o), end, 0.0, pymunk.ShapeFilter())
+        if hit is not None:
+            peer[i] = hit.alpha * 30.0
+    ours = np.where(ours <= 30.0, ours, np.inf)
+    # a beam grazing a corner may hit in one and miss in the other; all else is identical
+    same = np.isfinite(ours) == np.isfinite(peer)
+    assert same.mean() >= 0.97
+    both = np.isfinite(ours) & np.isfinite(peer)
+    assert np.allclose(ours[both], peer[both], atol=1e-6)

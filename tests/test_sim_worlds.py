@@ -176,3 +176,32 @@ def test_curbs_exactly_where_the_ground_jumps_more_than_3cm(r, h):
                 or min(abs(p[1] - y), abs(p[1] - y - ht)) < 1e-9
             )
         assert c.high - c.low == pytest.approx(h)
+
+
+@pytest.mark.slow
+def test_default_course_driven_on_the_true_pose_without_a_collision():
+    """A pure-pursuit follower on the true pose drives all of munich_mini's course: down and
+    up the ramps of one crossing, past the furniture and the pedestrians, touching nothing."""
+    import math
+
+    from ace_bt.messages import VelocityCommand
+
+    spec = load_world(default_file("worlds", "munich_mini.yaml"))
+    sim = Simulator(spec, 1)
+    course = np.array(spec.course)
+    k, low = 0, np.inf
+    for _ in range(int(420 / sim.dt)):
+        p = sim.true_pose_world()
+        while k < len(course) - 1 and math.hypot(*(course[k] - (p.x, p.y))) < 1.0:
+            k += 1
+        err = math.atan2(course[k][1] - p.y, course[k][0] - p.x) - p.theta
+        err = (err + math.pi) % (2 * math.pi) - math.pi
+        sim.step(VelocityCommand(0.0 if abs(err) > 0.8 else 1.0, max(-1.0, min(1.0, 2 * err))))
+        if k % 4 == 0:
+            low = min(low, sim.clearance())
+        if k == len(course) - 1 and math.hypot(*(course[-1] - (p.x, p.y))) < 0.5:
+            break
+    assert k == len(course) - 1 and sim.time < 420
+    assert sim.collisions == []
+    assert low > 0.3
+    assert sim.stats()["crossings"] == 1
