@@ -100,7 +100,7 @@ def test_any_entries_ignore_refuse_walk_away():
     assert r.kind == ReplyKind.WALK_AWAY
     for _ in range(160):
         sim.step(STOP)
-    assert sim.person_distance() > 5.0  # she walked away
+    assert sim.person_distance() > 3.0  # she walked away (along the sidewalk)
     assert ask(sim, Question.DIRECTION) == []  # nobody there any more
 
 

@@ -12,6 +12,7 @@ time of the reply, which arrives ``reply_delay`` later. What it is not: the pede
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -58,8 +59,10 @@ class Hri:
         crossings: list[Crossing],
         robot_radius: float,
         rng: np.random.Generator,
+        walkable: Callable[[np.ndarray], np.ndarray] | None = None,
     ) -> None:
         self.p = params
+        self.walkable = walkable
         self.crowd = crowd
         self.graph = graph
         self.place_xy = place_xy
@@ -231,9 +234,25 @@ class Hri:
         )
 
     def _walk_away(self, t: float, ped: Pedestrian, robot_xy: np.ndarray) -> None:
+        """Walk off, away from the robot, along whichever direction stays walkable (off the
+        carriageway and clear of obstacles), trying the straight-away direction first."""
         d = ped.xy - robot_xy
-        n = float(np.hypot(*d)) or 1.0
-        ped.targets = [tuple(ped.xy + d / n * self.crowd.p.walk_away_distance)]
+        away = math.atan2(d[1], d[0])
+        dist = self.crowd.p.walk_away_distance
+        target = ped.xy + dist * np.array([math.cos(away), math.sin(away)])
+        if self.walkable is not None:
+            tries = [(f, turn) for f in (1.0, 0.6, 0.35) for turn in range(0, 136, 15)]
+            for f, turn in [(f, s * t) for f, t in tries for s in ((1, -1) if t else (1,))]:
+                a = away + math.radians(turn)
+                u = np.array([math.cos(a), math.sin(a)])
+                pts = ped.xy + np.linspace(0.5, f * dist, 12)[:, None] * u
+                clear = (
+                    np.hypot(*(pts - robot_xy).T) > self.robot_radius + self.crowd.p.radius + 0.2
+                )
+                if clear.all() and self.walkable(pts).all():
+                    target = pts[-1]
+                    break
+        ped.targets = [(float(target[0]), float(target[1]))]
         ped.set_state(LEAVING, t)
         ped.speaking = False
         self.events.append({"t": t, "event": "pedestrian_walked_away", "pedestrian": ped.id})

@@ -110,7 +110,7 @@ class Crowd:
                 v = min(speed * dt, dist) / dt
                 vel[k] = (dx / dist * v, dy / dist * v)
                 ped.heading = math.atan2(dy, dx)
-                free[k] = ped.state == LEADING
+                free[k] = ped.state in (LEADING, LEAVING)  # their path keeps clear already
             else:
                 self._arrived(ped, t)
         moving = np.any(vel != 0.0, axis=1) & ~free

@@ -109,6 +109,7 @@ class Simulator:
             self.crossings_geom,
             robot.radius,
             self._rng["hri"],
+            self._walkable,
         )
         self.start = Pose2D(*spec.robot_start)
         self.collisions: list[dict] = []
@@ -179,6 +180,13 @@ class Simulator:
         self.hri.say(self.time, utterance, self.physics.pose, self._speed)
 
     # -- bookkeeping ------------------------------------------------------------------
+    def _walkable(self, pts: np.ndarray) -> np.ndarray:
+        """Where a pedestrian may walk: off the carriageway, 0.35 m clear of what blocks."""
+        ok = ~self.ground.is_carriageway(pts)
+        for k in np.nonzero(ok)[0]:
+            ok[k] = _nearest_block(self, float(pts[k, 0]), float(pts[k, 1])) > 0.35
+        return ok
+
     def _sidewalk_here(self) -> int | None:
         _, i = self.ground.point(*self.physics.pose[:2])
         return i if i >= 0 and self.ground.areas[i].kind == "sidewalk" else None
