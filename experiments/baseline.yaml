@@ -15,3 +15,6 @@ stages:
   planner: grid_astar
   local: pure_pursuit
   exploration: null
+params:
+  # pure_pursuit ignores obstacles and cuts corners by its lookahead: plan with room for that
+  grid_astar: {margin: 0.25}
