@@ -45,20 +45,20 @@ class DynamicWindowParams:
     window_s: float = 0.5  # targets are reachable within this time at the limits (s)
     n_v: int = 6  # speed samples
     n_omega: int = 11  # turn-rate samples
-    lookahead: float = 2.5  # lookahead along the path (m)
+    lookahead: float = 1.8  # lookahead along the path (m)
     obstacle_margin: float = 0.2  # least gap to any laser point (m, edge of the robot)
     person_radius: float = 0.25  # a tracked person's disc (m)
     person_margin: float = 0.5  # least gap to a person, edge to edge (m)
-    buffer: float = 0.03  # added to both margins for roll-out and scan discretisation (m)
+    buffer: float = 0.01  # added to both margins for roll-out and scan discretisation (m)
     person_horizon_s: float = 3.5  # constant-velocity prediction is held after this (s)
-    clearance_cap: float = 0.8  # obstacle gaps beyond this score no better (m)
+    clearance_cap: float = 0.3  # obstacle gaps beyond this score no better (m)
     person_clearance_cap: float = 1.5  # person gaps beyond this score no better (m)
     w_progress: float = 1.0  # weight: approach to the lookahead point
     w_heading: float = 0.4  # weight: heading towards the lookahead point at the horizon
     w_clearance: float = 0.3  # weight: obstacle clearance
     w_person: float = 0.5  # weight: person clearance
     w_speed: float = 0.2  # weight: speed at the horizon
-    w_path: float = 0.3  # weight: distance of the horizon's end from the path (capped at 1 m)
+    w_path: float = 2.0  # weight: the horizon's largest distance from the path (capped at 1 m)
     rotate_threshold: float = 1.2  # turn in place above this bearing to the path (rad)
     rotate_speed: float = 0.15  # ... once slower than this (m/s)
     escape_m: float = 1.0  # a blocked robot turns towards a direction clear this far (m)
@@ -177,7 +177,8 @@ class DynamicWindow:
             self._escape_to = None
         ppos, pvel = people_in_robot_frame(tracks, pose)
         remaining = max(la.remaining, math.hypot(*la.goal))
-        near_path = resample(local, la.along, self.params.lookahead, 0.25)
+        span = self.params.lookahead + self.robot.v_max * self.params.horizon_s
+        near_path = resample(local, max(0.0, la.along - 0.5), span + 0.5, 0.1)
         self._escape = None
         cmd = self.choose(v0, w0, la.point, remaining, points, ppos, pvel, near_path)
         if self._escape is not None:
@@ -240,10 +241,7 @@ class DynamicWindow:
         per_ok, per_score, per_gap = self._people(ro, ppos, pvel)
         score = self._progress(ro, target) + p.w_clearance * obs_score + p.w_person * per_score
         if near_path is not None and len(near_path) and p.w_path > 0.0:
-            h = ro.k_h - 1
-            dx = ro.x[:, h, None] - near_path[None, :, 0]
-            dy = ro.y[:, h, None] - near_path[None, :, 1]
-            score -= p.w_path * np.minimum(np.sqrt(dx * dx + dy * dy).min(axis=1), 1.0)
+            score -= p.w_path * self._path_deviation(ro, near_path)
         ok = obs_ok & per_ok
         moving = vt > 0.05
         if abs(v0) < 0.05 and not (obs_ok & moving).any():
@@ -260,6 +258,15 @@ class DynamicWindow:
         else:
             return self._step_towards(v0, w0, 0.0, 0.0)
         return self._step_towards(v0, w0, float(vt[best]), float(wt[best]))
+
+    def _path_deviation(self, ro: Rollouts, near_path: np.ndarray) -> np.ndarray:
+        """(S,) the largest distance of a horizon step from the path, capped at 1 m: the
+        path keeps clear of what the scan cannot see (curbs, bench seats, car bodies)."""
+        h = ro.k_h
+        dx = ro.x[:, :h, None] - near_path[None, None, :, 0]
+        dy = ro.y[:, :h, None] - near_path[None, None, :, 1]
+        dev = np.sqrt((dx * dx + dy * dy).min(axis=2)).max(axis=1)
+        return np.minimum(dev, 1.0)
 
     def escape_heading(self, points: np.ndarray, bearing: float) -> float | None:
         """The direction (robot frame) nearest ``bearing`` along which a straight move of
