@@ -5,8 +5,9 @@ the two sensors, vectorised numpy ray casters. The LMS200 sees a prism only wher
 < plane < top (plane = ground under the robot + 0.12 m) and pedestrians' legs; never the
 ground, a curb, a car body above the plane or a bench seat. The LMS400 casts 3-D rays against
 the composed height field (so it sees curbs and ramps) and the prisms' side and top faces (car
-bodies, bench seats) and pedestrians. What it is not: physics; and no sensor reports anything
-but ranges in its own frame.
+bodies, bench seats) and pedestrians. The robot stays level on ramps (the slope does not tilt
+its sensors). What it is not: physics; and no sensor reports anything but ranges in its own
+frame.
 """
 
 from __future__ import annotations
