@@ -58,7 +58,7 @@ def _pick_experiment(args: argparse.Namespace, registry: Any) -> tuple[Any, str 
 def cmd_run(args: argparse.Namespace) -> int:
     """``ace-bt run``: one episode."""
     from ace_bt.experiment import WorldSource
-    from ace_bt.paths import data_dir
+    from ace_bt.paths import DEFAULT_TREE, data_dir
     from ace_bt.runner.episode import EpisodeConfig, run_episode
     from ace_bt.tree import load_tree
 
@@ -80,7 +80,9 @@ def cmd_run(args: argparse.Namespace) -> int:
     if tree_path is None:
         tree_path = data_dir("trees") / "course.yaml" if course else exp.tree
     if tree_path is None:
-        raise InputError("no tree: give --tree, --course, or a tree in the experiment")
+        tree_path = data_dir("trees") / DEFAULT_TREE  # SPEC: the default mission tree
+    if not tree_path.is_file():
+        raise InputError("no such tree file (give --tree, or --course)", str(tree_path))
     tree = load_tree(tree_path, registry.behaviours)
     world = source.load()
     oracles = [s for s, sel in selections.items() if sel.plugin.name == "ground_truth"]

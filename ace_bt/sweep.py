@@ -95,7 +95,7 @@ def plan_jobs(
 def run_job(job: Job) -> dict[str, Any]:
     """Run one job (in a worker process); returns its results.csv row. Never raises."""
     from ace_bt.experiment import load_experiment
-    from ace_bt.paths import data_dir
+    from ace_bt.paths import DEFAULT_TREE, data_dir
     from ace_bt.plugins import Registry, make_plugin_manager
     from ace_bt.runner.episode import EpisodeConfig, run_episode
     from ace_bt.tree import load_tree
@@ -107,9 +107,8 @@ def run_job(job: Job) -> dict[str, Any]:
         registry = Registry.collect(pm)
         selections = exp.selections(registry, job.variant)
         world = exp.worlds[job.world_index].load()
-        tree_path = data_dir("trees") / "course.yaml" if exp.course else exp.tree
-        if tree_path is None:
-            raise InputError("the experiment names no tree and is not a course experiment")
+        tree_path = data_dir("trees") / ("course.yaml" if exp.course else DEFAULT_TREE)
+        tree_path = exp.tree if exp.tree is not None and not exp.course else tree_path
         config = EpisodeConfig(
             world=world,
             selections=selections,
