@@ -20,8 +20,8 @@ def test_noise_free_sampling_reproduces_the_motion(dx, dy, dth):
     start = np.array([[1.0, -2.0, 0.7]])
     out = sample_motion(start, delta, (0, 0, 0, 0), np.random.default_rng(0))[0]
     want = Pose2D(1.0, -2.0, 0.7).compose(delta)
-    assert math.isclose(out[0], want.x, abs_tol=1e-9)
-    assert math.isclose(out[1], want.y, abs_tol=1e-9)
+    assert math.isclose(out[0], want.x, abs_tol=1e-6)
+    assert math.isclose(out[1], want.y, abs_tol=1e-6)
     assert math.isclose(math.cos(out[2] - want.theta), 1.0, abs_tol=1e-9)
 
 

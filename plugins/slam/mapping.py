@@ -23,6 +23,7 @@ What it is not: a scan matcher (:mod:`scanmatch`) or a particle filter (:mod:`rb
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -67,6 +68,13 @@ class ScanSamples:
     band: np.ndarray  # indices of the samples that form the local map m_local (eq 3)
 
     @property
+    def reach(self) -> float:
+        """Largest distance of a sample from the robot (cells)."""
+        if not self.size:
+            return 0.0
+        return float(np.sqrt(np.max(np.sum(self.points.astype(float) ** 2, axis=1))))
+
+    @property
     def size(self) -> int:
         """Number of samples."""
         return int(self.points.shape[0])
@@ -104,16 +112,20 @@ def scan_samples(scan: LaserScan, model: MapModel) -> ScanSamples:
         first = np.repeat(np.cumsum(n_steps) - n_steps, n_steps)
         t = (np.arange(total) - first + 0.5) * step
         pts = origin + dirs[beam] * t[:, None]
-        cells = np.floor(pts / res).astype(np.int64)
-        key = cells[:, 0] * 1_000_003 + cells[:, 1]
-        hit_cells = np.floor(hits / res).astype(np.int64)
+        # robot-frame cells as indices into a scratch raster around the sensor
+        half = math.ceil((scan.range_max + math.hypot(m.x, m.y)) / res) + 2
+        side = 2 * half + 1
+        cells = np.floor(pts / res).astype(np.int64) + half
+        key = cells[:, 1] * side + cells[:, 0]
+        hit_cells = np.floor(hits / res).astype(np.int64) + half
+        owner = np.full(side * side, -1, dtype=np.int64)
+        # one point ON a beam per robot-frame cell: samples run outwards along each beam and
+        # the last write wins, so it is the one nearest its beam's return
+        owner[key] = np.arange(total)
         # a cell holding a return of this scan ends occupied: no free sample there
-        keep = ~np.isin(key, hit_cells[:, 0] * 1_000_003 + hit_cells[:, 1])
-        # one point ON a beam per robot-frame cell: the one closest to its beam's return
+        owner[hit_cells[:, 1] * side + hit_cells[:, 0]] = -1
+        first_in_cell = np.flatnonzero(owner[key] == np.arange(total))
         remaining = np.where(hit[beam], ranges[beam] - t, np.inf)
-        order = np.lexsort((remaining, key))
-        order = order[keep[order]]
-        first_in_cell = order[np.r_[True, key[order][1:] != key[order][:-1]]]
         free = pts[first_in_cell] / res
         to_hit = remaining[first_in_cell]
     pts = np.concatenate([free, hits / res]).astype(np.float32)
@@ -163,10 +175,15 @@ def place(store: TileStore, samples: ScanSamples, poses: np.ndarray, res: float)
     """Transform the samples to every pose, grow the store to fit, make the touched tiles
     private to each grid (copy on write), and return (P, S) indices into ``pool.ravel()``."""
     rows, cols = sample_cells(samples, poses, res)
-    store.ensure_cells(int(rows.min()), int(rows.max()), int(cols.min()), int(cols.max()))
-    tiles = store.tile_index(rows, cols)
-    store.make_writable(tiles)
-    return store.flat_index(store.slots(tiles), rows, cols)
+    reach = samples.reach + 2.0  # cells
+    r_c, c_c = poses[:, 1] / res, poses[:, 0] / res
+    store.ensure_cells(
+        math.floor(r_c.min() - reach), math.ceil(r_c.max() + reach),
+        math.floor(c_c.min() - reach), math.ceil(c_c.max() + reach),
+    )  # fmt: skip
+    tiles = store.global_tiles(rows, cols)
+    store.make_writable_global(tiles)
+    return store.flat_index(store.table.reshape(-1)[tiles], rows, cols)
 
 
 def integrate(store: TileStore, flat: np.ndarray, samples: ScanSamples, model: MapModel) -> None:

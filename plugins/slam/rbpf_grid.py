@@ -133,6 +133,7 @@ class RbpfGrid:
         self.grid: OccupancyGrid | None = None
         self._shown: np.ndarray | None = None
         self.timings: dict[str, float] = {}  # seconds per part of the last update
+        self._tracing = 0.0
         self.last_match = None
         self.updates = 0
         self.resamplings = 0
@@ -143,7 +144,9 @@ class RbpfGrid:
         self.trigger.observe(odom.pose)
         updated = False
         if scan is not None and (self.last_odom is None or self.trigger.due):
+            t0 = time.perf_counter()
             samples = scan_samples(scan, self.model)
+            self._tracing = time.perf_counter() - t0
             if samples.n_occ >= self.params.min_returns:
                 if self.last_odom is None:
                     self._first(samples)
@@ -190,14 +193,18 @@ class RbpfGrid:
         )
         t2 = time.perf_counter()
         flat = place(self.store, samples, self.poses, p.resolution)
-        self._weigh(map_correlation(self.store, flat, samples, p.min_overlap))
         t3 = time.perf_counter()
-        integrate(self.store, flat, samples, self.model)
+        self._weigh(map_correlation(self.store, flat, samples, p.min_overlap))
         t4 = time.perf_counter()
-        self._maybe_resample()
+        integrate(self.store, flat, samples, self.model)
         t5 = time.perf_counter()
-        t.update(scan_matching=t1 - t0, sampling=t2 - t1, weighting=t3 - t2)
-        t.update(integration=t4 - t3, resampling=t5 - t4)
+        self._maybe_resample()
+        t6 = time.perf_counter()
+        t.update(scan_matching=t1 - t0, sampling=t2 - t1, weighting=t4 - t3)
+        # map integration: tracing the scan once, placing it at every particle (with copy on
+        # write), and writing the log-odds
+        t.update(integration=self._tracing + (t3 - t2) + (t5 - t4), resampling=t6 - t5)
+        t.update(tracing=self._tracing, placing=t3 - t2)
         self.timings = t
         self.updates += 1
 

@@ -114,6 +114,17 @@ class TileStore:
         nc = self.table.shape[2]
         return ((rows >> TILE_BITS) - tr0) * nc + ((cols >> TILE_BITS) - tc0)
 
+    def global_tiles(self, rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
+        """Index into ``table.ravel()`` of cells (P, S) of grids 0..P-1 (row i: grid i)."""
+        tr0, tc0 = self.tile_origin
+        _, nr, nc = self.table.shape
+        out = rows >> TILE_BITS
+        out -= tr0
+        out *= nc
+        out += cols >> TILE_BITS
+        out += (np.arange(rows.shape[0], dtype=out.dtype) * (nr * nc) - tc0)[:, None]
+        return out
+
     def flat_index(self, slots: np.ndarray, rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
         """Index into ``pool.ravel()`` of cells in the given slots."""
         return (slots << (2 * TILE_BITS)) + ((rows & TILE_MASK) << TILE_BITS) + (cols & TILE_MASK)
@@ -150,6 +161,23 @@ class TileStore:
         self.table = np.repeat(self.table[:1], n, axis=0)
         self.recount()
         return self
+
+    def make_writable_global(self, tiles: np.ndarray) -> None:
+        """:meth:`make_writable` for indices from :meth:`global_tiles`."""
+        flat_tab = self.table.reshape(-1)
+        mark = np.zeros(flat_tab.shape, dtype=bool)
+        mark[tiles.ravel()] = True
+        touched = np.flatnonzero(mark)
+        slots = flat_tab[touched]
+        shared = (slots == 0) | (self.refcount[slots] > 1)
+        if np.any(shared):
+            where, old = touched[shared], slots[shared]
+            new = self._allocate(old.shape[0])
+            self.pool[new] = self.pool[old]
+            flat_tab[where] = new
+            self.recount()
+            self.written.update(new.tolist())
+        self.written.update(flat_tab[touched].tolist())
 
     def resample(self, ancestors: np.ndarray) -> None:
         """Replace the grids by copies of ``ancestors`` (shared, not copied)."""
