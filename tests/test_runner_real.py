@@ -109,3 +109,21 @@ def test_real_event_log_is_deterministic(tmp_path):
     run_episode(_config(registry, tmp_path / "b", seed=4, limit=15.0))
     a = (tmp_path / "a" / "events.jsonl").read_bytes()
     assert a == (tmp_path / "b" / "events.jsonl").read_bytes()
+
+
+def test_replay_pipeline_rebuilds_the_fused_map(tmp_path):
+    from ace_bt.runner.record import replay_pipeline
+
+    registry = real_registry()
+    res = run_episode(_config(registry, tmp_path, limit=4.0, record=tmp_path / "s.pkl.gz"))
+    sels = real_selections(registry)
+    last = None
+    for _i, perception, _truth in replay_pipeline(tmp_path / "s.pkl.gz", sels):
+        last = perception
+    assert last is not None and last.fused is not None
+    from ace_bt.runner.metrics import map_metrics
+    from ace_bt.sim import Simulator
+
+    sim = Simulator(load_world(data_dir("worlds") / "tiny.yaml"), 1)
+    agreement, _ = map_metrics(last.fused.grid, sim.truth_raster(last.fused.grid.resolution))
+    assert agreement == pytest.approx(res.summary["map_agreement"], abs=1e-9)

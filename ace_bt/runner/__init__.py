@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from ace_bt.runner.episode import Episode, EpisodeConfig, EpisodeResult, run_episode
 from ace_bt.runner.events import Events, read_events
-from ace_bt.runner.record import load_recording, replay
+from ace_bt.runner.record import load_recording, replay, replay_pipeline
 from ace_bt.runner.summary import SUMMARY_FIELDS
 
 __all__ = [
@@ -23,5 +23,6 @@ __all__ = [
     "load_recording",
     "read_events",
     "replay",
+    "replay_pipeline",
     "run_episode",
 ]

@@ -16,6 +16,10 @@ What each stage gets on replay:
 - tracking: ``update(persons, recorded_pose, stamp)`` for every frame;
 - local: ``command(recorded_pose, (v, ω), path, scan, (), stamp)`` with a ``path`` you give.
 
+:func:`replay_pipeline` feeds the frames through a whole perception pipeline instead (slam →
+traversability → fusion → tracking → roadmap → exploration, as the runner does), so the
+map-driven stages can be compared on identical input too.
+
 Pickle files are trusted input: load only recordings you made.
 """
 
@@ -154,3 +158,44 @@ def replay(
             scan = frame.scan or scan
             vel = (frame.odometry.v, frame.odometry.omega)
             yield i, stages.local(pose, vel, path, scan, (), frame.stamp), truth
+
+
+def replay_pipeline(
+    recording: Recording | str | Path,
+    selections: dict[str, Selection],
+    *,
+    seed: int | None = None,
+    robot: RobotSpec | None = None,
+) -> Iterator[tuple[int, Any, Pose2D]]:
+    """Feed a recorded stream through the perception stages the runner would run.
+
+    Args:
+        recording: a :class:`Recording` or the file holding one.
+        selections: stage → plugin for any of slam, traversability, fusion, tracking,
+            roadmap, exploration (slam is required; planner and local are ignored).
+        seed: the stages' seed (default: the recording's episode seed).
+        robot: the robot limits.
+
+    Yields:
+        (step index, the :class:`ace_bt.runner.pipeline.Perception` after that step — its
+        ``estimate``, ``trav``, ``fused``, ``tracks``, ``roadmap``, ``goals`` — and the
+        true pose in the map frame). The Perception object is the same one each time.
+
+    Raises:
+        InputError: a ground_truth plugin, or no slam stage.
+    """
+    from ace_bt.runner.pipeline import Perception, build_stages
+
+    rec = recording if isinstance(recording, Recording) else load_recording(recording)
+    chosen = {s: sel for s, sel in selections.items() if s not in ("planner", "local")}
+    if "slam" not in chosen:
+        raise InputError("replaying a pipeline needs a slam stage")
+    for stage, sel in chosen.items():
+        if sel.plugin.name == "ground_truth":
+            raise InputError(f"{stage} plugin 'ground_truth' needs the simulator; it cannot replay")
+    perception = Perception(build_stages(chosen, rec.seed if seed is None else seed, robot))
+    for i, frame in enumerate(rec.frames):
+        report = perception.step(frame)
+        if report.failures:
+            raise report.failures[0]
+        yield i, perception, rec.truth[i]
