@@ -177,3 +177,15 @@ def test_leads_across_the_street_and_waits_on_the_far_side():
     assert sim.collisions == []
     kinds = [e["event"] for e in sim.drain_events()]
     assert "crossing_started" in kinds and "crossing_completed" in kinds
+
+
+def test_asking_for_an_unknown_place_gets_dont_know():
+    doc = load_yaml(TINY)
+    doc["robot"]["start"] = [15.2, 13.7, 90.0]
+    doc["pedestrians"] = [{"id": "kim", "at": [15.2, 15.0]}]
+    doc["places"]["Museum"] = [3, 30]  # nearest intersection: W
+    sim = Simulator(load_world(doc, source=str(TINY)), 1)
+    (r,) = ask(sim, Question.DIRECTION, goal="Atlantis")
+    assert r.kind == ReplyKind.DONT_KNOW
+    (r,) = ask(sim, Question.DIRECTION, goal="Museum")  # another place of the world: via C, W
+    assert r.kind == ReplyKind.ANSWER and r.route[0] == Turn.LEFT

@@ -60,12 +60,15 @@ class Hri:
         robot_radius: float,
         rng: np.random.Generator,
         walkable: Callable[[np.ndarray], np.ndarray] | None = None,
+        places: dict[str, tuple[float, float]] | None = None,
     ) -> None:
         self.p = params
         self.walkable = walkable
         self.crowd = crowd
         self.graph = graph
-        self.place_xy = place_xy
+        self.goal_xy = place_xy
+        self.place_xy: tuple[float, float] | None = place_xy  # of the question being answered
+        self.places = places or {}
         self.crossings = crossings
         self.robot_radius = robot_radius
         self.rng = rng
@@ -113,6 +116,10 @@ class Hri:
         ped.last_heard = t
         ped.face(np.array(pose[:2]))
         ped.body.velocity = (0.0, 0.0)
+        # "How do I get to <goal>?": the place asked for; people know every place of the world
+        self.place_xy = self.places.get(utt.goal, None) if utt.goal else self.goal_xy
+        if utt.goal and not self.places:
+            self.place_xy = self.goal_xy
         entry = self._script_entry(ped, q)
         pend = (
             self._from_entry(t, ped, q, entry, pose)
@@ -150,6 +157,8 @@ class Hri:
         if reply == "ignore":
             return None
         if reply == "answer" and q == Question.DIRECTION:
+            if self.place_xy is None:  # a scripted answer for a place nobody knows
+                self.place_xy = self.goal_xy
             if a.point_to is None:
                 return self._generated(due, ped, q, pose)
             if isinstance(a.point_to, str):
@@ -176,7 +185,7 @@ class Hri:
     def _from_knowledge(self, t: float, ped: Pedestrian, q: Question, pose) -> _Pending:
         due = t + self.p.reply_delay
         if q == Question.DIRECTION:
-            if not ped.spec.knows:
+            if not ped.spec.knows or self.place_xy is None:
                 return _Pending(due, ped, q, ReplyKind.DONT_KNOW)
             return self._generated(due, ped, q, pose)
         if q == Question.CONFIRM:

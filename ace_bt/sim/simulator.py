@@ -110,6 +110,7 @@ class Simulator:
             robot.radius,
             self._rng["hri"],
             self._walkable,
+            dict(spec.places),
         )
         self.start = Pose2D(*spec.robot_start)
         self.collisions: list[dict] = []
