@@ -253,3 +253,12 @@ def test_a_raising_behaviour_ends_the_episode_with_plugin_error(registry):
     assert err["node"] == "broken" and err["stage"] == "behaviour"
     assert "KeyError" in err["message"]
     assert res.summary["sim_time_s"] == pytest.approx(0.55, abs=0.051)
+
+
+def test_a_behaviour_raising_in_setup_is_a_plugin_failure(registry):
+    class BadSetup(py_trees.behaviour.Behaviour):
+        def setup(self, **kwargs):
+            raise OSError("no camera (test)")
+
+    with pytest.raises(PluginFailure, match=r"behaviour plugin 'bad'.*no camera"):
+        run_episode(course_config(registry, tree=BadSetup("bad")))

@@ -34,7 +34,7 @@ from py_trees.blackboard import Blackboard
 from ace_bt.errors import ErrorCode
 from ace_bt.hookspecs import BLACKBOARD_KEYS
 from ace_bt.messages import NavGoal, NavState, NavStatus, Utterance, VelocityCommand
-from ace_bt.plugins import Selection
+from ace_bt.plugins import PluginFailure, Selection
 from ace_bt.robot import RobotSpec
 from ace_bt.runner.events import EventLog, Events
 from ace_bt.runner.metrics import EpisodeMetrics
@@ -158,7 +158,11 @@ class Episode:
         self.tree = _build_tree(config.tree)
         # No timeout: py_trees would arm a signal (main thread only, e.g. not in Dask workers);
         # behaviours set up without blocking (STYLE: setup stays light).
-        self.tree.setup(timeout=py_trees.common.Duration.INFINITE)
+        try:
+            self.tree.setup(timeout=py_trees.common.Duration.INFINITE)
+        except Exception as exc:  # a behaviour raising in setup: reported like a plugin's
+            node = _raising_behaviour(exc)
+            raise PluginFailure("behaviour", node.name if node else "?", exc) from exc
         self.nodes = list(self.tree.root.iterate())
         self._status = [n.status for n in self.nodes]
         self.skipped = self._skip_unread_stages()
