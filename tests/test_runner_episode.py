@@ -260,5 +260,8 @@ def test_a_behaviour_raising_in_setup_is_a_plugin_failure(registry):
         def setup(self, **kwargs):
             raise OSError("no camera (test)")
 
+        def update(self):
+            return Status.RUNNING
+
     with pytest.raises(PluginFailure, match=r"behaviour plugin 'bad'.*no camera"):
         run_episode(course_config(registry, tree=BadSetup("bad")))
