@@ -49,8 +49,8 @@ def generate_world(blocks: tuple[int, int], seed: int, **kwargs: Any) -> dict:
     return _gen(blocks, seed, **kwargs)
 
 
-def draw_world(spec: WorldSpec, path_png: Any, *, trajectory: Any = None) -> None:
-    """Draw a world to a PNG (see :mod:`.draw`)."""
+def draw_world(spec: WorldSpec, path_png: Any, *, trajectory: Any = None, **kwargs: Any) -> None:
+    """Draw a world to a PNG (see :mod:`.draw`; ``dpi`` may be given)."""
     from ace_bt.sim.draw import draw_world as _draw
 
-    _draw(spec, path_png, trajectory=trajectory)
+    _draw(spec, path_png, trajectory=trajectory, **kwargs)
