@@ -40,7 +40,7 @@ from ace_bt.errors import InputError, InputErrors
 from ace_bt.paths import DEFAULT_TREE, DEFAULT_WORLD, data_dir
 from ace_bt.plugins import Registry, Selection
 from ace_bt.stages import DEFAULT_PLUGINS, STAGE_NAMES
-from ace_bt.validation import did_you_mean, expect_keys
+from ace_bt.validation import build_dataclass, did_you_mean, expect_keys
 from ace_bt.yamlio import line_of, load_yaml, resolve_path
 
 log = logging.getLogger(__name__)
@@ -211,8 +211,20 @@ def _merge_params(*layers: Mapping[str, Any]) -> dict[str, tuple[Any, Any]]:
 
 
 def _check_param_keys(registry: Registry, params: Mapping[str, Any], file: str | None) -> None:
+    """Every params key names a plugin or a stage; a plugin's mapping fits its dataclass
+    even when no stage of this variant uses it (so a typo never hides)."""
     plugins = {n for s in registry.stages.values() for n in s}
-    for key, (_, where) in params.items():
+    for key, (value, where) in params.items():
+        if key in plugins and key != "ground_truth":  # ground_truth: two stages, checked on use
+            for stage_plugins in registry.stages.values():
+                if key in stage_plugins:
+                    build_dataclass(
+                        stage_plugins[key].params,
+                        value,
+                        file=file,
+                        where=f"params.{key}",
+                        line=line_of(where, key),
+                    )
         if key not in plugins and key not in STAGE_NAMES:
             raise InputError(
                 f"params for unknown plugin {key!r}",

@@ -223,3 +223,10 @@ def test_shipped_experiments_validate_against_the_installed_plugins():
     registry = Registry.collect(make_plugin_manager())
     for path in sorted(data_dir("experiments").glob("*.yaml")):
         assert validate_experiment(path, registry) == [], path
+
+
+def test_params_of_a_plugin_no_stage_uses_are_still_checked(tmp_path, registry):
+    exp = load_experiment(write(tmp_path, HEAD + "params:\n  frozen: {}\n  boom: {aftr: 3}\n"))
+    with pytest.raises(InputError, match="unknown parameter 'aftr'") as info:
+        exp.selections(registry)
+    assert info.value.line == 5 and info.value.hint == "after"
