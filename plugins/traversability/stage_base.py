@@ -3,7 +3,9 @@
 What it is: :class:`PointClassifierStage`, which turns each LMS400 cloud into map-frame
 points with the pose estimate, asks a ``classify(points) -> bool array`` function for their
 classes, counts them into g^t and returns the :class:`ace_bt.messages.TraversabilityEstimate`.
-What it is not: a classification rule (each plugin brings its own).
+g^t is one :class:`.counting_grid.TrackedGrid` updated in place (the same object every call;
+consumers must not modify it; it reports where it changed, for fusion). What it is not: a
+classification rule (each plugin brings its own).
 """
 
 from __future__ import annotations
