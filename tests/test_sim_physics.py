@@ -201,3 +201,10 @@ def test_lms200_caster_gives_pymunk_segment_query_ranges(boxes, circles, yaw):
     assert same.mean() >= 0.97
     both = np.isfinite(ours) & np.isfinite(peer)
     assert np.allclose(ours[both], peer[both], atol=1e-6)
+
+
+def test_a_corner_is_one_collision_and_sliding_along_a_wall_too():
+    box = {"kind": "kiosk", "box": [10, 6, 2, 2, 0], "z": [0, 3]}
+    sim = sim_at((7, 7.6, -20), extra_obstacles=[box])  # aimed at the corner (9, 7)
+    drive(sim, 0.6, 6.0)
+    assert [c["with"] for c in sim.collisions] == ["kiosk"]

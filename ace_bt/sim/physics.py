@@ -37,22 +37,23 @@ class Physics:
     ) -> None:
         self.space = pymunk.Space()
         self.space.iterations = 10
-        self.labels: dict[int, str] = {}
+        self.labels: dict[int, tuple[str, str]] = {}  # shape id -> (object key, label)
+        self.touching: dict[str, int] = {}  # object key -> shapes of it in contact
         self.contacts: list[str] = []
         static = self.space.static_body
-        for ob in obstacles:
+        for i, ob in enumerate(obstacles):
             if not ground.blocks(ob):
                 continue
+            key = f"obstacle{i}"
             if ob.circle is not None:
                 cx, cy, r = ob.circle
-                self._add_static(pymunk.Circle(static, r, (cx, cy)), ob.kind)
-                continue
+                self._add_static(pymunk.Circle(static, r, (cx, cy)), key, ob.kind)
             else:  # edges, not pymunk.Poly: that would take the convex hull of an L-shape
                 pts = [tuple(map(float, p)) for p in ob.polygon]
                 for a, b in zip(pts, pts[1:] + pts[:1], strict=True):
-                    self._add_static(pymunk.Segment(static, a, b, EDGE_RADIUS), ob.kind)
-        for c in ground.curbs():
-            self._add_static(pymunk.Segment(static, c.a, c.b, CURB_RADIUS), "curb")
+                    self._add_static(pymunk.Segment(static, a, b, EDGE_RADIUS), key, ob.kind)
+        for j, c in enumerate(ground.curbs()):
+            self._add_static(pymunk.Segment(static, c.a, c.b, CURB_RADIUS), f"curb{j}", "curb")
         mass = 80.0
         self.robot = pymunk.Body(mass, math.inf)
         self.robot.position = (start[0], start[1])
@@ -64,13 +65,13 @@ class Physics:
         self._target = (0.0, 0.0)
         self.robot.velocity_func = self._velocity_func
         self.pedestrians: dict[str, pymunk.Body] = {}
-        self.space.on_collision(ROBOT_TYPE, None, begin=self._begin)
+        self.space.on_collision(ROBOT_TYPE, None, begin=self._begin, separate=self._separate)
 
-    def _add_static(self, shape: pymunk.Shape, label: str) -> None:
+    def _add_static(self, shape: pymunk.Shape, key: str, label: str) -> None:
         shape.friction = 0.0
         shape.collision_type = STATIC_TYPE
         self.space.add(shape)
-        self.labels[id(shape)] = label
+        self.labels[id(shape)] = (key, label)
 
     def add_pedestrian(self, pid: str, x: float, y: float) -> pymunk.Body:
         """A kinematic disc for a pedestrian (moved by setting its velocity)."""
@@ -79,14 +80,26 @@ class Physics:
         shape = pymunk.Circle(body, PEDESTRIAN_RADIUS)
         shape.collision_type = PEDESTRIAN_TYPE
         self.space.add(body, shape)
-        self.labels[id(shape)] = f"pedestrian:{pid}"
+        self.labels[id(shape)] = (f"pedestrian:{pid}", f"pedestrian:{pid}")
         self.pedestrians[pid] = body
         return body
 
-    def _begin(self, arbiter: pymunk.Arbiter, space: pymunk.Space, data: object) -> None:
+    def _other(self, arbiter: pymunk.Arbiter) -> tuple[str, str]:
         a, b = arbiter.shapes
         other = b if a is self.robot_shape else a
-        self.contacts.append(self.labels.get(id(other), "unknown"))
+        return self.labels.get(id(other), ("unknown", "unknown"))
+
+    def _begin(self, arbiter: pymunk.Arbiter, space: pymunk.Space, data: object) -> None:
+        # one collision per object touched (a building's corner is two edges, one contact)
+        key, label = self._other(arbiter)
+        n = self.touching.get(key, 0)
+        if n == 0:
+            self.contacts.append(label)
+        self.touching[key] = n + 1
+
+    def _separate(self, arbiter: pymunk.Arbiter, space: pymunk.Space, data: object) -> None:
+        key, _ = self._other(arbiter)
+        self.touching[key] = max(0, self.touching.get(key, 0) - 1)
 
     def _velocity_func(self, body: pymunk.Body, gravity, damping: float, dt: float) -> None:
         # Chipmunk integrates positions, finds contacts, then calls this before the impulse
