@@ -14,6 +14,7 @@ from __future__ import annotations
 import csv
 import math
 import os
+import sys
 from collections.abc import Iterable
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
@@ -216,6 +217,10 @@ def run_sweep(
     rows = []
     try:
         results = _dask_results(pending, dask, workers) if dask else _pool_results(pending, workers)
+        if sys.stderr.isatty():
+            from tqdm import tqdm
+
+            results = tqdm(results, total=len(pending), unit="episode", file=sys.stderr)
         for row in results:
             appender.add(row)
             rows.append(row)
