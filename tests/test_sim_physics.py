@@ -208,3 +208,11 @@ def test_a_corner_is_one_collision_and_sliding_along_a_wall_too():
     sim = sim_at((7, 7.6, -20), extra_obstacles=[box])  # aimed at the corner (9, 7)
     drive(sim, 0.6, 6.0)
     assert [c["with"] for c in sim.collisions] == ["kiosk"]
+
+
+def test_true_pose_heading_stays_wrapped():
+    sim = sim_at((15, 5, 170))
+    drive(sim, 0.0, 6.0, omega=1.0)  # several radians anticlockwise
+    th = sim.true_pose_world().theta
+    assert -np.pi <= th < np.pi
+    assert abs(sim.true_pose_map().theta) < np.pi + 1e-9

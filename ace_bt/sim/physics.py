@@ -13,6 +13,7 @@ import math
 
 import pymunk
 
+from ace_bt.geometry import wrap_angle
 from ace_bt.robot import RobotSpec
 from ace_bt.sim.ground import Ground
 from ace_bt.sim.spec import Prism
@@ -125,4 +126,4 @@ class Physics:
     def pose(self) -> tuple[float, float, float]:
         """The robot's true (x, y, theta), world frame."""
         p = self.robot.position
-        return (float(p.x), float(p.y), float(self.robot.angle))
+        return (float(p.x), float(p.y), float(wrap_angle(self.robot.angle)))
