@@ -78,6 +78,7 @@ class Crowd:
         self.robot_radius = robot_radius
         self.events: list[dict] = []
         self._states: np.ndarray | None = None
+        self._vel = np.full((len(peds), 2), np.nan)  # last velocities set on the bodies
 
     def refresh(self) -> None:
         """Read every body's position once (after each physics step)."""
@@ -127,8 +128,9 @@ class Crowd:
                 vel, dt, robot_xy
             )
             vel[moving & wait] = 0.0
-        for k, ped in enumerate(self.peds):
-            ped.body.velocity = (float(vel[k, 0]), float(vel[k, 1]))
+        for k in np.nonzero(np.any(vel != self._vel, axis=1))[0]:
+            self.peds[k].body.velocity = (float(vel[k, 0]), float(vel[k, 1]))
+        self._vel = vel
 
     def _goal(
         self, ped: Pedestrian, t: float, robot_xy: np.ndarray
