@@ -66,13 +66,6 @@ def test_window_snaps_so_nearby_queries_share_it():
     assert a.extent[2] - a.extent[0] >= 60
 
 
-def _brute_los(mask, a, b):
-    n = int(np.ceil(np.abs(b - a).max() / 0.05)) + 1
-    t = np.linspace(0, 1, n)[:, None]
-    p = np.rint(a + t * (b - a)).astype(int)
-    return not mask[p[:, 0], p[:, 1]].any()
-
-
 @settings(max_examples=40, deadline=None)
 @given(st.integers(0, 10_000))
 def test_line_of_sight_agrees_with_dense_sampling_away_from_corners(seed):
@@ -92,7 +85,12 @@ def test_line_of_sight_agrees_with_dense_sampling_away_from_corners(seed):
             near_centre = np.abs(p - cell).max(axis=1) <= 0.25
             assert not grown[cell[near_centre, 0], cell[near_centre, 1]].any()
         else:
-            assert not _brute_los(mask, a[k], b[k])  # the dense check also finds the block
+            # some blocked cell's square (half-width 0.5, float32 slack) meets the segment
+            n = int(np.ceil(np.abs(b[k] - a[k]).max() / 0.01)) + 1
+            p = a[k] + np.linspace(0, 1, n)[:, None] * (b[k] - a[k])
+            cells = np.argwhere(mask)
+            cheb = np.abs(p[:, None, :] - cells[None, :, :]).max(axis=2)
+            assert cheb.min() <= 0.5 + 1e-3
     assert fast.dtype == bool and fast.shape == (50,)
 
 

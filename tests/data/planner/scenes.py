@@ -20,7 +20,7 @@ def _grid(p: np.ndarray) -> OccupancyGrid:
 
 
 def _box(p, x0, y0, x1, y1, v=1.0):
-    p[int(round(y0 / RES)) : int(round(y1 / RES)), int(round(x0 / RES)) : int(round(x1 / RES))] = v
+    p[round(y0 / RES) : round(y1 / RES), round(x0 / RES) : round(x1 / RES)] = v
 
 
 def narrow_sidewalk():
