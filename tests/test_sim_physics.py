@@ -216,3 +216,10 @@ def test_true_pose_heading_stays_wrapped():
     th = sim.true_pose_world().theta
     assert -np.pi <= th < np.pi
     assert abs(sim.true_pose_map().theta) < np.pi + 1e-9
+
+
+def test_nobody_drives_off_the_map():
+    sim = sim_at((15, 28, 90), ramp=False)  # on the street, 2 m from the north edge
+    drive(sim, 1.0, 6.0)
+    assert sim.true_pose_world().y <= 30.0 - 0.4 + 0.03
+    assert [c["with"] for c in sim.collisions] == ["bounds"]

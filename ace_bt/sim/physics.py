@@ -35,6 +35,7 @@ class Physics:
         obstacles: tuple[Prism, ...],
         start: tuple[float, float, float],
         robot: RobotSpec,
+        bounds: tuple[float, float, float, float] | None = None,
     ) -> None:
         self.space = pymunk.Space()
         self.space.iterations = 10
@@ -53,6 +54,11 @@ class Physics:
                 pts = [tuple(map(float, p)) for p in ob.polygon]
                 for a, b in zip(pts, pts[1:] + pts[:1], strict=True):
                     self._add_static(pymunk.Segment(static, a, b, EDGE_RADIUS), key, ob.kind)
+        if bounds is not None:  # the world's edge: invisible, but nobody drives off the map
+            x0, y0, x1, y1 = bounds
+            corners = [(x0, y0), (x1, y0), (x1, y1), (x0, y1)]
+            for a, b in zip(corners, corners[1:] + corners[:1], strict=True):
+                self._add_static(pymunk.Segment(static, a, b, CURB_RADIUS), "bounds", "bounds")
         for j, c in enumerate(ground.curbs()):
             self._add_static(pymunk.Segment(static, c.a, c.b, CURB_RADIUS), f"curb{j}", "curb")
         mass = 80.0

@@ -83,7 +83,7 @@ class Simulator:
         rngs = [np.random.default_rng(s) for s in np.random.SeedSequence(seed).spawn(len(STREAMS))]
         self._rng = dict(zip(STREAMS, rngs, strict=True))
         self.ground = ground_of(spec)
-        self.physics = Physics(self.ground, spec.obstacles, spec.robot_start, robot)
+        self.physics = Physics(self.ground, spec.obstacles, spec.robot_start, robot, spec.bounds)
         self.scene = LaserScene(self.ground, spec.obstacles)
         self.odometry = OdometrySensor(params.odometry, self._rng["odometry"])
         self.lms200 = Lms200(params.lms200, self.scene, self._rng["lms200"])
