@@ -48,6 +48,12 @@ switched off, which gives the paper's rule in its components form):
   x_{i-2} .. x_{i+2} neither links nor inherits: a face seen obliquely is a chain of small
   in-scan steps (slope ``tan(depression)``) that ``z_diff`` alone would propagate along.
   Condition (a) still holds for such points (the paper's rule).
+
+Known limits (measured): under shaking, curb faces seen head-on are often traversable (the
+pitch drift moves the ground points but hardly the face points, so the common-mode
+correction cancels a face's climb when the two are alike; and shaking lowers face points into
+the band of (a)); a lower level joined to the robot's by a ramp becomes traversable and stays
+so (it is reachable: the rule has no notion of carriageway).
 """
 
 from __future__ import annotations
@@ -74,6 +80,13 @@ class AceRule:
             candidate that must hold a cross-scan link; 0 means any one.
         slope_max: cross-scan links need |dz| <= slope_max * d_xy + slope_tol; inf: off.
         slope_tol: height tolerance of that guard (m), for range noise.
+        chord: half-length (beams) of the in-scan chord for ``chord_slope_max``.
+        chord_slope_max: in-scan climb (dz / d_xy over the chord) above which a point
+            neither links nor inherits; inf: off.
+        veto: a point failing the cross-scan slope guard also loses its in-scan links.
+        common_mode: cross-scan dz relative to the scan's median dz (shaking).
+        guard_compensated: the slope guard uses the compensated dz too.
+        The "paper" rule uses k, z_lower, z_upper and z_diff only.
     """
 
     k: int = 5
