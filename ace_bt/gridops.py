@@ -153,14 +153,25 @@ def window_around(
     return Window(row0, max(row1, row0 + 1), col0, max(col1, col0 + 1), (gx, gy), res)
 
 
-def crop(grid: OccupancyGrid, win: Window, fill: float = UNKNOWN) -> np.ndarray:
-    """The window's part of ``grid.prob`` (a copy); cells beyond the grid hold ``fill``."""
+def window_slices(
+    grid: OccupancyGrid, win: Window
+) -> tuple[tuple[slice, slice], tuple[slice, slice]]:
+    """The part of ``win`` inside the grid: (grid slices, matching window slices), so that
+    ``part[win_sl] = grid.prob[grid_sl]`` copies it (both empty if they do not overlap)."""
     ny, nx = grid.shape
-    out = np.full(win.shape, fill, dtype=np.float32)
     r0, r1 = max(win.row0, 0), min(win.row1, ny)
     c0, c1 = max(win.col0, 0), min(win.col1, nx)
-    if r0 < r1 and c0 < c1:
-        out[r0 - win.row0 : r1 - win.row0, c0 - win.col0 : c1 - win.col0] = grid.prob[r0:r1, c0:c1]
+    r1, c1 = max(r1, r0), max(c1, c0)
+    g = (slice(r0, r1), slice(c0, c1))
+    w = (slice(r0 - win.row0, r1 - win.row0), slice(c0 - win.col0, c1 - win.col0))
+    return g, w
+
+
+def crop(grid: OccupancyGrid, win: Window, fill: float = UNKNOWN) -> np.ndarray:
+    """The window's part of ``grid.prob`` (a copy); cells beyond the grid hold ``fill``."""
+    out = np.full(win.shape, fill, dtype=np.float32)
+    g, w = window_slices(grid, win)
+    out[w] = grid.prob[g]
     return out
 
 

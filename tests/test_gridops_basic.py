@@ -20,6 +20,7 @@ from ace_bt.gridops import (
     shortcut_path,
     simplify_polyline,
     window_around,
+    window_slices,
 )
 
 
@@ -54,6 +55,10 @@ def test_window_crop_pads_beyond_the_grid_with_unknown():
     outside = win.to_cell(np.array([[10.5, 10.5]]))[0]
     assert part[tuple(inside)] == 1.0 and part[tuple(outside)] == 0.5
     assert not blocked_in_window(g, win)[tuple(outside)]
+    gs, ws = window_slices(g, win)
+    assert np.array_equal(part[ws], g.prob[gs])
+    far = window_around(g, np.array([[50.0, 50.0]]), margin_m=1.0)
+    assert (crop(g, far) == 0.5).all()
     xy = win.to_xy(win.to_rc(np.array([[8.25, 9.75]])))
     assert np.allclose(xy, [[8.25, 9.75]])
 
