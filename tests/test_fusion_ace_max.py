@@ -151,3 +151,15 @@ def test_incremental_equals_full_recompute(seed) -> None:
         ref = _fusion().update(gb, counts.grid, float(step)).grid
         np.testing.assert_array_equal(out.prob, ref.prob)
         np.testing.assert_array_equal(out.observed, ref.observed)
+
+
+def test_a_new_gb_object_of_the_same_geometry_is_diffed_not_rebuilt() -> None:
+    gb = OccupancyGrid.empty(0, 0, 10, 10, 0.1)
+    f = _fusion()
+    f.update(gb, None, 0.0)
+    other = gb.copy()
+    other.prob[5, 6] = 0.9
+    other.observed[5, 6] = True
+    out = f.update(other, None, 0.1)
+    assert out.changed == (5, 6, 6, 7)
+    assert out.grid.prob[5, 6] == np.float32(0.9)

@@ -67,15 +67,17 @@ class _Watch:
     def changed_box(self, grid: OccupancyGrid) -> tuple[float, float, float, float] | None:
         """The metric box that changed (the whole extent when unknown), or None."""
         geometry = (grid.origin, grid.resolution, grid.shape)
-        same = grid is self.grid and geometry == self.geometry
+        same_geometry = geometry == self.geometry
         self.geometry = geometry
         if hasattr(grid, "changes_since") and hasattr(grid, "revision"):
+            same = grid is self.grid and same_geometry
             box = grid.extent if not same else grid.changes_since(self.revision)
             self.grid, self.revision = grid, grid.revision
             self.prob = self.observed = None
             return box
+        # A new grid object of the same geometry (e.g. another particle's map) is diffed too.
         self.grid = grid
-        if not same or self.prob is None or self.prob.shape != grid.shape:
+        if not same_geometry or self.prob is None:
             self.prob, self.observed = grid.prob.copy(), grid.observed.copy()
             return grid.extent
         diff = (grid.prob != self.prob) | (grid.observed != self.observed)

@@ -98,10 +98,11 @@ def box_to_window(grid: OccupancyGrid, box: tuple[float, float, float, float]) -
     x0, y0 = grid.origin
     w = grid.resolution
     ny, nx = grid.shape
-    c0 = max(0, int(np.floor((box[0] - x0) / w)))
-    r0 = max(0, int(np.floor((box[1] - y0) / w)))
-    c1 = min(nx, int(np.ceil((box[2] - x0) / w)))
-    r1 = min(ny, int(np.ceil((box[3] - y0) / w)))
+    eps = 1e-6  # boxes made of cell edges must not grow by a cell through rounding
+    c0 = max(0, int(np.floor((box[0] - x0) / w + eps)))
+    r0 = max(0, int(np.floor((box[1] - y0) / w + eps)))
+    c1 = min(nx, int(np.ceil((box[2] - x0) / w - eps)))
+    r1 = min(ny, int(np.ceil((box[3] - y0) / w - eps)))
     if r1 <= r0 or c1 <= c0:
         return None
     return (r0, r1, c0, c1)
