@@ -174,6 +174,26 @@ class GifFrames:
                 px = np.clip(((pts[:, 3] - x0) * scale).astype(int), 0, w - 1)
                 py = np.clip(((y1 - pts[:, 4]) * scale).astype(int), 0, h - 1)
                 canvas[py, px] = (220, 30, 30)
-            images.append(Image.fromarray(canvas))
-        images[0].save(path, save_all=True, append_images=images[1:], duration=100, loop=0)
+            images.append(canvas)
+        images = _crop_frames(images)
+        frames = [Image.fromarray(a) for a in images]
+        frames[0].save(path, save_all=True, append_images=frames[1:], duration=100, loop=0)
         return Path(path)
+
+
+def _crop_frames(images: list[np.ndarray], margin: int = 8, size: int = 320) -> list[np.ndarray]:
+    """Crop every frame to what the last one shows (plus a margin), scaled to ``size`` px."""
+    from PIL import Image
+
+    last = images[-1]
+    seen = np.any(np.abs(last.astype(int) - 190) > 3, axis=2)
+    if not seen.any():
+        return images
+    rows, cols = np.flatnonzero(seen.any(axis=1)), np.flatnonzero(seen.any(axis=0))
+    r0, r1 = max(rows[0] - margin, 0), min(rows[-1] + margin + 1, last.shape[0])
+    c0, c1 = max(cols[0] - margin, 0), min(cols[-1] + margin + 1, last.shape[1])
+    scale = size / max(r1 - r0, c1 - c0)
+    shape = (max(1, int((c1 - c0) * scale)), max(1, int((r1 - r0) * scale)))
+    return [
+        np.asarray(Image.fromarray(a[r0:r1, c0:c1]).resize(shape, Image.NEAREST)) for a in images
+    ]
