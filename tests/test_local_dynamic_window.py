@@ -198,3 +198,28 @@ def test_follows_a_curved_path() -> None:
     pose, _, _, xte = follow(dw, wp)
     assert math.hypot(pose.x - wp[-1, 0], pose.y - wp[-1, 1]) < 0.25
     assert xte.max() < 0.35
+
+
+@pytest.mark.parametrize("with_map", [False, True])
+def test_fused_grid_shows_what_the_scan_plane_misses(with_map) -> None:
+    """A bench seat across the path, above the LMS200's plane: only the map has it."""
+    from ace_bt.grid import OccupancyGrid
+    from ace_bt.messages import FusedGrid
+
+    grid = OccupancyGrid.empty(-2.0, -3.0, 12.0, 3.0, 0.1)
+    grid.observed[:] = True
+    grid.prob[:] = 0.05
+    seat = grid.world_to_cell(np.array([[5.0, -0.9], [5.6, 0.9]]))
+    grid.prob[seat[0, 0] : seat[1, 0], seat[0, 1] : seat[1, 1]] = 0.95
+    dw = DynamicWindow(DynamicWindowParams(), StageContext(rng=np.random.default_rng(0)))
+    if with_map:
+        dw.observe_map(FusedGrid(0.0, grid, None))
+    path = Path(0.0, np.array([[0.0, 0.0], [10.0, 0.0]]))
+    pose, v, w = Pose2D(0.0, 0.0, 0.0), 0.0, 0.0
+    for k in range(300):
+        v, w = dw.command(pose, (v, w), path, None, (), k * 0.05)
+        pose = tw.unicycle_step(pose, v, w, 0.05)
+    if with_map:
+        assert 5.0 - pose.x - 0.4 >= 0.2 - 0.05  # cell centres: within half a cell
+    else:
+        assert pose.x > 8.0  # blind to it: drove through (why observe_map exists)

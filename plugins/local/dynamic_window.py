@@ -28,7 +28,8 @@ from scipy.spatial import cKDTree
 
 from ace_bt import StagePlugin, hookimpl
 from ace_bt.geometry import Pose2D, wrap_angle
-from ace_bt.messages import LaserScan, Path, Track
+from ace_bt.grid import P_OCC, OccupancyGrid
+from ace_bt.messages import FusedGrid, LaserScan, Path, Track
 from ace_bt.robot import RobotSpec
 from ace_bt.stages import StageContext
 
@@ -61,7 +62,11 @@ class DynamicWindowParams:
     w_path: float = 2.0  # weight: the horizon's largest distance from the path (capped at 1 m)
     rotate_threshold: float = 1.2  # turn in place above this bearing to the path (rad)
     rotate_speed: float = 0.15  # ... once slower than this (m/s)
+    squeeze_margin: float = 0.1  # ... except in a gap too narrow for it, crept through (m)
+    squeeze_speed: float = 0.3  # ... at most this fast (m/s)
     escape_m: float = 1.0  # a blocked robot turns towards a direction clear this far (m)
+    map_radius: float = 3.0  # with observe_map(): occupied cells this near count (m)
+    map_p_occ: float = P_OCC  # ... at this occupancy or above
     memory_s: float = 1.0  # keep older scan points this long for the blind rear half (s)
     goal_tolerance: float = 0.2  # stop within this distance of the last waypoint (m)
 
@@ -135,7 +140,9 @@ class DynamicWindow:
         self._k_h = max(1, math.ceil(p.horizon_s / p.sim_dt - 1e-9))
         self._k_tail = math.ceil(self.robot.v_max / self.robot.acc_max / p.sim_dt) + 1
         self._rotating = False
+        self._grid: OccupancyGrid | None = None  # set by observe_map()
         self._memory: list[tuple[float, np.ndarray]] = []
+        self._dmin: tuple[np.ndarray, float] = (np.zeros(0), np.inf)  # set by _obstacles
         self._escape: float | None = None  # set by choose(): turn this far (robot frame)
         self._escape_to: float | None = None  # the heading (map frame) being turned to
 
@@ -162,6 +169,11 @@ class DynamicWindow:
             self._rotating = False
             self._escape_to = None
             return self._step_towards(v0, w0, 0.0, 0.0)
+        if self._escape_to is not None:  # finish turning towards the clear direction
+            err = float(wrap_angle(self._escape_to - pose.theta))
+            if abs(err) > math.radians(2.0):
+                return self._rotate(v0, w0, err)
+            self._escape_to = None
         bearing = math.atan2(la.point[1], la.point[0])
         if abs(bearing) > self.params.rotate_threshold and abs(v0) < self.params.rotate_speed:
             self._rotating = True
@@ -170,11 +182,8 @@ class DynamicWindow:
         if self._rotating:
             return self._rotate(v0, w0, bearing)
         points = self._remember(pose, scan, stamp)
-        if self._escape_to is not None:  # finish turning towards the clear direction
-            err = float(wrap_angle(self._escape_to - pose.theta))
-            if abs(err) > math.radians(2.0):
-                return self._rotate(v0, w0, err)
-            self._escape_to = None
+        if self._grid is not None:
+            points = np.concatenate([points, self._map_points(pose)])
         ppos, pvel = people_in_robot_frame(tracks, pose)
         remaining = max(la.remaining, math.hypot(*la.goal))
         span = self.params.lookahead + self.robot.v_max * self.params.horizon_s
@@ -184,6 +193,29 @@ class DynamicWindow:
         if self._escape is not None:
             self._escape_to = float(wrap_angle(pose.theta + self._escape))
         return cmd
+
+    def observe_map(self, fused: FusedGrid | None) -> None:
+        """Optional: the newest fused grid. Its occupied cells near the robot then count as
+        obstacle points too, covering what the LMS200's plane misses (curbs, bench seats, car
+        bodies). A runner that never calls this gets scan-only avoidance."""
+        self._grid = None if fused is None else fused.grid
+
+    def _map_points(self, pose: Pose2D) -> np.ndarray:
+        """Centres of occupied cells within ``map_radius`` of the pose, robot frame."""
+        g, rad = self._grid, self.params.map_radius
+        assert g is not None
+        lo = g.world_to_cell(np.array([pose.x - rad, pose.y - rad]))
+        hi = g.world_to_cell(np.array([pose.x + rad, pose.y + rad])) + 1
+        ny, nx = g.shape
+        r0, c0 = max(0, int(lo[0])), max(0, int(lo[1]))
+        r1, c1 = min(ny, int(hi[0])), min(nx, int(hi[1]))
+        if r0 >= r1 or c0 >= c1:
+            return np.zeros((0, 2))
+        rr, cc = np.nonzero(g.prob[r0:r1, c0:c1] >= self.params.map_p_occ)
+        if len(rr) == 0:
+            return np.zeros((0, 2))
+        xy = g.cell_to_world(np.stack([rr + r0, cc + c0], axis=1))
+        return pose.inverse_transform_points(xy)
 
     def _remember(self, pose: Pose2D, scan: LaserScan | None, stamp: float) -> np.ndarray:
         """The scan's points plus remembered ones now behind the scanner (robot frame)."""
@@ -242,15 +274,23 @@ class DynamicWindow:
         score = self._progress(ro, target) + p.w_clearance * obs_score + p.w_person * per_score
         if near_path is not None and len(near_path) and p.w_path > 0.0:
             score -= p.w_path * self._path_deviation(ro, near_path)
-        ok = obs_ok & per_ok
         moving = vt > 0.05
-        if abs(v0) < 0.05 and not (obs_ok & moving).any():
-            # obstacles block every forward arc from standstill: turn on the spot towards the
-            # clear direction nearest the target (a local minimum of plain DWA)
-            heading = self.escape_heading(points, math.atan2(target[1], target[0]))
-            if heading is not None:
-                self._escape = heading
-                return self._rotate(v0, w0, heading)
+        if not (obs_ok & moving).any():
+            if abs(v0) < 0.05:
+                # obstacles block every forward arc from standstill: turn on the spot towards
+                # the clear direction nearest the target (a local minimum of plain DWA)
+                heading = self.escape_heading(points, math.atan2(target[1], target[0]))
+                if heading is not None:
+                    self._escape = heading
+                    return self._rotate(v0, w0, heading)
+            if abs(v0) <= p.squeeze_speed + 1e-9:
+                # no way round: a gap narrower than the margin, crept through with a smaller one
+                dmin, d_now = self._dmin
+                need = r.radius + p.squeeze_margin + p.buffer
+                squeeze = (dmin >= min(need, d_now) - _SLACK) & (vt <= p.squeeze_speed)
+                if (squeeze & moving & per_ok).any():
+                    obs_ok = squeeze
+        ok = obs_ok & per_ok
         if ok.any():
             best = int(np.argmax(np.where(ok, score, -np.inf)))
         elif obs_ok.any():  # a person closes in whatever we do: keep as far as we can
@@ -269,9 +309,9 @@ class DynamicWindow:
         return np.minimum(dev, 1.0)
 
     def escape_heading(self, points: np.ndarray, bearing: float) -> float | None:
-        """The direction (robot frame) nearest ``bearing`` along which a straight move of
-        ``escape_m`` keeps the obstacle margin (or does not reduce the current gap); None if
-        no direction does, or the best one needs less than 2° of turning."""
+        """The direction (robot frame) nearest ``bearing``, and within 90° of it, along which
+        a straight move of ``escape_m`` keeps the obstacle margin (or does not reduce the
+        current gap); None if no direction does, or the best one needs less than 2°."""
         p, r = self.params, self.robot
         if len(points) == 0:
             return None
@@ -288,6 +328,9 @@ class DynamicWindow:
         if not clear.any():
             return None
         err = (phi - bearing + math.pi) % (2.0 * math.pi) - math.pi
+        clear &= np.abs(err) <= math.pi / 2.0  # never away from the target
+        if not clear.any():
+            return None
         best = int(np.argmin(np.where(clear, np.abs(err), np.inf)))
         return None if abs(phi[best]) < math.radians(2.0) else float(phi[best])
 
@@ -306,6 +349,7 @@ class DynamicWindow:
     def _obstacles(self, ro: Rollouts, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         p, r = self.params, self.robot
         s = ro.x.shape[0]
+        self._dmin = (np.full(s, np.inf), np.inf)
         if len(points) == 0:
             return np.ones(s, dtype=bool), np.ones(s)
         need = r.radius + p.obstacle_margin + p.buffer
@@ -317,6 +361,7 @@ class DynamicWindow:
         traj = np.stack([ro.x.ravel(), ro.y.ravel()], axis=1)
         d, _ = cKDTree(near).query(traj, distance_upper_bound=need + p.clearance_cap)
         dmin = np.minimum(d.reshape(ro.x.shape).min(axis=1), d_now)
+        self._dmin = (dmin, d_now)
         ok = dmin >= min(need, d_now) - _SLACK
         return ok, np.clip(dmin - need, 0.0, p.clearance_cap) / p.clearance_cap
 
