@@ -44,9 +44,10 @@ from ace_bt.stages import StageContext
 CTX = StageContext(np.random.default_rng(0))
 RULES = {
     "ace_neighbours": AceNeighboursParams(),
+    "ace (no history)": AceNeighboursParams(history_slope=math.inf),
     "ace (no common mode)": AceNeighboursParams(common_mode=False),
     "ace (no guards)": AceNeighboursParams(
-        slope_max=math.inf, chord_slope_max=math.inf, common_mode=False
+        slope_max=math.inf, chord_slope_max=math.inf, common_mode=False, history_slope=math.inf
     ),
     "ace (paper rule)": AceNeighboursParams(
         rule="paper", slope_max=math.inf, chord_slope_max=math.inf, common_mode=False
@@ -75,8 +76,9 @@ def bench_scan(scans: list[np.ndarray], label: str) -> None:
 
         def run(rule=rule, trav=trav) -> None:
             prev, prev_t = scans[0], trav[0]
-            for s in scans[1:]:
-                prev_t = classify_scan(s, prev, prev_t, rule)
+            for j, s in enumerate(scans[1:], start=1):
+                older = scans[j - rule.history] if j >= rule.history else None
+                prev_t = classify_scan(s, prev, prev_t, rule, older)
                 prev = s
 
         ms = best_ms(run, 3) / (len(scans) - 1)

@@ -44,6 +44,10 @@ switched off, which gives the paper's rule in its components form):
   scanner climbs by ``travel * tan(depression)`` per scan (~1.4 cm at 0.8 m/s) with no
   horizontal displacement, which ``z_diff`` alone lets through scan after scan; a point that
   climbs so also loses its within-scan links (``veto``).
+- ``history_slope``: the same guard over ``history`` scans (same beam index, compensated
+  height change against the distance the hit moved): a face's climb accumulates over a few
+  scans above the noise that hides it from one scan to the next; ramps and level ground move
+  their hits far for little height.
 - ``chord_slope_max``: a point where the scan line climbs faster than this over the chord
   x_{i-2} .. x_{i+2} neither links nor inherits: a face seen obliquely is a chain of small
   in-scan steps (slope ``tan(depression)``) that ``z_diff`` alone would propagate along.
@@ -86,6 +90,11 @@ class AceRule:
         veto: a point failing the cross-scan slope guard also loses its in-scan links.
         common_mode: cross-scan dz relative to the scan's median dz (shaking).
         guard_compensated: the slope guard uses the compensated dz too.
+        history: how many scans back ``older`` is (the stage keeps them).
+        history_slope: a beam whose hit changed height (relative to the scan's median
+            change) faster than this per metre it moved since ``older`` neither links nor
+            inherits; inf: off.
+        history_tol: height tolerance of that test (m).
         The "paper" rule uses k, z_lower, z_upper and z_diff only.
     """
 
@@ -102,6 +111,9 @@ class AceRule:
     veto: bool = True
     common_mode: bool = True
     guard_compensated: bool = True
+    history: int = 4
+    history_slope: float = 0.3
+    history_tol: float = 0.01
 
     def __post_init__(self) -> None:
         if self.rule not in RULES:
@@ -124,6 +136,7 @@ def classify_scan(
     prev_points: np.ndarray | None,
     prev_traversable: np.ndarray | None,
     rule: AceRule,
+    older: np.ndarray | None = None,
 ) -> np.ndarray:
     """Classify one scan.
 
@@ -132,6 +145,7 @@ def classify_scan(
         prev_points: (M, 3) the previous scan, or None for the first scan.
         prev_traversable: (M,) its classes.
         rule: the parameters.
+        older: (N, 3) the scan ``history`` scans back (same beams), for ``history_slope``.
 
     Returns:
         (N,) bool: traversable (False for NaN rows).
@@ -144,7 +158,7 @@ def classify_scan(
     prev_traversable = np.asarray(prev_traversable, dtype=bool)
     if rule.rule == "paper":
         return _classify_paper(points, prev_points, prev_traversable, a, rule)
-    return _classify_components(points, prev_points, prev_traversable, a, rule)
+    return _classify_components(points, prev_points, prev_traversable, a, rule, older)
 
 
 # ------------------------------------------------------------------------ candidates --
@@ -235,6 +249,7 @@ def _classify_components(
     prev_traversable: np.ndarray,
     a: np.ndarray,
     rule: AceRule,
+    older: np.ndarray | None = None,
 ) -> np.ndarray:
     n, k = len(points), rule.k
     valid = ~np.isnan(points).any(axis=1)
@@ -248,6 +263,8 @@ def _classify_components(
     src = np.concatenate([i[ok_r], i[ok_l]])
     dst = np.concatenate([(i + 1 + jr)[ok_r], (i - k + jl)[ok_l]])
     has, link, steep = _cross_links(points, prev_points, prev_traversable, rule)
+    if older is not None and math.isfinite(rule.history_slope) and len(older) == n:
+        steep = steep | _climbs_in_place(points, older, rule)
     z = points[:, 2]
     keep = (np.abs(z[src] - z[dst]) < rule.z_diff) & ~steep[src] & ~steep[dst]
     src, dst = src[keep], dst[keep]
@@ -257,6 +274,19 @@ def _classify_components(
     n_link = np.bincount(label, weights=link, minlength=ncomp)
     linked = (n_link > 0) & (n_link >= rule.vote * n_has)  # vote 0: any one link
     return valid & (a | ((seeded | linked)[label] & ~steep))
+
+
+def _climbs_in_place(points: np.ndarray, older: np.ndarray, rule: AceRule) -> np.ndarray:
+    """Beams whose hit rose or fell, relative to the scan's median change, faster than
+    ``history_slope`` per metre the hit moved, since an older scan: a face seen head-on."""
+    raw = points[:, 2] - older[:, 2]
+    ok = ~np.isnan(raw)
+    if not ok.any():
+        return np.zeros(len(points), dtype=bool)
+    dz = np.abs(raw - np.median(raw[ok]))
+    dxy = np.hypot(points[:, 0] - older[:, 0], points[:, 1] - older[:, 1])
+    with np.errstate(invalid="ignore"):
+        return ok & (dz > rule.history_slope * dxy + rule.history_tol)
 
 
 def _components(n: int, src: np.ndarray, dst: np.ndarray) -> tuple[int, np.ndarray]:

@@ -8,6 +8,7 @@ rule itself (documented, with its open choices, in :mod:`.ace_core`).
 
 from __future__ import annotations
 
+from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
@@ -40,6 +41,9 @@ class AceNeighboursParams:
         veto: points failing the slope guard also lose their within-scan links.
         common_mode: compare heights across scans after removing the scan's median height
             change (the shaking pitch moves a whole scan at once).
+        history: compare each beam with the same beam this many scans back ...
+        history_slope: ... and refuse it if its height changed faster than this per metre
+            its hit moved (a face seen head-on); a large value (e.g. 1e9) switches it off.
         resolution: cell size of g^t (m); may be finer than g^b's.
     """
 
@@ -54,6 +58,8 @@ class AceNeighboursParams:
     chord_slope_max: float = 0.25
     veto: bool = True
     common_mode: bool = True
+    history: int = 4
+    history_slope: float = 0.3
     resolution: float = 0.1
 
     def to_rule(self) -> AceRule:
@@ -71,6 +77,8 @@ class AceNeighboursParams:
             veto=self.veto,
             common_mode=self.common_mode,
             guard_compensated=self.common_mode,
+            history=self.history,
+            history_slope=self.history_slope,
         )
 
 
@@ -81,12 +89,16 @@ class AceNeighbours:
         self.params = params
         self.rule = params.to_rule()
         self._prev: tuple[np.ndarray, np.ndarray] | None = None
+        self._older: deque[np.ndarray] = deque(maxlen=max(1, params.history))
         self._stage = PointClassifierStage(self._classify, params.resolution)
 
     def _classify(self, points: np.ndarray) -> np.ndarray:
         prev_pts, prev_trav = self._prev if self._prev is not None else (None, None)
-        trav = classify_scan(points, prev_pts, prev_trav, self.rule)
+        full = len(self._older) == self._older.maxlen
+        older = self._older[0] if full and self.params.history > 0 else None
+        trav = classify_scan(points, prev_pts, prev_trav, self.rule, older)
         self._prev = (points, trav)
+        self._older.append(points)
         return trav
 
     def update(self, cloud: PointCloud, pose: Pose2D) -> TraversabilityEstimate:
