@@ -21,7 +21,10 @@ since the last one and a scan is at hand:
 5. **adaptive resampling** (low-variance, with the plugin's generator) when
    N_eff = 1/Σw² < ``resample_ratio`` · N.
 
-Between updates the pose is dead-reckoned from odometry. The output is the best particle
+Between updates the pose is dead-reckoned from odometry. An odometry step that the
+reported velocities cannot explain (a wheel slip: more than ``jump_distance`` /
+``jump_angle`` beyond v·dt, ω·dt) makes the next scan match ignore the odometry prediction
+and search its wide window. The output is the best particle
 (largest weight before resampling): its pose, and its grid as probabilities with the observed
 mask. The grid object is updated in place on every filter update (``PoseEstimate.updated``
 says when; its ``stamp`` is that update's time). Scans with fewer than ``min_returns``
@@ -34,13 +37,14 @@ loop-closure back end. It never reads the world: only odometry and scans.
 from __future__ import annotations
 
 import logging
+import math
 import time
 from dataclasses import dataclass
 
 import numpy as np
 
 from ace_bt import StagePlugin, hookimpl
-from ace_bt.geometry import Pose2D
+from ace_bt.geometry import Pose2D, wrap_angle
 from ace_bt.grid import OccupancyGrid
 from ace_bt.messages import LaserScan, Odometry, PoseEstimate
 from ace_bt.stages import StageContext
@@ -65,15 +69,17 @@ class RbpfGridParams:
 
     particles: int = 30  # number of particles (the paper used 200)
     resolution: float = 0.1  # grid cell edge (m)
-    alpha1: float = 0.005  # rot noise from rotation (of the scan-matched motion)
-    alpha2: float = 0.002  # rot noise from translation (rad/m)
-    alpha3: float = 0.005  # trans noise from translation
-    alpha4: float = 0.002  # trans noise from rotation (m/rad)
+    alpha1: float = 0.001  # rot noise from rotation (of the scan-matched motion)
+    alpha2: float = 0.0005  # rot noise from translation (rad/m)
+    alpha3: float = 0.001  # trans noise from translation
+    alpha4: float = 0.0005  # trans noise from rotation (m/rad)
     update_distance: float = 0.5  # travel that triggers an update (m)
     update_angle: float = 0.3  # turn that triggers an update (rad)
     min_returns: int = 20  # scans with fewer returns are not integrated
+    jump_distance: float = 0.1  # an odometry step this much beyond v·dt is a jump (m)
+    jump_angle: float = 0.05  # the same for ω·dt (rad)
     rho_floor: float = 0.01  # negative/small correlations are clipped to this
-    sharpness: float = 8.0  # likelihood = rho ** sharpness (1: the paper's p ∝ ρ)
+    sharpness: float = 1.0  # likelihood = rho ** sharpness (1: the paper's p ∝ ρ)
     min_overlap: int = 30  # cells of overlap needed to weight a particle
     resample_ratio: float = 0.5  # resample when N_eff < ratio * N
     l_occ: float = 0.85  # log-odds of a return
@@ -87,6 +93,8 @@ class RbpfGridParams:
     match_min_score: float = 0.3  # below this the match is rejected
     match_window_xy: float = 0.7  # wide search half-width (m)
     match_window_theta: float = 0.26  # wide search half-angle (rad)
+    match_prior_xy: float = 0.02  # pull of the matcher towards the odometry (m; larger: weaker)
+    match_prior_theta: float = 0.05  # the same for heading (rad)
 
     def map_model(self) -> MapModel:
         """The inverse sensor model."""
@@ -100,7 +108,8 @@ class RbpfGridParams:
         return MatchParams(
             match_range=self.match_range, sigma=self.match_sigma, accept=self.match_accept,
             min_score=self.match_min_score, window_xy=self.match_window_xy,
-            window_theta=self.match_window_theta,
+            window_theta=self.match_window_theta, prior_xy=self.match_prior_xy,
+            prior_theta=self.match_prior_theta,
         )  # fmt: skip
 
 
@@ -134,6 +143,8 @@ class RbpfGrid:
         self._shown: np.ndarray | None = None
         self.timings: dict[str, float] = {}  # seconds per part of the last update
         self._tracing = 0.0
+        self._prev_odom: Odometry | None = None
+        self._odom_jumped = False
         self.last_match = None
         self.updates = 0
         self.resamplings = 0
@@ -142,6 +153,7 @@ class RbpfGrid:
     def update(self, odom: Odometry, scan: LaserScan | None) -> PoseEstimate:
         """One control step: dead-reckon, and run a filter update when due."""
         self.trigger.observe(odom.pose)
+        self._check_odometry(odom)
         updated = False
         if scan is not None and (self.last_odom is None or self.trigger.due):
             t0 = time.perf_counter()
@@ -159,6 +171,23 @@ class RbpfGrid:
         if self.grid is None:
             self._render(odom.stamp)
         return PoseEstimate(odom.stamp, self.pose_now(odom.pose), self.grid, updated)
+
+    def _check_odometry(self, odom: Odometry) -> None:
+        """Flag a jump: a pose increment the reported velocities cannot explain."""
+        prev, self._prev_odom = self._prev_odom, odom
+        if prev is None:
+            return
+        dt = max(odom.stamp - prev.stamp, 0.0)
+        d = odom.pose.relative_to(prev.pose)
+        v, w = 0.5 * (odom.v + prev.v), 0.5 * (odom.omega + prev.omega)
+        lin = math.hypot(d.x - v * dt, d.y)
+        ang = abs(float(wrap_angle(d.theta - w * dt)))
+        p = self.params
+        if lin > p.jump_distance + 0.5 * abs(v) * dt or ang > p.jump_angle + 0.5 * abs(w) * dt:
+            log.info(
+                "odometry jump of %.2f m / %.1f° at t=%.2f", lin, math.degrees(ang), odom.stamp
+            )
+            self._odom_jumped = True
 
     def pose_now(self, odom: Pose2D) -> Pose2D:
         """The best particle's pose moved by the odometry since the last update."""
@@ -183,8 +212,10 @@ class RbpfGrid:
         if p.scan_matching:
             predicted = best_prev.compose(motion)
             self.last_match = match(
-                self.store, self.best, p.resolution, samples.hits, predicted, self.match_params
-            )
+                self.store, self.best, p.resolution, samples.hits, predicted, self.match_params,
+                trust_odometry=not self._odom_jumped,
+            )  # fmt: skip
+            self._odom_jumped = False
             if self.last_match is not None:
                 motion = self.last_match.pose.relative_to(best_prev)
         t1 = time.perf_counter()

@@ -45,7 +45,7 @@ class MatchParams:
     window_theta: float = 0.26  # wide search half-angle (rad)
     step_xy: float = 0.1  # wide search translation step (m)
     step_theta: float = 0.02  # wide search rotation step (rad)
-    prior_xy: float = 0.05  # scale of the pull towards the odometry prediction (m)
+    prior_xy: float = 0.02  # scale of the pull towards the odometry prediction (m)
     prior_theta: float = 0.05  # the same for heading (rad)
     fault_margin: float = 0.05  # score gain that overrides the pull (odometry fault)
 
@@ -151,8 +151,12 @@ def match(
     hits: np.ndarray,
     predicted: Pose2D,
     params: MatchParams,
+    trust_odometry: bool = True,
 ) -> MatchResult | None:
     """Match the returns ``hits`` (robot frame, metres) against grid ``grid`` of ``store``.
+
+    ``trust_odometry`` False (the caller saw the odometry jump) drops the pull towards the
+    prediction and always runs the wide search.
 
     Returns:
         The matched pose, or None when there is too little to match against (or the best
@@ -177,6 +181,8 @@ def match(
         return None
     field = _Field(lo, r0, c0, resolution, params)
     free = replace(params, prior_xy=1e3, prior_theta=1e3)
+    if not trust_odometry:
+        params = replace(free, accept=2.0)
     local = _refine(field, near, x0, params, x0)
     score = _score(field, near, local)
     method = "local"

@@ -218,3 +218,57 @@ def block_city(rng: np.random.Generator | None = None) -> tuple[World, list, Pos
     world = World(np.concatenate(segs), rng=rng)
     course = [(38, 5), (39.5, 29), (5, 29.5), (4.5, 5), (20, 4.5)]
     return world, course, Pose2D(8.0, 4.5, 0.0)
+
+
+# ----------------------------------------------------------------- the real simulator --
+
+
+def drive_simulator(spec, seed: int, max_steps: int, tolerance: float = 0.5):
+    """Drive :class:`ace_bt.sim.Simulator` along the world's course on the TRUE pose (a harness
+    outside any plugin) and return (sensor frames, true map-frame poses, simulator)."""
+    from ace_bt.messages import VelocityCommand
+    from ace_bt.sim import Simulator
+
+    sim = Simulator(spec, seed)
+    course = sim.course_in_map_frame()
+    frames, truth, wp = [], [], 0
+    for _ in range(max_steps):
+        true = sim.true_pose_map()
+        while wp < len(course) and math.hypot(course[wp][0] - true.x,
+                                              course[wp][1] - true.y) < tolerance:  # fmt: skip
+            wp += 1
+        if wp >= len(course):
+            break
+        v, w = follow(true, course[wp], v_max=0.8)
+        frames.append(sim.step(VelocityCommand(v, w)))
+        truth.append(sim.true_pose_map())
+    return frames, truth, sim
+
+
+def map_scores(grid, truth) -> tuple[float, float, int]:
+    """(agreement over observed cells, IoU of occupied cells, observed cells) of a g^b grid
+    against a truth raster (both map frame; p >= 0.65 is occupied)."""
+    from ace_bt.grid import P_OCC
+
+    rc = np.argwhere(grid.observed)
+    if rc.shape[0] == 0:
+        return 0.0, 0.0, 0
+    xy = grid.cell_to_world(rc)
+    blocked = truth.value_at(xy) >= 0.5
+    occ = grid.prob[rc[:, 0], rc[:, 1]] >= P_OCC
+    agree = float(np.mean(occ == blocked))
+    union = np.count_nonzero(occ | blocked)
+    iou = float(np.count_nonzero(occ & blocked) / union) if union else 1.0
+    return agree, iou, int(rc.shape[0])
+
+
+class ReplayOracle:
+    """Ground truth for replaying a recorded stream into ``ground_truth``: the recorded true
+    pose of the current step (set ``k`` before each update)."""
+
+    def __init__(self, truth) -> None:
+        self.truth, self.k = truth, 0
+
+    def true_pose(self) -> Pose2D:
+        """The true map-frame pose at step ``k``."""
+        return self.truth[self.k]

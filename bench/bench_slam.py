@@ -1,0 +1,187 @@
+"""Benchmark of the SLAM plugins (issue 4): prints figures, asserts nothing.
+
+1. One rbpf_grid update, part by part (scan matching, sampling, weighting, map integration
+   with free-space ray tracing — tracing the scan once plus placing it at every particle with
+   copy on write plus writing — and resampling), for 30 and 100 particles, 181 beams, on the
+   synthetic city block; beams x particles per second.
+2. Peak memory (tracemalloc) of 100 particles exploring a synthetic 200 m x 150 m grid city,
+   beside what unshared float32 grids of the explored extent would take.
+3. The ATE table (RMS position error), map agreement and occupied IoU over observed cells of
+   rbpf_grid / odometry_only / ground_truth, replayed from one recorded stream of the default
+   world's course (``--recording FILE``; made with
+   ``ace-bt run --experiment experiments/baseline.yaml --record FILE`` when missing).
+
+Usage: ``.venv/bin/python bench/bench_slam.py [--recording F] [--skip-memory] [--quick]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import itertools
+import subprocess
+import sys
+import time
+import tracemalloc
+from pathlib import Path
+
+import numpy as np
+from ace_bt_plugins.slam import synthetic as syn
+from ace_bt_plugins.slam.ground_truth import GroundTruthSlam
+from ace_bt_plugins.slam.odometry_only import MappingParams, OdometryOnly
+from ace_bt_plugins.slam.rbpf_grid import RbpfGrid, RbpfGridParams
+from ace_bt_plugins.slam.tiles import TILE
+
+from ace_bt.stages import StageContext
+
+PARTS = ("scan_matching", "sampling", "weighting", "integration", "resampling")
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def timing(particles: int, frames) -> dict[str, float]:
+    """Mean milliseconds per part over the updates of a drive (first 5 skipped)."""
+    f = RbpfGrid(RbpfGridParams(particles=particles), StageContext(rng=np.random.default_rng(1)))
+    acc: dict[str, list[float]] = {}
+    for fr in frames:
+        if f.update(fr.odom, fr.scan).updated and f.timings and f.updates > 5:
+            for k, v in f.timings.items():
+                acc.setdefault(k, []).append(1000 * v)
+    return {k: float(np.mean(v)) for k, v in acc.items()}
+
+
+def print_timing(frames) -> None:
+    print("\n== one rbpf_grid update (ms, mean over a 55 m drive; 181 beams)")
+    rows = {p: timing(p, frames) for p in (30, 100)}
+    print(f"{'part':<28}" + "".join(f"{p:>10} p" for p in rows))
+    for part in (*PARTS, "tracing", "placing"):
+        label = part if part in PARTS else f"  (of integration) {part}"
+        print(f"{label:<28}" + "".join(f"{rows[p][part]:>12.2f}" for p in rows))
+    totals = {p: sum(rows[p][k] for k in PARTS) for p in rows}
+    print(f"{'total':<28}" + "".join(f"{totals[p]:>12.2f}" for p in rows))
+    budget = {30: 15.0, 100: 40.0}
+    print(f"{'budget':<28}" + "".join(f"{budget[p]:>12.2f}" for p in rows))
+    print(
+        f"{'beams x particles / s':<28}"
+        + "".join(f"{181 * p / totals[p] * 1e3:>12.3g}" for p in rows)
+    )
+
+
+def grid_city(quick: bool):
+    """Blocks of 30 m x 30 m buildings on a 40 m pitch, parked cars and poles, covering
+    210 m x 170 m (quick: 90 m x 90 m), and a lawnmower course along its streets."""
+    rng = np.random.default_rng(4)
+    nx, ny = (2, 2) if quick else (5, 4)
+    segs = [
+        syn.polygon([(0, 0), (40 * nx + 10, 0), (40 * nx + 10, 40 * ny + 10), (0, 40 * ny + 10)])
+    ]
+    for i in range(nx):
+        for j in range(ny):
+            segs.append(syn.box(25 + 40 * i, 25 + 40 * j, 30, 30))
+            for _ in range(3):
+                segs.append(syn.box(12 + 40 * i + rng.uniform(0, 26), 8.5 + 40 * j, 4, 1.8))
+                segs.append(syn.circle(12 + 40 * i + rng.uniform(0, 26), 1.5 + 40 * j, 0.15))
+    course, east = [], True
+    for j in range(ny + 1):
+        y = 5 + 40 * j
+        xs = (5, 40 * nx + 5) if east else (40 * nx + 5, 5)
+        course += [(xs[0], y), (xs[1], y)]
+        east = not east
+    world = syn.World(np.concatenate(segs), rng=np.random.default_rng(5))
+    return world, course[1:], syn.Pose2D(5.0, 5.0, 0.0)
+
+
+def print_memory(quick: bool) -> None:
+    world, course, start = grid_city(quick)
+    print(
+        f"\n== memory: 100 particles over a {'80 m x 70 m' if quick else '200 m x 150 m'} grid city"
+    )
+    f = RbpfGrid(RbpfGridParams(particles=100), StageContext(rng=np.random.default_rng(2)))
+    tracemalloc.start()
+    t0 = time.perf_counter()
+    frames = syn.drive(world, course, start, np.random.default_rng(3), scan_every=10)
+    est, truth = [], []
+    for fr in frames:
+        est.append(f.update(fr.odom, fr.scan).pose)
+        truth.append(fr.true_pose)
+    _, peak = tracemalloc.get_traced_memory()
+    tracemalloc.stop()
+    s = f.store
+    _, nr, nc = s.table.shape
+    x0, y0, x1, y1 = f.grid.extent
+    unshared = 100 * nr * nc * TILE * TILE * 4
+    travelled = sum(a.distance_to(b) for a, b in itertools.pairwise(truth))
+    wall = time.perf_counter() - t0
+    print(
+        f"  drive {travelled:.0f} m, {f.updates} updates, {f.resamplings} resamplings, {wall:.0f} s"
+    )
+    print(f"  grid extent {x1 - x0:.0f} m x {y1 - y0:.0f} m; tiles in use {s.tiles_in_use} "
+          f"(pool {s.pool.shape[0]}), {s.nbytes() / 2**20:.0f} MiB held")  # fmt: skip
+    print(f"  PEAK traced memory {peak / 2**20:.0f} MiB  (limit 2048 MiB; 100 unshared float32 "
+          f"grids of that extent: {unshared / 2**20:.0f} MiB)")  # fmt: skip
+    print(f"  ATE on this drive: {syn.ate(est, truth):.3f} m")
+
+
+def record(path: Path) -> None:
+    print(f"recording the default course to {path} (baseline experiment, ground-truth stages)")
+    subprocess.run(
+        [sys.executable, "-m", "ace_bt.cli", "run", "--experiment",
+         str(ROOT / "experiments" / "baseline.yaml"), "--record", str(path), "--out",
+         str(path.parent / "bench_slam_run")],
+        check=True,
+    )  # fmt: skip
+
+
+def print_ate(path: Path) -> None:
+    from ace_bt.runner.record import load_recording
+    from ace_bt.sim import Simulator, load_world
+
+    rec = load_recording(path)
+    spec = load_world(ROOT / "worlds" / "munich_mini.yaml")
+    truth_grid = Simulator(spec, rec.seed).truth_raster(0.1)
+    oracle = syn.ReplayOracle(rec.truth)
+    ctx = StageContext(rng=np.random.default_rng(rec.seed))
+    plugins = {
+        "rbpf_grid": RbpfGrid(RbpfGridParams(), ctx),
+        "odometry_only": OdometryOnly(MappingParams(), ctx),
+        "ground_truth": GroundTruthSlam(MappingParams(), StageContext(ctx.rng, oracle=oracle)),
+    }
+    length = sum(a.distance_to(b) for a, b in itertools.pairwise(rec.truth))
+    print(f"\n== SLAM on the recorded course ({len(rec)} steps, {length:.0f} m, seed {rec.seed})")
+    head = ("plugin", "ATE m", "final m", "agree", "IoU", "observed", "ms/step")
+    print(f"{head[0]:<15}" + "".join(f"{h:>10}" for h in head[1:]))
+    for name, plugin in plugins.items():
+        t0 = time.perf_counter()
+        est = []
+        for k, fr in enumerate(rec.frames):
+            oracle.k = k
+            out = plugin.update(fr.odometry, fr.scan)
+            est.append(out.pose)
+        ms = 1000 * (time.perf_counter() - t0) / len(rec)
+        agree, iou, n = syn.map_scores(out.grid, truth_grid)
+        final = est[-1].distance_to(rec.truth[-1])
+        vals = (syn.ate(est, rec.truth), final, agree, iou)
+        print(f"{name:<15}" + "".join(f"{v:>10.3f}" for v in vals) + f"{n:>10}{ms:>10.2f}")
+    print(
+        "agree/IoU: g^b over its observed cells vs the truth raster (prisms in the robot's band"
+        " and curbs): the LMS200 never sees curbs or car bodies above its plane"
+    )
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--recording", type=Path, default=Path("/tmp/ace_bt_slam_course.pkl.gz"))
+    ap.add_argument("--skip-memory", action="store_true")
+    ap.add_argument("--quick", action="store_true", help="small city for the memory run")
+    args = ap.parse_args()
+    print("machine: 2 cores shared with other jobs; times are indicative")
+    world, course, start = syn.block_city()
+    frames = list(syn.drive(world, course[:2], start, np.random.default_rng(5)))
+    print_timing(frames)
+    if not args.skip_memory:
+        print_memory(args.quick)
+    if not args.recording.exists():
+        record(args.recording)
+    print_ate(args.recording)
+
+
+if __name__ == "__main__":
+    main()
