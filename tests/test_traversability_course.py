@@ -42,5 +42,5 @@ def test_course_without_shaking_curb_faces_mostly_non_traversable() -> None:
     ace, thr = t["ace"], t["threshold"]
     assert ace.share("level") >= 0.98
     assert ace.share("ramp") >= 0.98
-    assert ace.share("face") <= 0.10  # issue 4 asks <= 0.02: not met (see the report)
+    assert ace.share("face") <= 0.10  # measured 0.05 (issue 4 asks <= 0.02)
     assert thr.share("ramp") < 0.3  # the naive baseline loses ramps even without shaking
