@@ -265,3 +265,16 @@ def test_a_behaviour_raising_in_setup_is_a_plugin_failure(registry):
 
     with pytest.raises(PluginFailure, match=r"behaviour plugin 'bad'.*no camera"):
         run_episode(course_config(registry, tree=BadSetup("bad")))
+
+
+def test_course_tree_gives_way_to_a_person_ahead(registry):
+    from ace_bt.runner.episode import Episode
+
+    ep = Episode(course_config(registry, sels=selections(registry, tracking="ghost")))
+    ep.start()
+    xs = {}
+    while not ep.step():
+        xs[round(ep.t, 2)] = ep.sim.x
+    assert xs[1.5] == pytest.approx(xs[3.0], abs=1e-9)  # held still (FakeSim stops at once)
+    assert xs[4.0] > xs[3.0] + 0.3  # and goes on once the person is gone
+    assert ep.reason == "goal_reached"

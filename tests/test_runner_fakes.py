@@ -251,6 +251,21 @@ class CountGoals:
         return ()
 
 
+class Ghost:
+    """A person 1 m ahead of the robot between 1 s and 3 s."""
+
+    def __init__(self, params, ctx) -> None:
+        pass
+
+    def update(self, detections, pose, stamp):
+        from ace_bt.messages import Track
+
+        if 1.0 <= stamp <= 3.0:
+            x, y = pose.x + math.cos(pose.theta), pose.y + math.sin(pose.theta)
+            return (Track(1, x, y, 0.0, 0.0, stamp),)
+        return ()
+
+
 class TestPlugins:
     """Registers every fake stage (pluggy plugin object)."""
 
@@ -285,6 +300,7 @@ class TestPlugins:
         return [
             StagePlugin("boom", "tracking", Boom, BoomParams, "raises"),
             StagePlugin("slow", "tracking", SlowTracker, summary="2 Hz"),
+            StagePlugin("ghost", "tracking", Ghost, summary="a person ahead, 1-3 s"),
         ]
 
 

@@ -11,6 +11,9 @@ obstacles for whatever goal is on the blackboard).
 Failure: FollowCourse fails when navigation reports ``plugin_error`` (a stage it needs
 broke); other navigation errors are left to the runner's retries (and the stuck detector),
 except ``goal_occupied`` on an intermediate waypoint, which skips that waypoint.
+
+:class:`PersonGuard` is the course tree's safety guard: ``/stop`` while a tracked person is
+within stopping distance ahead (a give-way that times out).
 """
 
 from __future__ import annotations
@@ -24,7 +27,7 @@ from py_trees.common import Status
 
 from ace_bt.errors import ErrorCode
 from ace_bt.geometry import Pose2D
-from ace_bt.messages import NavGoal, NavState, NavStatus
+from ace_bt.messages import NavGoal, NavState, NavStatus, Track
 from ace_bt.tree.behaviour import AceBehaviour, PortInformation
 
 
@@ -114,6 +117,75 @@ class FollowCourse(AceBehaviour):
         return math.hypot(pose.x - point[0], pose.y - point[1])
 
 
+@dataclass(frozen=True)
+class PersonGuardParams:
+    """Parameters of :class:`PersonGuard`."""
+
+    distance: float = 1.8
+    """Hold still while a tracked person's centre is this close (m): contact (0.65 m) plus
+    the stopping distance from full speed (1 m) plus a margin."""
+    fov_deg: float = 50.0
+    """... and within this bearing of the robot's heading (either side, degrees)."""
+    max_wait_s: float = 8.0
+    """Give way at most this long per encounter (a person standing on the path does not
+    hold the robot for ever; navigation then plans around what the map shows)."""
+
+
+class PersonGuard(AceBehaviour):
+    """Safety guard: writes ``/stop`` True while a tracked person is close ahead. Always
+    RUNNING (run it beside the task in a parallel)."""
+
+    NAME = "person_guard"
+    Params = PersonGuardParams
+    INPUT_PORTS: ClassVar[dict[str, PortInformation]] = {
+        "tracks": PortInformation(tuple, description="tracked people, map frame"),
+        "pose": PortInformation(Pose2D, description="pose estimate"),
+        "time": PortInformation(float, description="simulated time"),
+    }
+    OUTPUT_PORTS: ClassVar[dict[str, PortInformation]] = {
+        "stop": PortInformation(bool, description="hold the robot still"),
+    }
+    DEFAULT_KEYS: ClassVar[dict[str, str]] = {
+        "tracks": "/tracks",
+        "pose": "/pose",
+        "time": "/time",
+        "stop": "/stop",
+    }
+
+    def initialise(self) -> None:
+        """No encounter yet."""
+        self._since: float | None = None
+        self._stopped = False
+
+    def update(self) -> Status:
+        """Decide ``/stop`` for this tick."""
+        try:
+            tracks = self.get_input("tracks")
+            pose = self.get_input("pose")
+            t = self.get_input("time")
+        except py_trees.ports.NoDataAvailable:
+            return Status.RUNNING
+        close = any(self._ahead(pose, tr) for tr in tracks)
+        if not close:
+            self._since = None
+        elif self._since is None:
+            self._since = t
+        stop = close and t - (self._since or t) < self.params.max_wait_s
+        if stop != self._stopped:
+            self._set_output("stop", stop)
+            self._stopped = stop
+        self.feedback_message = "person ahead: holding" if stop else "clear"
+        return Status.RUNNING
+
+    def _ahead(self, pose: Pose2D, track: Track) -> bool:
+        dx, dy = track.x - pose.x, track.y - pose.y
+        if math.hypot(dx, dy) > self.params.distance:
+            return False
+        bearing = math.atan2(dy, dx) - pose.theta
+        bearing = (bearing + math.pi) % (2.0 * math.pi) - math.pi
+        return abs(bearing) <= math.radians(self.params.fov_deg)
+
+
 class NavReached(AceBehaviour):
     """Condition: SUCCESS when navigation reports the current goal reached."""
 
@@ -134,5 +206,5 @@ class NavReached(AceBehaviour):
         return Status.SUCCESS if status.state is NavState.REACHED else Status.FAILURE
 
 
-BEHAVIOURS: list[type] = [FollowCourse, NavReached]
+BEHAVIOURS: list[type] = [FollowCourse, PersonGuard, NavReached]
 """Collected by :mod:`ace_bt.behaviours`."""
