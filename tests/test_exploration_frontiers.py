@@ -161,3 +161,11 @@ def test_the_raster_edge_counts_as_unknown() -> None:
     g.prob[:] = 0.05  # all seen free, no walls: the map simply ends
     out = goals(g, xy=(2.0, 2.0), segment_m=1.0)
     assert out and all(min(x.x, x.y, 4.0 - x.x, 4.0 - x.y) < 0.6 for x in out)
+
+
+def test_check_plugin() -> None:
+    import ace_bt_plugins.exploration.frontiers as module
+
+    from ace_bt.testing import check_plugin
+
+    assert check_plugin(module)

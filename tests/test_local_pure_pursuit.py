@@ -65,3 +65,12 @@ def test_ignores_obstacles() -> None:
     assert pp.command(Pose2D(0, 0, 0), (0.5, 0.0), path, wall, (), 0.0) == pytest.approx(
         pp.command(Pose2D(0, 0, 0), (0.5, 0.0), path, None, (), 0.0)
     )
+
+
+@pytest.mark.parametrize("module", ["dynamic_window", "pure_pursuit"])
+def test_check_plugin(module) -> None:
+    import importlib
+
+    from ace_bt.testing import check_plugin
+
+    assert check_plugin(importlib.import_module(f"ace_bt_plugins.local.{module}"))

@@ -191,3 +191,11 @@ def test_ids_are_unique_and_never_reused(frames) -> None:
         seen |= set(ids)
         alive_before = set(ids)
         assert all(np.isfinite([tr.x, tr.y, tr.vx, tr.vy]).all() for tr in out)
+
+
+def test_check_plugin() -> None:
+    import ace_bt_plugins.tracking.nearest_neighbour as module
+
+    from ace_bt.testing import check_plugin
+
+    assert check_plugin(module)
