@@ -239,7 +239,7 @@ def main() -> None:
     print(f"  a bare py_trees tick of the same one-node tree: {tick:.2f} ms per simulated second")
     wall_c, _ = runner_overhead(course_tree=True)
     print(
-        f"runner + the course tree's follow_course behaviour (py_trees ports): "
+        f"runner + the course tree (parallel: person_guard, follow_course; py_trees ports): "
         f"{wall_c / SIM_SECONDS * 1e3:.2f} ms per simulated second"
     )
     sim = real_simulator() * 1e3

@@ -161,11 +161,13 @@ class PersonGuard(AceBehaviour):
         """Decide ``/stop`` for this tick."""
         try:
             tracks = self.get_input("tracks")
-            pose = self.get_input("pose")
-            t = self.get_input("time")
+            close = False
+            if tracks:  # the usual case costs one port read
+                pose = self.get_input("pose")
+                close = any(self._ahead(pose, tr) for tr in tracks)
+            t = self.get_input("time") if close or self._since is not None else 0.0
         except py_trees.ports.NoDataAvailable:
             return Status.RUNNING
-        close = any(self._ahead(pose, tr) for tr in tracks)
         if not close:
             self._since = None
         elif self._since is None:
