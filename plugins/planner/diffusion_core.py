@@ -29,7 +29,7 @@ from __future__ import annotations
 
 import numpy as np
 from scipy import ndimage, sparse
-from scipy.sparse.linalg import spsolve
+from scipy.sparse.linalg import splu
 
 from ace_bt.gridops import line_of_sight, simplify_indices
 
@@ -144,48 +144,134 @@ def _diffuse_log(free, goal, iterations, gamma, neighbours, log_u) -> np.ndarray
     return lp[1:-1, 1:-1].copy()
 
 
+_BIG = np.iinfo(np.int64).max // 4
+_ND_LEAF = 4  # runs of at most this many rows/columns are not cut further
+
+
+def _cut_depths(n: int) -> tuple[np.ndarray, int]:
+    """Recursive bisection of 0..n-1: the depth at which each index becomes a separator
+    (_BIG for indices left in the leaves) and the number of depths."""
+    depth = np.full(n, _BIG, np.int64)
+    segs, k = [(0, n)], 0
+    while segs:
+        nxt = []
+        for lo, hi in segs:
+            if hi - lo > _ND_LEAF:
+                mid = lo + (hi - lo - 1) // 2
+                depth[mid] = k
+                nxt += [(lo, mid), (mid + 1, hi)]
+        segs, k = nxt, k + 1
+    return depth, k
+
+
+def nested_dissection(rows: int, cols: int) -> np.ndarray:
+    """A geometric nested-dissection elimination order of a rows × cols raster (flat indices).
+
+    The raster is cut by one-cell-wide lines across its longer side, recursively (one line
+    separates 8-neighbours too); cells are ordered leaves first, then separators from the
+    deepest cut to the first. Fill-in of a 2-D grid is then O(n log n) and work O(n^1.5).
+    """
+    dr, kr = _cut_depths(rows)
+    dc, kc = _cut_depths(cols)
+    lr, lc = np.full(kr + 1, _BIG), np.full(kc + 1, _BIG)
+    h, w, i, j, level = rows, cols, 0, 0, 0
+    while i < kr or j < kc:
+        if j >= kc or (i < kr and h >= w):
+            lr[i], i, h = level, i + 1, (h - 1) // 2
+        else:
+            lc[j], j, w = level, j + 1, (w - 1) // 2
+        level += 1
+    row_level = np.where(dr < _BIG, lr[np.minimum(dr, kr)], _BIG)
+    col_level = np.where(dc < _BIG, lc[np.minimum(dc, kc)], _BIG)
+    cell_level = np.minimum(row_level[:, None], col_level[None, :]).ravel()
+    return np.argsort(-cell_level, kind="stable")
+
+
+class SteadyStateSolver:
+    """The factorised steady-state matrix of one free mask, reusable for any goal in it.
+
+    The matrix A over all free cells (diagonal M + γ(1 + M), −1 between free M-neighbours)
+    does not depend on the goal: the Dirichlet problem (u = 1 at the goal, every other row
+    (M + γ(1 + M))·u_r − Σ_m u_m = 0) is solved by x = A⁻¹ e_goal, u = x / x_goal. A is
+    factorised once (SuperLU, nested-dissection order, no pivoting: A is a symmetric,
+    diagonally dominant M-matrix), so a new goal on the same window costs two triangular
+    solves.
+
+    Args:
+        free: (rows, cols) True where the robot may be.
+        gamma: decay γ (see :func:`check_gamma`).
+        neighbours: M, 8 (default) or 4.
+    """
+
+    def __init__(self, free: np.ndarray, gamma: float, neighbours: int = 8) -> None:
+        check_gamma(gamma, neighbours)
+        self.free = np.array(free, dtype=bool)
+        self.gamma, self.neighbours = float(gamma), int(neighbours)
+        rows, cols = self.free.shape
+        order = nested_dissection(rows, cols)
+        order = order[self.free.ravel()[order]]
+        n = len(order)
+        pos = np.full((rows + 2, cols + 2), -1, np.int64)
+        inner = np.full(rows * cols, -1, np.int64)
+        inner[order] = np.arange(n)
+        pos[1:-1, 1:-1] = inner.reshape(rows, cols)
+        if neighbours == 8:
+            offs = [(dr, dc) for dr in (-1, 0, 1) for dc in (-1, 0, 1) if (dr, dc) != (0, 0)]
+        else:
+            offs = [(-1, 0), (1, 0), (0, -1), (0, 1)]
+        here = pos[1:-1, 1:-1]
+        ii, jj = [np.arange(n)], [np.arange(n)]
+        for dr, dc in offs:
+            there = pos[1 + dr : rows + 1 + dr, 1 + dc : cols + 1 + dc]
+            link = (here >= 0) & (there >= 0)
+            ii.append(here[link])
+            jj.append(there[link])
+        i, j = np.concatenate(ii), np.concatenate(jj)
+        v = np.full(len(i), -1.0)
+        v[:n] = neighbours + gamma * (1 + neighbours)
+        a = sparse.csc_matrix((v, (i, j)), shape=(n, n))
+        self._pos = inner
+        self._n = n
+        self._lu = (
+            splu(a, permc_spec="NATURAL", diag_pivot_thresh=0.0, options={"SymmetricMode": True})
+            if n
+            else None
+        )
+
+    def matches(self, free: np.ndarray, gamma: float, neighbours: int) -> bool:
+        """True if this factorisation belongs to the same mask, γ and M."""
+        return (
+            gamma == self.gamma
+            and neighbours == self.neighbours
+            and free.shape == self.free.shape
+            and np.array_equal(free, self.free)
+        )
+
+    def log_field(self, goal: tuple[int, int]) -> np.ndarray:
+        """log u with u = 1 at ``goal`` (a free cell); −inf off the goal's component."""
+        rows, cols = self.free.shape
+        k = self._pos[goal[0] * cols + goal[1]]
+        if k < 0:
+            raise ValueError(f"goal {goal} is not a free cell")
+        b = np.zeros(self._n)
+        b[k] = 1.0
+        x = self._lu.solve(b)
+        u = np.zeros(rows * cols)
+        u[self._pos >= 0] = x[self._pos[self._pos >= 0]]
+        with np.errstate(divide="ignore"):
+            out = np.log(np.maximum(u, 0.0) / x[k]).reshape(rows, cols)
+        out[goal] = 0.0
+        return out
+
+
 def steady_state(
     free: np.ndarray, goal: tuple[int, int], gamma: float, neighbours: int = 8
 ) -> np.ndarray:
-    """The converged field of the same update, solved directly; returns log u."""
-    check_gamma(gamma, neighbours)
-    lab, _ = ndimage.label(free, structure=_EIGHT if neighbours == 8 else _FOUR)
-    comp = lab == lab[goal]
-    unknown = comp.copy()
-    unknown[goal] = False
-    rows, cols = free.shape
-    idx = -np.ones((rows, cols), np.int64)
-    n = int(unknown.sum())
-    out = np.full((rows, cols), -np.inf)
-    out[goal] = 0.0
-    if n == 0:
-        return out
-    idx[unknown] = np.arange(n)
-    if neighbours == 8:
-        offs = [(dr, dc) for dr in (-1, 0, 1) for dc in (-1, 0, 1) if (dr, dc) != (0, 0)]
-    else:
-        offs = [(-1, 0), (1, 0), (0, -1), (0, 1)]
-    ur, uc = np.nonzero(unknown)
-    rows_i, cols_j, rhs = [], [], np.zeros(n)
-    for dr, dc in offs:
-        vr, vc = ur + dr, uc + dc
-        inside = (vr >= 0) & (vr < rows) & (vc >= 0) & (vc < cols)
-        vr, vc, src = vr[inside], vc[inside], idx[ur[inside], uc[inside]]
-        j = idx[vr, vc]
-        link = j >= 0
-        rows_i.append(src[link])
-        cols_j.append(j[link])
-        at_goal = (vr == goal[0]) & (vc == goal[1])
-        np.add.at(rhs, src[at_goal], 1.0)
-    diag = neighbours + gamma * (1 + neighbours)
-    i = np.concatenate([*rows_i, np.arange(n)])
-    j = np.concatenate([*cols_j, np.arange(n)])
-    v = np.concatenate([-np.ones(len(i) - n), np.full(n, diag)])
-    a = sparse.csc_matrix((v, (i, j)), shape=(n, n))
-    u = spsolve(a, rhs, permc_spec="MMD_AT_PLUS_A")
-    with np.errstate(divide="ignore", invalid="ignore"):
-        out[unknown] = np.log(np.maximum(u, 0.0))
-    return out
+    """The converged field of the same update, solved directly; returns log u.
+
+    One-off form of :class:`SteadyStateSolver` (factorise, then solve for ``goal``).
+    """
+    return SteadyStateSolver(free, gamma, neighbours).log_field(goal)
 
 
 def ascend(
