@@ -136,3 +136,88 @@ def test_plugin_plans_around_a_wall(mode):
         path.waypoints[-1], (7.0, 3.0)
     )
     assert 6.0 < path.length < 12.0
+
+
+def _dirichlet_reference(free, goal, gamma):
+    """The steady state as a Dirichlet system over the goal's component (spsolve)."""
+    from scipy import ndimage, sparse
+    from scipy.sparse.linalg import spsolve
+
+    lab, _ = ndimage.label(free, structure=np.ones((3, 3), bool))
+    unknown = lab == lab[goal]
+    unknown[goal] = False
+    idx = -np.ones(free.shape, np.int64)
+    n = int(unknown.sum())
+    idx[unknown] = np.arange(n)
+    a = sparse.lil_matrix((n, n))
+    rhs = np.zeros(n)
+    for r, c in zip(*np.nonzero(unknown), strict=True):
+        a[idx[r, c], idx[r, c]] = 8 + 9 * gamma
+        for dr in (-1, 0, 1):
+            for dc in (-1, 0, 1):
+                vr, vc = r + dr, c + dc
+                if (dr or dc) and 0 <= vr < free.shape[0] and 0 <= vc < free.shape[1]:
+                    if (vr, vc) == goal:
+                        rhs[idx[r, c]] += 1.0
+                    elif idx[vr, vc] >= 0:
+                        a[idx[r, c], idx[vr, vc]] = -1.0
+    out = np.full(free.shape, -np.inf)
+    out[goal] = 0.0
+    with np.errstate(divide="ignore"):
+        out[unknown] = np.log(spsolve(a.tocsc(), rhs))
+    return out
+
+
+def test_steady_state_equals_the_dirichlet_solve_and_gives_its_path():
+    free = _free()
+    free[0:3, 30:33] = False
+    free[1, 31] = True  # an isolated pocket: never reached
+    for goal, start in (((15, 3), (12, 36)), ((2, 38), (27, 2))):
+        ref = _dirichlet_reference(free, goal, 0.01)
+        lu = steady_state(free, goal, 0.01)
+        ok = np.isfinite(ref)
+        assert np.array_equal(ok, np.isfinite(lu)) and not ok[1, 31]
+        assert np.max(np.abs(lu[ok] - ref[ok])) < 1e-10
+        assert np.array_equal(ascend(lu, start, goal, free), ascend(ref, start, goal, free))
+
+
+def test_steady_state_far_field_is_relatively_accurate():
+    # 1-D corridor, M = 4: (4 + 5γ)u_r = u_{r-1} + u_{r+1}, u = 0 beyond the end (cell N):
+    # u_r = sinh(κ(N − r)) / sinh(κN) with cosh κ = (4 + 5γ)/2; u_199 ≈ e^-260
+    gamma, n = 0.01, 200
+    lu = steady_state(np.ones((1, n), bool), (0, 0), gamma, neighbours=4)
+    kappa = np.arccosh((4 + 5 * gamma) / 2)
+    m = n - np.arange(n)
+
+    def log_sinh(z):
+        return z + np.log1p(-np.exp(-2 * z)) - np.log(2)
+
+    exact = log_sinh(kappa * m) - log_sinh(kappa * n)
+    assert exact[-1] < -250
+    assert np.max(np.abs(lu[0] - exact)) < 1e-9
+
+
+def test_solver_is_reused_across_goals():
+    from ace_bt_plugins.planner.diffusion_core import SteadyStateSolver, nested_dissection
+
+    order = nested_dissection(13, 29)
+    assert np.array_equal(np.sort(order), np.arange(13 * 29))
+    free = _free()
+    solver = SteadyStateSolver(free, 0.02)
+    assert solver.matches(free, 0.02, 8) and not solver.matches(free, 0.01, 8)
+    for goal in ((15, 3), (0, 39), (29, 20)):
+        assert np.array_equal(solver.log_field(goal), steady_state(free, goal, 0.02))
+    with pytest.raises(ValueError):
+        solver.log_field((10, 19))  # inside the wall
+
+
+def test_plugin_keeps_the_factorisation_while_the_window_holds():
+    p = np.zeros((60, 80), np.float32)
+    p[10:50, 38:41] = 1.0
+    grid = OccupancyGrid((0.0, 0.0), 0.1, p)
+    pl = Diffusion(DiffusionParams(mode="steady"), StageContext(rng=np.random.default_rng(0)))
+    fused = FusedGrid(0.0, grid, None)
+    pl.plan(fused, None, (1.0, 3.0), (7.0, 3.0))
+    first = pl._steady
+    pl.plan(fused, None, (1.0, 3.0), (7.0, 3.0))
+    assert first is not None and pl._steady is first

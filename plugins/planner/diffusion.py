@@ -7,8 +7,9 @@ straight segments by recursive splitting (``segment_mode`` "deviation": the segm
 ``segment_tol`` of the cell path; "shortest": the shortest way, one chord split only where it would
 enter the inflated obstacles). ``mode`` "unsteady" runs ``iterations`` updates (continuing in steps
 of ``iterations`` up to ``max_iterations`` while the start is not yet reached); "steady" solves the
-converged field directly. Algorithms, the underflow rule and the steady-state equation:
-:mod:`ace_bt_plugins.planner.diffusion_core`. Window and endpoint rules:
+converged field directly (a sparse factorisation, kept and reused by the next query while the
+window's free mask is unchanged: only the goal differs). Algorithms, the underflow rule and
+the steady-state equation: :mod:`ace_bt_plugins.planner.diffusion_core`. Window and endpoint rules:
 :mod:`ace_bt_plugins.planner.common` (first window: ``window_margin`` around start and goal — it is
 meant for local windows). What it is not: a global planner for a whole city (the cost grows with
 window area × iterations).
@@ -22,11 +23,11 @@ from dataclasses import dataclass
 import numpy as np
 from ace_bt_plugins.planner.common import Problem, plan_growing
 from ace_bt_plugins.planner.diffusion_core import (
+    SteadyStateSolver,
     ascend,
     check_gamma,
     diffuse,
     segments,
-    steady_state,
 )
 
 from ace_bt import StagePlugin, hookimpl
@@ -88,6 +89,8 @@ class Diffusion:
         self.last_field: np.ndarray | None = None
         """log u of the last query's window (for plots and tests)."""
         self.last_iterations = 0
+        self._steady: SteadyStateSolver | None = None
+        """The last window's factorised steady-state matrix (reused while the mask holds)."""
 
     def field(self, prob: Problem) -> np.ndarray:
         """log u over the problem's window, by the configured mode."""
@@ -95,7 +98,9 @@ class Diffusion:
         free = ~prob.inflated
         s = prob.start_rc
         if p.mode == "steady":
-            lu = steady_state(free, prob.goal_rc, p.gamma, p.neighbours)
+            if self._steady is None or not self._steady.matches(free, p.gamma, p.neighbours):
+                self._steady = SteadyStateSolver(free, p.gamma, p.neighbours)
+            lu = self._steady.log_field(prob.goal_rc)
             if ascend(lu, s, prob.goal_rc, free) is not None:
                 self.last_iterations = 0
                 return lu
