@@ -4,16 +4,21 @@ What it is: each control step samples target velocities (v, ω) in the window re
 the current velocity within ``window_s`` at the robot's acceleration limits, rolls each out
 for ``horizon_s`` (ramping to the target at the limits, then braking to a stop at the limits
 along the same curvature), rejects roll-outs that come closer than ``radius +
-obstacle_margin`` to a laser point or closer than ``radius + person_radius + person_margin``
-to a tracked person predicted at constant velocity, and scores the rest on progress and
-heading towards a lookahead point on the path, clearance and speed. The command is the first
-control step of the best roll-out, so it always lies within one step's acceleration of the
-current velocity. Rotates in place when the path lies far off the heading; stops at the
-goal. Vectorised over samples × time steps × points.
+obstacle_margin`` to a laser point (this scan's, plus the last second's now behind the
+scanner) or closer than ``radius + person_radius + person_margin`` to a tracked person
+predicted at constant velocity, and scores the rest on progress and heading towards a
+lookahead point on the path, the largest distance from the path over the horizon (the path
+is what keeps clear of curbs, bench seats and car bodies, which the LMS200's plane misses),
+clearance and speed. The command is the first control step of the best roll-out, so it
+always lies within one step's acceleration of the current velocity. Rotates in place when
+the path lies far off the heading; stops at the goal. When obstacles block every forward
+arc it first turns on the spot towards a clear direction (within 90° of the target), else
+creeps through with ``squeeze_margin`` at ``squeeze_speed`` (a gap narrower than the margins
+allow). A runner may also hand it the fused grid (:meth:`DynamicWindow.observe_map`), whose
+occupied cells then count as obstacle points. Vectorised over samples × time steps × points.
 
 What it is not: a planner (it follows the path it is given and never searches around
-obstacles); it does not look behind (the LMS200 sees the front half-plane), so it never
-reverses.
+obstacles); it does not reverse (the LMS200 sees the front half-plane only).
 """
 
 from __future__ import annotations
