@@ -230,3 +230,11 @@ def test_params_of_a_plugin_no_stage_uses_are_still_checked(tmp_path, registry):
     with pytest.raises(InputError, match="unknown parameter 'aftr'") as info:
         exp.selections(registry)
     assert info.value.line == 5 and info.value.hint == "after"
+
+
+def test_a_generated_world_loads_and_is_seeded():
+    from ace_bt.experiment import WorldSource
+
+    a = WorldSource(blocks=(2, 2), seed=3).load()
+    b = WorldSource(blocks=(2, 2), seed=3).load()
+    assert a.name == b.name and a.bounds == b.bounds and a.goal_name
