@@ -168,24 +168,26 @@ def _dirichlet_reference(free, goal, gamma):
     return out
 
 
-def test_steady_state_equals_the_dirichlet_solve_and_gives_its_path():
+@pytest.mark.parametrize("method", ["fronts", "superlu"])
+def test_steady_state_equals_the_dirichlet_solve_and_gives_its_path(method):
     free = _free()
     free[0:3, 30:33] = False
     free[1, 31] = True  # an isolated pocket: never reached
     for goal, start in (((15, 3), (12, 36)), ((2, 38), (27, 2))):
         ref = _dirichlet_reference(free, goal, 0.01)
-        lu = steady_state(free, goal, 0.01)
+        lu = steady_state(free, goal, 0.01, method=method)
         ok = np.isfinite(ref)
         assert np.array_equal(ok, np.isfinite(lu)) and not ok[1, 31]
         assert np.max(np.abs(lu[ok] - ref[ok])) < 1e-10
         assert np.array_equal(ascend(lu, start, goal, free), ascend(ref, start, goal, free))
 
 
-def test_steady_state_far_field_is_relatively_accurate():
+@pytest.mark.parametrize("method", ["fronts", "superlu"])
+def test_steady_state_far_field_is_relatively_accurate(method):
     # 1-D corridor, M = 4: (4 + 5γ)u_r = u_{r-1} + u_{r+1}, u = 0 beyond the end (cell N):
     # u_r = sinh(κ(N − r)) / sinh(κN) with cosh κ = (4 + 5γ)/2; u_199 ≈ e^-260
     gamma, n = 0.01, 200
-    lu = steady_state(np.ones((1, n), bool), (0, 0), gamma, neighbours=4)
+    lu = steady_state(np.ones((1, n), bool), (0, 0), gamma, neighbours=4, method=method)
     kappa = np.arccosh((4 + 5 * gamma) / 2)
     m = n - np.arange(n)
 
@@ -221,3 +223,30 @@ def test_plugin_keeps_the_factorisation_while_the_window_holds():
     first = pl._steady
     pl.plan(fused, None, (1.0, 3.0), (7.0, 3.0))
     assert first is not None and pl._steady is first
+
+
+@pytest.mark.parametrize("neighbours", [8, 4])
+@pytest.mark.parametrize("shape", [(1, 7), (5, 1), (2, 2), (23, 37), (64, 41)])
+def test_dense_fronts_equal_superlu_on_random_masks(neighbours, shape):
+    rng = np.random.default_rng(shape[0] * 100 + shape[1] + neighbours)
+    for _ in range(3):
+        free = rng.random(shape) > 0.25
+        cells = np.argwhere(free)
+        if len(cells) < 2:
+            continue
+        goal, start = (tuple(int(v) for v in cells[k]) for k in rng.choice(len(cells), 2))
+        a = steady_state(free, goal, 0.02, neighbours, method="fronts")
+        b = steady_state(free, goal, 0.02, neighbours, method="superlu")
+        ok = np.isfinite(b)
+        assert np.array_equal(ok, np.isfinite(a))
+        assert np.max(np.abs(a[ok] - b[ok])) < 1e-10
+        assert _same_path(ascend(a, start, goal, free), ascend(b, start, goal, free))
+
+
+def _same_path(p, q):
+    return (p is None and q is None) or (p is not None and q is not None and np.array_equal(p, q))
+
+
+def test_steady_state_rejects_unknown_methods():
+    with pytest.raises(ValueError):
+        steady_state(_free(), (15, 3), 0.01, method="cg")

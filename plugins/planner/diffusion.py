@@ -53,6 +53,9 @@ class DiffusionParams:
     """M: 8 or 4."""
     mode: str = "unsteady"
     """"unsteady" (iterate) or "steady" (solve the converged field directly)."""
+    steady_solver: str = "fronts"
+    """Direct solver of the steady mode: "fronts" (nested dissection, dense fronts) or
+    "superlu" (same results to ~1e-13 in log u; see diffusion_core.SteadyStateSolver)."""
     segment_mode: str = "deviation"
     """"deviation" (minimal deviation) or "shortest" (shortest way)."""
     segment_tol: float = 0.15
@@ -72,6 +75,10 @@ class DiffusionParams:
         check_gamma(self.gamma, self.neighbours)
         if self.mode not in ("unsteady", "steady"):
             raise ValueError(f"mode must be 'unsteady' or 'steady', not {self.mode!r}")
+        if self.steady_solver not in ("fronts", "superlu"):
+            raise ValueError(
+                f"steady_solver must be 'fronts' or 'superlu', not {self.steady_solver!r}"
+            )
         if self.segment_mode not in ("deviation", "shortest"):
             raise ValueError(
                 f"segment_mode must be 'deviation' or 'shortest', not {self.segment_mode!r}"
@@ -99,7 +106,7 @@ class Diffusion:
         s = prob.start_rc
         if p.mode == "steady":
             if self._steady is None or not self._steady.matches(free, p.gamma, p.neighbours):
-                self._steady = SteadyStateSolver(free, p.gamma, p.neighbours)
+                self._steady = SteadyStateSolver(free, p.gamma, p.neighbours, p.steady_solver)
             lu = self._steady.log_field(prob.goal_rc)
             if ascend(lu, s, prob.goal_rc, free) is not None:
                 self.last_iterations = 0

@@ -38,6 +38,7 @@ loaded machine), each further goal ~50–70 ms.
 from __future__ import annotations
 
 import numpy as np
+from ace_bt_plugins.planner.diffusion_nd import NestedDissection
 from scipy import ndimage, sparse
 from scipy.sparse.linalg import splu
 
@@ -197,29 +198,14 @@ def nested_dissection(rows: int, cols: int) -> np.ndarray:
     return np.argsort(-cell_level, kind="stable")
 
 
-class SteadyStateSolver:
-    """The factorised steady-state matrix of one free mask, reusable for any goal in it.
-
-    The matrix A over all free cells (diagonal M + γ(1 + M), −1 between free M-neighbours)
-    does not depend on the goal: the Dirichlet problem (u = 1 at the goal, every other row
-    (M + γ(1 + M))·u_r − Σ_m u_m = 0) is solved by x = A⁻¹ e_goal, u = x / x_goal. A is
-    factorised once (SuperLU, nested-dissection order, no pivoting: A is a symmetric,
-    diagonally dominant M-matrix), so a new goal on the same window costs two triangular
-    solves.
-
-    Args:
-        free: (rows, cols) True where the robot may be.
-        gamma: decay γ (see :func:`check_gamma`).
-        neighbours: M, 8 (default) or 4.
-    """
+class _SuperLUField:
+    """SuperLU factorisation of A (see :class:`SteadyStateSolver`)."""
 
     def __init__(self, free: np.ndarray, gamma: float, neighbours: int = 8) -> None:
-        check_gamma(gamma, neighbours)
-        self.free = np.array(free, dtype=bool)
-        self.gamma, self.neighbours = float(gamma), int(neighbours)
-        rows, cols = self.free.shape
+        self.free = free
+        rows, cols = free.shape
         order = nested_dissection(rows, cols)
-        order = order[self.free.ravel()[order]]
+        order = order[free.ravel()[order]]
         n = len(order)
         pos = np.full((rows + 2, cols + 2), -1, np.int64)
         inner = np.full(rows * cols, -1, np.int64)
@@ -248,6 +234,49 @@ class SteadyStateSolver:
             else None
         )
 
+    def solve(self, goal: tuple[int, int]) -> np.ndarray:
+        """x = A⁻¹ e_goal on the raster."""
+        rows, cols = self.free.shape
+        k = self._pos[goal[0] * cols + goal[1]]
+        b = np.zeros(self._n)
+        b[k] = 1.0
+        x = self._lu.solve(b)
+        u = np.zeros(rows * cols)
+        u[self._pos >= 0] = x[self._pos[self._pos >= 0]]
+        return u.reshape(rows, cols)
+
+
+class SteadyStateSolver:
+    """The factorised steady-state matrix of one free mask, reusable for any goal in it.
+
+    The matrix A over all free cells (diagonal M + γ(1 + M), −1 between free M-neighbours)
+    does not depend on the goal: the Dirichlet problem (u = 1 at the goal, every other row
+    (M + γ(1 + M))·u_r − Σ_m u_m = 0) is solved by x = A⁻¹ e_goal, u = x / x_goal. A is
+    factorised once, so a new goal on the same window costs a forward and a back pass.
+
+    Args:
+        free: (rows, cols) True where the robot may be.
+        gamma: decay γ (see :func:`check_gamma`).
+        neighbours: M, 8 (default) or 4.
+        method: "fronts" (default: nested dissection with dense fronts,
+            :mod:`ace_bt_plugins.planner.diffusion_nd`) or "superlu" (SuperLU in the
+            nested-dissection order of :func:`nested_dissection`, no pivoting). Both are
+            exact direct solves; they agree to ~1e-13 in log u.
+    """
+
+    def __init__(
+        self, free: np.ndarray, gamma: float, neighbours: int = 8, method: str = "fronts"
+    ) -> None:
+        check_gamma(gamma, neighbours)
+        if method not in ("fronts", "superlu"):
+            raise ValueError(f"method must be 'fronts' or 'superlu', not {method!r}")
+        self.free = np.array(free, dtype=bool)
+        self.gamma, self.neighbours, self.method = float(gamma), int(neighbours), method
+        if method == "fronts":
+            self._impl = NestedDissection(self.free, self.gamma, self.neighbours)
+        else:
+            self._impl = _SuperLUField(self.free, self.gamma, self.neighbours)
+
     def matches(self, free: np.ndarray, gamma: float, neighbours: int) -> bool:
         """True if this factorisation belongs to the same mask, γ and M."""
         return (
@@ -259,29 +288,27 @@ class SteadyStateSolver:
 
     def log_field(self, goal: tuple[int, int]) -> np.ndarray:
         """log u with u = 1 at ``goal`` (a free cell); −inf off the goal's component."""
-        rows, cols = self.free.shape
-        k = self._pos[goal[0] * cols + goal[1]]
-        if k < 0:
+        if not self.free[goal]:
             raise ValueError(f"goal {goal} is not a free cell")
-        b = np.zeros(self._n)
-        b[k] = 1.0
-        x = self._lu.solve(b)
-        u = np.zeros(rows * cols)
-        u[self._pos >= 0] = x[self._pos[self._pos >= 0]]
+        x = self._impl.solve(goal)
         with np.errstate(divide="ignore"):
-            out = np.log(np.maximum(u, 0.0) / x[k]).reshape(rows, cols)
+            out = np.log(np.maximum(x, 0.0) / x[goal])
         out[goal] = 0.0
         return out
 
 
 def steady_state(
-    free: np.ndarray, goal: tuple[int, int], gamma: float, neighbours: int = 8
+    free: np.ndarray,
+    goal: tuple[int, int],
+    gamma: float,
+    neighbours: int = 8,
+    method: str = "fronts",
 ) -> np.ndarray:
     """The converged field of the same update, solved directly; returns log u.
 
     One-off form of :class:`SteadyStateSolver` (factorise, then solve for ``goal``).
     """
-    return SteadyStateSolver(free, gamma, neighbours).log_field(goal)
+    return SteadyStateSolver(free, gamma, neighbours, method).log_field(goal)
 
 
 def ascend(
