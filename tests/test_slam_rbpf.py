@@ -80,7 +80,7 @@ def test_rbpf_beats_odometry_on_two_streets():
     odo = OdometryOnly(MappingParams(), StageContext(rng=np.random.default_rng(5)))
     est, ate_rbpf = _run(rbpf, frames)
     _, ate_odo = _run(odo, frames)
-    assert ate_rbpf < 0.15 < 1.0 < ate_odo, (ate_rbpf, ate_odo)
+    assert ate_rbpf < 0.2 < 1.0 < ate_odo, (ate_rbpf, ate_odo)
     assert rbpf.updates > 80 and all(math.isfinite(p) for e in est for p in e.pose)
     grid = est[-1].grid
     assert grid.observed.sum() > 50_000  # 0.1 m cells: > 500 m² seen

@@ -76,6 +76,8 @@ class RbpfGridParams:
     update_distance: float = 0.5  # travel that triggers an update (m)
     update_angle: float = 0.3  # turn that triggers an update (rad)
     min_returns: int = 20  # scans with fewer returns are not integrated
+    turn_bias_gain: float = 0.05  # learning rate of the odometry's turn per metre (0: off)
+    turn_bias_max: float = 0.05  # clamp of that estimate (rad/m)
     jump_distance: float = 0.1  # an odometry step this much beyond v·dt is a jump (m)
     jump_angle: float = 0.05  # the same for ω·dt (rad)
     rho_floor: float = 0.01  # negative/small correlations are clipped to this
@@ -145,6 +147,7 @@ class RbpfGrid:
         self._tracing = 0.0
         self._prev_odom: Odometry | None = None
         self._odom_jumped = False
+        self.turn_bias = 0.0  # learnt odometry turn error (rad per metre)
         self.last_match = None
         self.updates = 0
         self.resamplings = 0
@@ -206,7 +209,9 @@ class RbpfGrid:
     def _step(self, odom: Pose2D, samples) -> None:
         p, t = self.params, {}
         t0 = time.perf_counter()
-        motion = odom.relative_to(self.last_odom)
+        raw = odom.relative_to(self.last_odom)
+        trans = math.hypot(raw.x, raw.y)
+        motion = Pose2D(raw.x, raw.y, raw.theta + self.turn_bias * trans)
         best_prev = as_pose(self.poses[self.best])
         self.last_match = None
         if p.scan_matching:
@@ -217,7 +222,9 @@ class RbpfGrid:
             )  # fmt: skip
             self._odom_jumped = False
             if self.last_match is not None:
-                motion = self.last_match.pose.relative_to(best_prev)
+                matched = self.last_match.pose.relative_to(best_prev)
+                self._learn_turn_bias(matched, motion, trans)
+                motion = matched
         t1 = time.perf_counter()
         self.poses = sample_motion(
             self.poses, motion, (p.alpha1, p.alpha2, p.alpha3, p.alpha4), self.rng
@@ -238,6 +245,17 @@ class RbpfGrid:
         t.update(tracing=self._tracing, placing=t3 - t2)
         self.timings = t
         self.updates += 1
+
+    def _learn_turn_bias(self, matched: Pose2D, predicted: Pose2D, trans: float) -> None:
+        """Track the odometry's systematic turn per metre (a wheel-radius error) from good
+        matches, so the prediction the matcher is pulled towards is calibrated."""
+        m = self.last_match
+        if m is None or m.method != "local" or trans < 0.2 or self.params.turn_bias_gain <= 0:
+            return
+        r = float(wrap_angle(matched.theta - predicted.theta)) / trans
+        lim = self.params.turn_bias_max
+        b = self.turn_bias + self.params.turn_bias_gain * r
+        self.turn_bias = min(lim, max(-lim, b))
 
     def _weigh(self, rho: np.ndarray) -> None:
         ok = np.isfinite(rho)
