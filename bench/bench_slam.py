@@ -38,18 +38,19 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def timing(particles: int, frames) -> dict[str, float]:
-    """Mean milliseconds per part over the updates of a drive (first 5 skipped)."""
+    """Median milliseconds per part over the updates of a drive (first 5 skipped; the median
+    resists the load of a shared machine better than the mean)."""
     f = RbpfGrid(RbpfGridParams(particles=particles), StageContext(rng=np.random.default_rng(1)))
     acc: dict[str, list[float]] = {}
     for fr in frames:
         if f.update(fr.odom, fr.scan).updated and f.timings and f.updates > 5:
             for k, v in f.timings.items():
                 acc.setdefault(k, []).append(1000 * v)
-    return {k: float(np.mean(v)) for k, v in acc.items()}
+    return {k: float(np.median(v)) for k, v in acc.items()}
 
 
 def print_timing(frames) -> None:
-    print("\n== one rbpf_grid update (ms, mean over a 55 m drive; 181 beams)")
+    print("\n== one rbpf_grid update (ms, median over the updates of a 55 m drive; 181 beams)")
     rows = {p: timing(p, frames) for p in (30, 100)}
     print(f"{'part':<28}" + "".join(f"{p:>10} p" for p in rows))
     for part in (*PARTS, "tracing", "placing"):

@@ -32,7 +32,7 @@ from ace_bt.geometry import Pose2D
 from ace_bt.grid import OccupancyGrid
 from ace_bt.messages import LaserScan
 
-from .tiles import TileStore
+from .tiles import TILE_BITS, TileStore
 
 
 @dataclass(frozen=True)
@@ -165,10 +165,19 @@ def sample_cells(
     s = np.sin(poses[:, 2]).astype(np.float32)[:, None]
     tx = (poses[:, 0] / resolution).astype(np.float32)[:, None]
     ty = (poses[:, 1] / resolution).astype(np.float32)[:, None]
-    qx, qy = q[None, :, 0], q[None, :, 1]
-    cols = np.floor(c * qx - s * qy + tx).astype(np.int32)
-    rows = np.floor(s * qx + c * qy + ty).astype(np.int32)
-    return rows, cols
+    qx, qy = np.ascontiguousarray(q[:, 0]), np.ascontiguousarray(q[:, 1])
+    a = np.multiply(c, qx)
+    b = np.multiply(s, qy)
+    a -= b
+    a += tx
+    np.floor(a, out=a)
+    cols = a.astype(np.int32)
+    np.multiply(s, qx, out=a)
+    np.multiply(c, qy, out=b)
+    a += b
+    a += ty
+    np.floor(a, out=a)
+    return a.astype(np.int32), cols
 
 
 def place(store: TileStore, samples: ScanSamples, poses: np.ndarray, res: float) -> np.ndarray:
@@ -183,7 +192,10 @@ def place(store: TileStore, samples: ScanSamples, poses: np.ndarray, res: float)
     )  # fmt: skip
     tiles = store.global_tiles(rows, cols)
     store.make_writable_global(tiles)
-    return store.flat_index(store.table.reshape(-1)[tiles], rows, cols)
+    flat = np.left_shift(rows, TILE_BITS, out=rows)
+    flat += cols
+    flat += store.base_table().reshape(-1)[tiles]
+    return flat
 
 
 def integrate(store: TileStore, flat: np.ndarray, samples: ScanSamples, model: MapModel) -> None:

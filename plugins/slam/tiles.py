@@ -125,6 +125,18 @@ class TileStore:
         out += (np.arange(rows.shape[0], dtype=out.dtype) * (nr * nc) - tc0)[:, None]
         return out
 
+    def base_table(self) -> np.ndarray:
+        """Per table entry, the offset that turns ``row * TILE + col`` of a global cell in that
+        tile into its index in ``pool.ravel()`` (int32)."""
+        tr0, tc0 = self.tile_origin
+        _, nr, nc = self.table.shape
+        if self.pool.shape[0] >= (1 << (31 - 2 * TILE_BITS)):
+            raise MemoryError("tile pool too large for 32-bit cell indices")
+        tr = (tr0 + np.arange(nr, dtype=np.int32))[:, None]
+        tc = (tc0 + np.arange(nc, dtype=np.int32))[None, :]
+        base = (self.table << (2 * TILE_BITS)) - (tr << (2 * TILE_BITS)) - (tc << TILE_BITS)
+        return base.astype(np.int32)
+
     def flat_index(self, slots: np.ndarray, rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
         """Index into ``pool.ravel()`` of cells in the given slots."""
         return (slots << (2 * TILE_BITS)) + ((rows & TILE_MASK) << TILE_BITS) + (cols & TILE_MASK)
