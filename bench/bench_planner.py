@@ -5,7 +5,10 @@ Run: ``.venv/bin/python bench/bench_planner.py [--quick]``
 1. diffusion: time per cell-iteration; the paper's case (8000 cells of 10 cm, 400 iterations;
    the paper reports 2.5 s on a 90 MHz Pentium).
 2. diffusion steady state on a 40 m × 40 m window at 0.1 m vs scikit-fmm's travel time on the
-   same free mask and goal.
+   same free mask and goal: one query (factorise + solve) and another goal with the
+   factorisation kept, per solver ("fronts", "superlu") and beside the previous solve, with
+   default BLAS threads and with one (scikit-fmm is single-threaded; on an oversubscribed
+   machine BLAS threads thrash), plus the accuracy in log u against the previous solve.
 3. per planner, over 10 fixed start–goal pairs on the default (munich_mini) and the
    narrow-sidewalk worlds (truth rasters at 0.1 m): path length relative to grid_astar and
    clearance (distance from the path to the nearest true obstacle minus the robot radius;
@@ -28,7 +31,12 @@ from pathlib import Path
 
 import numpy as np
 from ace_bt_plugins.planner.diffusion import Diffusion, DiffusionParams
-from ace_bt_plugins.planner.diffusion_core import diffuse, steady_state
+from ace_bt_plugins.planner.diffusion_core import (
+    SteadyStateSolver,
+    ascend,
+    diffuse,
+    steady_state,
+)
 from ace_bt_plugins.planner.grid_astar import GridAstar, GridAstarParams
 from ace_bt_plugins.planner.visibility_voronoi import VisibilityVoronoi, VisibilityVoronoiParams
 
@@ -69,24 +77,107 @@ def bench_diffusion() -> None:
     )
 
 
+@contextlib.contextmanager
+def _blas_threads(n: int | None):
+    """Limit numpy's and scipy's OpenBLAS to ``n`` threads inside the block (None: as is)."""
+    import ctypes
+    import glob
+    import os
+
+    import scipy
+
+    libs = []
+    for mod, suffix in ((np, "64_"), (scipy, "")):
+        pattern = os.path.dirname(mod.__file__) + ".libs/libscipy_openblas*.so"
+        for path in glob.glob(pattern):
+            lib = ctypes.CDLL(path)
+            get = getattr(lib, f"scipy_openblas_get_num_threads{suffix}", None)
+            put = getattr(lib, f"scipy_openblas_set_num_threads{suffix}", None)
+            if get is not None and put is not None:
+                libs.append((get, put, get()))
+    try:
+        if n is not None:
+            for _, put, _ in libs:
+                put(n)
+        yield
+    finally:
+        for _, put, old in libs:
+            put(old)
+
+
+def _dirichlet_mmd(free: np.ndarray, goal: tuple[int, int], gamma: float) -> np.ndarray:
+    """The previous steady-state solve (for comparison): the Dirichlet system on the goal's
+    component, spsolve with minimum-degree ordering."""
+    from scipy import ndimage, sparse
+    from scipy.sparse.linalg import spsolve
+
+    lab, _ = ndimage.label(free, structure=np.ones((3, 3), bool))
+    unknown = lab == lab[goal]
+    unknown[goal] = False
+    rows, cols = free.shape
+    idx = -np.ones((rows, cols), np.int64)
+    n = int(unknown.sum())
+    idx[unknown] = np.arange(n)
+    ur, uc = np.nonzero(unknown)
+    ii, jj, rhs = [], [], np.zeros(n)
+    for dr in (-1, 0, 1):
+        for dc in (-1, 0, 1):
+            if not (dr or dc):
+                continue
+            vr, vc = ur + dr, uc + dc
+            inside = (vr >= 0) & (vr < rows) & (vc >= 0) & (vc < cols)
+            vr, vc, src = vr[inside], vc[inside], idx[ur[inside], uc[inside]]
+            j = idx[vr, vc]
+            ii.append(src[j >= 0])
+            jj.append(j[j >= 0])
+            np.add.at(rhs, src[(vr == goal[0]) & (vc == goal[1])], 1.0)
+    i = np.concatenate([*ii, np.arange(n)])
+    j = np.concatenate([*jj, np.arange(n)])
+    v = np.concatenate([-np.ones(len(i) - n), np.full(n, 8 + 9 * gamma)])
+    u = spsolve(sparse.csc_matrix((v, (i, j)), shape=(n, n)), rhs, permc_spec="MMD_AT_PLUS_A")
+    out = np.full(free.shape, -np.inf)
+    out[goal] = 0.0
+    with np.errstate(divide="ignore"):
+        out[unknown] = np.log(np.maximum(u, 0.0))
+    return out
+
+
 def bench_steady() -> None:
     import skfmm
 
-    print("== diffusion steady state vs scikit-fmm, 40 m x 40 m at 0.1 m")
+    print("== diffusion steady state vs scikit-fmm, 40 m x 40 m at 0.1 m (400 x 400 cells)")
     free = np.ones((400, 400), bool)
     free[100:300, 190:200] = False
     free[50:60, 50:150] = False
-    goal = (200, 20)
-    t_ss = _best(lambda: steady_state(free, goal, 0.01), repeat=2)
+    goal, goal2, start = (200, 20), (20, 380), (380, 380)
     phi = np.ones(free.shape)
     phi[goal] = -1.0
     masked = np.ma.MaskedArray(phi, ~free)
     speed = np.ones(free.shape)
-    t_fmm = _best(lambda: skfmm.travel_time(masked, speed, dx=0.1), repeat=3)
-    print(
-        f"steady state {t_ss * 1e3:.0f} ms, skfmm.travel_time {t_fmm * 1e3:.1f} ms, "
-        f"ratio {t_ss / t_fmm:.1f}x (goal <= 10x)"
-    )
+    ref = _dirichlet_mmd(free, goal, 0.01)
+    ok = np.isfinite(ref)
+    for threads in (None, 1):
+        label = "default BLAS threads" if threads is None else f"{threads} BLAS thread"
+        with _blas_threads(threads):
+            t_fmm = _best(lambda: skfmm.travel_time(masked, speed, dx=0.1), repeat=5)
+            t_old = _best(lambda: _dirichlet_mmd(free, goal, 0.01), repeat=2)
+            print(
+                f"[{label}] skfmm.travel_time {t_fmm * 1e3:.1f} ms; previous solve "
+                f"(Dirichlet, SuperLU MMD) {t_old * 1e3:.0f} ms = {t_old / t_fmm:.1f}x"
+            )
+            for method in ("fronts", "superlu"):
+                t_one = _best(lambda m=method: steady_state(free, goal, 0.01, method=m), repeat=2)
+                solver = SteadyStateSolver(free, 0.01, method=method)
+                t_again = _best(lambda s=solver: s.log_field(goal2), repeat=3)
+                lu = solver.log_field(goal)
+                err = float(np.max(np.abs(lu[ok] - ref[ok])))
+                same = np.array_equal(ascend(lu, start, goal, free), ascend(ref, start, goal, free))
+                print(
+                    f"[{label}] steady {method:7s}: one query {t_one * 1e3:.0f} ms = "
+                    f"{t_one / t_fmm:.1f}x skfmm (goal <= 10x); another goal, factorisation "
+                    f"kept {t_again * 1e3:.0f} ms = {t_again / t_fmm:.1f}x; "
+                    f"max |d log u| vs previous {err:.1e}, same path {same}"
+                )
 
 
 def _world_grid(name: str) -> tuple[OccupancyGrid, list[tuple[float, float]]]:

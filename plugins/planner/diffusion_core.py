@@ -22,17 +22,17 @@ steepest ascent of u.
 The steady state solves (M + γ(1 + M))·u_r − Σ_m u_m = 0 on the free cells with the goal
 fixed at 1, as x = A⁻¹ e_goal, u = x / x_goal with the goal-independent matrix A of all free
 cells (so one factorisation serves every goal on an unchanged window:
-:class:`SteadyStateSolver`). Cells off the goal's component get x = 0 exactly (−inf). A is
-factorised by SuperLU in a geometric nested-dissection order (:func:`nested_dissection`)
-without pivoting (A is a symmetric, diagonally dominant M-matrix). Accuracy: in the LU of an
-M-matrix L⁻¹ and U⁻¹ are non-negative and the right-hand side is too, so both triangular
-solves add terms of one sign and the far field is accurate relative to its own size, not
-just to 1e-16 of the goal's value (a 1-D corridor matches its closed form sinh(κ(N − r)) to
-1e-9 in log u down to u ≈ e^-260; the 400 × 400 bench window agrees with the previous
-minimum-degree Dirichlet solve to 1e-13 in log u). Below float64's range (u < ~e^-745) u
-underflows to 0: the ascent then stalls and the plugin falls back to the unsteady mode.
-Cost on a 400 × 400 window: factorisation ~1–2 s (the old Dirichlet solve 2–3.5 s, same
-loaded machine), each further goal ~50–70 ms.
+:class:`SteadyStateSolver`). Cells off the goal's component get x = 0 exactly (−inf). Two exact
+direct solvers: "fronts" (default), nested dissection with batched dense fronts
+(:mod:`ace_bt_plugins.planner.diffusion_nd`), and "superlu", SuperLU in a geometric
+nested-dissection order (:func:`nested_dissection`) without pivoting. Both exploit that A is a
+symmetric, diagonally dominant M-matrix: the inverses of its pivot blocks are non-negative and
+the right-hand side is too, so the solves add terms of one sign and the far field is accurate
+relative to its own size, not just to 1e-16 of the goal's value (a 1-D corridor matches its
+closed form sinh(κ(N − r)) to 1e-9 in log u down to u ≈ e^-260; on the 400 × 400 bench window
+the two solvers and the previous minimum-degree Dirichlet solve agree to ~1e-13 in log u).
+Below float64's range (u < ~e^-745) u underflows to 0: the ascent then stalls and the plugin
+falls back to the unsteady mode. Costs: ``bench/bench_planner.py`` (steady-state section).
 """
 
 from __future__ import annotations

@@ -8,21 +8,25 @@ The field with u = 1 at the goal is u = x / x_goal: every row but the goal's say
 (M + γ(1 + M))·u_r − Σ_m u_m = 0, which is exactly the Dirichlet problem
 :func:`~ace_bt_plugins.planner.diffusion_core.steady_state` states.
 
-Method: the window is padded with blocked cells (equivalent, since the border absorbs) to
-(L + 1)·2^k − 1 cells per side and cut recursively by one-cell-wide lines (the separators; one
-cell separates 8-neighbours too) into boxes down to leaves of at most 7 × 7 cells. Every box's
-unknowns are eliminated onto the ring of cells around it (a dense Schur complement, the
-"front" of a multifrontal Cholesky), bottom-up; boxes of the same size and with the same
-sides inside the window share one index pattern, so each level is a handful of batched dense
-numpy operations (inverse and matrix products through BLAS) rather than a Python loop over
-boxes. The back pass recovers the separators top-down.
+Method: the window is cut recursively by one-cell-wide lines (the separators; one cell
+separates 8-neighbours too) across the longer side of each box, down to boxes of at most
+2 × 2 cells. Every box's unknowns are eliminated onto the ring of cells around it (a dense
+Schur complement, the "front" of a multifrontal factorisation), bottom-up. Boxes of one
+level with the same shape and the same sides inside the window share one index pattern, so
+a level is a few batched dense numpy operations rather than a loop over boxes; boxes whose
+fronts are equal (same free cells, same children's factors — most boxes of open ground)
+share one factorisation. Separators of at least 48 cells use a per-box Cholesky factor
+(triangular solve, W^T·W through syrk), shorter ones a batched inverse. The back pass
+recovers the separators top-down. Cost on the 400 × 400 bench window: ~0.5 s to factorise
+with one BLAS thread, ~0.1 s per goal; BLAS threads on an oversubscribed machine slow the
+large fronts down by up to 10× (OPENBLAS_NUM_THREADS=1 helps there).
 
 Accuracy: A is a symmetric, diagonally dominant M-matrix and so is every Schur complement;
 their inverses are non-negative, the couplings non-positive and the right-hand side
 non-negative, so every product and sum in both passes adds terms of one sign and no
 cancellation occurs outside the pivots. The far field is therefore accurate relative to its
 own size (not merely to 1e-16 of the goal's value), like SuperLU's factorisation of the same
-M-matrix: on the 400 × 400 bench window (u down to e^-82) the two agree to ~1e-12 in log u.
+M-matrix: on the 400 × 400 bench window (u down to e^-82) the two agree to ~1e-13 in log u.
 Values below float64's range (~e^-745) still underflow to 0. What it is not: a general sparse
 solver (it knows only this stencil on a raster).
 """
