@@ -8,15 +8,22 @@ since the last one and a scan is at hand:
 
 1. **scan matching** (once, not per particle): the newest LMS200 scan is matched against the
    best particle's map from the best pose moved by the odometry (:mod:`scanmatch`); the
-   matched motion replaces the odometry motion for this update (kept if the match fails);
+   matched motion replaces the odometry motion for this update (kept if the match fails).
+   The odometry prediction is first corrected by a learnt systematic turn per metre
+   (``turn_bias_gain``: a wheel-radius error, estimated from good matches), and the matcher
+   is weakly pulled towards the prediction (``match_prior_xy``/``_theta``) so directions
+   the scan leaves unconstrained (along a featureless street, across a carriageway) follow
+   the odometry;
 2. **sampling**: every particle moves by that motion through Thrun's odometry motion model
-   with α1..α4 (:mod:`motion`);
+   with α1..α4 (:mod:`motion`). The α are the noise of the *scan-matched* motion, far
+   smaller than the raw odometry's (measured: proposal noise that the weights of eq 3-5
+   cannot tell apart at 0.1 m cells random-walks the map);
 3. **weighting**: the map correlation ρ of eq 3-5 between the local map of the scan at the
-   particle's pose and the particle's map over their overlap (:mod:`mapping`); negative ρ is
-   clipped to ``rho_floor``; since the proposal is the motion model, eq 2 reduces to
-   w_t = w_t-1 · p(z|m,x), with p(z|m,x) = ρ^``sharpness`` (``sharpness`` = 1 is the paper's
-   p ∝ ρ; a larger value sharpens the weak discrimination of ρ, see
-   :class:`RbpfGridParams`); a particle whose overlap is too small keeps its weight;
+   particle's pose (its returns and the free cells just before them) and the particle's map
+   over their overlap (:mod:`mapping`); ρ is clipped below at ``rho_floor``; since the
+   proposal is the motion model, eq 2 reduces to w_t = w_t-1 · p(z|m,x) with
+   p(z|m,x) = ρ^``sharpness`` (default 1: the paper's p ∝ ρ, no tempering); a particle
+   whose overlap is too small keeps its weight;
 4. **map integration** with free-space ray tracing into every particle's grid;
 5. **adaptive resampling** (low-variance, with the plugin's generator) when
    N_eff = 1/Σw² < ``resample_ratio`` · N.
@@ -24,11 +31,12 @@ since the last one and a scan is at hand:
 Between updates the pose is dead-reckoned from odometry. An odometry step that the
 reported velocities cannot explain (a wheel slip: more than ``jump_distance`` /
 ``jump_angle`` beyond v·dt, ω·dt) makes the next scan match ignore the odometry prediction
-and search its wide window. The output is the best particle
-(largest weight before resampling): its pose, and its grid as probabilities with the observed
-mask. The grid object is updated in place on every filter update (``PoseEstimate.updated``
-says when; its ``stamp`` is that update's time). Scans with fewer than ``min_returns``
-returns (a burst of max-range readings) are not integrated; the update waits for a good one.
+and search its wide window. The output is the best particle (largest weight before
+resampling): its pose, and its grid as probabilities with the observed mask. The grid
+object is updated in place on every filter update (``PoseEstimate.updated`` says when; its
+``stamp`` is that update's time). Scans with fewer than ``min_returns`` returns (a burst of
+max-range readings) are not integrated; the update waits for a good one. ``timings`` holds
+the seconds each part of the last update took (diagnostics only).
 
 What it is not: per-particle scan matching (the paper found it not worth its cost), or a
 loop-closure back end. It never reads the world: only odometry and scans.
@@ -61,10 +69,9 @@ log = logging.getLogger(__name__)
 class RbpfGridParams:
     """Parameters of ``rbpf_grid``.
 
-    ``sharpness`` is the one tempering knob: the likelihood is ρ^sharpness. With the paper's
-    ρ (sharpness 1) weights of well and badly placed particles differ by a few per cent per
-    scan, so resampling is rare and the best particle is nearly arbitrary; the default sharpens
-    it (measured in tests/test_slam_rbpf.py and bench/bench_slam.py).
+    ``sharpness`` is the one tempering knob: the likelihood is ρ^sharpness (1, the default, is
+    the paper's p ∝ ρ). Sharper weights (8, 20) resampled more often without lowering the
+    error on the synthetic block or the recorded default course (bench/bench_slam.py).
     """
 
     particles: int = 30  # number of particles (the paper used 200)

@@ -62,10 +62,13 @@ class MatchResult:
 class _Field:
     """Likelihood fields over a cell window whose cell (0, 0) is global cell (r0, c0)."""
 
-    def __init__(self, lo: np.ndarray, r0: int, c0: int, res: float, p: MatchParams) -> None:
+    def __init__(
+        self, lo: np.ndarray, r0: int, c0: int, res: float, p: MatchParams, coarse: bool
+    ) -> None:
         occ = lo > p.occ_logodds
         d = distance_transform_edt(~occ) * res
-        self.coarse = np.exp(-(d**2) / (2 * p.sigma_coarse**2)).astype(np.float32)
+        if coarse:  # only the wide search needs it
+            self.coarse = np.exp(-(d**2) / (2 * p.sigma_coarse**2)).astype(np.float32)
         self.fine = np.exp(-(d**2) / (2 * p.sigma**2)).astype(np.float32)
         self.r0, self.c0, self.res = r0, c0, res
 
@@ -144,6 +147,25 @@ def _wide(field: _Field, pts: np.ndarray, pose: np.ndarray, p: MatchParams) -> n
     return best_pose
 
 
+def _field(
+    store: TileStore,
+    grid: int,
+    res: float,
+    wx: np.ndarray,
+    wy: np.ndarray,
+    margin: float,
+    p: MatchParams,
+    coarse: bool,
+) -> _Field | None:
+    """The fields over the predicted returns' bounding box plus ``margin`` metres."""
+    r0, r1 = math.floor((wy.min() - margin) / res), math.floor((wy.max() + margin) / res)
+    c0, c1 = math.floor((wx.min() - margin) / res), math.floor((wx.max() + margin) / res)
+    lo = store.window(grid, r0, r1, c0, c1)
+    if np.count_nonzero(lo > p.occ_logodds) < p.min_points:
+        return None
+    return _Field(lo, r0, c0, res, p, coarse)
+
+
 def match(
     store: TileStore,
     grid: int,
@@ -173,13 +195,9 @@ def match(
     c, s = math.cos(x0[2]), math.sin(x0[2])
     wx = c * near[:, 0] - s * near[:, 1] + x0[0]
     wy = s * near[:, 0] + c * near[:, 1] + x0[1]
-    margin = params.window_xy + math.hypot(*near.max(axis=0)) * params.window_theta + 1.0
-    r0, r1 = (math.floor((v - margin) / resolution) for v in (wy.min(), wy.max() + 2 * margin))
-    c0, c1 = (math.floor((v - margin) / resolution) for v in (wx.min(), wx.max() + 2 * margin))
-    lo = store.window(grid, r0, r1, c0, c1)
-    if np.count_nonzero(lo > params.occ_logodds) < params.min_points:
+    field = _field(store, grid, resolution, wx, wy, 1.0, params, coarse=False)
+    if field is None:
         return None
-    field = _Field(lo, r0, c0, resolution, params)
     free = replace(params, prior_xy=1e3, prior_theta=1e3)
     if not trust_odometry:
         params = replace(free, accept=2.0)
@@ -194,11 +212,15 @@ def match(
         local, score, method = unpulled, unpulled_score, "unpulled"
     if score < params.accept:
         # a wide search means the odometry is not trusted: no pull towards it
-        start = _wide(field, near, x0, params)
-        wide = _refine(field, near, start, free, start)
-        wide_score = _score(field, near, wide)
-        if wide_score > score:
-            local, score, method = wide, wide_score, "wide"
+        reach = math.hypot(*np.abs(near).max(axis=0)) * params.window_theta
+        wfield = _field(store, grid, resolution, wx, wy, params.window_xy + reach + 1.0,
+                        params, coarse=True)  # fmt: skip
+        if wfield is not None:
+            start = _wide(wfield, near, x0, params)
+            wide = _refine(wfield, near, start, free, start)
+            wide_score = _score(wfield, near, wide)
+            if wide_score > score:
+                local, score, method = wide, wide_score, "wide"
     if score < params.min_score:
         return None
     return MatchResult(Pose2D(float(local[0]), float(local[1]), float(local[2])), score, method)
