@@ -403,6 +403,11 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("ace-bt: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:
+        # The reader went away (`ace-bt plugins | head`): not an error of ours. Point stdout
+        # at devnull so the interpreter's final flush does not raise again.
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
     except Exception as exc:
         if os.environ.get("ACE_BT_DEBUG"):
             raise
