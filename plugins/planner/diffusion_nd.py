@@ -17,9 +17,12 @@ a level is a few batched dense numpy operations rather than a loop over boxes; b
 fronts are equal (same free cells, same children's factors — most boxes of open ground)
 share one factorisation. Separators of at least 48 cells use a per-box Cholesky factor
 (triangular solve, W^T·W through syrk), shorter ones a batched inverse. The back pass
-recovers the separators top-down. Cost on the 400 × 400 bench window: ~0.5 s to factorise
-with one BLAS thread, ~0.1 s per goal; BLAS threads on an oversubscribed machine slow the
-large fronts down by up to 10× (OPENBLAS_NUM_THREADS=1 helps there).
+recovers the separators top-down. Cost with one BLAS thread (2 loaded cores): the 400 × 400
+bench window (few obstacles) 0.25–0.4 s to factorise and solve, then ~50 ms per further goal;
+a cluttered one (21 % blocked in blobs) ~0.65 s, where SuperLU takes ~0.7–1.1 s; ~20 MB of
+stored factors against SuperLU's ~300 MB. Multi-threaded BLAS on an oversubscribed machine
+slows the many mid-sized products down up to 15× (then set OPENBLAS_NUM_THREADS=1, or use
+the "superlu" solver of :class:`~ace_bt_plugins.planner.diffusion_core.SteadyStateSolver`).
 
 Accuracy: A is a symmetric, diagonally dominant M-matrix and so is every Schur complement;
 their inverses are non-negative, the couplings non-positive and the right-hand side
@@ -231,8 +234,10 @@ class NestedDissection:
         val = -(fr[:, i] & fr[:, j]).astype(float)
         f[:, i, j] = val
         f[:, j, i] = val
+        flat = f.reshape(len(rep), m * m)
         for child, rows, fpos in g.child_maps:
-            f[:, fpos[:, None], fpos[None, :]] += child.upd[child.kind[rows[rep]]]
+            cu = child.upd[child.kind[rows[rep]]]
+            flat[:, (fpos[:, None] * m + fpos[None, :]).ravel()] += cu.reshape(len(rep), -1)
         if ms >= _CHOLESKY:
             g.chol, g.x = [], []
             g.upd = np.ascontiguousarray(f[:, ms:, ms:])
@@ -281,10 +286,3 @@ class NestedDissection:
                     ]
                 g.a = g.rhs = None
         return x[1 : self.shape[0] + 1, 1 : self.shape[1] + 1]
-
-
-def steady_log_field(nd: NestedDissection, goal: tuple[int, int]) -> np.ndarray:
-    """log u of the steady state with u = 1 at ``goal`` (−inf where u = 0)."""
-    x = nd.solve(goal)
-    with np.errstate(divide="ignore"):
-        return np.log(np.maximum(x, 0.0) / x[goal])
