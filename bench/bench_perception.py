@@ -22,7 +22,8 @@ import timeit
 
 import numpy as np
 from ace_bt_plugins.fusion.ace_max import AceMax, AceMaxParams, fuse_window
-from ace_bt_plugins.traversability.ace_core import AceRule, classify_scan
+from ace_bt_plugins.traversability.ace_core import AceRule, classify_scan, classify_scan_offset
+from ace_bt_plugins.traversability.ace_memory import HeightMemory
 from ace_bt_plugins.traversability.ace_neighbours import AceNeighbours, AceNeighboursParams
 from ace_bt_plugins.traversability.counting_grid import CountingGrid, TrackedGrid, cloud_to_map
 from ace_bt_plugins.traversability.height_threshold import (
@@ -44,13 +45,19 @@ from ace_bt.stages import StageContext
 CTX = StageContext(np.random.default_rng(0))
 RULES = {
     "ace_neighbours": AceNeighboursParams(),
+    "ace (no column)": AceNeighboursParams(column=0),
+    "ace (column, not a)": AceNeighboursParams(column_overrides_a=False),
     "ace (no history)": AceNeighboursParams(history_slope=math.inf),
     "ace (no common mode)": AceNeighboursParams(common_mode=False),
     "ace (no guards)": AceNeighboursParams(
-        slope_max=math.inf, chord_slope_max=math.inf, common_mode=False, history_slope=math.inf
+        slope_max=math.inf,
+        chord_slope_max=math.inf,
+        common_mode=False,
+        history_slope=math.inf,
+        column=0,
     ),
     "ace (paper rule)": AceNeighboursParams(
-        rule="paper", slope_max=math.inf, chord_slope_max=math.inf, common_mode=False
+        rule="paper", slope_max=math.inf, chord_slope_max=math.inf, common_mode=False, column=0
     ),
 }
 COLUMNS = ("level", "ramp", "face", "face_edge", "lower", "upper", "obstacle")
@@ -70,15 +77,19 @@ def bench_scan(scans: list[np.ndarray], label: str) -> None:
     ref = None
     for name, rule in (
         ("ace_neighbours", AceRule()),
+        ("ace (no column)", AceRule(column=0)),
         ("ace (paper rule)", AceRule(rule="paper")),
     ):
         trav = [classify_scan(scans[0], None, None, rule)]
 
         def run(rule=rule, trav=trav) -> None:
             prev, prev_t = scans[0], trav[0]
+            memory = HeightMemory(rule.column)
+            memory.push(scans[0], 0.0)
             for j, s in enumerate(scans[1:], start=1):
                 older = scans[j - rule.history] if j >= rule.history else None
-                prev_t = classify_scan(s, prev, prev_t, rule, older)
+                prev_t, off = classify_scan_offset(s, prev, prev_t, rule, older, memory.stack())
+                memory.push(s, off)
                 prev = s
 
         ms = best_ms(run, 3) / (len(scans) - 1)

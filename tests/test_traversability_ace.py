@@ -146,7 +146,7 @@ def test_ramp_grows_traversable_scan_after_scan_and_head_on_curb_is_not(crossing
     # z_diff alone cannot stop: the face climbs ~2 cm per scan).
     assert ace["face"][0] <= 0.10
     unguarded = AceNeighboursParams(
-        slope_max=math.inf, chord_slope_max=math.inf, history_slope=math.inf
+        slope_max=math.inf, chord_slope_max=math.inf, history_slope=math.inf, column=0
     )
     plain, _ = _run(
         AceNeighbours(unguarded, StageContext(np.random.default_rng(0))), crossing[False]

@@ -66,6 +66,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from ace_bt_plugins.traversability.ace_memory import column_faces
 
 RULES = ("components", "paper")
 
@@ -95,6 +96,13 @@ class AceRule:
             change) faster than this per metre it moved since ``older`` neither links nor
             inherits; inf: off.
         history_tol: height tolerance of that test (m).
+        column: scans of height memory for the column test (0: off); see
+            :mod:`.ace_memory`.
+        column_radius: a remembered point within this horizontal distance (m) ...
+        column_dz: ... more than this above or below (m) makes the point a face: it
+            neither links nor inherits.
+        column_overrides_a: a face found so is non-traversable even inside the band of
+            condition (a) (shaking moves face points into it).
         The "paper" rule uses k, z_lower, z_upper and z_diff only.
     """
 
@@ -114,6 +122,10 @@ class AceRule:
     history: int = 4
     history_slope: float = 0.3
     history_tol: float = 0.01
+    column: int = 8
+    column_radius: float = 0.05
+    column_dz: float = 0.025
+    column_overrides_a: bool = True
 
     def __post_init__(self) -> None:
         if self.rule not in RULES:
@@ -137,7 +149,21 @@ def classify_scan(
     prev_traversable: np.ndarray | None,
     rule: AceRule,
     older: np.ndarray | None = None,
+    memory: np.ndarray | None = None,
 ) -> np.ndarray:
+    """Classify one scan (see :func:`classify_scan_offset`, which also returns the scan's
+    common-mode height change)."""
+    return classify_scan_offset(points, prev_points, prev_traversable, rule, older, memory)[0]
+
+
+def classify_scan_offset(
+    points: np.ndarray,
+    prev_points: np.ndarray | None,
+    prev_traversable: np.ndarray | None,
+    rule: AceRule,
+    older: np.ndarray | None = None,
+    memory: np.ndarray | None = None,
+) -> tuple[np.ndarray, float]:
     """Classify one scan.
 
     Args:
@@ -146,19 +172,22 @@ def classify_scan(
         prev_traversable: (M,) its classes.
         rule: the parameters.
         older: (N, 3) the scan ``history`` scans back (same beams), for ``history_slope``.
+        memory: (M, N, 3) earlier scans with heights in ``prev_points``' frame
+            (:class:`.ace_memory.HeightMemory`), for the column test.
 
     Returns:
-        (N,) bool: traversable (False for NaN rows).
+        (N,) bool: traversable (False for NaN rows); and the scan's common-mode height
+        change against ``prev_points`` (0 without ``common_mode``).
     """
     points = np.asarray(points, dtype=float)
     a = condition_a(points, rule)
     if prev_points is None or len(prev_points) == 0 or len(points) == 0:
-        return a
+        return a, 0.0
     prev_points = np.asarray(prev_points, dtype=float)
     prev_traversable = np.asarray(prev_traversable, dtype=bool)
     if rule.rule == "paper":
-        return _classify_paper(points, prev_points, prev_traversable, a, rule)
-    return _classify_components(points, prev_points, prev_traversable, a, rule, older)
+        return _classify_paper(points, prev_points, prev_traversable, a, rule), 0.0
+    return _classify_components(points, prev_points, prev_traversable, a, rule, older, memory)
 
 
 # ------------------------------------------------------------------------ candidates --
@@ -215,9 +244,9 @@ def _cross_links(
     prev_points: np.ndarray,
     prev_traversable: np.ndarray,
     rule: AceRule,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
     """Per point: has a previous-scan candidate; holds a cross-scan link (condition (b));
-    is steep (see :func:`_steep`)."""
+    is steep (see :func:`_steep`); and the scan's common-mode height change."""
     n, k = len(points), rule.k
     offsets = np.arange(-k, k + 1)
     col, dist = _nearest(points, _band(prev_points, n, -k, k))
@@ -237,7 +266,7 @@ def _cross_links(
             ok &= ~climbs
             if rule.veto:
                 steep |= climbs
-    return has, ok & ~steep, steep
+    return has, ok & ~steep, steep, common
 
 
 # ---------------------------------------------------------------- "components" rule --
@@ -250,7 +279,8 @@ def _classify_components(
     a: np.ndarray,
     rule: AceRule,
     older: np.ndarray | None = None,
-) -> np.ndarray:
+    memory: np.ndarray | None = None,
+) -> tuple[np.ndarray, float]:
     n, k = len(points), rule.k
     valid = ~np.isnan(points).any(axis=1)
     # Nearest in-scan candidate on the left (i-k..i-1) and on the right (i+1..i+k).
@@ -262,9 +292,14 @@ def _classify_components(
     ok_r = np.isfinite(right[i, jr])
     src = np.concatenate([i[ok_r], i[ok_l]])
     dst = np.concatenate([(i + 1 + jr)[ok_r], (i - k + jl)[ok_l]])
-    has, link, steep = _cross_links(points, prev_points, prev_traversable, rule)
+    has, link, steep, common = _cross_links(points, prev_points, prev_traversable, rule)
     if older is not None and math.isfinite(rule.history_slope) and len(older) == n:
         steep = steep | _climbs_in_place(points, older, rule)
+    face = np.zeros(n, dtype=bool)
+    if memory is not None and rule.column > 0:
+        comp = points - [0.0, 0.0, common]
+        face = column_faces(comp, memory, rule.k, rule.column_radius, rule.column_dz)
+        steep = steep | face
     z = points[:, 2]
     keep = (np.abs(z[src] - z[dst]) < rule.z_diff) & ~steep[src] & ~steep[dst]
     src, dst = src[keep], dst[keep]
@@ -273,7 +308,10 @@ def _classify_components(
     n_has = np.bincount(label, weights=has, minlength=ncomp)
     n_link = np.bincount(label, weights=link, minlength=ncomp)
     linked = (n_link > 0) & (n_link >= rule.vote * n_has)  # vote 0: any one link
-    return valid & (a | ((seeded | linked)[label] & ~steep))
+    trav = valid & (a | ((seeded | linked)[label] & ~steep))
+    if rule.column_overrides_a:
+        trav &= ~face
+    return trav, common
 
 
 def _climbs_in_place(points: np.ndarray, older: np.ndarray, rule: AceRule) -> np.ndarray:

@@ -12,7 +12,8 @@ from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
-from ace_bt_plugins.traversability.ace_core import AceRule, classify_scan
+from ace_bt_plugins.traversability.ace_core import AceRule, classify_scan_offset
+from ace_bt_plugins.traversability.ace_memory import HeightMemory
 from ace_bt_plugins.traversability.stage_base import PointClassifierStage
 
 from ace_bt import StagePlugin, hookimpl
@@ -44,6 +45,10 @@ class AceNeighboursParams:
         history: compare each beam with the same beam this many scans back ...
         history_slope: ... and refuse it if its height changed faster than this per metre
             its hit moved (a face seen head-on); a large value (e.g. 1e9) switches it off.
+        column: scans of height memory for the column test (0: off; :mod:`.ace_memory`):
+            a point with a remembered point within ``column_radius`` horizontally but more
+            than ``column_dz`` above or below is a face (a curb seen head-on) ...
+        column_overrides_a: ... and non-traversable even inside the band of (a).
         resolution: cell size of g^t (m); may be finer than g^b's.
     """
 
@@ -60,6 +65,10 @@ class AceNeighboursParams:
     common_mode: bool = True
     history: int = 4
     history_slope: float = 0.3
+    column: int = 8
+    column_radius: float = 0.05
+    column_dz: float = 0.025
+    column_overrides_a: bool = True
     resolution: float = 0.1
 
     def to_rule(self) -> AceRule:
@@ -79,6 +88,10 @@ class AceNeighboursParams:
             guard_compensated=self.common_mode,
             history=self.history,
             history_slope=self.history_slope,
+            column=self.column,
+            column_radius=self.column_radius,
+            column_dz=self.column_dz,
+            column_overrides_a=self.column_overrides_a,
         )
 
 
@@ -90,13 +103,16 @@ class AceNeighbours:
         self.rule = params.to_rule()
         self._prev: tuple[np.ndarray, np.ndarray] | None = None
         self._older: deque[np.ndarray] = deque(maxlen=max(1, params.history))
+        self._memory = HeightMemory(params.column)
         self._stage = PointClassifierStage(self._classify, params.resolution)
 
     def _classify(self, points: np.ndarray) -> np.ndarray:
         prev_pts, prev_trav = self._prev if self._prev is not None else (None, None)
         full = len(self._older) == self._older.maxlen
         older = self._older[0] if full and self.params.history > 0 else None
-        trav = classify_scan(points, prev_pts, prev_trav, self.rule, older)
+        memory = self._memory.stack()
+        trav, offset = classify_scan_offset(points, prev_pts, prev_trav, self.rule, older, memory)
+        self._memory.push(points, offset)
         self._prev = (points, trav)
         self._older.append(points)
         return trav
