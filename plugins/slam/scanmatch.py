@@ -1,15 +1,19 @@
 """Scan matching of one LMS200 scan against one log-odds map (the best particle's).
 
 What it is: a likelihood-field matcher. The map's occupied cells (log-odds above a
-threshold) in a window around the predicted scan are turned into a distance field with
-``scipy.ndimage.distance_transform_edt``; a scan pose scores the mean of
-exp(-d²/2σ²) over its returns. From the predicted pose a Gauss-Newton refinement (bilinear
-field and gradient, Levenberg damping, and a weak pull towards the prediction so that
-directions the scan leaves unconstrained — along a featureless street — follow the odometry)
-runs first; if its score stays below ``accept``, a
-correlative search over a wide window (±``window_xy``, ±``window_theta``) on a wider field
-(σ_coarse) finds the basin and Gauss-Newton refines from there (this is what recovers a wheel
-slip). A result below ``min_score`` is rejected (the caller keeps the odometry).
+threshold) in a window around the predicted scan (its returns' bounding box plus 1 m) are
+turned into a distance field with ``scipy.ndimage.distance_transform_edt``; a scan pose
+scores the mean of exp(-d²/2σ²) over its returns. From the predicted pose a Gauss-Newton
+refinement (bilinear field and gradient, Levenberg damping, and a weak pull towards the
+prediction so that directions the scan leaves unconstrained — along a featureless street —
+follow the odometry) runs, and once more without the pull: if that fits clearly better
+(``fault_margin``) the odometry was wrong and the unpulled pose wins. If the score stays
+below ``accept`` (or the caller says the odometry jumped), a correlative search over a wide
+window (±``window_xy``, ±``window_theta``, on a field built over a window widened to match)
+with a wider field (σ_coarse) finds the basin and Gauss-Newton refines from there without the
+pull (this is what recovers a wheel slip). A result below ``min_score`` is rejected (the
+caller keeps the odometry). Measured precision against a map built at the true poses (0.1 m
+cells, tests/test_slam_scanmatch.py): about 3 cm and 0.2°, limited by the cell size.
 
 What it is not: a particle filter; it is called once per filter update, not per particle
 (ALGORITHMS §1).
