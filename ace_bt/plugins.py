@@ -215,6 +215,14 @@ class Stages:
         except Exception as exc:
             raise PluginFailure(stage, self.names[stage], exc) from exc
 
+    def notify(self, stage: str, method: str, *args: Any) -> Any:
+        """Call an optional ``method`` of the stage object, like :meth:`call`; a no-op
+        (None) when no plugin was chosen for ``stage`` or its object lacks the method."""
+        obj = self.objects.get(stage)
+        if obj is None or not callable(getattr(obj, method, None)):
+            return None
+        return self.call(stage, method, *args)
+
     # Typed conveniences, so the runner reads like the data flow.
     def slam(self, *args: Any) -> Any:
         return self.call("slam", "update", *args)

@@ -186,7 +186,15 @@ class PlannerStage(Protocol):
 @runtime_checkable
 class LocalStage(Protocol):
     """Turns waypoints into (v, omega) every control step, avoiding what the scan and the
-    tracks show. ``velocity`` is the current (v, omega) from odometry."""
+    tracks show. ``velocity`` is the current (v, omega) from odometry.
+
+    Optional: ``observe_map(fused: FusedGrid) -> None``. A plugin that defines it is handed
+    each new fused grid (g^b and g^t fused: curbs, bench seats and car bodies the scan plane
+    misses) whenever one is available, before that step's ``command``; the runner calls it
+    through :meth:`ace_bt.plugins.Stages.notify`, so an exception in it is a
+    :class:`ace_bt.plugins.PluginFailure` of the local stage like one in ``command``. It is
+    not part of the protocol check: a plugin without it gets scan-and-tracks avoidance only.
+    """
 
     def command(
         self,

@@ -261,6 +261,8 @@ def _smoke(stage: str, obj: Any, oracle: _SyntheticOracle) -> list[Any]:
             scan = LaserScan(
                 t, -math.pi / 2, math.pi / 180, np.full(181, 30.0), 30.0, Pose2D(0, 0, 0), 0.12
             )
+            if callable(getattr(obj, "observe_map", None)):  # optional (LocalStage)
+                obj.observe_map(_room(0.1, t))
             v, w = obj.command(pose, (0.2, 0.0), path, scan, (), t)
             if not (math.isfinite(v) and math.isfinite(w)):
                 raise AssertionError(f"local stage returned a non-finite command {(v, w)}")

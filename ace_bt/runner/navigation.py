@@ -3,8 +3,10 @@
 What it is: :class:`Navigator`. It calls the planner stage when ``/nav/goal`` changed, when the
 path it follows became invalid (a cell on the remaining path turned occupied in the fused grid,
 or the robot strayed far from it), and again a little later after a planning failure (the map
-grows); it calls the local stage every step; it reports a :class:`NavStatus`. It never sees the
-world: only the pose estimate, the fused grid, the roadmap, the newest scan and the tracks.
+grows); it hands the local stage each new fused grid (its optional ``observe_map``, see
+:class:`ace_bt.stages.LocalStage`) and then calls it every step; it reports a
+:class:`NavStatus`. It never sees the world: only the pose estimate, the fused grid, the
+roadmap, the newest scan and the tracks.
 What it is not: a behaviour (behaviours choose goals; this only pursues the current one) or a
 planner (that is the planner stage).
 
@@ -69,6 +71,7 @@ class Navigator:
         self._retry_at = -math.inf
         self._next_check = 0.0
         self._progress = 0  # index of the waypoint the robot is heading for
+        self._observed: FusedGrid | None = None  # the fused grid last handed to the local stage
 
     # ------------------------------------------------------------------------------
     def fail_for_good(self, failure: PluginFailure) -> None:
@@ -138,6 +141,11 @@ class Navigator:
         if self.path is None:
             return self._result(0.0, 0.0, t, raised, events)
         try:
+            if fused is not None and fused is not self._observed:
+                self._observed = fused
+                notify = getattr(self.stages, "notify", None)  # stand-ins may lack it
+                if notify is not None:
+                    notify("local", "observe_map", fused)
             v, omega = self.stages.local(pose, velocity, self.path, scan, tuple(tracks), t)
         except PluginFailure as exc:
             self.fail_for_good(exc)

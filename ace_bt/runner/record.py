@@ -14,7 +14,9 @@ What each stage gets on replay:
 - slam: ``update(odometry, scan)`` for every frame;
 - traversability: ``update(cloud, recorded_pose)`` for every frame with a cloud;
 - tracking: ``update(persons, recorded_pose, stamp)`` for every frame;
-- local: ``command(recorded_pose, (v, ω), path, scan, (), stamp)`` with a ``path`` you give.
+- local: ``command(recorded_pose, (v, ω), path, scan, (), stamp)`` with a ``path`` you give,
+  after ``observe_map(fused)`` once when you give a ``fused`` grid and the plugin has that
+  optional method (the runner hands it every new fused grid; a replay has only the one).
 
 :func:`replay_pipeline` feeds the frames through a whole perception pipeline instead (slam →
 traversability → fusion → tracking → roadmap → exploration, as the runner does), so the
@@ -34,8 +36,8 @@ from typing import Any
 
 from ace_bt.errors import InputError
 from ace_bt.geometry import Pose2D
+from ace_bt.messages import FusedGrid, SensorFrame, VelocityCommand
 from ace_bt.messages import Path as WaypointPath
-from ace_bt.messages import SensorFrame, VelocityCommand
 from ace_bt.plugins import Selection
 from ace_bt.robot import RobotSpec
 
@@ -116,6 +118,7 @@ def replay(
     seed: int | None = None,
     robot: RobotSpec | None = None,
     path: WaypointPath | None = None,
+    fused: FusedGrid | None = None,
 ) -> Iterator[tuple[int, Any, Pose2D]]:
     """Feed a recorded stream into one freshly built stage.
 
@@ -125,6 +128,7 @@ def replay(
         seed: the stage's generator seed (default: the recording's episode seed).
         robot: the robot limits for the stage's context.
         path: for a local stage, the waypoints it should follow.
+        fused: for a local stage, a fused grid handed to its optional ``observe_map``.
 
     Yields:
         (step index, the stage's output, the true pose in the map frame at that step).
@@ -144,6 +148,8 @@ def replay(
         raise InputError("replaying a local stage needs the path it should follow")
     stages = build_stages({stage: selection}, rec.seed if seed is None else seed, robot)
     scan = None
+    if stage == "local" and fused is not None:
+        stages.notify("local", "observe_map", fused)
     for i, frame in enumerate(rec.frames):
         pose = rec.estimates[i] or Pose2D(0.0, 0.0, 0.0)
         truth = rec.truth[i]
