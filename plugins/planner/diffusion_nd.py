@@ -17,7 +17,8 @@ a level is a few batched dense numpy operations rather than a loop over boxes; b
 fronts are equal (same free cells, same children's factors — most boxes of open ground)
 share one factorisation. Separators of at least 48 cells use a per-box Cholesky factor
 (triangular solve, W^T·W through syrk), shorter ones a batched inverse. The back pass
-recovers the separators top-down. Cost with one BLAS thread (2 loaded cores): the 400 × 400
+recovers the separators top-down (the forward pass of the right-hand side e_goal touches
+only the boxes that contain the goal). Cost with one BLAS thread (2 loaded cores): the 400 × 400
 bench window (few obstacles) 0.25–0.4 s to factorise and solve, then ~50 ms per further goal;
 a cluttered one (21 % blocked in blobs) ~0.65 s, where SuperLU takes ~0.7–1.1 s; ~20 MB of
 stored factors against SuperLU's ~300 MB. Multi-threaded BLAS on an oversubscribed machine
@@ -254,23 +255,30 @@ class NestedDissection:
 
     def solve(self, goal: tuple[int, int]) -> np.ndarray:
         """x with A x = e_goal over the window (non-negative; 0 off the goal's component)."""
-        gr, gc = goal[0] + 1, goal[1] + 1
-        for groups in reversed(self._levels):
+        gr, gc = goal
+        for groups in reversed(self._levels):  # forward: only the boxes around the goal
             for g in groups:
-                r, c = self._cells(g, slice(None))
-                f = ((r == gr) & (c == gc)).astype(float)
-                f[:, g.ms :] = 0.0
+                ms, mb = g.ms, len(g.offsets) - g.ms
+                g.a, g.rhs = np.zeros((len(g.boxes), ms)), np.zeros((len(g.boxes), mb))
+                h, w = g.hw
+                o = g.origins
+                hit = np.nonzero(
+                    (o[:, 0] <= gr) & (gr < o[:, 0] + h) & (o[:, 1] <= gc) & (gc < o[:, 1] + w)
+                )[0]
+                if not len(hit):
+                    continue
+                b = int(hit[0])
+                f = np.zeros(ms + mb)
+                f[:ms] = np.all(g.offsets[:ms] == (gr - o[b, 0], gc - o[b, 1]), axis=1)
                 for child, rows, fpos in g.child_maps:
-                    f[:, fpos] += child.rhs[rows]
-                fs = f[:, : g.ms]
+                    f[fpos] += child.rhs[rows[b]]
+                k = g.kind[b]
                 if g.chol is None:
-                    g.a = np.einsum("bij,bj->bi", g.inv[g.kind], fs)
-                    g.rhs = f[:, g.ms :] - np.einsum("bji,bj->bi", g.x[g.kind], fs)
+                    g.a[b] = g.inv[k] @ f[:ms]
+                    g.rhs[b] = f[ms:] - g.x[k].T @ f[:ms]
                 else:  # a holds y = L⁻¹ f_s here
-                    g.a = np.stack([_tri(g.chol[k], v) for k, v in zip(g.kind, fs, strict=True)])
-                    g.rhs = f[:, g.ms :] - np.stack(
-                        [g.x[k].T @ y for k, y in zip(g.kind, g.a, strict=True)]
-                    )
+                    g.a[b] = _tri(g.chol[k], f[:ms])
+                    g.rhs[b] = f[ms:] - g.x[k].T @ g.a[b]
         x = np.zeros(self._fp.shape)
         for groups in self._levels:
             for g in groups:
