@@ -81,3 +81,18 @@ def test_map_correlation_drops_away_from_the_pose_the_map_was_built_at():
     rho = np.array([map_correlation(store, place(store, s, p[None, :], 0.1), s)[0] for p in poses])
     assert rho[0] > 0.7
     assert np.all(rho[0] > rho[1:] + 0.05), rho
+
+
+def test_a_dropout_between_wall_returns_clears_no_free_space_through_the_wall():
+    world = _wall_world()
+    scan = world.scan(Pose2D(-0.25, 0, 0), 0.0)
+    ranges = scan.ranges.copy()
+    ranges[90] = scan.range_max  # the beam straight ahead (x axis) reads max range
+    scan = LaserScan(scan.stamp, scan.angle_min, scan.angle_increment, ranges, scan.range_max,
+                     scan.mount, scan.height)  # fmt: skip
+    grid = SinglePoseMapper(MapModel()).add_scan(scan, Pose2D(-0.25, 0.0, 0.0), 1.0)
+    rc = grid.world_to_cell(np.array([[6.0, 0.0], [8.0, 0.0], [4.0, 0.0]]))
+    assert grid.observed[rc[:, 0], rc[:, 1]].tolist() == [False, False, True]
+    # an open sector (every beam max range) still clears max_range_free
+    free = scan_samples(_scan(np.full(181, 30.0)), MapModel())
+    assert free.reach * 0.1 > 9.5
