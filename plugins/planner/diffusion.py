@@ -54,8 +54,9 @@ class DiffusionParams:
     mode: str = "unsteady"
     """"unsteady" (iterate) or "steady" (solve the converged field directly)."""
     steady_solver: str = "fronts"
-    """Direct solver of the steady mode: "fronts" (nested dissection, dense fronts) or
-    "superlu" (same results to ~1e-13 in log u; see diffusion_core.SteadyStateSolver)."""
+    """Direct solver of the steady mode: "fronts" (nested dissection, dense fronts; fastest with
+    one BLAS thread) or "superlu" (insensitive to BLAS threads; same results to ~1e-13 in
+    log u). See diffusion_core.SteadyStateSolver and diffusion_nd."""
     segment_mode: str = "deviation"
     """"deviation" (minimal deviation) or "shortest" (shortest way)."""
     segment_tol: float = 0.15

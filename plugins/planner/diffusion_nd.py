@@ -22,8 +22,9 @@ only the boxes that contain the goal). Cost with one BLAS thread (2 loaded cores
 bench window (few obstacles) 0.25–0.4 s to factorise and solve, then ~50 ms per further goal;
 a cluttered one (21 % blocked in blobs) ~0.65 s, where SuperLU takes ~0.7–1.1 s; ~20 MB of
 stored factors against SuperLU's ~300 MB. Multi-threaded BLAS on an oversubscribed machine
-slows the many mid-sized products down up to 15× (then set OPENBLAS_NUM_THREADS=1, or use
-the "superlu" solver of :class:`~ace_bt_plugins.planner.diffusion_core.SteadyStateSolver`).
+(load 4–6 on 2 cores) slows the factorisation down 4–25× (one query 1–7 s): set
+OPENBLAS_NUM_THREADS=1 there, or use the "superlu" solver of
+:class:`~ace_bt_plugins.planner.diffusion_core.SteadyStateSolver` (~1–2 s either way).
 
 Accuracy: A is a symmetric, diagonally dominant M-matrix and so is every Schur complement;
 their inverses are non-negative, the couplings non-positive and the right-hand side
