@@ -250,3 +250,17 @@ def _same_path(p, q):
 def test_steady_state_rejects_unknown_methods():
     with pytest.raises(ValueError):
         steady_state(_free(), (15, 3), 0.01, method="cg")
+
+
+def test_steady_solver_parameter():
+    with pytest.raises(ValueError):
+        DiffusionParams(steady_solver="cg")
+    p = np.zeros((40, 50), np.float32)
+    p[5:35, 24:27] = 1.0
+    grid = OccupancyGrid((0.0, 0.0), 0.1, p)
+    paths = []
+    for solver in ("fronts", "superlu"):
+        params = DiffusionParams(mode="steady", steady_solver=solver)
+        pl = Diffusion(params, StageContext(rng=np.random.default_rng(0)))
+        paths.append(pl.plan(FusedGrid(0.0, grid, None), None, (0.8, 2.0), (4.2, 2.0)).waypoints)
+    assert np.allclose(paths[0], paths[1])
