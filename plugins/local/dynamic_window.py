@@ -15,7 +15,9 @@ the path lies far off the heading; stops at the goal. When obstacles block every
 arc it first turns on the spot towards a clear direction (within 90° of the target), else
 creeps through with ``squeeze_margin`` at ``squeeze_speed`` (a gap narrower than the margins
 allow). A runner may also hand it the fused grid (:meth:`DynamicWindow.observe_map`), whose
-occupied cells then count as obstacle points. Vectorised over samples × time steps × points.
+occupied cells then count as obstacle points, kept ``map_margin`` farther than laser points (a
+cell centre is not the edge, and the map is drawn at estimated poses). Vectorised over
+samples × time steps × points.
 
 What it is not: a planner (it follows the path it is given and never searches around
 obstacles); it does not reverse (the LMS200 sees the front half-plane only).
@@ -72,6 +74,9 @@ class DynamicWindowParams:
     escape_m: float = 1.0  # a blocked robot turns towards a direction clear this far (m)
     map_radius: float = 3.0  # with observe_map(): occupied cells this near count (m)
     map_p_occ: float = P_OCC  # ... at this occupancy or above
+    map_margin: float = 0.1  # ... kept this much farther than laser points (m): a cell centre
+    # lies up to half a cell from the edge it stands for, and the map is only as good as the
+    # pose it was drawn at
     memory_s: float = 1.0  # keep older scan points this long for the blind rear half (s)
     goal_tolerance: float = 0.2  # stop within this distance of the last waypoint (m)
 
@@ -187,14 +192,13 @@ class DynamicWindow:
         if self._rotating:
             return self._rotate(v0, w0, bearing)
         points = self._remember(pose, scan, stamp)
-        if self._grid is not None:
-            points = np.concatenate([points, self._map_points(pose)])
+        mapped = self._map_points(pose) if self._grid is not None else None
         ppos, pvel = people_in_robot_frame(tracks, pose)
         remaining = max(la.remaining, math.hypot(*la.goal))
         span = self.params.lookahead + self.robot.v_max * self.params.horizon_s
         near_path = resample(local, max(0.0, la.along - 0.5), span + 0.5, 0.1)
         self._escape = None
-        cmd = self.choose(v0, w0, la.point, remaining, points, ppos, pvel, near_path)
+        cmd = self.choose(v0, w0, la.point, remaining, points, ppos, pvel, near_path, mapped)
         if self._escape is not None:
             self._escape_to = float(wrap_angle(pose.theta + self._escape))
         return cmd
@@ -267,14 +271,18 @@ class DynamicWindow:
         ppos: np.ndarray,
         pvel: np.ndarray,
         near_path: np.ndarray | None = None,
+        mapped: np.ndarray | None = None,
     ) -> tuple[float, float]:
         """Score the window against scan points and people (all robot frame); return the
         first step of the best admissible roll-out (or of the least bad one). ``near_path``
-        are points of the path ahead (robot frame), for the path-distance term."""
+        are points of the path ahead (robot frame), for the path-distance term; ``mapped``
+        are occupied map cells (robot frame), kept ``map_margin`` farther than scan points."""
         p, r = self.params, self.robot
         vt, wt = self.window(v0, w0, remaining)
         ro = rollout(v0, w0, vt, wt, r, p.sim_dt, self._k_h, self._k_tail)
-        obs_ok, obs_score = self._obstacles(ro, points)
+        obs_ok, obs_score = self._obstacles(ro, points, mapped)
+        if mapped is not None and len(mapped):
+            points = np.concatenate([points, mapped])  # the escape turn regards both alike
         per_ok, per_score, per_gap = self._people(ro, ppos, pvel)
         score = self._progress(ro, target) + p.w_clearance * obs_score + p.w_person * per_score
         if near_path is not None and len(near_path) and p.w_path > 0.0:
@@ -351,24 +359,43 @@ class DynamicWindow:
         speed = ro.v_h / self.robot.v_max
         return p.w_progress * progress + p.w_heading * heading + p.w_speed * speed
 
-    def _obstacles(self, ro: Rollouts, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def _obstacles(
+        self, ro: Rollouts, points: np.ndarray, mapped: np.ndarray | None = None
+    ) -> tuple[np.ndarray, np.ndarray]:
         p, r = self.params, self.robot
         s = ro.x.shape[0]
         self._dmin = (np.full(s, np.inf), np.inf)
-        if len(points) == 0:
-            return np.ones(s, dtype=bool), np.ones(s)
         need = r.radius + p.obstacle_margin + p.buffer
-        d_now = float(np.min(np.hypot(points[:, 0], points[:, 1])))
         reach = float(np.max(np.hypot(ro.x, ro.y))) + need + p.clearance_cap
-        near = points[np.hypot(points[:, 0], points[:, 1]) <= reach]
-        if len(near) == 0:
+        dmin, d_now = self._gaps(ro, points, reach, need + p.clearance_cap)
+        if mapped is not None and len(mapped):  # map cells count map_margin nearer
+            m = p.map_margin
+            dm, dm_now = self._gaps(ro, mapped, reach + m, need + p.clearance_cap + m)
+            dmin, d_now = np.minimum(dmin, dm - m), min(d_now, dm_now - m)
+        if not np.isfinite(d_now):
             return np.ones(s, dtype=bool), np.ones(s)
-        traj = np.stack([ro.x.ravel(), ro.y.ravel()], axis=1)
-        d, _ = cKDTree(near).query(traj, distance_upper_bound=need + p.clearance_cap)
-        dmin = np.minimum(d.reshape(ro.x.shape).min(axis=1), d_now)
+        dmin = np.minimum(dmin, d_now)
         self._dmin = (dmin, d_now)
         ok = dmin >= min(need, d_now) - _SLACK
         return ok, np.clip(dmin - need, 0.0, p.clearance_cap) / p.clearance_cap
+
+    @staticmethod
+    def _gaps(
+        ro: Rollouts, points: np.ndarray, reach: float, upper: float
+    ) -> tuple[np.ndarray, float]:
+        """(S,) least distance of each roll-out to ``points`` (inf beyond ``upper``), and the
+        distance from the robot now."""
+        s = ro.x.shape[0]
+        if len(points) == 0:
+            return np.full(s, np.inf), np.inf
+        dist = np.hypot(points[:, 0], points[:, 1])
+        d_now = float(np.min(dist))
+        near = points[dist <= reach]
+        if len(near) == 0:
+            return np.full(s, np.inf), d_now
+        traj = np.stack([ro.x.ravel(), ro.y.ravel()], axis=1)
+        d, _ = cKDTree(near).query(traj, distance_upper_bound=upper)
+        return d.reshape(ro.x.shape).min(axis=1), d_now
 
     def _people(
         self, ro: Rollouts, ppos: np.ndarray, pvel: np.ndarray

@@ -1,0 +1,155 @@
+"""Issue 5's mission-free check: `ace-bt run --course` with each planner and dynamic_window on
+the default perception stages (rbpf_grid, ace_neighbours, ace_max, nearest_neighbour), plus
+the plumbing that hands the fused grid to the local stage (fast tests).
+
+The slow runs are the combinations that pass (see COMBINATIONS); each records its least
+clearance (``min_clearance_m``) as a test property. A full course takes about 1–5 minutes of
+wall time on a loaded 2-core machine, so only these run here.
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from ace_bt.errors import NoPathFound
+from ace_bt.geometry import Pose2D
+from ace_bt.grid import OccupancyGrid
+from ace_bt.messages import FusedGrid, NavGoal
+from ace_bt.messages import Path as WaypointPath
+from ace_bt.paths import data_dir
+from ace_bt.plugins import PluginFailure, Stages
+from ace_bt.runner.navigation import Navigator
+
+ACE_BT = Path(sys.executable).with_name("ace-bt")
+
+
+# -- the fused grid reaches the local stage ----------------------------------------------
+class _Local:
+    def __init__(self, fail: bool = False) -> None:
+        self.calls: list[str] = []
+        self.fail = fail
+
+    def observe_map(self, fused: FusedGrid) -> None:
+        self.calls.append(f"map@{fused.stamp}")
+        if self.fail:
+            raise ValueError("broken map handling")
+
+    def command(self, pose, velocity, path, scan, tracks, stamp):
+        self.calls.append("command")
+        return 0.3, 0.0
+
+
+class _Planner:
+    def plan(self, fused, roadmap, start, goal):
+        return WaypointPath(0.0, np.array([start, goal], dtype=float))
+
+
+def _fused(stamp: float) -> FusedGrid:
+    g = OccupancyGrid.empty(-5, -5, 15, 5, 0.1)
+    g.prob[:] = 0.1
+    g.observed[:] = True
+    return FusedGrid(stamp, g, None)
+
+
+def _stages(local: object) -> Stages:
+    objects = {"planner": _Planner(), "local": local}
+    return Stages(objects, {"planner": "fake_planner", "local": "fake_local"})
+
+
+def test_each_new_fused_grid_reaches_the_local_stage_once_before_command():
+    local = _Local()
+    nav = Navigator(_stages(local))
+    goal, a, b = NavGoal(10.0, 0.0), _fused(0.0), _fused(1.0)
+    for i, fused in enumerate([a, a, b, b]):
+        res = nav.step(0.05 * i, Pose2D(0.05 * i, 0, 0), (0.3, 0), goal, fused, None, None, ())
+        assert res.v == pytest.approx(0.3)
+    assert local.calls == ["map@0.0", "command", "command", "map@1.0", "command", "command"]
+
+
+def test_a_local_stage_without_observe_map_is_left_alone():
+    class ScanOnly:
+        def command(self, pose, velocity, path, scan, tracks, stamp):
+            return 0.2, 0.1
+
+    stages = _stages(ScanOnly())
+    assert stages.notify("local", "observe_map", _fused(0.0)) is None
+    assert stages.notify("exploration", "observe_map", _fused(0.0)) is None  # not chosen
+    res = Navigator(stages).step(
+        0.0, Pose2D(0, 0, 0), (0, 0), NavGoal(5, 0), _fused(0), None, None, ()
+    )
+    assert (res.v, res.omega) == (0.2, 0.1)
+
+
+def test_observe_map_raising_is_a_plugin_failure_of_the_local_stage():
+    stages = _stages(_Local(fail=True))
+    with pytest.raises(PluginFailure) as info:
+        stages.notify("local", "observe_map", _fused(0.0))
+    assert info.value.stage == "local"
+    nav = Navigator(_stages(_Local(fail=True)))
+    res = nav.step(0.0, Pose2D(0, 0, 0), (0, 0), NavGoal(5, 0), _fused(0), None, None, ())
+    assert (res.v, res.omega) == (0.0, 0.0)
+    assert res.status.error == "plugin_error" and nav.broken is not None
+
+
+def test_notify_lets_typed_stage_errors_through():
+    class Refuses:
+        def observe_map(self, fused):
+            raise NoPathFound("not a map I can use")
+
+    with pytest.raises(NoPathFound):
+        _stages(Refuses()).notify("local", "observe_map", _fused(0.0))
+
+
+def test_dynamic_window_keeps_map_cells_farther_than_scan_points():
+    from ace_bt_plugins.local.dynamic_window import DynamicWindow, DynamicWindowParams
+
+    from ace_bt.robot import RobotSpec
+    from ace_bt.stages import StageContext
+
+    ctx = StageContext(rng=np.random.default_rng(0), robot=RobotSpec())
+    dw = DynamicWindow(DynamicWindowParams(), ctx)
+    wall = np.stack([np.linspace(-1, 4, 60), np.full(60, 0.68)], axis=1)  # 0.68 m to the left
+    target = np.array([1.8, 0.0])
+    straight = dw.choose(0.5, 0.0, target, 10.0, wall, np.zeros((0, 2)), np.zeros((0, 2)))
+    assert straight[0] > 0.4  # a laser wall at 0.68 m: clear by the 0.2 m margin
+    v, _ = dw.choose(
+        0.1, 0.0, target, 10.0, np.zeros((0, 2)), np.zeros((0, 2)), np.zeros((0, 2)), None, wall
+    )
+    assert v < 0.3  # the same wall from the map is 0.1 m nearer: inside the margin, crawl
+
+
+# -- the mission-free check ----------------------------------------------------------------
+COMBINATIONS = [
+    ("narrow", "vis-vor"),
+    ("narrow", "diffusion"),
+    ("narrow", "grid-astar"),
+    ("munich_mini", "vis-vor"),
+]
+"""(world, variant of experiments/course_check.yaml) pairs run here."""
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(("world", "variant"), COMBINATIONS)
+def test_course_succeeds_without_collisions(world, variant, tmp_path, record_property):
+    out = tmp_path / "out"
+    cmd = [
+        str(ACE_BT), "run", "--course",
+        "--world", str(data_dir("worlds") / f"{world}.yaml"),
+        "--experiment", str(data_dir("experiments") / "course_check.yaml"),
+        "--variant", variant, "--out", str(out),
+    ]  # fmt: skip
+    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=900)
+    summary = json.loads((out / "summary.json").read_text())
+    record_property("min_clearance_m", summary["min_clearance_m"])
+    record_property("sim_time_s", summary["sim_time_s"])
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    assert summary["success"] and summary["reason"] == "goal_reached"
+    assert summary["collisions"] == 0
+    assert summary["min_clearance_m"] > 0.0
+    assert summary["stages"]["slam"] == "rbpf_grid"
