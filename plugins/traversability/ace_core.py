@@ -98,6 +98,7 @@ class AceRule:
         history_tol: height tolerance of that test (m).
         column: scans of height memory for the column test (0: off); see
             :mod:`.ace_memory`.
+        column_k: candidates on either side along the scan line in each remembered scan.
         column_radius: a remembered point within this horizontal distance (m) ...
         column_dz: ... more than this above or below (m) makes the point a face: it
             neither links nor inherits.
@@ -123,8 +124,9 @@ class AceRule:
     history_slope: float = 0.3
     history_tol: float = 0.01
     column: int = 8
+    column_k: int = 3
     column_radius: float = 0.05
-    column_dz: float = 0.025
+    column_dz: float = 0.02
     column_overrides_a: bool = True
 
     def __post_init__(self) -> None:
@@ -298,7 +300,7 @@ def _classify_components(
     face = np.zeros(n, dtype=bool)
     if memory is not None and rule.column > 0:
         comp = points - [0.0, 0.0, common]
-        face = column_faces(comp, memory, rule.k, rule.column_radius, rule.column_dz)
+        face = column_faces(comp, memory, rule.column_k, rule.column_radius, rule.column_dz)
         steep = steep | face
     z = points[:, 2]
     keep = (np.abs(z[src] - z[dst]) < rule.z_diff) & ~steep[src] & ~steep[dst]

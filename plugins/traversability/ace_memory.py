@@ -81,28 +81,34 @@ def column_faces(
     if norm < 1e-6:
         return out
     u = u / norm
-    m_count = memory.shape[0]
-    flat = memory.reshape(-1, 3)
-    keep = ~np.isnan(flat[:, 0])
-    if not keep.any():
-        return out
-    scan_of = np.nonzero(keep)[0] // memory.shape[1]
-    mx, my, mz = flat[keep, 0], flat[keep, 1], flat[keep, 2]
-    lat = mx * u[0] + my * u[1]
+    m_count, m_n = memory.shape[0], memory.shape[1]
+    mx = np.ascontiguousarray(memory[:, :, 0]).ravel()
+    my = np.ascontiguousarray(memory[:, :, 1]).ravel()
+    mz = np.ascontiguousarray(memory[:, :, 2]).ravel()
     cur = points[ok]
     clat = cur[:, 0] * u[0] + cur[:, 1] * u[1]
-    span = 2.0 * float(max(np.abs(lat).max(), np.abs(clat).max())) + 1.0
+    lat = mx * u[0] + my * u[1]
+    span = 2.0 * float(np.nanmax(np.abs(lat), initial=0.0) + np.abs(clat).max()) + 1.0
     # Beam order runs along the scan line; force it monotone (a point out of order only
-    # loses some candidates) and stack the scans along one sorted key.
-    key = lat + scan_of * span
-    np.maximum.accumulate(key, out=key)
+    # loses some candidates; NaN rows take their predecessor's key and never match) and
+    # stack the scans along one sorted key.
+    lat += np.repeat(np.arange(m_count) * span, m_n)
+    key = np.fmax.accumulate(lat)
+    key[np.isnan(key)] = -np.inf
     q = clat[None, :] + (np.arange(m_count) * span)[:, None]  # (M, n_ok)
-    pos = np.searchsorted(key, q)
-    idx = pos[..., None] + np.arange(-k, k)  # (M, n_ok, 2k)
+    idx = np.searchsorted(key, q)[..., None] + np.arange(-k, k)  # (M, n_ok, 2k)
     np.clip(idx, 0, len(key) - 1, out=idx)
-    dx = mx[idx] - cur[None, :, None, 0]
-    dy = my[idx] - cur[None, :, None, 1]
-    near = dx * dx + dy * dy < radius * radius
-    near &= np.abs(mz[idx] - cur[None, :, None, 2]) > dz
-    out[ok] = near.any(axis=(0, 2))
+    idx = idx.reshape(m_count, -1)
+    d = mx[idx]
+    d -= np.repeat(cur[:, 0], 2 * k)
+    d *= d
+    e = my[idx]
+    e -= np.repeat(cur[:, 1], 2 * k)
+    e *= e
+    d += e
+    near = d < radius * radius
+    e = mz[idx]
+    e -= np.repeat(cur[:, 2], 2 * k)
+    near &= np.abs(e, out=e) > dz
+    out[ok] = near.reshape(m_count, -1, 2 * k).any(axis=(0, 2))
     return out

@@ -48,6 +48,7 @@ class AceNeighboursParams:
         column: scans of height memory for the column test (0: off; :mod:`.ace_memory`):
             a point with a remembered point within ``column_radius`` horizontally but more
             than ``column_dz`` above or below is a face (a curb seen head-on) ...
+        column_k: candidates on either side along the scan line per remembered scan.
         column_overrides_a: ... and non-traversable even inside the band of (a).
         resolution: cell size of g^t (m); may be finer than g^b's.
     """
@@ -66,8 +67,9 @@ class AceNeighboursParams:
     history: int = 4
     history_slope: float = 0.3
     column: int = 8
+    column_k: int = 3
     column_radius: float = 0.05
-    column_dz: float = 0.025
+    column_dz: float = 0.02
     column_overrides_a: bool = True
     resolution: float = 0.1
 
@@ -89,6 +91,7 @@ class AceNeighboursParams:
             history=self.history,
             history_slope=self.history_slope,
             column=self.column,
+            column_k=self.column_k,
             column_radius=self.column_radius,
             column_dz=self.column_dz,
             column_overrides_a=self.column_overrides_a,
