@@ -16,9 +16,10 @@ accepted and filled by the next scans); a cell crossed and hit in the same scan 
 further before returns at grazing incidence (``grazing_clearance``; measured: without it,
 grazing beams erode walls and bias the scan matcher's heading by about 0.15° per match);
 max-range beams clear free space only up to ``max_range_free`` metres, and a max-range beam
-between returns (a dropout) no further than its neighbours' nearest return (``dropout_window``;
+whose two neighbours have returns (a dropout) no further than the farther of them (``dropout_cut``;
 measured on the recorded default course, ground_truth: building interiors cut by dropout rays
-were 3.8% of the observed cells, agreement 0.913 -> 0.958); log-odds are clamped
+were 3.8% of the observed cells, g^b agreement 0.913 -> 0.956, and the runner's fused
+map_agreement of a ground_truth run (experiments/slam.yaml, seed 1) 0.956); log-odds are clamped
 to [l_min, l_max]; a cell is observed once its log-odds is non-zero.
 
 What it is not: a scan matcher (:mod:`scanmatch`) or a particle filter (:mod:`rbpf_grid`).
@@ -53,10 +54,9 @@ class MapModel:
     # from the neighbouring returns) stops clearing free_stop + clearance * res * (1/sin a - 1)
     # before its return: a beam grazing a wall would otherwise erode the wall cells it passes
     corr_band: float = 0.3  # m_local: the returns and the free cells this close before them
-    dropout_window: int = 2  # a max-range beam clears free space no further than the nearest
-    # return among its ±window neighbours (minus free_stop): an isolated max-range reading
-    # between returns is a dropout, and its 10 m of free space would cut through the wall the
-    # neighbours hit (0: off)
+    dropout_cut: bool = True  # a max-range beam whose two neighbours have returns is a dropout:
+    # it clears free space no further than the farther neighbour's return (minus free_stop);
+    # its 10 m of free space would otherwise cut through the wall the neighbours hit
 
 
 @dataclass(frozen=True)
@@ -146,15 +146,15 @@ def scan_samples(scan: LaserScan, model: MapModel) -> ScanSamples:
 def _max_range_free(
     ranges: np.ndarray, hit: np.ndarray, range_max: float, model: MapModel
 ) -> np.ndarray:
-    """Free length of every beam that has no return: ``max_range_free``, cut short to the
-    nearest return among its ``dropout_window`` neighbours on either side (a dropout)."""
+    """Free length of every beam that has no return: ``max_range_free``, or, for a dropout
+    (both neighbours have returns), the farther neighbour's range minus ``free_stop``."""
     out = np.full(ranges.shape, min(model.max_range_free, range_max))
-    k = model.dropout_window
-    if k <= 0 or ranges.size == 0:
+    if not model.dropout_cut or ranges.size < 3:
         return out
-    near = np.pad(np.where(hit, ranges, np.inf), k, constant_values=np.inf)
-    lim = np.lib.stride_tricks.sliding_window_view(near, 2 * k + 1).min(axis=1)
-    return np.minimum(out, lim - model.free_stop)
+    drop = ~hit[1:-1] & hit[:-2] & hit[2:]
+    lim = np.maximum(ranges[:-2], ranges[2:]) - model.free_stop
+    out[1:-1] = np.where(drop, np.minimum(out[1:-1], lim), out[1:-1])
+    return out
 
 
 def _incidence(ends: np.ndarray, hit: np.ndarray, dirs: np.ndarray) -> np.ndarray:
