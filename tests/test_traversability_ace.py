@@ -8,6 +8,7 @@ import time
 import numpy as np
 import pytest
 from ace_bt_plugins.traversability.ace_core import AceRule, classify_scan
+from ace_bt_plugins.traversability.ace_memory import HeightMemory, column_faces
 from ace_bt_plugins.traversability.ace_neighbours import AceNeighbours, AceNeighboursParams
 from ace_bt_plugins.traversability.height_threshold import (
     HeightThreshold,
@@ -96,6 +97,66 @@ def test_a_whole_scan_shifted_by_shaking_keeps_its_classes() -> None:
     assert not classify_scan(cur, prev, np.ones(30, bool), plain).any()
 
 
+def _wall_scans(n_scans: int, climb: float, half: float = 0.3) -> list[np.ndarray]:
+    """A head-on face at x = 2: every scan a horizontal segment on it, ``climb`` higher
+    than the last, with level ground on either side (beams 1.3 cm apart across y)."""
+    y = np.arange(-40, 41) * 0.013
+    out = []
+    for t in range(n_scans):
+        z = np.where(np.abs(y) < half, t * climb, 0.0)
+        x = np.where(np.abs(y) < half, 2.0, 2.0 + 0.04 * t)
+        out.append(np.stack([x, y, z], axis=1))
+    return out
+
+
+def test_column_finds_a_face_climbing_in_place_but_not_ground() -> None:
+    scans = _wall_scans(6, 0.008)  # a slow climb, below every per-scan guard
+    memory = HeightMemory(8)
+    for s in scans[:-1]:
+        memory.push(s, 0.0)
+    face = column_faces(scans[-1], memory.stack(), 3, 0.05, 0.02)
+    wall = np.abs(scans[-1][:, 1]) < 0.3
+    assert face[wall].all() and not face[~wall].any()
+    # A ramp (slope 0.15, scans 4 cm apart) and level ground: one height per place.
+    ramp = [
+        np.stack([np.full(81, 2.0 + 0.04 * t), np.arange(81) * 0.013, np.full(81, 0.006 * t)], 1)
+        for t in range(8)
+    ]
+    memory = HeightMemory(8)
+    for s in ramp[:-1]:
+        memory.push(s, 0.0)
+    assert not column_faces(ramp[-1], memory.stack(), 3, 0.05, 0.02).any()
+
+
+def test_height_memory_moves_older_scans_into_the_newest_frame() -> None:
+    memory = HeightMemory(2)
+    a = np.zeros((3, 3))
+    up = np.array([0.0, 0.0, 1.0])
+    memory.push(a, 0.0)
+    memory.push(a + 0.01 * up, 0.01)  # the whole scan 1 cm higher: the pitch
+    memory.push(a + 0.03 * up, 0.02)
+    st = memory.stack()
+    assert st.shape == (2, 3, 3)
+    np.testing.assert_allclose(st[:, :, 2], 0.03)
+    assert HeightMemory(0).stack() is None
+
+
+def test_column_under_a_common_pitch_shift_still_finds_the_face() -> None:
+    # The stage: face scans climbing 1.2 cm per scan while the whole scan drifts by
+    # -1.2 cm per scan (shaking): the raw heights stand still, the face is found (the
+    # ground, most of the scan, gives the common mode).
+    rule = AceRule()
+    scans = _wall_scans(8, 0.012, half=0.15)
+    scans = [s - [0, 0, 0.012 * t] for t, s in enumerate(scans)]
+    stage = AceNeighbours(AceNeighboursParams(), StageContext(np.random.default_rng(0)))
+    for s in scans:
+        trav = stage._classify(s)
+    wall = np.abs(scans[-1][:, 1]) < 0.15
+    assert not trav[wall].any()
+    assert trav[np.abs(scans[-1][:, 1]) > 0.2].all()
+    assert rule.column > 0
+
+
 def test_nan_rows_are_never_traversable_and_keep_indices() -> None:
     pts = np.array([[0, 0, 0.0], [np.nan] * 3, [0.02, 0, 0.0]])
     out = classify_scan(pts, pts, np.array([True, False, True]), AceRule())
@@ -144,7 +205,7 @@ def test_ramp_grows_traversable_scan_after_scan_and_head_on_curb_is_not(crossing
     assert thr["ramp"][0] < 0.3  # static thresholds lose the ramp above 2 cm
     # Head-on curb faces beside the ramp (all traversable without the slope guard, which
     # z_diff alone cannot stop: the face climbs ~2 cm per scan).
-    assert ace["face"][0] <= 0.10
+    assert ace["face"][0] <= 0.01  # measured 0.000 (0.017 without the column test)
     unguarded = AceNeighboursParams(
         slope_max=math.inf, chord_slope_max=math.inf, history_slope=math.inf, column=0
     )
@@ -162,8 +223,23 @@ def test_shaking_ace_keeps_level_and_ramp_where_thresholds_fail(scene, crossing,
     thr, _ = _run(_thr(), data)
     assert ace["level"][0] >= 0.98
     assert ace["ramp"][0] >= 0.95
+    assert ace["face"][0] <= 0.01  # measured 0.000 in both scenes
     assert thr["level"][0] < 0.5
     assert thr["ramp"][0] < 0.5
+
+
+def test_column_test_stops_curb_faces_under_shaking(sidewalk) -> None:
+    # Sidewalk scene with shaking: the lateral curb's face points fall into the band of (a)
+    # (measured 0.354 traversable without the column test, 0.000 with it).
+    with_col, _ = _run(_ace(), sidewalk[True])
+    no_col, _ = _run(
+        AceNeighbours(AceNeighboursParams(column=0), StageContext(np.random.default_rng(0))),
+        sidewalk[True],
+    )
+    assert with_col["face"][0] <= 0.01
+    assert no_col["face"][0] >= 0.3
+    assert with_col["level"][0] >= 0.98
+    assert with_col["ramp"][0] >= 0.98
 
 
 def test_grid_counts_hits_of_the_estimate(crossing) -> None:
