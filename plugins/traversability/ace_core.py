@@ -53,11 +53,28 @@ switched off, which gives the paper's rule in its components form):
   in-scan steps (slope ``tan(depression)``) that ``z_diff`` alone would propagate along.
   Condition (a) still holds for such points (the paper's rule).
 
-Known limits (measured): under shaking, curb faces seen head-on are often traversable (the
-pitch drift moves the ground points but hardly the face points, so the common-mode
-correction cancels a face's climb when the two are alike; and shaking lowers face points into
-the band of (a)); a lower level joined to the robot's by a ramp becomes traversable and stays
-so (it is reachable: the rule has no notion of carriageway).
+- ``column`` (with ``column_radius``, ``column_dz``, ``column_k``, ``column_overrides_a``):
+  the map-frame height memory of :mod:`.ace_memory`. A point is a *face* when one of the
+  last ``column`` scans (heights moved into this scan's frame with the common-mode changes)
+  has a point within ``column_radius`` horizontally of it but more than ``column_dz`` above
+  or below: ground has one height per place, a vertical face many. Under shaking a face
+  seen head-on may climb only a few mm per scan (a pitch change cancels the travel) and its
+  points drift horizontally with the pitch error, so no per-scan guard sees it; the column
+  does within a few scans. Faces so found neither link nor inherit, and (with
+  ``column_overrides_a``) are non-traversable even inside the band of (a), where shaking
+  puts low face points. Candidates: ``column_k`` points on either side of where the point
+  falls along the scan line in each remembered scan (beam indices do not follow a place
+  as the robot moves). Measured (munich_mini, seed 1, bench/bench_perception.py), share of
+  curb-face points traversable: 0.050 -> 0.000 without shaking, 0.628 -> 0.006 with it
+  (seed 2: 0.069 -> 0.000 and 0.664 -> 0.050); level 0.996 -> 0.995 and 0.992 -> 0.990,
+  ramps unchanged within 0.001. Cost ~0.25 ms per 211-point scan (unloaded).
+
+Known limits (measured): under shaking, the first scan or two that reach a face head-on
+can still be traversable (the shaking pitch puts them inside the band of (a) before the
+column has formed: the remaining misses, 0.006 of face points on seed 1, 0.05 on seed 2);
+the common mode is the scan's median change, so a face covering more than half the scan
+sets it; a lower level joined to the robot's by a ramp becomes traversable and stays so (it
+is reachable: the rule has no notion of carriageway).
 """
 
 from __future__ import annotations
