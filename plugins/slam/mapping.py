@@ -120,18 +120,21 @@ def scan_samples(scan: LaserScan, model: MapModel) -> ScanSamples:
         t = (np.arange(total) - first + 0.5) * step
         pts = origin + dirs[beam] * t[:, None]
         # robot-frame cells as indices into a scratch raster around the sensor
-        half = math.ceil((scan.range_max + math.hypot(m.x, m.y)) / res) + 2
+        # (sized by this scan's reach, int32: the raster is filled once per scan)
+        reach = max(float(ranges[hit].max(initial=0.0)), float(free_len.max()))
+        half = math.ceil((reach + math.hypot(m.x, m.y)) / res) + 2
         side = 2 * half + 1
-        cells = np.floor(pts / res).astype(np.int64) + half
+        cells = np.floor(pts / res).astype(np.int32) + half
         key = cells[:, 1] * side + cells[:, 0]
-        hit_cells = np.floor(hits / res).astype(np.int64) + half
-        owner = np.full(side * side, -1, dtype=np.int64)
+        hit_cells = np.floor(hits / res).astype(np.int32) + half
+        owner = np.full(side * side, -1, dtype=np.int32)
         # one point ON a beam per robot-frame cell: samples run outwards along each beam and
         # the last write wins, so it is the one nearest its beam's return
-        owner[key] = np.arange(total)
+        index = np.arange(total, dtype=np.int32)
+        owner[key] = index
         # a cell holding a return of this scan ends occupied: no free sample there
         owner[hit_cells[:, 1] * side + hit_cells[:, 0]] = -1
-        first_in_cell = np.flatnonzero(owner[key] == np.arange(total))
+        first_in_cell = np.flatnonzero(np.take(owner, key) == index)
         remaining = np.where(hit[beam], ranges[beam] - t, np.inf)
         free = pts[first_in_cell] / res
         to_hit = remaining[first_in_cell]
@@ -215,14 +218,14 @@ def place(store: TileStore, samples: ScanSamples, poses: np.ndarray, res: float)
     store.make_writable_global(tiles)
     flat = np.left_shift(rows, TILE_BITS, out=rows)
     flat += cols
-    flat += store.base_table().reshape(-1)[tiles]
+    flat += np.take(store.base_table().reshape(-1), tiles)
     return flat
 
 
 def integrate(store: TileStore, flat: np.ndarray, samples: ScanSamples, model: MapModel) -> None:
     """Add the scan's log-odds to every grid at its pose (``flat`` from :func:`place`)."""
     pool = store.pool.reshape(-1)
-    new = pool[flat]
+    new = np.take(pool, flat)
     new += samples.delta[None, :]
     np.clip(new, model.l_min, model.l_max, out=new)
     # duplicates: the last write wins, and occupied samples come last
