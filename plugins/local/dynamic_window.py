@@ -14,10 +14,10 @@ always lies within one step's acceleration of the current velocity. Rotates in p
 the path lies far off the heading; stops at the goal. When obstacles block every forward
 arc it first turns on the spot towards a clear direction (within 90° of the target), else
 creeps through with ``squeeze_margin`` at ``squeeze_speed`` (a gap narrower than the margins
-allow). A runner may also hand it the fused grid (:meth:`DynamicWindow.observe_map`), whose
-occupied cells then count as obstacle points, kept ``map_margin`` farther than laser points (a
-cell centre is not the edge, and the map is drawn at estimated poses). Vectorised over
-samples × time steps × points.
+allow; map cells then get no extra margin either). A runner may also hand it the fused grid
+(:meth:`DynamicWindow.observe_map`), whose occupied cells then count as obstacle points, kept
+``map_margin`` farther than laser points (a cell centre is not the edge, and the map is drawn
+at estimated poses). Vectorised over samples × time steps × points.
 
 What it is not: a planner (it follows the path it is given and never searches around
 obstacles); it does not reverse (the LMS200 sees the front half-plane only).
@@ -304,6 +304,12 @@ class DynamicWindow:
                 if (squeeze & moving & per_ok).any():
                     obs_ok = squeeze
         ok = obs_ok & per_ok
+        h = ro.k_h - 1
+        closer = np.hypot(target[0] - ro.x[:, h], target[1] - ro.y[:, h]) < math.hypot(*target)
+        roomy = obs_score * p.clearance_cap > p.buffer  # not creeping along the margin
+        safe_progress = ok & moving & closer & roomy
+        if safe_progress.any():  # standing still is never better than safe progress (it
+            ok = safe_progress  # would win on clearance in front of a narrow passage)
         if ok.any():
             best = int(np.argmax(np.where(ok, score, -np.inf)))
         elif obs_ok.any():  # a person closes in whatever we do: keep as far as we can
@@ -368,14 +374,16 @@ class DynamicWindow:
         need = r.radius + p.obstacle_margin + p.buffer
         reach = float(np.max(np.hypot(ro.x, ro.y))) + need + p.clearance_cap
         dmin, d_now = self._gaps(ro, points, reach, need + p.clearance_cap)
+        squeeze = dmin, d_now
         if mapped is not None and len(mapped):  # map cells count map_margin nearer
             m = p.map_margin
             dm, dm_now = self._gaps(ro, mapped, reach + m, need + p.clearance_cap + m)
+            squeeze = np.minimum(dmin, dm), min(d_now, dm_now)  # squeezing drops map_margin
             dmin, d_now = np.minimum(dmin, dm - m), min(d_now, dm_now - m)
         if not np.isfinite(d_now):
             return np.ones(s, dtype=bool), np.ones(s)
         dmin = np.minimum(dmin, d_now)
-        self._dmin = (dmin, d_now)
+        self._dmin = (np.minimum(squeeze[0], squeeze[1]), squeeze[1])
         ok = dmin >= min(need, d_now) - _SLACK
         return ok, np.clip(dmin - need, 0.0, p.clearance_cap) / p.clearance_cap
 
