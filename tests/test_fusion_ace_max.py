@@ -97,7 +97,10 @@ def _naive(gb: OccupancyGrid, gt: OccupancyGrid) -> np.ndarray:
                 if not gt.observed[r, c]:
                     continue
                 x, y = gt.cell_to_world(np.array([r, c]))
-                rc = gb.world_to_cell(np.array([x, y]))
+                # A centre exactly on a g^b edge belongs to the cell above it (the
+                # implementation's tie rule); nudge so float rounding cannot flip the tie.
+                tie = 1e-9 * gt.resolution
+                rc = gb.world_to_cell(np.array([x + tie, y + tie]))
                 if gb.in_bounds(rc):
                     out[rc[0], rc[1]] = max(out[rc[0], rc[1]], gt.prob[r, c])
         return out
