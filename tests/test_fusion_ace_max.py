@@ -6,7 +6,7 @@ import numpy as np
 from ace_bt_plugins.fusion.ace_max import AceMax, AceMaxParams
 from ace_bt_plugins.fusion.resample import pt_max_window
 from ace_bt_plugins.traversability.counting_grid import CountingGrid
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from ace_bt.grid import OccupancyGrid
@@ -114,6 +114,7 @@ def _naive(gb: OccupancyGrid, gt: OccupancyGrid) -> np.ndarray:
 
 
 @settings(max_examples=60, deadline=None)
+@example(res_b=0.2, ratio=0.5, ox=0.0, oy=0.75, seed=0)  # g^t centres exactly on g^b edges
 @given(
     res_b=st.sampled_from([0.1, 0.2, 0.25]),
     ratio=st.sampled_from([0.25, 0.5, 1.0, 2.0]),
