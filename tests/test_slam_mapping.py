@@ -96,3 +96,16 @@ def test_a_dropout_between_wall_returns_clears_no_free_space_through_the_wall():
     # an open sector (every beam max range) still clears max_range_free
     free = scan_samples(_scan(np.full(181, 30.0)), MapModel())
     assert free.reach * 0.1 > 9.5
+
+
+def test_the_grid_reports_where_it_changed_so_fusion_can_update_only_there():
+    world = _wall_world()
+    mapper = SinglePoseMapper(MapModel())
+    grid = mapper.add_scan(world.scan(Pose2D(-0.25, 0, 0), 0.0), Pose2D(-0.25, 0.0, 0.0), 1.0)
+    rev = grid.revision
+    assert grid.changes_since(rev) is None
+    again = mapper.add_scan(world.scan(Pose2D(-0.25, 0, 0), 0.0), Pose2D(-0.25, 0.0, 0.0), 2.0)
+    assert again is grid and grid.revision == rev + 1
+    x0, y0, x1, y1 = grid.changes_since(rev)
+    assert x0 <= 0.0 and y0 <= -5.0 and x1 >= 5.0 and y1 >= 5.0  # the half room ahead
+    assert mapper.render(3.0).changes_since(rev + 1) is None  # nothing written: no change

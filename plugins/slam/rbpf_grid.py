@@ -34,9 +34,13 @@ reported velocities cannot explain (a wheel slip: more than ``jump_distance`` /
 and search its wide window. The output is the best particle (largest weight before
 resampling): its pose, and its grid as probabilities with the observed mask. The grid
 object is updated in place on every filter update (``PoseEstimate.updated`` says when; its
-``stamp`` is that update's time). Scans with fewer than ``min_returns`` returns (a burst of
-max-range readings) are not integrated; the update waits for a good one. ``timings`` holds
-the seconds each part of the last update took (diagnostics only).
+``stamp`` is that update's time); it is a
+:class:`~ace_bt_plugins.traversability.counting_grid.TrackedGrid` whose ``revision`` and
+``changes_since`` give the box of the tiles each update re-rendered, so ace_max fuses only
+there (measured on the recorded course, odometry_only's grid, 3000 steps: fusion 0.35 ms a
+step instead of 14 ms diffing the whole raster). Scans with fewer than ``min_returns``
+returns (a burst of max-range readings) are not integrated; the update waits for a good
+one. ``timings`` holds the seconds each part of the last update took (diagnostics only).
 
 What it is not: per-particle scan matching (the paper found it not worth its cost), or a
 loop-closure back end. It never reads the world: only odometry and scans.

@@ -17,6 +17,7 @@ one).
 from __future__ import annotations
 
 import numpy as np
+from ace_bt_plugins.traversability.counting_grid import TrackedGrid
 
 from ace_bt.grid import OccupancyGrid
 
@@ -217,7 +218,10 @@ class TileStore:
 
     def render(self, i: int, grid: OccupancyGrid | None, shown: np.ndarray | None, res: float):
         """Bring ``grid`` up to date with grid ``i``: only tiles whose slot changed or was
-        written since the last :meth:`clear_written` are converted.
+        written since the last :meth:`clear_written` are converted. A new grid is a
+        :class:`~ace_bt_plugins.traversability.counting_grid.TrackedGrid`: each render that
+        converts tiles records the metric box of those tiles (``revision``,
+        ``changes_since``), so fusion updates only there.
 
         Returns:
             (grid, shown): the (possibly re-allocated) grid and the table of shown slots.
@@ -226,7 +230,7 @@ class TileStore:
         _, nr, nc = self.table.shape
         origin = (tc0 * TILE * res, tr0 * TILE * res)
         if grid is None or grid.shape != (nr * TILE, nc * TILE) or grid.origin != origin:
-            fresh = OccupancyGrid(origin, res, np.full((nr * TILE, nc * TILE), 0.5, np.float32))
+            fresh = TrackedGrid(origin, res, np.full((nr * TILE, nc * TILE), 0.5, np.float32))
             fresh_shown = np.zeros((nr, nc), dtype=np.int32)
             if grid is not None and shown is not None:
                 dr = round((grid.origin[1] - origin[1]) / (TILE * res))
@@ -246,12 +250,18 @@ class TileStore:
         need = cur != shown
         if self.written:
             need |= np.isin(cur, np.fromiter(self.written, dtype=np.int32))
-        for r, c in zip(*np.nonzero(need), strict=True):
+        rs, cs = np.nonzero(need)
+        for r, c in zip(rs, cs, strict=True):
             lo = self.pool[cur[r, c]]
             sl = (slice(r * TILE, (r + 1) * TILE), slice(c * TILE, (c + 1) * TILE))
             grid.prob[sl] = 1.0 / (1.0 + np.exp(-lo))
             grid.observed[sl] = lo != 0.0
         shown[...] = cur
+        if rs.size and isinstance(grid, TrackedGrid):
+            edge = TILE * res
+            x0, y0 = origin
+            grid.record((x0 + cs.min() * edge, y0 + rs.min() * edge,
+                         x0 + (cs.max() + 1) * edge, y0 + (rs.max() + 1) * edge))  # fmt: skip
         return grid, shown
 
     def clear_written(self) -> None:
