@@ -64,14 +64,17 @@ switched off, which gives the paper's rule in its components form):
   ``column_overrides_a``) are non-traversable even inside the band of (a), where shaking
   puts low face points. Candidates: ``column_k`` points on either side of where the point
   falls along the scan line in each remembered scan (beam indices do not follow a place
-  as the robot moves). Measured (munich_mini, seed 1, bench/bench_perception.py), share of
-  curb-face points traversable: 0.050 -> 0.000 without shaking, 0.628 -> 0.006 with it
-  (seed 2: 0.069 -> 0.000 and 0.664 -> 0.050); level 0.996 -> 0.995 and 0.992 -> 0.990,
+  as the robot moves). The memory's frame follows each beam's median height change since
+  the previous scan (``column_same_beam``; the links' nearest-neighbour common mode is
+  biased by ~1 mm per scan, which 8 scans of memory would accumulate). Measured on the
+  full munich_mini course (seed 1, bench/bench_perception.py), share of curb-face points
+  traversable: 0.050 -> 0.000 without shaking, 0.628 -> 0.006 with it
+  (seed 2: 0.069 -> 0.000 and 0.664 -> 0.027); level 0.996 -> 0.995 and 0.992 -> 0.990,
   ramps unchanged within 0.001. Cost ~0.25 ms per 211-point scan (unloaded).
 
 Known limits (measured): under shaking, the first scan or two that reach a face head-on
 can still be traversable (the shaking pitch puts them inside the band of (a) before the
-column has formed: the remaining misses, 0.006 of face points on seed 1, 0.05 on seed 2);
+column has formed: the remaining misses, 0.006 of face points on seed 1, 0.027 on seed 2);
 the common mode is the scan's median change, so a face covering more than half the scan
 sets it; a lower level joined to the robot's by a ramp becomes traversable and stays so (it
 is reachable: the rule has no notion of carriageway).
@@ -121,6 +124,8 @@ class AceRule:
             neither links nor inherits.
         column_overrides_a: a face found so is non-traversable even inside the band of
             condition (a) (shaking moves face points into it).
+        column_same_beam: the memory's frame follows each beam's median height change
+            (else the nearest-neighbour common mode of the links).
         The "paper" rule uses k, z_lower, z_upper and z_diff only.
     """
 
@@ -145,6 +150,7 @@ class AceRule:
     column_radius: float = 0.05
     column_dz: float = 0.02
     column_overrides_a: bool = True
+    column_same_beam: bool = True
 
     def __post_init__(self) -> None:
         if self.rule not in RULES:
@@ -314,6 +320,8 @@ def _classify_components(
     has, link, steep, common = _cross_links(points, prev_points, prev_traversable, rule)
     if older is not None and math.isfinite(rule.history_slope) and len(older) == n:
         steep = steep | _climbs_in_place(points, older, rule)
+    if rule.common_mode and rule.column_same_beam and len(prev_points) == n:
+        common = _same_beam_change(points, prev_points, common)
     face = np.zeros(n, dtype=bool)
     if memory is not None and rule.column > 0:
         comp = points - [0.0, 0.0, common]
@@ -331,6 +339,15 @@ def _classify_components(
     if rule.column_overrides_a:
         trav &= ~face
     return trav, common
+
+
+def _same_beam_change(points: np.ndarray, prev_points: np.ndarray, default: float) -> float:
+    """Median height change of each beam since the previous scan (no nearest-neighbour
+    selection, whose choice of the candidate displaced towards the new scan biases the
+    change by ~1 mm per scan, which the memory would accumulate)."""
+    raw = points[:, 2] - prev_points[:, 2]
+    raw = raw[~np.isnan(raw)]
+    return float(np.median(raw)) if len(raw) else default
 
 
 def _climbs_in_place(points: np.ndarray, older: np.ndarray, rule: AceRule) -> np.ndarray:

@@ -50,6 +50,8 @@ class AceNeighboursParams:
             than ``column_dz`` above or below is a face (a curb seen head-on) ...
         column_k: candidates on either side along the scan line per remembered scan.
         column_overrides_a: ... and non-traversable even inside the band of (a).
+        column_same_beam: the memory's heights follow each beam's median height change
+            (else the links' nearest-neighbour common mode, biased ~1 mm per scan).
         resolution: cell size of g^t (m); may be finer than g^b's.
     """
 
@@ -71,6 +73,7 @@ class AceNeighboursParams:
     column_radius: float = 0.05
     column_dz: float = 0.02
     column_overrides_a: bool = True
+    column_same_beam: bool = True
     resolution: float = 0.1
 
     def to_rule(self) -> AceRule:
@@ -95,6 +98,7 @@ class AceNeighboursParams:
             column_radius=self.column_radius,
             column_dz=self.column_dz,
             column_overrides_a=self.column_overrides_a,
+            column_same_beam=self.column_same_beam,
         )
 
 
