@@ -47,6 +47,7 @@ RULES = {
     "ace_neighbours": AceNeighboursParams(),
     "ace (no column)": AceNeighboursParams(column=0),
     "ace (column, not a)": AceNeighboursParams(column_overrides_a=False),
+    "ace (column, nn frame)": AceNeighboursParams(column_same_beam=False),
     "ace (no history)": AceNeighboursParams(history_slope=math.inf),
     "ace (no common mode)": AceNeighboursParams(common_mode=False),
     "ace (no guards)": AceNeighboursParams(

@@ -1,9 +1,11 @@
 """Plugin ``ace_neighbours``: the ACE traversability rule (ALGORITHMS §2), the default.
 
-What it is: the thin stage layer over :func:`.ace_core.classify_scan` — each LMS400 cloud
-is put into the map frame with the pose estimate (never the truth), classified against the
-previous scan, and counted into the grid g^t (:mod:`.counting_grid`). What it is not: the
-rule itself (documented, with its open choices, in :mod:`.ace_core`).
+What it is: the thin stage layer over :func:`.ace_core.classify_scan_offset` — each LMS400
+cloud is put into the map frame with the pose estimate (never the truth), classified against
+the previous scan and the short height memory of the last scans (:mod:`.ace_memory`, for
+the column test that finds curb faces), and counted into the grid g^t
+(:mod:`.counting_grid`). What it is not: the rule itself (documented, with its open choices
+and measured effects, in :mod:`.ace_core`).
 """
 
 from __future__ import annotations
