@@ -10,6 +10,7 @@ wall time on a loaded 2-core machine, so only these run here.
 from __future__ import annotations
 
 import json
+import math
 import subprocess
 import sys
 from pathlib import Path
@@ -153,3 +154,20 @@ def test_course_succeeds_without_collisions(world, variant, tmp_path, record_pro
     assert summary["collisions"] == 0
     assert summary["min_clearance_m"] > 0.0
     assert summary["stages"]["slam"] == "rbpf_grid"
+
+
+def test_dynamic_window_brakes_for_a_corner_in_time():
+    from ace_bt_plugins.local.dynamic_window import DynamicWindow, DynamicWindowParams
+
+    from ace_bt.robot import RobotSpec
+    from ace_bt.stages import StageContext
+
+    robot = RobotSpec()
+    dw = DynamicWindow(DynamicWindowParams(), StageContext(np.random.default_rng(0), robot))
+    ell = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 5.0]])  # a left turn 1 m ahead
+    lim = dw.corner_limit(ell, 0.0)
+    assert lim == pytest.approx(math.sqrt(0.4**2 + 2 * robot.acc_max * 1.0), abs=0.1)
+    assert dw.corner_limit(np.array([[0.0, 0.0], [5.0, 0.0], [9.0, 0.2]]), 0.0) == math.inf
+    far = np.array([[0.0, 0.0], [8.0, 0.0], [8.0, 5.0]])
+    assert dw.corner_limit(far, 0.0) == math.inf  # beyond braking reach
+    assert dw.corner_limit(far, 7.5) == pytest.approx(math.sqrt(0.4**2 + 0.5), abs=0.1)

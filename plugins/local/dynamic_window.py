@@ -11,7 +11,8 @@ lookahead point on the path, the largest distance from the path over the horizon
 is what keeps clear of curbs, bench seats and car bodies, which the LMS200's plane misses),
 clearance and speed. The command is the first control step of the best roll-out, so it
 always lies within one step's acceleration of the current velocity. Rotates in place when
-the path lies far off the heading; stops at the goal. When obstacles block every forward
+the path lies far off the heading; stops at the goal; slows to ``corner_speed`` for a corner
+of the path ahead (braking for it in time). When obstacles block every forward
 arc it first turns on the spot towards a clear direction (within 90° of the target), else
 creeps through with ``squeeze_margin`` at ``squeeze_speed`` (a gap narrower than the margins
 allow; map cells then get no extra margin either). A runner may also hand it the fused grid
@@ -79,6 +80,8 @@ class DynamicWindowParams:
     # pose it was drawn at
     memory_s: float = 1.0  # keep older scan points this long for the blind rear half (s)
     goal_tolerance: float = 0.2  # stop within this distance of the last waypoint (m)
+    corner_angle: float = 0.5  # the path turning more than this ahead is a corner (rad)
+    corner_speed: float = 0.4  # ... taken at most this fast, braking for it in time (m/s)
 
 
 @dataclass(frozen=True)
@@ -198,7 +201,10 @@ class DynamicWindow:
         span = self.params.lookahead + self.robot.v_max * self.params.horizon_s
         near_path = resample(local, max(0.0, la.along - 0.5), span + 0.5, 0.1)
         self._escape = None
-        cmd = self.choose(v0, w0, la.point, remaining, points, ppos, pvel, near_path, mapped)
+        v_limit = self.corner_limit(local, la.along)
+        cmd = self.choose(
+            v0, w0, la.point, remaining, points, ppos, pvel, near_path, mapped, v_limit
+        )
         if self._escape is not None:
             self._escape_to = float(wrap_angle(pose.theta + self._escape))
         return cmd
@@ -246,10 +252,37 @@ class DynamicWindow:
         return points
 
     # -- the window ---------------------------------------------------------------------
-    def window(self, v0: float, w0: float, remaining: float) -> tuple[np.ndarray, np.ndarray]:
-        """The sampled targets: (S,) speeds and (S,) turn rates."""
+    def corner_limit(self, local: np.ndarray, along: float) -> float:
+        """The speed from which the robot can still brake to ``corner_speed`` before the path
+        (robot frame, ``along`` = arc length of the robot's projection) turns by more than
+        ``corner_angle`` from its direction here; inf when it does not within braking reach."""
+        p, r = self.params, self.robot
+        if len(local) < 3:
+            return math.inf
+        step = 0.1
+        reach = r.v_max**2 / (2.0 * r.acc_max) + 0.5
+        ahead = resample(local, along, reach, step)
+        d = np.diff(ahead, axis=0)
+        moving = np.hypot(d[:, 0], d[:, 1]) > 1e-6
+        if moving.sum() < 2:
+            return math.inf
+        heading = np.arctan2(d[moving, 1], d[moving, 0])
+        s = (np.nonzero(moving)[0]) * step
+        turn = np.abs((heading - heading[0] + np.pi) % (2.0 * np.pi) - np.pi)
+        sharp = turn > p.corner_angle
+        if not sharp.any():
+            return math.inf
+        dist = float(s[int(np.argmax(sharp))])
+        return math.sqrt(p.corner_speed**2 + 2.0 * r.acc_max * dist)
+
+    def window(
+        self, v0: float, w0: float, remaining: float, v_limit: float = math.inf
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """The sampled targets: (S,) speeds and (S,) turn rates (speeds at most ``v_limit``
+        and low enough to stop at the goal)."""
         r, p = self.robot, self.params
         v_cap = math.sqrt(2.0 * r.acc_max * max(0.0, remaining - p.goal_tolerance))
+        v_cap = min(v_cap, v_limit)
         v_lo = max(0.0, v0 - r.acc_max * p.window_s)
         v_hi = max(v_lo, min(r.v_max, v0 + r.acc_max * p.window_s, v_cap))
         w_lo = max(-r.omega_max, w0 - r.omega_acc_max * p.window_s)
@@ -272,13 +305,15 @@ class DynamicWindow:
         pvel: np.ndarray,
         near_path: np.ndarray | None = None,
         mapped: np.ndarray | None = None,
+        v_limit: float = math.inf,
     ) -> tuple[float, float]:
         """Score the window against scan points and people (all robot frame); return the
         first step of the best admissible roll-out (or of the least bad one). ``near_path``
         are points of the path ahead (robot frame), for the path-distance term; ``mapped``
-        are occupied map cells (robot frame), kept ``map_margin`` farther than scan points."""
+        are occupied map cells (robot frame), kept ``map_margin`` farther than scan points;
+        ``v_limit`` caps the sampled speeds (a corner ahead)."""
         p, r = self.params, self.robot
-        vt, wt = self.window(v0, w0, remaining)
+        vt, wt = self.window(v0, w0, remaining, v_limit)
         ro = rollout(v0, w0, vt, wt, r, p.sim_dt, self._k_h, self._k_tail)
         obs_ok, obs_score = self._obstacles(ro, points, mapped)
         if mapped is not None and len(mapped):
