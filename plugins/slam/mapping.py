@@ -19,8 +19,13 @@ max-range beams clear free space only up to ``max_range_free`` metres, and a max
 whose two neighbours have returns (a dropout) no further than the farther of them (``dropout_cut``;
 measured on the recorded default course, ground_truth: building interiors cut by dropout rays
 were 3.8% of the observed cells, g^b agreement 0.913 -> 0.956, and the runner's fused
-map_agreement of a ground_truth run (experiments/slam.yaml, seed 1) 0.956); log-odds are clamped
-to [l_min, l_max]; a cell is observed once its log-odds is non-zero.
+map_agreement of a ground_truth run (experiments/slam.yaml, seed 1) 0.956); free samples
+farther than ``thin_beyond`` from the sensor (and not in the correlation band) are kept on a
+robot-frame checkerboard only, since the next scans, 0.5 m on, fill the other half (measured:
+a third fewer samples on the synthetic block, so placing and writing them for 30 particles
+costs a third less; ground_truth agreement on the recorded course 0.956 either way, observed
+cells -1.3%); log-odds are clamped to [l_min, l_max]; a cell is observed once its log-odds
+is non-zero.
 
 What it is not: a scan matcher (:mod:`scanmatch`) or a particle filter (:mod:`rbpf_grid`).
 """
@@ -54,6 +59,9 @@ class MapModel:
     # from the neighbouring returns) stops clearing free_stop + clearance * res * (1/sin a - 1)
     # before its return: a beam grazing a wall would otherwise erode the wall cells it passes
     corr_band: float = 0.3  # m_local: the returns and the free cells this close before them
+    thin_beyond: float = 5.0  # free samples farther than this from the sensor (m; 0: none) and
+    # not in the correlation band are kept only on a checkerboard of robot-frame cells: the
+    # robot moves between updates, so the next scans fill the other half
     dropout_cut: bool = True  # a max-range beam whose two neighbours have returns is a dropout:
     # it clears free space no further than the farther neighbour's return (minus free_stop);
     # its 10 m of free space would otherwise cut through the wall the neighbours hit
@@ -134,8 +142,12 @@ def scan_samples(scan: LaserScan, model: MapModel) -> ScanSamples:
         owner[key] = index
         # a cell holding a return of this scan ends occupied: no free sample there
         owner[hit_cells[:, 1] * side + hit_cells[:, 0]] = -1
-        first_in_cell = np.flatnonzero(np.take(owner, key) == index)
+        first = np.take(owner, key) == index
         remaining = np.where(hit[beam], ranges[beam] - t, np.inf)
+        if model.thin_beyond > 0.0:
+            far = (t > model.thin_beyond) & (remaining > model.corr_band)
+            first &= ~far | (((cells[:, 0] + cells[:, 1]) & 1) == 0)
+        first_in_cell = np.flatnonzero(first)
         free = pts[first_in_cell] / res
         to_hit = remaining[first_in_cell]
     pts = np.concatenate([free, hits / res]).astype(np.float32)
