@@ -255,7 +255,7 @@ class DynamicWindow:
     def corner_limit(self, local: np.ndarray, along: float) -> float:
         """The speed from which the robot can still brake to ``corner_speed`` before the path
         (robot frame, ``along`` = arc length of the robot's projection) turns by more than
-        ``corner_angle`` from its direction here; inf when it does not within braking reach."""
+        ``corner_angle`` from the robot's heading; inf when it does not within braking reach."""
         p, r = self.params, self.robot
         if len(local) < 3:
             return math.inf
@@ -268,7 +268,7 @@ class DynamicWindow:
             return math.inf
         heading = np.arctan2(d[moving, 1], d[moving, 0])
         s = (np.nonzero(moving)[0]) * step
-        turn = np.abs((heading - heading[0] + np.pi) % (2.0 * np.pi) - np.pi)
+        turn = np.abs(heading)  # from the robot's heading (robot frame)
         sharp = turn > p.corner_angle
         if not sharp.any():
             return math.inf
