@@ -52,6 +52,8 @@ class MatchParams:
     prior_xy: float = 0.02  # scale of the pull towards the odometry prediction (m)
     prior_theta: float = 0.05  # the same for heading (rad)
     fault_margin: float = 0.05  # score gain that overrides the pull (odometry fault)
+    trim: float = 0.0  # from the third Gauss-Newton iteration on, returns whose field value is
+    # below this are left out (outliers: a pedestrian's legs), if at least half remain; 0: off
 
 
 @dataclass(frozen=True)
@@ -108,11 +110,15 @@ def _refine(
     x = pose.astype(float).copy()
     px, py = pts[:, 0], pts[:, 1]
     w = 0.01 * pts.shape[0] / np.array([p.prior_xy, p.prior_xy, p.prior_theta]) ** 2
-    for _ in range(p.iterations):
+    for it in range(p.iterations):
         c, s = math.cos(x[2]), math.sin(x[2])
         wx, wy = c * px - s * py + x[0], s * px + c * py + x[1]
         f, gx, gy = field.sample(wx, wy)
         jac = np.stack([gx, gy, gx * (-s * px - c * py) + gy * (c * px - s * py)], axis=1)
+        if p.trim > 0.0 and it >= 2:
+            keep = f >= p.trim
+            if 2 * np.count_nonzero(keep) >= f.size:
+                jac, f = jac[keep], f[keep]
         h = jac.T @ jac + np.diag(w)
         h += np.diag(np.diag(h)) * 0.1
         dx = x - prior
