@@ -82,9 +82,16 @@ def column_faces(
         return out
     u = u / norm
     m_count, m_n = memory.shape[0], memory.shape[1]
+    mz = np.ascontiguousarray(memory[:, :, 2]).ravel()
+    # Exact shortcut: only points more than dz from some remembered height can be faces
+    # (on level ground that is none, and the search below is skipped).
+    z_lo, z_hi = np.nanmin(mz, initial=np.inf), np.nanmax(mz, initial=-np.inf)
+    with np.errstate(invalid="ignore"):
+        ok &= (points[:, 2] - dz > z_lo) | (points[:, 2] + dz < z_hi)
+    if not ok.any():
+        return out
     mx = np.ascontiguousarray(memory[:, :, 0]).ravel()
     my = np.ascontiguousarray(memory[:, :, 1]).ravel()
-    mz = np.ascontiguousarray(memory[:, :, 2]).ravel()
     cur = points[ok]
     clat = cur[:, 0] * u[0] + cur[:, 1] * u[1]
     lat = mx * u[0] + my * u[1]
