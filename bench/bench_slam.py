@@ -10,6 +10,9 @@
    rbpf_grid / odometry_only / ground_truth, replayed from one recorded stream of the default
    world's course (``--recording FILE``; made with
    ``ace-bt run --experiment experiments/baseline.yaml --record FILE`` when missing).
+4. ace_max fusion of g^b alone, per step, over the first 3000 steps of that stream: with the
+   grid's own change log (``revision``/``changes_since``, what the SLAM plugins publish) and
+   with the same raster handed over as a plain OccupancyGrid (fusion diffs it whole).
 
 Usage: ``.venv/bin/python bench/bench_slam.py [--recording F] [--skip-memory] [--quick]``.
 """
@@ -167,6 +170,34 @@ def print_ate(path: Path) -> None:
     )
 
 
+def print_fusion(path: Path, steps: int = 3000) -> None:
+    from ace_bt_plugins.fusion.ace_max import AceMax, AceMaxParams
+
+    from ace_bt.grid import OccupancyGrid
+    from ace_bt.runner.record import load_recording
+
+    rec = load_recording(path)
+    ctx = StageContext(rng=np.random.default_rng(0))
+    slam = OdometryOnly(MappingParams(), ctx)
+    tracked, diffed = AceMax(AceMaxParams(), ctx), AceMax(AceMaxParams(), ctx)
+    t_tracked = t_diffed = 0.0
+    frames = rec.frames[:steps]
+    for fr in frames:
+        g = slam.update(fr.odometry, fr.scan).grid
+        t0 = time.perf_counter()
+        tracked.update(g, None, fr.odometry.stamp)
+        t1 = time.perf_counter()
+        plain = OccupancyGrid(g.origin, g.resolution, g.prob, g.observed, g.stamp)
+        diffed.update(plain, None, fr.odometry.stamp)
+        t_diffed += time.perf_counter() - t1
+        t_tracked += t1 - t0
+    n = len(frames)
+    print(f"\n== ace_max fusion of odometry_only's g^b, {n} steps (final grid {g.shape})")
+    ratio = t_diffed / max(t_tracked, 1e-9)
+    print(f"  with changes_since {1000 * t_tracked / n:.3f} ms/step; diffing the raster "
+          f"{1000 * t_diffed / n:.3f} ms/step (x{ratio:.0f})")  # fmt: skip
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--recording", type=Path, default=Path("/tmp/ace_bt_slam_course.pkl.gz"))
@@ -182,6 +213,7 @@ def main() -> None:
     if not args.recording.exists():
         record(args.recording)
     print_ate(args.recording)
+    print_fusion(args.recording)
 
 
 if __name__ == "__main__":
