@@ -16,5 +16,5 @@ variants:
 params:
   # plan with room for the local stage's obstacle margin where the sidewalk allows it
   # (narrow sidewalks leave 1.2 m; the robot is 0.8 m wide)
-  grid_astar: {margin: 0.12}
-  diffusion: {margin: 0.12}
+  grid_astar: {margin: 0.08}
+  diffusion: {margin: 0.08}

@@ -166,8 +166,8 @@ def test_dynamic_window_brakes_for_a_corner_in_time():
     dw = DynamicWindow(DynamicWindowParams(), StageContext(np.random.default_rng(0), robot))
     ell = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 5.0]])  # a left turn 1 m ahead
     lim = dw.corner_limit(ell, 0.0)
-    assert lim == pytest.approx(math.sqrt(0.4**2 + 2 * robot.acc_max * 1.0), abs=0.1)
+    assert lim == pytest.approx(math.sqrt(0.3**2 + 2 * robot.acc_max * 0.7), abs=0.1)
     assert dw.corner_limit(np.array([[0.0, 0.0], [5.0, 0.0], [9.0, 0.2]]), 0.0) == math.inf
     far = np.array([[0.0, 0.0], [8.0, 0.0], [8.0, 5.0]])
     assert dw.corner_limit(far, 0.0) == math.inf  # beyond braking reach
-    assert dw.corner_limit(far, 7.5) == pytest.approx(math.sqrt(0.4**2 + 0.5), abs=0.1)
+    assert dw.corner_limit(far, 7.5) == pytest.approx(math.sqrt(0.3**2 + 0.2), abs=0.1)

@@ -81,7 +81,7 @@ class DynamicWindowParams:
     memory_s: float = 1.0  # keep older scan points this long for the blind rear half (s)
     goal_tolerance: float = 0.2  # stop within this distance of the last waypoint (m)
     corner_angle: float = 0.5  # the path turning more than this ahead is a corner (rad)
-    corner_speed: float = 0.4  # ... taken at most this fast, braking for it in time (m/s)
+    corner_speed: float = 0.3  # ... taken at most this fast, braking for it in time (m/s)
 
 
 @dataclass(frozen=True)
@@ -272,7 +272,8 @@ class DynamicWindow:
         sharp = turn > p.corner_angle
         if not sharp.any():
             return math.inf
-        dist = float(s[int(np.argmax(sharp))])
+        # at corner_speed by the time the turn must begin (its radius before the corner)
+        dist = max(0.0, float(s[int(np.argmax(sharp))]) - p.corner_speed / r.omega_max)
         return math.sqrt(p.corner_speed**2 + 2.0 * r.acc_max * dist)
 
     def window(
