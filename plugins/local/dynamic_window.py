@@ -80,6 +80,9 @@ class DynamicWindowParams:
     # pose it was drawn at
     memory_s: float = 1.0  # keep older scan points this long for the blind rear half (s)
     goal_tolerance: float = 0.2  # stop within this distance of the last waypoint (m)
+    velocity_trust: float = 0.15  # the last command stands for the current speed while the
+    # odometry's (noisy) speed lies this near it (m/s; rad/s for the turn rate times 2): a
+    # window around the noisy value makes braking a random walk
     corner_angle: float = 0.5  # the path turning more than this ahead is a corner (rad)
     corner_speed: float = 0.3  # ... taken at most this fast, braking for it in time (m/s)
 
@@ -158,6 +161,7 @@ class DynamicWindow:
         self._dmin: tuple[np.ndarray, float] = (np.zeros(0), np.inf)  # set by _obstacles
         self._escape: float | None = None  # set by choose(): turn this far (robot frame)
         self._escape_to: float | None = None  # the heading (map frame) being turned to
+        self._last: tuple[float, float] | None = None  # the last command sent
 
     # -- the stage ----------------------------------------------------------------------
     def command(
@@ -170,9 +174,30 @@ class DynamicWindow:
         stamp: float,
     ) -> tuple[float, float]:
         """The next (v, ω); see the module docstring."""
-        r = self.robot
-        v0 = float(np.clip(velocity[0], -r.v_max, r.v_max))
-        w0 = float(np.clip(velocity[1], -r.omega_max, r.omega_max))
+        cmd = self._command(pose, self._current(velocity), path, scan, tracks, stamp)
+        self._last = cmd
+        return cmd
+
+    def _current(self, velocity: tuple[float, float]) -> tuple[float, float]:
+        """The velocity to plan from: the last command while the odometry agrees with it."""
+        r, tol = self.robot, self.params.velocity_trust
+        v = float(np.clip(velocity[0], -r.v_max, r.v_max))
+        w = float(np.clip(velocity[1], -r.omega_max, r.omega_max))
+        last = self._last
+        if last is not None and abs(v - last[0]) <= tol and abs(w - last[1]) <= 2.0 * tol:
+            return last
+        return v, w
+
+    def _command(
+        self,
+        pose: Pose2D,
+        velocity: tuple[float, float],
+        path: Path,
+        scan: LaserScan | None,
+        tracks: Sequence[Track],
+        stamp: float,
+    ) -> tuple[float, float]:
+        v0, w0 = velocity
         wp = np.asarray(path.waypoints, dtype=float).reshape(-1, 2)
         if len(wp) == 0:
             return self._step_towards(v0, w0, 0.0, 0.0)
