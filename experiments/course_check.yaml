@@ -13,8 +13,3 @@ variants:
   - {name: vis-vor, stages: {planner: visibility_voronoi, roadmap: extended_voronoi}}
   - {name: diffusion, stages: {planner: diffusion, roadmap: null}}
   - {name: grid-astar, stages: {planner: grid_astar, roadmap: null}}
-params:
-  # plan with room for the local stage's obstacle margin where the sidewalk allows it
-  # (narrow sidewalks leave 1.2 m; the robot is 0.8 m wide)
-  grid_astar: {margin: 0.08}
-  diffusion: {margin: 0.08}
