@@ -2,11 +2,11 @@
 
 What it is: :class:`Navigator`. It calls the planner stage when ``/nav/goal`` changed, when the
 path it follows became invalid (a cell on the remaining path turned occupied in the fused grid,
-or the robot strayed far from it), and again a little later after a planning failure (the map
-grows); it hands the local stage each new fused grid (its optional ``observe_map``, see
-:class:`ace_bt.stages.LocalStage`) and then calls it every step; it reports a
-:class:`NavStatus`. It never sees the world: only the pose estimate, the fused grid, the
-roadmap, the newest scan and the tracks.
+farther than ``near_m`` from the robot, or the robot strayed far from it), and again a little
+later after a planning failure (the map grows); it hands the local stage each new fused grid
+(its optional ``observe_map``, see :class:`ace_bt.stages.LocalStage`) and then calls it every
+step; it reports a :class:`NavStatus`. It never sees the world: only the pose estimate, the
+fused grid, the roadmap, the newest scan and the tracks.
 What it is not: a behaviour (behaviours choose goals; this only pursues the current one) or a
 planner (that is the planner stage).
 
@@ -43,6 +43,8 @@ class NavigatorParams:
     check_ahead_m: float = 8.0  # only this much of the remaining path is checked
     body_m: float = 0.35  # an occupied cell this close to the path blocks it (robot radius
     # less a margin, so a path the planner inflated by the radius never blocks itself)
+    near_m: float = 0.8  # ... except cells this close to the robot: the local stage's to
+    # avoid (a path from a pose near an obstacle was otherwise blocked at once, for ever)
 
 
 @dataclass
@@ -185,10 +187,13 @@ class Navigator:
         rc = (rc[:, None, :] + _disc(self.params.body_m, grid.resolution)[None, :, :]).reshape(
             -1, 2
         )
-        ok = grid.in_bounds(rc)
-        if np.any(grid.prob[rc[ok, 0], rc[ok, 1]] >= P_OCC):
-            return "blocked"
-        return None
+        rc = rc[grid.in_bounds(rc)]
+        hit = rc[grid.prob[rc[:, 0], rc[:, 1]] >= P_OCC]
+        if len(hit) == 0:
+            return None
+        xy = grid.cell_to_world(hit)  # what lies near the robot is the local stage's
+        away = np.hypot(xy[:, 0] - pose.x, xy[:, 1] - pose.y) > self.params.near_m
+        return "blocked" if np.any(away) else None
 
 
 @functools.lru_cache(maxsize=8)
