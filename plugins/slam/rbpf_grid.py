@@ -101,7 +101,9 @@ class RbpfGridParams:
     max_range_free: float = 10.0  # free space along max-range beams (m)
     scan_matching: bool = True  # correct the odometry by scan matching once per update
     match_range: float = 20.0  # returns used for matching (m)
-    match_sigma: float = 0.1  # likelihood-field width (m)
+    match_sigma: float = 0.08  # likelihood-field width (m); measured on the recorded default
+    # course, ATE over filter seeds 0-9: 0.08 mean 0.33 m (median 0.25), 0.1 mean 0.45 m
+    # (median 0.46); 0.05 and 0.15 worse
     match_accept: float = 0.5  # below this score the wide search runs
     match_min_score: float = 0.3  # below this the match is rejected
     match_window_xy: float = 0.7  # wide search half-width (m)
