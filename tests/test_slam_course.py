@@ -59,5 +59,6 @@ def test_rbpf_on_the_default_course_beats_odometry_and_maps_what_the_lms200_sees
     assert ate["ground_truth"] == 0.0
     assert ate["rbpf_grid"] < 0.15 and ate["odometry_only"] > 1.0
     # g^b sees no curbs and no car bodies above its plane: agreement is below the fused grid's
-    assert agree["rbpf_grid"][0] > 0.9
+    # (measured 0.957; dropouts no longer cut free space through walls, before: 0.93)
+    assert agree["rbpf_grid"][0] > 0.945 and agree["ground_truth"][0] > 0.945
     assert agree["rbpf_grid"][0] > agree["odometry_only"][0]
