@@ -14,6 +14,9 @@ with a wider field (σ_coarse) finds the basin and Gauss-Newton refines from the
 pull (this is what recovers a wheel slip). A result below ``min_score`` is rejected (the
 caller keeps the odometry). Measured precision against a map built at the true poses (0.1 m
 cells, tests/test_slam_scanmatch.py): about 3 cm and 0.2°, limited by the cell size.
+Trimming (``trim``: returns whose field value is under it leave the Gauss-Newton steps) is
+off: measured on the recorded default course (rbpf_grid, filter seeds 0-3) trim 0.1 and 0.2
+raised the ATE (mean 0.63 and 0.67 m against 0.37 m).
 
 What it is not: a particle filter; it is called once per filter update, not per particle
 (ALGORITHMS §1).
