@@ -46,7 +46,7 @@ Measured and not kept (recorded default course, 346 m, filter seeds 0-4, mean AT
 with the defaults; it varies 0.16-0.73 m with the seed, set by heading drift on the streets
 first driven, and along-track error where the walls are featureless — the matched step is
 0.4% short on average, the odometry's 0.25%): a stronger pull (match_prior_xy 0.01, 0.005:
-0.91, 1.0 m), a weaker one (0.04: 0.38 m, noise), no heading pull (no change), a faster
+1.09, 1.07 m), a weaker one (0.04: 0.38 m, noise), no heading pull (no change), a faster
 turn-bias gain (no change), learning an odometry distance scale like the turn bias (worse).
 
 What it is not: per-particle scan matching (the paper found it not worth its cost), or a
