@@ -110,6 +110,12 @@ class AceRule:
             neither links nor inherits; inf: off.
         veto: a point failing the cross-scan slope guard also loses its in-scan links.
         common_mode: cross-scan dz relative to the scan's median dz (shaking).
+        common_band: the median is taken over the beams whose heights, in both scans, lie
+            within this of the driving plane (ground, where the shaking shows alone: beams
+            sweeping up a wall as the robot turns biased an all-beam median by ~7 mm per
+            scan, which the height memory accumulated into phantom faces on level ground);
+            over all beams when fewer than ``common_min`` beams qualify; inf: all beams.
+        common_min: see ``common_band``.
         guard_compensated: the slope guard uses the compensated dz too.
         history: how many scans back ``older`` is (the stage keeps them).
         history_slope: a beam whose hit changed height (relative to the scan's median
@@ -141,6 +147,8 @@ class AceRule:
     chord_slope_max: float = 0.25
     veto: bool = True
     common_mode: bool = True
+    common_band: float = 0.06
+    common_min: int = 16
     guard_compensated: bool = True
     history: int = 4
     history_slope: float = 0.3
@@ -281,7 +289,7 @@ def _cross_links(
     steep = _steep(points, rule)
     with np.errstate(invalid="ignore"):
         raw = points[:, 2] - nn[:, 2]
-        common = float(np.median(raw[has])) if rule.common_mode and has.any() else 0.0
+        common = _common_change(raw, has, points, nn, rule) if rule.common_mode else 0.0
         dz = np.abs(raw - common)
         ok = has & (dz < rule.z_diff) & prev_traversable[j]
         if math.isfinite(rule.slope_max):
@@ -321,7 +329,7 @@ def _classify_components(
     if older is not None and math.isfinite(rule.history_slope) and len(older) == n:
         steep = steep | _climbs_in_place(points, older, rule)
     if rule.common_mode and rule.column_same_beam and len(prev_points) == n:
-        common = _same_beam_change(points, prev_points, common)
+        common = _same_beam_change(points, prev_points, common, rule)
     face = np.zeros(n, dtype=bool)
     if memory is not None and rule.column > 0:
         comp = points - [0.0, 0.0, common]
@@ -341,13 +349,28 @@ def _classify_components(
     return trav, common
 
 
-def _same_beam_change(points: np.ndarray, prev_points: np.ndarray, default: float) -> float:
+def _same_beam_change(
+    points: np.ndarray, prev_points: np.ndarray, default: float, rule: AceRule
+) -> float:
     """Median height change of each beam since the previous scan (no nearest-neighbour
     selection, whose choice of the candidate displaced towards the new scan biases the
     change by ~1 mm per scan, which the memory would accumulate)."""
     raw = points[:, 2] - prev_points[:, 2]
-    raw = raw[~np.isnan(raw)]
-    return float(np.median(raw)) if len(raw) else default
+    ok = ~np.isnan(raw)
+    return _common_change(raw, ok, points, prev_points, rule) if ok.any() else default
+
+
+def _common_change(
+    raw: np.ndarray, ok: np.ndarray, new: np.ndarray, old: np.ndarray, rule: AceRule
+) -> float:
+    """Median of ``raw[ok]`` over the ground beams (both heights within ``common_band`` of
+    the driving plane), or over all ``ok`` beams when fewer than ``common_min`` are ground."""
+    with np.errstate(invalid="ignore"):
+        ground = (
+            ok & (np.abs(new[:, 2]) < rule.common_band) & (np.abs(old[:, 2]) < rule.common_band)
+        )
+    use = ground if ground.sum() >= rule.common_min else ok
+    return float(np.median(raw[use]))
 
 
 def _climbs_in_place(points: np.ndarray, older: np.ndarray, rule: AceRule) -> np.ndarray:
@@ -357,7 +380,7 @@ def _climbs_in_place(points: np.ndarray, older: np.ndarray, rule: AceRule) -> np
     ok = ~np.isnan(raw)
     if not ok.any():
         return np.zeros(len(points), dtype=bool)
-    dz = np.abs(raw - np.median(raw[ok]))
+    dz = np.abs(raw - _common_change(raw, ok, points, older, rule))
     dxy = np.hypot(points[:, 0] - older[:, 0], points[:, 1] - older[:, 1])
     with np.errstate(invalid="ignore"):
         return ok & (dz > rule.history_slope * dxy + rule.history_tol)

@@ -44,6 +44,10 @@ class AceNeighboursParams:
         veto: points failing the slope guard also lose their within-scan links.
         common_mode: compare heights across scans after removing the scan's median height
             change (the shaking pitch moves a whole scan at once).
+        common_band: the common mode is the median over beams within this of the driving
+            plane in both scans (ground; a wall in view biased an all-beam median); over all
+            beams when fewer than ``common_min`` qualify; inf: all beams.
+        common_min: see ``common_band``.
         history: compare each beam with the same beam this many scans back ...
         history_slope: ... and refuse it if its height changed faster than this per metre
             its hit moved (a face seen head-on); a large value (e.g. 1e9) switches it off.
@@ -68,6 +72,8 @@ class AceNeighboursParams:
     chord_slope_max: float = 0.25
     veto: bool = True
     common_mode: bool = True
+    common_band: float = 0.06
+    common_min: int = 16
     history: int = 4
     history_slope: float = 0.3
     column: int = 8
@@ -92,6 +98,8 @@ class AceNeighboursParams:
             chord_slope_max=self.chord_slope_max,
             veto=self.veto,
             common_mode=self.common_mode,
+            common_band=self.common_band,
+            common_min=self.common_min,
             guard_compensated=self.common_mode,
             history=self.history,
             history_slope=self.history_slope,
