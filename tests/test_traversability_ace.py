@@ -7,7 +7,7 @@ import time
 
 import numpy as np
 import pytest
-from ace_bt_plugins.traversability.ace_core import AceRule, classify_scan
+from ace_bt_plugins.traversability.ace_core import AceRule, classify_scan, classify_scan_offset
 from ace_bt_plugins.traversability.ace_memory import HeightMemory, column_faces
 from ace_bt_plugins.traversability.ace_neighbours import AceNeighbours, AceNeighboursParams
 from ace_bt_plugins.traversability.height_threshold import (
@@ -273,3 +273,37 @@ def test_one_scan_is_classified_quickly(crossing) -> None:
         prev_t = classify_scan(s, prev, prev_t, rule)
         prev = s
     assert (time.perf_counter() - t) / 9 < 0.02
+
+
+def _turning_towards_a_wall(rule: AceRule, n_scans: int = 10) -> tuple[list[float], np.ndarray]:
+    """Scans whose right 60 % sweeps up a wall (each beam's hit 7 mm higher every scan, as
+    when the robot turns towards a facade) while the left 40 % stays on level ground;
+    classified as the stage does (previous scan, history, height memory). Returns the
+    common-mode changes and the last scan's classes of the ground beams."""
+    y = np.arange(100) * 0.013
+    wall = np.arange(100) >= 40
+    memory, prev, older, offsets = HeightMemory(rule.column), None, [], []
+    trav = None
+    for t in range(n_scans):
+        x = np.where(wall, 3.0, 2.0 + 0.01 * t)
+        z = np.where(wall, 0.1 + 0.007 * t, 0.0)
+        pts = np.stack([x, y, z], axis=1)
+        old = older[-rule.history] if len(older) >= rule.history else None
+        prev_pts, prev_trav = prev if prev is not None else (None, None)
+        trav, off = classify_scan_offset(pts, prev_pts, prev_trav, rule, old, memory.stack())
+        memory.push(pts, off)
+        prev = (pts, trav)
+        older.append(pts)
+        offsets.append(off)
+    return offsets[1:], trav[~wall]
+
+
+def test_common_mode_ignores_beams_sweeping_up_a_wall() -> None:
+    offsets, ground = _turning_towards_a_wall(AceRule())
+    assert max(abs(o) for o in offsets) < 1e-3  # the ground beams did not move
+    assert ground.all()
+    # The all-beam median follows the wall; the memory accumulates it into faces on level
+    # ground (the phantom obstacles mid-sidewalk on worlds/narrow.yaml).
+    offsets, ground = _turning_towards_a_wall(AceRule(common_band=math.inf))
+    assert min(offsets) > 0.006
+    assert not ground.all()

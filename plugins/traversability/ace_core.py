@@ -75,9 +75,16 @@ switched off, which gives the paper's rule in its components form):
 Known limits (measured): under shaking, the first scan or two that reach a face head-on
 can still be traversable (the shaking pitch puts them inside the band of (a) before the
 column has formed: the remaining misses, 0.006 of face points on seed 1, 0.027 on seed 2);
-the common mode is the scan's median change, so a face covering more than half the scan
-sets it; a lower level joined to the robot's by a ramp becomes traversable and stays so (it
-is reachable: the rule has no notion of carriageway).
+the common mode is the median change of the scan's ground beams (both heights within
+``common_band`` of the driving plane; all beams when fewer than ``common_min``), so a face
+covering more than half of those sets it. Before ``common_band`` the median was over all
+beams: turning towards a facade, the beams sweeping up the wall biased it by ~7 mm per scan,
+the height memory accumulated that past ``column_dz`` within 3 scans and the column test
+marked level sidewalk as faces (worlds/narrow.yaml, seed 1: a phantom streak mid-sidewalk
+stopped every planner; on munich_mini, bench_perception, level share 0.995 -> 0.994 and
+0.990 unchanged with shaking, faces 0.000 / 0.006 unchanged). A lower level joined to the
+robot's by a ramp becomes traversable and stays so (it is reachable: the rule has no notion
+of carriageway).
 """
 
 from __future__ import annotations
