@@ -2,8 +2,10 @@
 
 What it is: one dataclass holding a probability raster in the map frame, with the
 conversions between metric coordinates and cells, a "has any update touched this cell" mask,
-and growth in whole chunks as the explored area widens. What it is not: a mapping algorithm
-(log-odds updates, ray tracing and counting models live in the plugins that own them).
+and growth in whole chunks as the explored area widens; :class:`TrackedGrid` adds a log of
+where it changed, so that consumers (fusion) can work only there. What it is not: a mapping
+algorithm (log-odds updates, ray tracing and counting models live in the plugins that own
+them).
 
 Layout: ``prob[row, col]`` with ``row`` along +y and ``col`` along +x; cell (0, 0) has its lower
 left corner at ``origin``; cell centres are at ``origin + (index + 0.5) * resolution``.
@@ -14,6 +16,7 @@ left corner at ``origin``; cell centres are at ``origin + (index + 0.5) * resolu
 from __future__ import annotations
 
 import math
+from collections import deque
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -135,3 +138,34 @@ class OccupancyGrid:
         self.observed = np.pad(self.observed, pads, constant_values=False)
         self.origin = (gx0 - add_left * r, gy0 - add_bottom * r)
         return (add_bottom, add_left)
+
+
+Box = tuple[float, float, float, float]
+"""A metric rectangle (xmin, ymin, xmax, ymax)."""
+
+
+@dataclass
+class TrackedGrid(OccupancyGrid):
+    """An OccupancyGrid that remembers where it changed, so fusion can work only there.
+
+    ``revision`` counts updates; ``changes_since(rev)`` returns the metric box covering
+    every update after ``rev`` (None when nothing changed), or the whole extent when the log
+    no longer reaches back that far. Metric boxes survive growth, unlike cell windows.
+    """
+
+    revision: int = 0
+    log: deque = field(default_factory=lambda: deque(maxlen=256))
+
+    def record(self, box: Box) -> None:
+        """Note one update covering ``box``."""
+        self.revision += 1
+        self.log.append((self.revision, box))
+
+    def changes_since(self, revision: int) -> Box | None:
+        """The box covering the updates after ``revision``; see the class docstring."""
+        if revision >= self.revision:
+            return None
+        if not self.log or self.log[0][0] > revision + 1:
+            return self.extent
+        boxes = np.array([b for r, b in self.log if r > revision])
+        return (boxes[:, 0].min(), boxes[:, 1].min(), boxes[:, 2].max(), boxes[:, 3].max())

@@ -25,7 +25,7 @@ from ace_bt_plugins.fusion.ace_max import AceMax, AceMaxParams, fuse_window
 from ace_bt_plugins.traversability.ace_core import AceRule, classify_scan, classify_scan_offset
 from ace_bt_plugins.traversability.ace_memory import HeightMemory
 from ace_bt_plugins.traversability.ace_neighbours import AceNeighbours, AceNeighboursParams
-from ace_bt_plugins.traversability.counting_grid import CountingGrid, TrackedGrid, cloud_to_map
+from ace_bt_plugins.traversability.counting_grid import CountingGrid, cloud_to_map
 from ace_bt_plugins.traversability.height_threshold import (
     HeightThreshold,
     HeightThresholdParams,
@@ -39,7 +39,7 @@ from ace_bt_plugins.traversability.synthetic_scans import (
 )
 
 from ace_bt.geometry import Pose2D
-from ace_bt.grid import OccupancyGrid
+from ace_bt.grid import OccupancyGrid, TrackedGrid
 from ace_bt.stages import StageContext
 
 CTX = StageContext(np.random.default_rng(0))

@@ -17,9 +17,8 @@ one).
 from __future__ import annotations
 
 import numpy as np
-from ace_bt_plugins.traversability.counting_grid import TrackedGrid
 
-from ace_bt.grid import OccupancyGrid
+from ace_bt.grid import OccupancyGrid, TrackedGrid
 
 TILE_BITS = 6
 TILE = 1 << TILE_BITS

@@ -4,50 +4,17 @@ What it is: per-cell counts of hits and of non-traversable hits; a cell's probab
 ``non-traversable hits / all hits`` (ALGORITHMS §2: no beam model, only cells that contain
 measurements are updated), exposed as an :class:`ace_bt.grid.OccupancyGrid` that grows with
 the explored area. It also records, per update, the metric box that changed, so that fusion
-can update only there (:class:`TrackedGrid`). What it is not: the classification
+can update only there (:class:`ace_bt.grid.TrackedGrid`). What it is not: the classification
 (:mod:`.ace_core`) or the fusion (:mod:`ace_bt_plugins.fusion.ace_max`).
 """
 
 from __future__ import annotations
 
-from collections import deque
-from dataclasses import dataclass, field
-
 import numpy as np
 
 from ace_bt.geometry import Pose2D
-from ace_bt.grid import OccupancyGrid
+from ace_bt.grid import OccupancyGrid, TrackedGrid
 from ace_bt.messages import PointCloud
-
-Box = tuple[float, float, float, float]
-"""A metric rectangle (xmin, ymin, xmax, ymax)."""
-
-
-@dataclass
-class TrackedGrid(OccupancyGrid):
-    """An OccupancyGrid that remembers where it changed (additive to the contract).
-
-    ``revision`` counts updates; ``changes_since(rev)`` returns the metric box covering
-    every update after ``rev`` (None when nothing changed), or the whole extent when the log
-    no longer reaches back that far. Metric boxes survive growth, unlike cell windows.
-    """
-
-    revision: int = 0
-    log: deque = field(default_factory=lambda: deque(maxlen=256))
-
-    def record(self, box: Box) -> None:
-        """Note one update covering ``box``."""
-        self.revision += 1
-        self.log.append((self.revision, box))
-
-    def changes_since(self, revision: int) -> Box | None:
-        """The box covering the updates after ``revision``; see the class docstring."""
-        if revision >= self.revision:
-            return None
-        if not self.log or self.log[0][0] > revision + 1:
-            return self.extent
-        boxes = np.array([b for r, b in self.log if r > revision])
-        return (boxes[:, 0].min(), boxes[:, 1].min(), boxes[:, 2].max(), boxes[:, 3].max())
 
 
 class CountingGrid:
