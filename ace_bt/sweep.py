@@ -22,26 +22,11 @@ from pathlib import Path
 from typing import Any
 
 from ace_bt.errors import InputError
+from ace_bt.runner.summary import SUMMARY_FIELDS
 
 KEY_COLUMNS = ("variant", "world", "seed")
-METRIC_COLUMNS = (
-    "success",
-    "reason",
-    "sim_time_s",
-    "wall_time_s",
-    "path_length_m",
-    "collisions",
-    "min_clearance_m",
-    "min_person_distance_m",
-    "interactions",
-    "wrong_answers",
-    "crossings",
-    "crossings_led",
-    "slam_ate_m",
-    "map_agreement",
-    "map_iou",
-    "oracles",
-)
+METRIC_COLUMNS = SUMMARY_FIELDS
+"""One column per SPEC summary field, in summary.json's order."""
 COLUMNS = (*KEY_COLUMNS, *METRIC_COLUMNS, "out_dir")
 
 

@@ -29,6 +29,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from scipy import ndimage
@@ -36,6 +37,7 @@ from scipy import ndimage
 from ace_bt.errors import GoalOccupied, NoPathFound, PlanningError, StartOccupied
 from ace_bt.grid import OccupancyGrid
 from ace_bt.gridops import Window, blocked_in_window, inflate, line_of_sight, window_around
+from ace_bt.messages import FusedGrid, Path
 
 _EIGHT = np.ones((3, 3), dtype=bool)
 
@@ -203,3 +205,29 @@ def plan_growing(
         if not open_border or size >= max_window_m:
             raise NoPathFound(f"no path from {tuple(start)} to {tuple(goal)} (window {size:.0f} m)")
         margin *= 2
+
+
+def plan_path(
+    fused: FusedGrid,
+    start: tuple[float, float],
+    goal: tuple[float, float],
+    solve: Callable[[Problem], np.ndarray],
+    params: Any,
+    robot_radius: float,
+) -> Path:
+    """The ``plan`` of a window planner: inflate by the robot radius plus ``params.margin``
+    and run ``solve`` in growing windows. ``params`` has margin, p_occ, window_margin and
+    max_window (GridAstarParams, DiffusionParams)."""
+    inflation = robot_radius + params.margin
+    waypoints = plan_growing(
+        fused.grid,
+        start,
+        goal,
+        solve,
+        inflation_m=inflation,
+        p_occ=params.p_occ,
+        escape_m=inflation + fused.grid.resolution,
+        margin_m=params.window_margin,
+        max_window_m=params.max_window,
+    )
+    return Path(stamp=fused.stamp, waypoints=waypoints)

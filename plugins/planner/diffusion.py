@@ -21,7 +21,7 @@ import logging
 from dataclasses import dataclass
 
 import numpy as np
-from ace_bt_plugins.planner.common import Problem, plan_growing
+from ace_bt_plugins.planner.common import Problem, plan_path
 from ace_bt_plugins.planner.diffusion_core import (
     SteadyStateSolver,
     ascend,
@@ -142,20 +142,7 @@ class Diffusion:
         goal: tuple[float, float],
     ) -> Path:
         """Plan from start to goal (map frame, metres); raises the typed planning errors."""
-        p = self.params
-        infl = self.ctx.robot.radius + p.margin
-        wps = plan_growing(
-            fused.grid,
-            start,
-            goal,
-            self._solve,
-            inflation_m=infl,
-            p_occ=p.p_occ,
-            escape_m=infl + fused.grid.resolution,
-            margin_m=p.window_margin,
-            max_window_m=p.max_window,
-        )
-        return Path(stamp=fused.stamp, waypoints=wps)
+        return plan_path(fused, start, goal, self._solve, self.params, self.ctx.robot.radius)
 
 
 @hookimpl
