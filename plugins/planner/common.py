@@ -29,13 +29,12 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 from scipy import ndimage
 
 from ace_bt.errors import GoalOccupied, NoPathFound, PlanningError, StartOccupied
-from ace_bt.grid import OccupancyGrid
+from ace_bt.grid import P_OCC, OccupancyGrid
 from ace_bt.gridops import Window, blocked_in_window, inflate, line_of_sight, window_around
 from ace_bt.messages import FusedGrid, Path
 
@@ -81,6 +80,21 @@ class Problem:
         if len(xy) == 1:
             xy = np.concatenate([xy, xy])
         return xy
+
+
+@dataclass(frozen=True)
+class WindowPlanParams:
+    """The parameters every window planner shares (:func:`plan_path`); a planner's own
+    parameter class extends it and may redeclare a field to change its default."""
+
+    margin: float = 0.05
+    """Extra inflation beyond the robot radius (m)."""
+    p_occ: float = P_OCC
+    """Occupancy threshold."""
+    window_margin: float = 10.0
+    """Margin (m) of the first planning window around start and goal; doubled on need."""
+    max_window: float = 400.0
+    """Largest window side (m) before giving up with no_path."""
 
 
 def resolve_endpoint(
@@ -212,12 +226,11 @@ def plan_path(
     start: tuple[float, float],
     goal: tuple[float, float],
     solve: Callable[[Problem], np.ndarray],
-    params: Any,
+    params: WindowPlanParams,
     robot_radius: float,
 ) -> Path:
     """The ``plan`` of a window planner: inflate by the robot radius plus ``params.margin``
-    and run ``solve`` in growing windows. ``params`` has margin, p_occ, window_margin and
-    max_window (GridAstarParams, DiffusionParams)."""
+    and run ``solve`` in growing windows."""
     inflation = robot_radius + params.margin
     waypoints = plan_growing(
         fused.grid,

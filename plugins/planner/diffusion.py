@@ -21,7 +21,7 @@ import logging
 from dataclasses import dataclass
 
 import numpy as np
-from ace_bt_plugins.planner.common import Problem, plan_path
+from ace_bt_plugins.planner.common import Problem, WindowPlanParams, plan_path
 from ace_bt_plugins.planner.diffusion_core import (
     SteadyStateSolver,
     ascend,
@@ -32,7 +32,6 @@ from ace_bt_plugins.planner.diffusion_core import (
 
 from ace_bt import StagePlugin, hookimpl
 from ace_bt.errors import NoPathFound
-from ace_bt.grid import P_OCC
 from ace_bt.messages import FusedGrid, Path, Roadmap
 from ace_bt.stages import StageContext
 
@@ -40,8 +39,9 @@ log = logging.getLogger(__name__)
 
 
 @dataclass(frozen=True)
-class DiffusionParams:
-    """Parameters of :class:`Diffusion` (lengths in metres)."""
+class DiffusionParams(WindowPlanParams):
+    """Parameters of :class:`Diffusion` (lengths in metres; margin and p_occ from
+    :class:`WindowPlanParams`)."""
 
     iterations: int = 400
     """Updates per round (the paper shows 100 and 400)."""
@@ -63,12 +63,8 @@ class DiffusionParams:
     """Tolerance of the segment approximation."""
     segment_min_len: float = 0.3
     """Segments shorter than this are not split further."""
-    margin: float = 0.05
-    """Extra inflation beyond the robot radius."""
-    p_occ: float = P_OCC
-    """Occupancy threshold."""
     window_margin: float = 5.0
-    """Margin of the first window around start and goal; doubled on need."""
+    """Smaller first window than the other planners: diffusion is meant for local windows."""
     max_window: float = 120.0
     """Largest window side before giving up with no_path."""
 

@@ -15,11 +15,10 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from ace_bt_plugins.planner.common import Problem, plan_path
+from ace_bt_plugins.planner.common import Problem, WindowPlanParams, plan_path
 
 from ace_bt import StagePlugin, hookimpl
 from ace_bt.errors import NoPathFound
-from ace_bt.grid import P_OCC
 from ace_bt.gridops import shortcut_path
 from ace_bt.messages import FusedGrid, Path, Roadmap
 from ace_bt.stages import StageContext
@@ -28,17 +27,9 @@ _SQRT2 = math.sqrt(2.0)
 
 
 @dataclass(frozen=True)
-class GridAstarParams:
-    """Parameters of :class:`GridAstar`."""
+class GridAstarParams(WindowPlanParams):
+    """Parameters of :class:`GridAstar` (the window ones from :class:`WindowPlanParams`)."""
 
-    margin: float = 0.05
-    """Extra inflation beyond the robot radius (m)."""
-    p_occ: float = P_OCC
-    """Occupancy threshold."""
-    window_margin: float = 10.0
-    """Margin (m) of the first planning window around start and goal; doubled on need."""
-    max_window: float = 400.0
-    """Largest window side (m) before giving up with no_path."""
     simplify: bool = True
     """String-pull the cell path into few line-of-sight waypoints."""
 

@@ -34,13 +34,13 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from ace_bt_plugins.planner.common import connectivity, problem_from
+from ace_bt_plugins.planner.common import WindowPlanParams, connectivity, problem_from
 from ace_bt_plugins.planner.grid_astar import astar_cells
 from ace_bt_plugins.planner.visgraph import GraphParams, VisGraph, build_graph, query, update_graph
 
 from ace_bt import StagePlugin, hookimpl
 from ace_bt.errors import NoPathFound
-from ace_bt.grid import P_OCC, OccupancyGrid
+from ace_bt.grid import OccupancyGrid
 from ace_bt.gridops import Window, blocked_in_window, inflate, shortcut_path, window_around
 from ace_bt.messages import FusedGrid, Path, Roadmap
 from ace_bt.stages import StageContext
@@ -49,21 +49,14 @@ log = logging.getLogger(__name__)
 
 
 @dataclass(frozen=True)
-class VisibilityVoronoiParams:
-    """Parameters of :class:`VisibilityVoronoi` (lengths in metres)."""
+class VisibilityVoronoiParams(WindowPlanParams):
+    """Parameters of :class:`VisibilityVoronoi` (lengths in metres; margin, p_occ,
+    window_margin and max_window from :class:`WindowPlanParams`)."""
 
-    margin: float = 0.05
-    """Extra inflation beyond the robot radius."""
-    p_occ: float = P_OCC
-    """Occupancy threshold."""
     window: float = 60.0
     """Least side of the planning window."""
     window_snap: float = 10.0
     """Window bounds snap to multiples of this (queries nearby reuse the cached graph)."""
-    window_margin: float = 10.0
-    """Margin around start and goal; doubled while the goal is not reachable in the window."""
-    max_window: float = 400.0
-    """Largest window side before giving up with no_path."""
     voronoi_spacing: float = 2.0
     """Spacing of the Voronoi samples inserted into the graph."""
     narrow_spacing: float = 0.4
