@@ -12,21 +12,25 @@ from ace_bt.sim import WallViolation, load_world, wall
 from ace_bt.tree import load_tree
 
 
+def _tiny_course(registry, sels, world, **config) -> EpisodeConfig:
+    """The course tree on the tiny world, seed 2, no progress bar; ``config`` adds the rest."""
+    tree = load_tree(data_dir("trees") / "course.yaml", registry.behaviours)
+    return EpisodeConfig(
+        world=world, selections=sels, tree=tree, seed=2, course=True, progress=False, **config
+    )
+
+
 def test_course_runs_behind_the_wall(tmp_path):
     registry = real_registry()
     sels = real_selections(registry)
     assert all(sel.plugin.name != "ground_truth" for sel in sels.values())
     world = load_world(data_dir("worlds") / "tiny.yaml")
-    tree = load_tree(data_dir("trees") / "course.yaml", registry.behaviours)
-    config = EpisodeConfig(
-        world=world,
-        selections=sels,
-        tree=tree,
-        seed=2,
-        course=True,
+    config = _tiny_course(
+        registry,
+        sels,
+        world,
         time_limit_s=60.0,
         out_dir=tmp_path,
-        progress=False,
         meta={"world": world.name, "goal": world.goal_name},
     )
     with wall.enforce():
@@ -53,16 +57,7 @@ def test_ground_truth_plugins_work_through_the_oracle_behind_the_wall():
     sels["slam"] = Selection.build(registry, "slam", "ground_truth")
     sels["traversability"] = Selection.build(registry, "traversability", "ground_truth")
     world = load_world(data_dir("worlds") / "tiny.yaml")
-    tree = load_tree(data_dir("trees") / "course.yaml", registry.behaviours)
-    config = EpisodeConfig(
-        world=world,
-        selections=sels,
-        tree=tree,
-        seed=2,
-        course=True,
-        time_limit_s=8.0,
-        progress=False,
-    )
+    config = _tiny_course(registry, sels, world, time_limit_s=8.0)
     with wall.enforce():
         result = run_episode(config)
     s = result.summary
