@@ -6,9 +6,9 @@ Run: ``.venv/bin/python bench/bench_planner.py [--quick]``
    the paper reports 2.5 s on a 90 MHz Pentium).
 2. diffusion steady state on a 40 m × 40 m window at 0.1 m vs scikit-fmm's travel time on the
    same free mask and goal: one query (factorise + solve) and another goal with the
-   factorisation kept, per solver ("fronts", "superlu") and beside the previous solve, with
-   default BLAS threads and with one (scikit-fmm is single-threaded; on an oversubscribed
-   machine BLAS threads thrash), plus the accuracy in log u against the previous solve.
+   factorisation kept, per solver ("fronts", "superlu") and beside the previous solve, plus
+   the accuracy in log u against the previous solve; and the fronts solver with the
+   process's default OpenBLAS threads beside the one thread it pins (blas_threads).
 3. per planner, over 10 fixed start–goal pairs on the default (munich_mini) and the
    narrow-sidewalk worlds (truth rasters at 0.1 m): path length relative to grid_astar and
    clearance (distance from the path to the nearest true obstacle minus the robot radius;
@@ -37,6 +37,7 @@ from ace_bt_plugins.planner.diffusion_core import (
     diffuse,
     steady_state,
 )
+from ace_bt_plugins.planner.diffusion_nd import NestedDissection
 from ace_bt_plugins.planner.grid_astar import GridAstar, GridAstarParams
 from ace_bt_plugins.planner.visibility_voronoi import VisibilityVoronoi, VisibilityVoronoiParams
 
@@ -75,34 +76,6 @@ def bench_diffusion() -> None:
         f"400x400 window x 100 iterations: {t * 1e3:.1f} ms "
         f"({t / (big.size * 100) * 1e9:.2f} ns per cell-iteration)"
     )
-
-
-@contextlib.contextmanager
-def _blas_threads(n: int | None):
-    """Limit numpy's and scipy's OpenBLAS to ``n`` threads inside the block (None: as is)."""
-    import ctypes
-    import glob
-    import os
-
-    import scipy
-
-    libs = []
-    for mod, suffix in ((np, "64_"), (scipy, "")):
-        pattern = os.path.dirname(mod.__file__) + ".libs/libscipy_openblas*.so"
-        for path in glob.glob(pattern):
-            lib = ctypes.CDLL(path)
-            get = getattr(lib, f"scipy_openblas_get_num_threads{suffix}", None)
-            put = getattr(lib, f"scipy_openblas_set_num_threads{suffix}", None)
-            if get is not None and put is not None:
-                libs.append((get, put, get()))
-    try:
-        if n is not None:
-            for _, put, _ in libs:
-                put(n)
-        yield
-    finally:
-        for _, put, old in libs:
-            put(old)
 
 
 def _dirichlet_mmd(free: np.ndarray, goal: tuple[int, int], gamma: float) -> np.ndarray:
@@ -156,28 +129,33 @@ def bench_steady() -> None:
     speed = np.ones(free.shape)
     ref = _dirichlet_mmd(free, goal, 0.01)
     ok = np.isfinite(ref)
-    for threads in (None, 1):
-        label = "default BLAS threads" if threads is None else f"{threads} BLAS thread"
-        with _blas_threads(threads):
-            t_fmm = _best(lambda: skfmm.travel_time(masked, speed, dx=0.1), repeat=5)
-            t_old = _best(lambda: _dirichlet_mmd(free, goal, 0.01), repeat=2)
-            print(
-                f"[{label}] skfmm.travel_time {t_fmm * 1e3:.1f} ms; previous solve "
-                f"(Dirichlet, SuperLU MMD) {t_old * 1e3:.0f} ms = {t_old / t_fmm:.1f}x"
-            )
-            for method in ("fronts", "superlu"):
-                t_one = _best(lambda m=method: steady_state(free, goal, 0.01, method=m), repeat=2)
-                solver = SteadyStateSolver(free, 0.01, method=method)
-                t_again = _best(lambda s=solver: s.log_field(goal2), repeat=3)
-                lu = solver.log_field(goal)
-                err = float(np.max(np.abs(lu[ok] - ref[ok])))
-                same = np.array_equal(ascend(lu, start, goal, free), ascend(ref, start, goal, free))
-                print(
-                    f"[{label}] steady {method:7s}: one query {t_one * 1e3:.0f} ms = "
-                    f"{t_one / t_fmm:.1f}x skfmm (goal <= 10x); another goal, factorisation "
-                    f"kept {t_again * 1e3:.0f} ms = {t_again / t_fmm:.1f}x; "
-                    f"max |d log u| vs previous {err:.1e}, same path {same}"
-                )
+    t_fmm = _best(lambda: skfmm.travel_time(masked, speed, dx=0.1), repeat=5)
+    t_old = _best(lambda: _dirichlet_mmd(free, goal, 0.01), repeat=2)
+    print(
+        f"skfmm.travel_time {t_fmm * 1e3:.1f} ms; previous solve "
+        f"(Dirichlet, SuperLU MMD) {t_old * 1e3:.0f} ms = {t_old / t_fmm:.1f}x"
+    )
+    for method in ("fronts", "superlu"):
+        t_one = _best(lambda m=method: steady_state(free, goal, 0.01, method=m), repeat=2)
+        solver = SteadyStateSolver(free, 0.01, method=method)
+        t_again = _best(lambda s=solver: s.log_field(goal2), repeat=3)
+        lu = solver.log_field(goal)
+        err = float(np.max(np.abs(lu[ok] - ref[ok])))
+        same = np.array_equal(ascend(lu, start, goal, free), ascend(ref, start, goal, free))
+        print(
+            f"steady {method:7s}: one query {t_one * 1e3:.0f} ms = "
+            f"{t_one / t_fmm:.1f}x skfmm (goal <= 10x); another goal, factorisation "
+            f"kept {t_again * 1e3:.0f} ms = {t_again / t_fmm:.1f}x; "
+            f"max |d log u| vs previous {err:.1e}, same path {same}"
+        )
+    # why the fronts solver pins OpenBLAS to one thread: the same query with the process's
+    # default thread count (all cores), as it ran before
+    t_multi = _best(lambda: NestedDissection(free, 0.01, threads=None).solve(goal), repeat=2)
+    t_single = _best(lambda: NestedDissection(free, 0.01, threads=1).solve(goal), repeat=2)
+    print(
+        f"fronts factorise + solve with the default BLAS threads {t_multi * 1e3:.0f} ms, "
+        f"with one {t_single * 1e3:.0f} ms (shipped): {t_multi / t_single:.1f}x"
+    )
 
 
 def _world_grid(name: str) -> tuple[OccupancyGrid, list[tuple[float, float]]]:

@@ -22,9 +22,9 @@ only the boxes that contain the goal). Cost with one BLAS thread (2 loaded cores
 bench window (few obstacles) 0.25–0.4 s to factorise and solve, then ~50 ms per further goal;
 a cluttered one (21 % blocked in blobs) ~0.65 s, where SuperLU takes ~0.7–1.1 s; ~20 MB of
 stored factors against SuperLU's ~300 MB. Multi-threaded BLAS on an oversubscribed machine
-(load 4–6 on 2 cores) slows the factorisation down 4–25× (one query 1–7 s): set
-OPENBLAS_NUM_THREADS=1 there, or use the "superlu" solver of
-:class:`~ace_bt_plugins.planner.diffusion_core.SteadyStateSolver` (~1–2 s either way).
+(load 4–6 on 2 cores) slowed the factorisation down 4–25× (one query 1–7 s), so the solver
+runs its dense blocks with one OpenBLAS thread by default (``threads``;
+:mod:`~ace_bt_plugins.planner.blas_threads`), whatever the process has set.
 
 Accuracy: A is a symmetric, diagonally dominant M-matrix and so is every Schur complement;
 their inverses are non-negative, the couplings non-positive and the right-hand side
@@ -42,6 +42,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.linalg import solve_triangular
+
+from .blas_threads import blas_threads
 
 _LEAF = 2  # boxes of at most 2 × 2 cells are eliminated whole
 _CHOLESKY = 48  # separators at least this long: per-box Cholesky (triangular solves, syrk)
@@ -116,17 +118,24 @@ class NestedDissection:
         free: (rows, cols) True where the robot may be.
         gamma: decay γ.
         neighbours: M, 8 or 4.
+        threads: OpenBLAS threads for the factorisation and the solves (None: as set
+            outside; the default 1 is the fastest on a busy machine, see
+            :mod:`~ace_bt_plugins.planner.blas_threads`).
     """
 
-    def __init__(self, free: np.ndarray, gamma: float, neighbours: int = 8) -> None:
+    def __init__(
+        self, free: np.ndarray, gamma: float, neighbours: int = 8, threads: int | None = 1
+    ) -> None:
         self.shape = free.shape
         fp = np.zeros((free.shape[0] + 2, free.shape[1] + 2), bool)
         fp[1:-1, 1:-1] = free
         self._fp = fp
         self._diag = neighbours + gamma * (1 + neighbours)
         self._nb = neighbours
+        self.threads = threads
         self._levels = self._build()
-        self._factor()
+        with blas_threads(threads):
+            self._factor()
 
     def _build(self) -> list[list[_Group]]:
         """Top-down: the groups of every level, children linked to their parents' fronts."""
@@ -256,6 +265,10 @@ class NestedDissection:
 
     def solve(self, goal: tuple[int, int]) -> np.ndarray:
         """x with A x = e_goal over the window (non-negative; 0 off the goal's component)."""
+        with blas_threads(self.threads):
+            return self._solve(goal)
+
+    def _solve(self, goal: tuple[int, int]) -> np.ndarray:
         gr, gc = goal
         for groups in reversed(self._levels):  # forward: only the boxes around the goal
             for g in groups:
