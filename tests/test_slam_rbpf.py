@@ -18,7 +18,7 @@ from ace_bt_plugins.slam.odometry_only import MappingParams, OdometryOnly
 from ace_bt_plugins.slam.rbpf_grid import RbpfGrid, RbpfGridParams, low_variance_resample
 
 from ace_bt.geometry import Pose2D
-from ace_bt.messages import PoseEstimate
+from ace_bt.messages import Odometry, PoseEstimate
 from ace_bt.plugins import Registry, Selection, build_stage, make_plugin_manager
 from ace_bt.stages import SlamStage, StageContext
 
@@ -122,3 +122,32 @@ def test_full_loop_rbpf_ate_is_small_and_odometry_drifts():
     _, ate_odo = _run(OdometryOnly(MappingParams(), StageContext(rng=np.random.default_rng(7))),
                       frames)  # fmt: skip
     assert ate_rbpf < 0.25 and ate_odo > 1.0, (ate_rbpf, ate_odo)
+
+
+def _still(world, pose, t0, n, dt=0.05):
+    """Odometry and scans of a robot standing at ``pose`` for ``n`` control steps."""
+    for k in range(n):
+        t = t0 + k * dt
+        yield Odometry(t, pose, 0.0, 0.0), world.scan(pose, t)
+
+
+def test_standing_still_the_map_clears_where_a_pedestrian_stood():
+    """A pedestrian's legs mapped while the robot arrives are cleared once they have gone
+    and the robot waits (refreshes while still), and stay when refreshing is off."""
+    walls = syn.polygon([(-2, -4), (12, -4), (12, 4), (-2, 4)])
+    legs = syn.circle(4.0, 0.0, 0.15)
+    pose = Pose2D(0.0, 0.0, 0.0)
+    with_legs = syn.World(np.concatenate([walls, legs]), rng=np.random.default_rng(3))
+    without = syn.World(walls, rng=np.random.default_rng(4))
+    cell = None
+    for period, expect_free in ((0.5, True), (0.0, False)):
+        f = RbpfGrid(RbpfGridParams(refresh_period=period), StageContext(np.random.default_rng(0)))
+        for odom, scan in _still(with_legs, pose, 0.0, 5):  # the first scan: legs mapped
+            f.update(odom, scan)
+        cell = f.grid.world_to_cell(np.array([[3.86, 0.0]]))[0]
+        assert f.grid.prob[cell[0], cell[1]] > 0.6
+        for odom, scan in _still(without, pose, 0.25, 200):  # 10 s still, legs gone
+            f.update(odom, scan)
+        p = f.grid.prob[cell[0], cell[1]]
+        assert (p < 0.4) == expect_free, (period, p)
+        assert (f.refreshes > 0) == expect_free

@@ -28,7 +28,11 @@ since the last one and a scan is at hand:
 5. **adaptive resampling** (low-variance, with the plugin's generator) when
    N_eff = 1/Σw² < ``resample_ratio`` · N.
 
-Between updates the pose is dead-reckoned from odometry. An odometry step that the
+Between updates the pose is dead-reckoned from odometry. While the robot stands still
+(odometry speeds under ``still_speed``) a scan is integrated every ``refresh_period`` seconds
+into every particle's map at its pose, with no matching, weighting or resampling, so that the
+map keeps up with what moves (a pedestrian's legs, seen while walking past, are cleared by
+the beams that later pass where they were). An odometry step that the
 reported velocities cannot explain (a wheel slip: more than ``jump_distance`` /
 ``jump_angle`` beyond v·dt, ω·dt) makes the next scan match ignore the odometry prediction
 and search its wide window. The output is the best particle (largest weight before
@@ -94,6 +98,8 @@ class RbpfGridParams:
     update_distance: float = 0.5  # travel that triggers an update (m)
     update_angle: float = 0.3  # turn that triggers an update (rad)
     min_returns: int = 20  # scans with fewer returns are not integrated
+    refresh_period: float = 0.5  # standing still, integrate a scan this often (s; 0: off)
+    still_speed: float = 0.05  # below this speed (m/s and rad/s) the robot stands still
     turn_bias_gain: float = 0.05  # learning rate of the odometry's turn per metre (0: off)
     turn_bias_max: float = 0.05  # clamp of that estimate (rad/m)
     jump_distance: float = 0.1  # an odometry step this much beyond v·dt is a jump (m)
@@ -171,6 +177,8 @@ class RbpfGrid:
         self.last_match = None
         self.updates = 0
         self.resamplings = 0
+        self.refreshes = 0
+        self._integrated_at = -math.inf
 
     # -- the stage protocol -----------------------------------------------------------
     def update(self, odom: Odometry, scan: LaserScan | None) -> PoseEstimate:
@@ -190,7 +198,10 @@ class RbpfGrid:
                 self.last_odom = odom.pose
                 self.trigger.reset()
                 self._render(odom.stamp)
+                self._integrated_at = odom.stamp
                 updated = True
+        elif scan is not None and self._refresh_due(odom):
+            self._refresh(odom, scan)
         if self.grid is None:
             self._render(odom.stamp)
         return PoseEstimate(odom.stamp, self.pose_now(odom.pose), self.grid, updated)
@@ -211,6 +222,32 @@ class RbpfGrid:
                 "odometry jump of %.2f m / %.1f° at t=%.2f", lin, math.degrees(ang), odom.stamp
             )
             self._odom_jumped = True
+
+    def _refresh_due(self, odom: Odometry) -> bool:
+        p = self.params
+        return (
+            p.refresh_period > 0.0
+            and self.last_odom is not None
+            and abs(odom.v) < p.still_speed
+            and abs(odom.omega) < p.still_speed
+            and odom.stamp - self._integrated_at >= p.refresh_period
+        )
+
+    def _refresh(self, odom: Odometry, scan: LaserScan) -> None:
+        """Standing still: integrate the scan into every particle's map at its pose now, and
+        nothing else (no matching, weighting or resampling: a scan from the same place says
+        nothing new about the poses). Without it the map freezes while the robot waits, and
+        the cells where people walked by stay occupied however long it sees them empty."""
+        samples = scan_samples(scan, self.model)
+        if samples.n_occ < self.params.min_returns:
+            return
+        moved = odom.pose.relative_to(self.last_odom)
+        now = np.array([as_pose(q).compose(moved) for q in self.poses], dtype=float)
+        flat = place(self.store, samples, now, self.params.resolution)
+        integrate(self.store, flat, samples, self.model)
+        self._render(odom.stamp)
+        self._integrated_at = odom.stamp
+        self.refreshes += 1
 
     def pose_now(self, odom: Pose2D) -> Pose2D:
         """The best particle's pose moved by the odometry since the last update."""
