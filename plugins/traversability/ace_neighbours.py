@@ -16,6 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 from ace_bt_plugins.traversability.ace_core import AceRule, classify_scan_offset
 from ace_bt_plugins.traversability.ace_memory import HeightMemory
+from ace_bt_plugins.traversability.counting_grid import CountingGrid, sensor_in_map
 from ace_bt_plugins.traversability.stage_base import PointClassifierStage
 
 from ace_bt import StagePlugin, hookimpl
@@ -59,6 +60,17 @@ class AceNeighboursParams:
         column_same_beam: the memory's heights follow each beam's median height change
             (else the links' nearest-neighbour common mode, biased ~1 mm per scan).
         resolution: cell size of g^t (m); may be finer than g^b's.
+        max_hits: bound on a g^t cell's hits (:mod:`.counting_grid`, bounded evidence): p is
+            the blocked share of about the last this many hits, so a passing pedestrian's
+            cells turn traversable again once their ground is seen; inf: ALGORITHMS §2's
+            count for ever.
+        tall_z: non-traversable hits at least this high (m) are tall evidence that later rays
+            passing through it at its height clear (:mod:`.counting_grid`: a pedestrian
+            hit on the body where the ground is out of view); inf: off.
+        tall_up: ... also by rays up to this far above the heights it was seen at (m): a
+            robot driving closer sees a cell's object at rising heights (the sensor is 1 m
+            up, people 1.7 m tall); a false clearing needs an object whose top was seen and
+            lies within this below the ray (a bench seat's top).
     """
 
     k: int = 5
@@ -83,6 +95,9 @@ class AceNeighboursParams:
     column_overrides_a: bool = True
     column_same_beam: bool = True
     resolution: float = 0.1
+    max_hits: float = 40.0
+    tall_z: float = 0.2
+    tall_up: float = 0.15
 
     def to_rule(self) -> AceRule:
         """The :class:`AceRule` these parameters describe."""
@@ -122,6 +137,13 @@ class AceNeighbours:
         self._older: deque[np.ndarray] = deque(maxlen=max(1, params.history))
         self._memory = HeightMemory(params.column)
         self._stage = PointClassifierStage(self._classify, params.resolution)
+        # the stage's counting grid, with this plugin's bound on the evidence
+        self._stage.counts = CountingGrid(
+            params.resolution,
+            max_hits=params.max_hits,
+            tall_z=params.tall_z,
+            carve_up=params.tall_up,
+        )
 
     def _classify(self, points: np.ndarray) -> np.ndarray:
         prev_pts, prev_trav = self._prev if self._prev is not None else (None, None)
@@ -135,8 +157,13 @@ class AceNeighbours:
         return trav
 
     def update(self, cloud: PointCloud, pose: Pose2D) -> TraversabilityEstimate:
-        """Classify one cloud against the previous one and count it into g^t."""
-        return self._stage.update(cloud, pose)
+        """Classify one cloud against the previous one and count it into g^t; its rays then
+        clear the tall evidence they pass through (:meth:`.CountingGrid.carve`)."""
+        est = self._stage.update(cloud, pose)
+        self._stage.counts.carve(
+            sensor_in_map(cloud, pose), est.points, est.traversable, cloud.stamp
+        )
+        return est
 
 
 @hookimpl

@@ -6,9 +6,47 @@ measurements are updated), exposed as an :class:`ace_bt.grid.OccupancyGrid` that
 the explored area. It also records, per update, the metric box that changed, so that fusion
 can update only there (:class:`ace_bt.grid.TrackedGrid`). What it is not: the classification
 (:mod:`.ace_core`) or the fusion (:mod:`ace_bt_plugins.fusion.ace_max`).
+
+Two additions for dynamic scenes (people walking through the LMS400's view), both off by
+default here (``CountingGrid()`` is §2's model exactly) and on in ``ace_neighbours``:
+
+- **Bounded evidence** (``max_hits``). §2 counts for ever: a cell where a passing pedestrian
+  was hit for a second (up to ~17 points per 0.1 m cell and scan, measured in
+  tests/test_local_sim_sidewalk.py) needs more later ground hits than that to become
+  traversable again. With ``max_hits`` finite, a cell about to hold more than ``max_hits``
+  hits first scales its old counts down (both alike, keeping their ratio) to leave room for
+  the new ones: p is the blocked share of roughly the last ``max_hits`` hits (exponential
+  forgetting per hit). Static obstacles and ground keep their p, since new hits agree with
+  the old ones. ``max_hits = inf`` is §2's counting model (the limit case).
+- **Free space of tall evidence** (:meth:`CountingGrid.carve`, ``tall_z``). Forgetting needs
+  new hits, and the LMS400 sees the ground only ~2-3 m ahead: a pedestrian who walked across
+  1.25 m in front of the stopped robot was hit on the body 0.3-0.7 m up, and the ground
+  there is never seen again from that pose (seed 0 of the sidewalk test: a wall of p ≈ 0.9
+  cells that walled the robot in). But the rays that hit the body pass through the same
+  place once the person has gone, and end on the ground beyond. So each cell also keeps the
+  height range [z_lo, z_hi] and the horizontal centroid of its non-traversable hits at or
+  above ``tall_z`` (0.2 m: above any curb or step, i.e. an object, not the ground), and
+  whether it ever had one below ``tall_z``. A ray that passes within ``carve_radius`` of that
+  centroid (more than ``carve_end`` before its own hit) at a height in [z_lo, z_hi +
+  ``carve_up``] contradicts the evidence: an object standing there at those heights would
+  have stopped it. Each such ray counts ``carve_weight`` traversable hits of the cell (with
+  bounded evidence a few scans clear it). ``carve_up`` (0.15 m in ``ace_neighbours``) covers
+  a robot driving closer, whose rays cross a cell at rising heights; the sensor is 1 m up,
+  so for anything taller than that (people, poles, car bodies up to 1.5 m) every height a
+  ray can have inside their range is a contradiction. Never carved: cells with any low
+  non-traversable hit (curb faces, things seen near their foot), so curbs keep §2's model;
+  a car body or bench seat keeps its cells, as rays at its heights end on it. Limits: an
+  object whose top was seen (a bench seat) can be carved by rays up to ``carve_up`` above
+  it; heights are relative to the plane the robot drove on when they were seen, so after
+  stepping down a curb an old range is off by the curb's height. Measured: on the synthetic
+  sidewalk (curb, lowered curb, bench seat, car body, shaking) 530 of §2's 531 occupied
+  cells stay occupied (tests/test_traversability_forgetting.py); over the whole munich_mini
+  course 2126 of 2133 (shaking, seed 1) and 814 of 820 (no shaking).
 """
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 
@@ -23,15 +61,56 @@ class CountingGrid:
     Args:
         resolution: cell size (m); may be finer than g^b's.
         margin: extra extent added around the first points (m).
+        max_hits: bound on a cell's (weighted) hits; older counts are scaled down to make
+            room for new ones (module docstring); inf: count for ever (ALGORITHMS §2).
+        tall_z: non-traversable hits at or above this height (m, relative to the driving
+            plane) are tall evidence that :meth:`carve` may contradict; inf: no carving.
+        carve_end: a ray carves only cells more than this (m, horizontally) before its hit.
+        carve_step: spacing of the samples along a ray (m, under the cell size).
+        carve_up: a ray also contradicts tall evidence up to this far above its seen range
+            (m): a robot driving closer sees a cell's object at rising heights.
+        carve_weight: traversable hits a contradicting ray counts.
+        carve_radius: ... when it passes this near (m, horizontally) the centroid of the
+            cell's tall hits: where the object was, not through the free part of a cell
+            that an object's face merely reaches into.
     """
 
-    def __init__(self, resolution: float = 0.1, margin: float = 10.0) -> None:
+    def __init__(
+        self,
+        resolution: float = 0.1,
+        margin: float = 10.0,
+        max_hits: float = math.inf,
+        tall_z: float = math.inf,
+        carve_end: float = 0.15,
+        carve_step: float = 0.04,
+        carve_up: float = 0.0,
+        carve_weight: float = 1.0,
+        carve_radius: float = 0.05,
+    ) -> None:
+        if not max_hits > 0:
+            raise ValueError("max_hits must be positive (inf: no bound)")
+        if not carve_step > 0:
+            raise ValueError("carve_step must be positive")
         self.resolution = float(resolution)
         self.margin = float(margin)
+        self.max_hits = float(max_hits)
+        self.tall_z = float(tall_z)
+        self.carve_end = float(carve_end)
+        self.carve_step = float(carve_step)
+        self.carve_up = float(carve_up)
+        self.carve_weight = float(carve_weight)
+        self.carve_radius = float(carve_radius)
         self.grid: TrackedGrid | None = None
-        self.hits = np.zeros((0, 0), dtype=np.int32)
-        self.blocked = np.zeros((0, 0), dtype=np.int32)
+        # float counts: bounded evidence scales them (with max_hits = inf they stay integral)
+        self.hits = np.zeros((0, 0), dtype=np.float64)
+        self.blocked = np.zeros((0, 0), dtype=np.float64)
+        # tall evidence: height range of non-traversable hits >= tall_z; any lower ones
+        self.z_lo = np.zeros((0, 0), dtype=np.float32)
+        self.z_hi = np.zeros((0, 0), dtype=np.float32)
+        self.low = np.zeros((0, 0), dtype=bool)
+        self.tall_sum = np.zeros((0, 0, 3), dtype=np.float64)  # x, y sums and count
 
+    # -- counting -----------------------------------------------------------------------
     def add(self, xy: np.ndarray, traversable: np.ndarray, stamp: float = 0.0) -> None:
         """Count (N, 2) map-frame points with their classes; NaN rows are skipped."""
         xy = np.asarray(xy, dtype=float)
@@ -44,13 +123,28 @@ class CountingGrid:
         assert g is not None
         rc = g.world_to_cell(xy)
         nx = g.shape[1]
-        flat = rc[:, 0] * nx + rc[:, 1]
-        cells, inverse = np.unique(flat, return_inverse=True)
-        hits = np.bincount(inverse, minlength=len(cells)).astype(np.int32)
+        cells, inverse = np.unique(rc[:, 0] * nx + rc[:, 1], return_inverse=True)
+        hits = np.bincount(inverse, minlength=len(cells)).astype(np.float64)
         blocked = np.bincount(inverse, weights=~traversable, minlength=len(cells))
         r, c = np.divmod(cells, nx)
-        self.hits[r, c] += hits
-        self.blocked[r, c] += blocked.astype(np.int32)
+        self._count(r, c, hits, blocked, stamp)
+
+    def _count(
+        self, r: np.ndarray, c: np.ndarray, hits: np.ndarray, blocked: np.ndarray, stamp: float
+    ) -> None:
+        """Add counts to distinct cells (bounded by ``max_hits``); update p and the record."""
+        g = self.grid
+        assert g is not None
+        old_h, old_b = self.hits[r, c], self.blocked[r, c]
+        if math.isfinite(self.max_hits):
+            # scale the old counts so that old + new stays within max_hits (a new scan with
+            # more than max_hits points in one cell replaces the old evidence entirely)
+            room = np.maximum(self.max_hits - hits, 0.0)
+            over = old_h > room
+            scale = np.where(over, room / np.where(over, old_h, 1.0), 1.0)
+            old_h, old_b = old_h * scale, old_b * scale
+        self.hits[r, c] = old_h + hits
+        self.blocked[r, c] = old_b + blocked
         g.prob[r, c] = self.blocked[r, c] / self.hits[r, c]
         g.observed[r, c] = True
         g.stamp = stamp
@@ -65,6 +159,92 @@ class CountingGrid:
             )
         )
 
+    # -- free space of tall evidence ----------------------------------------------------
+    def carve(
+        self, origin: np.ndarray, points: np.ndarray, traversable: np.ndarray, stamp: float = 0.0
+    ) -> None:
+        """One scan's rays against the tall evidence (module docstring), then this scan's
+        non-traversable hits into the height ranges. Call after :meth:`add` of the same scan.
+
+        Args:
+            origin: (3,) the sensor in the map frame (z relative to the driving plane).
+            points: (N, 3) the scan's map-frame hits; NaN rows (no return) are skipped.
+            traversable: (N,) their classes.
+        """
+        if not math.isfinite(self.tall_z) or self.grid is None:
+            return
+        points = np.asarray(points, dtype=float)
+        ok = ~np.isnan(points).any(axis=1)
+        pts, trav = points[ok], np.asarray(traversable, dtype=bool)[ok]
+        if len(pts) == 0:
+            return
+        self._carve_rays(np.asarray(origin, dtype=float), pts, stamp)
+        self._remember_heights(pts[~trav])
+
+    def _carve_rays(self, origin: np.ndarray, pts: np.ndarray, stamp: float) -> None:
+        g = self.grid
+        assert g is not None
+        if not np.isfinite(self.z_lo).any():
+            return  # no tall evidence anywhere yet
+        d = pts - origin
+        horiz = np.hypot(d[:, 0], d[:, 1])
+        # samples along each ray from the sensor to carve_end before its hit, while the ray
+        # is at or above tall_z (it descends towards the ground ahead)
+        span = np.maximum(horiz - self.carve_end, 0.0)
+        k = int(np.ceil(span.max() / self.carve_step)) if len(span) else 0
+        if k == 0:
+            return
+        s = (np.arange(1, k + 1) * self.carve_step)[None, :] / np.maximum(horiz, 1e-9)[:, None]
+        inside = s * horiz[:, None] <= span[:, None]
+        z = origin[2] + s * d[:, 2:3]
+        keep = inside & (z >= self.tall_z)
+        ray, step = np.nonzero(keep)
+        if len(ray) == 0:
+            return
+        ss = s[ray, step]
+        x = origin[0] + ss * d[ray, 0]
+        y = origin[1] + ss * d[ray, 1]
+        zz = z[ray, step]
+        rc = g.world_to_cell(np.stack([x, y], axis=1))
+        ny, nx = g.shape
+        in_grid = (rc[:, 0] >= 0) & (rc[:, 0] < ny) & (rc[:, 1] >= 0) & (rc[:, 1] < nx)
+        ray, zz, rc = ray[in_grid], zz[in_grid], rc[in_grid]
+        r, c = rc[:, 0], rc[:, 1]
+        hit = (zz >= self.z_lo[r, c]) & (zz <= self.z_hi[r, c] + self.carve_up) & ~self.low[r, c]
+        if not hit.any():
+            return
+        ray, r, c, x, y = ray[hit], r[hit], c[hit], x[in_grid][hit], y[in_grid][hit]
+        sums = self.tall_sum[r, c]
+        n_tall = sums[:, 2]
+        hit = np.hypot(x - sums[:, 0] / n_tall, y - sums[:, 1] / n_tall) <= self.carve_radius
+        if not hit.any():
+            return
+        flat = r[hit] * nx + c[hit]
+        # one count per ray and cell (a ray crosses a cell in several samples)
+        pairs = np.unique(ray[hit].astype(np.int64) * (ny * nx) + flat)
+        cells, n = np.unique(pairs % (ny * nx), return_counts=True)
+        rr, cc = np.divmod(cells, nx)
+        self._count(rr, cc, self.carve_weight * n, np.zeros(len(cells)), stamp)
+
+    def _remember_heights(self, blocked_pts: np.ndarray) -> None:
+        g = self.grid
+        assert g is not None
+        if len(blocked_pts) == 0:
+            return
+        rc = g.world_to_cell(blocked_pts[:, :2])
+        ny, nx = g.shape
+        ok = (rc[:, 0] >= 0) & (rc[:, 0] < ny) & (rc[:, 1] >= 0) & (rc[:, 1] < nx)
+        rc, z = rc[ok], blocked_pts[ok, 2]
+        tall = z >= self.tall_z
+        np.minimum.at(self.z_lo, (rc[tall, 0], rc[tall, 1]), z[tall].astype(np.float32))
+        np.maximum.at(self.z_hi, (rc[tall, 0], rc[tall, 1]), z[tall].astype(np.float32))
+        self.low[rc[~tall, 0], rc[~tall, 1]] = True
+        idx = (rc[tall, 0], rc[tall, 1])
+        np.add.at(self.tall_sum[..., 0], idx, blocked_pts[ok][tall, 0])
+        np.add.at(self.tall_sum[..., 1], idx, blocked_pts[ok][tall, 1])
+        np.add.at(self.tall_sum[..., 2], idx, 1.0)
+
+    # -- extent -------------------------------------------------------------------------
     def cover(self, lo: np.ndarray, hi: np.ndarray) -> None:
         """Create or grow the grid so the box from ``lo`` to ``hi`` (x, y) lies inside."""
         if self.grid is None:
@@ -73,8 +253,12 @@ class CountingGrid:
                 lo[0] - m, lo[1] - m, hi[0] + m, hi[1] + m, resolution=self.resolution
             )
             self.grid = TrackedGrid(base.origin, base.resolution, base.prob, base.observed)
-            self.hits = np.zeros(base.shape, dtype=np.int32)
-            self.blocked = np.zeros(base.shape, dtype=np.int32)
+            self.hits = np.zeros(base.shape, dtype=np.float64)
+            self.blocked = np.zeros(base.shape, dtype=np.float64)
+            self.z_lo = np.full(base.shape, np.inf, dtype=np.float32)
+            self.z_hi = np.full(base.shape, -np.inf, dtype=np.float32)
+            self.low = np.zeros(base.shape, dtype=bool)
+            self.tall_sum = np.zeros((*base.shape, 3), dtype=np.float64)
             return
         old = self.grid.shape
         dr, dc = self.grid.ensure_contains(lo[0], lo[1], hi[0], hi[1])
@@ -83,6 +267,10 @@ class CountingGrid:
             pads = ((dr, new[0] - old[0] - dr), (dc, new[1] - old[1] - dc))
             self.hits = np.pad(self.hits, pads)
             self.blocked = np.pad(self.blocked, pads)
+            self.z_lo = np.pad(self.z_lo, pads, constant_values=np.inf)
+            self.z_hi = np.pad(self.z_hi, pads, constant_values=-np.inf)
+            self.low = np.pad(self.low, pads)
+            self.tall_sum = np.pad(self.tall_sum, (*pads, (0, 0)))
 
 
 def cloud_to_map(cloud: PointCloud, pose: Pose2D) -> np.ndarray:
@@ -90,3 +278,8 @@ def cloud_to_map(cloud: PointCloud, pose: Pose2D) -> np.ndarray:
     driving plane (the robot frame's z = 0 is the ground under the robot). NaN rows stay."""
     robot = cloud.mount.to_robot(np.asarray(cloud.points, dtype=float))
     return pose.transform_points(robot)
+
+
+def sensor_in_map(cloud: PointCloud, pose: Pose2D) -> np.ndarray:
+    """(3,) the cloud's sensor origin in the map frame (z above the driving plane)."""
+    return pose.transform_points(cloud.mount.to_robot(np.zeros((1, 3))))[0]
