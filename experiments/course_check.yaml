@@ -9,6 +9,11 @@ seeds: [1]
 course: true
 stages:
   local: dynamic_window
+params:
+  # grid_astar's default is the textbook A* that hugs the inflation (the baseline of
+  # experiments/baseline.yaml and bench/bench_planner.py); here it keeps clearance where space
+  # allows, or dynamic_window cannot follow it through 1.2 m gaps (narrow world)
+  grid_astar: {clearance_weight: 1.0}
 variants:
   - {name: vis-vor, stages: {planner: visibility_voronoi, roadmap: extended_voronoi}}
   - {name: diffusion, stages: {planner: diffusion, roadmap: null}}

@@ -14,6 +14,7 @@ from ace_bt_plugins.planner.diffusion_core import (
     steady_state,
 )
 
+from ace_bt.errors import NoPathFound
 from ace_bt.grid import OccupancyGrid
 from ace_bt.gridops import inflate, line_of_sight
 from ace_bt.messages import FusedGrid
@@ -136,6 +137,28 @@ def test_plugin_plans_around_a_wall(mode):
         path.waypoints[-1], (7.0, 3.0)
     )
     assert 6.0 < path.length < 12.0
+
+
+def test_a_long_detour_gives_no_path_within_max_work():
+    """A walled-in serpentine 10 m × 10 m maze: the goal lies 8 m away, ~45 m round the walls.
+    With a budget too small for the detour's updates the query fails (no_path) instead of
+    iterating on; with the default budget the same query succeeds."""
+    p = np.zeros((100, 100), np.float32)
+    p[[0, -1], :] = p[:, [0, -1]] = 1.0
+    for k, c in enumerate(range(15, 90, 15)):
+        rows = slice(0, 82) if k % 2 == 0 else slice(18, 100)
+        p[rows, c : c + 2] = 1.0
+    grid = OccupancyGrid((0.0, 0.0), 0.1, p)
+    ctx = StageContext(rng=np.random.default_rng(0))
+    start, goal = (0.8, 5.0), (9.2, 5.0)
+    path = Diffusion(DiffusionParams(), ctx).plan(FusedGrid(0.0, grid, None), None, start, goal)
+    assert path.length > 40.0
+    tight = Diffusion(DiffusionParams(max_work=100 * 100 * 150.0), ctx)
+    with pytest.raises(NoPathFound, match="max_work"):
+        tight.plan(FusedGrid(0.0, grid, None), None, start, goal)
+    assert 0 < tight.last_iterations <= 150  # (the window is larger than the maze)
+    with pytest.raises(ValueError):
+        DiffusionParams(max_work=0.0)
 
 
 def _dirichlet_reference(free, goal, gamma):

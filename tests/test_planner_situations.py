@@ -1,4 +1,5 @@
-"""The paper's three situations for visibility_voronoi (ALGORITHMS §4), against grid_astar."""
+"""The paper's three situations for visibility_voronoi (ALGORITHMS §4), against the textbook
+grid A* (grid_astar with ``clearance_weight=0``)."""
 
 from __future__ import annotations
 
@@ -33,7 +34,8 @@ def _run(scene):
     fused = FusedGrid(0.0, grid, None)
     vv = VisibilityVoronoi(VisibilityVoronoiParams(), _ctx())
     pv = vv.plan(fused, None, start, goal)
-    pa = GridAstar(GridAstarParams(), _ctx()).plan(fused, None, start, goal)
+    # the textbook grid A* (no clearance cost) is the baseline the paper's claims are about
+    pa = GridAstar(GridAstarParams(clearance_weight=0.0), _ctx()).plan(fused, None, start, goal)
     blocked = grid.prob >= 0.65
     for p in (pv, pa):
         assert np.allclose(p.waypoints[0], start) and np.allclose(p.waypoints[-1], goal)

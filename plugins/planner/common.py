@@ -17,6 +17,16 @@ Endpoint rule (the same for start and goal):
   robot stops just outside the inflated region instead of touching the obstacle). If no cell
   qualifies, the point counts as occupied.
 
+Clearance rule (grid_astar, the diffusion planner's segments; visibility_voronoi's edge cost is
+the same penalty): the inflation is the hard limit, but a path that runs along it leaves the
+robot a few centimetres from a cell that may stand for an obstacle's edge half a cell nearer,
+drawn at a pose that may be off by more. So where the space allows, paths keep
+``clearance_ref`` beyond the inflation: :func:`clearance_penalty` is 1 at the inflation and falls
+linearly to 0 at ``clearance_ref`` beyond it (what a cost-based search pays extra per metre),
+and :func:`pull_keeping_clearance` straightens a cell path without bringing any part of it
+nearer to the obstacles than the cell path came over the same stretch (capped at
+``clearance_ref`` beyond the inflation, beyond which straightening is free).
+
 Window rule: plan inside the box around start and goal plus ``margin_m``; if the start's free
 component in that window does not contain the goal but both the start's and the goal's
 components touch the window's border, double the margin and retry (up to ``max_window_m``);
@@ -35,7 +45,14 @@ from scipy import ndimage
 
 from ace_bt.errors import GoalOccupied, NoPathFound, PlanningError, StartOccupied
 from ace_bt.grid import P_OCC, OccupancyGrid
-from ace_bt.gridops import Window, blocked_in_window, inflate, line_of_sight, window_around
+from ace_bt.gridops import (
+    Window,
+    blocked_in_window,
+    inflate,
+    line_of_sight,
+    segment_min,
+    window_around,
+)
 from ace_bt.messages import FusedGrid, Path
 
 _EIGHT = np.ones((3, 3), dtype=bool)
@@ -95,6 +112,71 @@ class WindowPlanParams:
     """Margin (m) of the first planning window around start and goal; doubled on need."""
     max_window: float = 400.0
     """Largest window side (m) before giving up with no_path."""
+
+
+@dataclass(frozen=True)
+class ClearancePlanParams(WindowPlanParams):
+    """:class:`WindowPlanParams` plus the clearance rule (module docstring)."""
+
+    clearance_weight: float = 1.0
+    """Extra cost per metre where the clearance beyond the inflation is below
+    ``clearance_ref`` (0: plain length, paths hug the inflated obstacles)."""
+    clearance_ref: float = 0.3
+    """Clearance beyond the inflation (m) at which that extra cost vanishes, and up to which
+    straightening a path keeps the clearance the path had."""
+
+
+def clearance_penalty(dist_m: np.ndarray, inflation_m: float, ref_m: float) -> np.ndarray:
+    """Per-cell low-clearance penalty in [0, 1]: 1 at (and inside) the inflation, falling
+    linearly to 0 at ``ref_m`` beyond it. ``dist_m``: distance to the nearest raw obstacle
+    cell (:func:`ace_bt.gridops.distance_m`). ``ref_m <= 0``: all zero."""
+    if ref_m <= 0:
+        return np.zeros(dist_m.shape, dtype=np.float32)
+    return np.clip(1.0 - (dist_m - inflation_m) / ref_m, 0.0, 1.0).astype(np.float32)
+
+
+def pull_keeping_clearance(
+    rc: np.ndarray,
+    inflated: np.ndarray,
+    dist_m: np.ndarray,
+    cap_m: float,
+    slack_m: float,
+    step: float = 0.5,
+) -> np.ndarray:
+    """Greedy string pulling that keeps clearance (module docstring, "Clearance rule").
+
+    From each kept vertex jump to the farthest later vertex j such that the segment crosses no
+    ``inflated`` cell and its least ``dist_m`` (sampled as in :func:`line_of_sight`) is at least
+    the least ``dist_m`` of the vertices it replaces, capped at ``cap_m``, less ``slack_m``
+    (the sampling's rounding: half a cell). Keeps both ends; the next vertex is always
+    reachable, so the result has no collision the input did not have.
+
+    Args:
+        rc: (K, 2) continuous window (row, col) polyline, e.g. a cell path.
+        inflated: the hard limit (True = blocked).
+        dist_m: distance to the nearest raw obstacle (m), same raster.
+        cap_m: clearance beyond which straightening is not restricted.
+        slack_m: tolerance of the comparison (m).
+    """
+    rc = np.asarray(rc, dtype=float)
+    n = len(rc)
+    if n <= 2:
+        return rc.copy()
+    cells = np.clip(np.rint(rc).astype(np.int64), 0, np.array(dist_m.shape) - 1)
+    d = np.minimum(dist_m[cells[:, 0], cells[:, 1]], cap_m)
+    keep = [0]
+    i = 0
+    while i < n - 1:
+        cand = np.arange(i + 1, n)
+        a = np.repeat(rc[i : i + 1], len(cand), axis=0)
+        need = np.minimum.accumulate(d[i:])[1:] - slack_m
+        ok = line_of_sight(inflated, a, rc[cand], step)
+        ok &= segment_min(dist_m, a, rc[cand], step) >= need
+        ok[0] = True  # the next vertex is always reachable along the input
+        j = int(cand[np.nonzero(ok)[0].max()])
+        keep.append(j)
+        i = j
+    return rc[keep]
 
 
 def resolve_endpoint(

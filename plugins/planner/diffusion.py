@@ -1,18 +1,22 @@
 """diffusion: unsteady-diffusion path planning in a local window (ALGORITHMS §10).
 
-What it is: the planner of Burschka & Färber (after Schmidt & Azarm): a concentration spread from
-the goal by the non-oscillating update, obstacles (inflated by the robot radius plus ``margin``)
-held at 0; the path climbs the concentration from the start, and the cell path is approximated by
-straight segments by recursive splitting (``segment_mode`` "deviation": the segments stay within
-``segment_tol`` of the cell path; "shortest": the shortest way, one chord split only where it would
-enter the inflated obstacles). ``mode`` "unsteady" runs ``iterations`` updates (continuing in steps
-of ``iterations`` up to ``max_iterations`` while the start is not yet reached); "steady" solves the
-converged field directly (a sparse factorisation, kept and reused by the next query while the
-window's free mask is unchanged: only the goal differs). Algorithms, the underflow rule and
-the steady-state equation: :mod:`ace_bt_plugins.planner.diffusion_core`. Window and endpoint rules:
-:mod:`ace_bt_plugins.planner.common` (first window: ``window_margin`` around start and goal — it is
-meant for local windows). What it is not: a global planner for a whole city (the cost grows with
-window area × iterations).
+What it is: the planner of Burschka & Färber (after Schmidt & Azarm): a concentration spread
+from the goal by the non-oscillating update, obstacles (inflated by the robot radius plus
+``margin``) held at 0; the path climbs the concentration from the start, and the cell path is
+approximated by straight segments by recursive splitting (``segment_mode`` "deviation": the
+segments stay within ``segment_tol`` of the cell path; "shortest": the shortest way, one chord
+split only where it would enter the inflated obstacles). In both modes no segment may pass an
+obstacle nearer than the cell path it replaces did, up to ``segment_keep`` beyond the inflation
+(the clearance rule of :mod:`ace_bt_plugins.planner.common`): a chord that only avoids the
+inflated cells cuts each corner down to the inflation. ``mode`` "unsteady" runs
+``iterations`` updates (continuing in steps of ``iterations`` up to ``max_iterations``, and at
+most ``max_work`` cell updates, while the start is not yet reached; then no_path); "steady"
+solves the converged field directly (a sparse factorisation, kept and reused by the next
+query while the window's free mask is unchanged: only the goal differs). Algorithms, the
+underflow rule and the steady-state equation: :mod:`ace_bt_plugins.planner.diffusion_core`.
+Window and endpoint rules: :mod:`ace_bt_plugins.planner.common` (first window:
+``window_margin`` around start and goal — it is meant for local windows). What it is not: a
+global planner for a whole city (the cost grows with window area × iterations).
 """
 
 from __future__ import annotations
@@ -32,6 +36,7 @@ from ace_bt_plugins.planner.diffusion_core import (
 
 from ace_bt import StagePlugin, hookimpl
 from ace_bt.errors import NoPathFound
+from ace_bt.gridops import distance_m
 from ace_bt.messages import FusedGrid, Path, Roadmap
 from ace_bt.stages import StageContext
 
@@ -47,6 +52,11 @@ class DiffusionParams(WindowPlanParams):
     """Updates per round (the paper shows 100 and 400)."""
     max_iterations: int = 20000
     """Give up (no_path) when the start is still unreached after this many updates."""
+    max_work: float = 1e8
+    """... or after this many cell updates (window cells × updates): the bound on one query's
+    cost. A window grown to 100 m × 140 m to find a 160 m detour (a gap closed in the map)
+    needed 1600+ updates of 1.4 M cells, half an hour in log space; with this bound it
+    fails in seconds, while a 50 m leg in a 60 m × 13 m window (800 updates) stays well inside."""
     gamma: float = 0.01
     """Decay γ; 0 ≤ γ ≤ 1/(2(1+M))."""
     neighbours: int = 8
@@ -63,6 +73,9 @@ class DiffusionParams(WindowPlanParams):
     """Tolerance of the segment approximation."""
     segment_min_len: float = 0.3
     """Segments shorter than this are not split further."""
+    segment_keep: float = 0.3
+    """Corner cutting: a segment may not come nearer to an obstacle than the cell path it
+    replaces did, up to this much beyond the inflation (m; 0: only the inflation is kept)."""
     window_margin: float = 5.0
     """Smaller first window than the other planners: diffusion is meant for local windows."""
     max_window: float = 120.0
@@ -80,6 +93,10 @@ class DiffusionParams(WindowPlanParams):
             raise ValueError(
                 f"segment_mode must be 'deviation' or 'shortest', not {self.segment_mode!r}"
             )
+        if self.segment_keep < 0:
+            raise ValueError("segment_keep must be >= 0")
+        if self.max_work <= 0:
+            raise ValueError("max_work must be > 0")
         if self.iterations < 1 or self.max_iterations < self.iterations:
             raise ValueError("need 1 <= iterations <= max_iterations")
 
@@ -109,10 +126,13 @@ class Diffusion:
                 self.last_iterations = 0
                 return lu
             log.info("diffusion: steady field too flat for the ascent; iterating instead")
-        lu = diffuse(free, prob.goal_rc, p.iterations, p.gamma, p.neighbours)
-        done = p.iterations
-        while not np.isfinite(lu[s]) and done < p.max_iterations:
-            step = min(p.iterations, p.max_iterations - done)
+        limit = min(p.max_iterations, int(p.max_work // free.size))
+        if limit < 1:
+            raise NoPathFound(f"diffusion: a {free.shape} window exceeds max_work")
+        done = min(p.iterations, limit)
+        lu = diffuse(free, prob.goal_rc, done, p.gamma, p.neighbours)
+        while not np.isfinite(lu[s]) and done < limit:
+            step = min(p.iterations, limit - done)
             lu = diffuse(free, prob.goal_rc, step, p.gamma, p.neighbours, log_u0=lu)
             done += step
         self.last_iterations = done
@@ -124,11 +144,15 @@ class Diffusion:
         self.last_field = lu
         cells = ascend(lu, prob.start_rc, prob.goal_rc, ~prob.inflated)
         if cells is None:
-            raise NoPathFound("diffusion: the start is unreached or the ascent stalled")
+            raise NoPathFound(
+                f"diffusion: the start is unreached after {self.last_iterations} updates of a "
+                f"{prob.inflated.shape} window (max_iterations, max_work), or the ascent stalled"
+            )
         res = prob.win.resolution
-        return segments(
-            cells, prob.inflated, p.segment_tol / res, p.segment_min_len / res, p.segment_mode
-        )
+        dist = distance_m(prob.raw, res) if p.segment_keep > 0 else None
+        cap = self.ctx.robot.radius + p.margin + p.segment_keep
+        tol, min_len = p.segment_tol / res, p.segment_min_len / res
+        return segments(cells, prob.inflated, tol, min_len, p.segment_mode, dist, cap, 0.5 * res)
 
     def plan(
         self,

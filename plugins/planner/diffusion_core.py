@@ -42,7 +42,7 @@ from ace_bt_plugins.planner.diffusion_nd import NestedDissection
 from scipy import ndimage, sparse
 from scipy.sparse.linalg import splu
 
-from ace_bt.gridops import line_of_sight, simplify_indices
+from ace_bt.gridops import line_of_sight, segment_min, simplify_indices
 
 _EIGHT = np.ones((3, 3), dtype=bool)
 _FOUR = ndimage.generate_binary_structure(2, 1)
@@ -344,16 +344,26 @@ def ascend(
 
 
 def segments(
-    cells: np.ndarray, blocked: np.ndarray, tol: float, min_len: float, mode: str
+    cells: np.ndarray,
+    blocked: np.ndarray,
+    tol: float,
+    min_len: float,
+    mode: str,
+    dist: np.ndarray | None = None,
+    cap: float = 0.0,
+    slack: float = 0.0,
 ) -> np.ndarray:
-    """Straight-segment approximation of a cell path (units: cells).
+    """Straight-segment approximation of a cell path (units: cells, except ``dist``).
 
     ``mode`` "deviation" (minimal deviation): recursive split at the point farthest from the
     chord until every dropped point is within ``tol`` (pieces shorter than ``min_len`` stay
     whole). "shortest" (shortest way): start from the single chord start→goal and split only
     where a segment would enter ``blocked``. In both modes every segment is then checked
-    against ``blocked`` and split again (at its farthest dropped point) until none collides,
-    so the result is as safe as the cell path.
+    and split again (at its farthest dropped point) until none fails, so the result is as safe
+    as the cell path: a segment fails if it enters ``blocked``, or, given ``dist`` (each cell's
+    distance to the nearest raw obstacle, any unit), if its least ``dist`` is below the least
+    ``dist`` of the cells it replaces, capped at ``cap``, less ``slack`` (the corner-cutting
+    check: a chord may not pass a corner nearer than the path it replaces did, up to ``cap``).
     """
     pts = np.asarray(cells, dtype=float)
     if mode == "shortest":
@@ -362,8 +372,16 @@ def segments(
         keep = [int(i) for i in simplify_indices(pts, tol, min_len)]
     else:
         raise ValueError(f"segment mode must be 'deviation' or 'shortest', not {mode!r}")
+    if dist is not None:
+        idx = np.clip(np.rint(pts).astype(np.int64), 0, np.array(dist.shape) - 1)
+        own = np.minimum(dist[idx[:, 0], idx[:, 1]], cap)
     while len(keep) > 1:
-        ok = line_of_sight(blocked, pts[keep[:-1]], pts[keep[1:]])
+        a, b = pts[keep[:-1]], pts[keep[1:]]
+        ok = line_of_sight(blocked, a, b)
+        if dist is not None:
+            # least own clearance over cells keep[s]..keep[s + 1], both ends included
+            need = np.minimum(np.minimum.reduceat(own, keep[:-1]), own[keep[1:]])
+            ok &= segment_min(dist, a, b) >= need - slack
         if ok.all():
             break
         new = list(keep)

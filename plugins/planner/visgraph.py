@@ -41,6 +41,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from ace_bt_plugins.planner.common import clearance_penalty
 from scipy import ndimage
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import dijkstra
@@ -264,7 +265,7 @@ def penalty_map(dist: np.ndarray, p: GraphParams) -> np.ndarray | None:
     beyond it (None when ``clearance_weight`` is 0)."""
     if p.clearance_weight <= 0:
         return None
-    return np.clip(1.0 - (dist - p.inflation) / p.clearance_ref, 0.0, 1.0).astype(np.float32)
+    return clearance_penalty(dist, p.inflation, p.clearance_ref)
 
 
 def edge_cost(g: VisGraph, a: np.ndarray, b: np.ndarray, length: np.ndarray, p: GraphParams):

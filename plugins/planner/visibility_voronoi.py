@@ -34,7 +34,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from ace_bt_plugins.planner.common import WindowPlanParams, connectivity, problem_from
+from ace_bt_plugins.planner.common import ClearancePlanParams, connectivity, problem_from
 from ace_bt_plugins.planner.grid_astar import astar_cells
 from ace_bt_plugins.planner.visgraph import GraphParams, VisGraph, build_graph, query, update_graph
 
@@ -49,9 +49,11 @@ log = logging.getLogger(__name__)
 
 
 @dataclass(frozen=True)
-class VisibilityVoronoiParams(WindowPlanParams):
+class VisibilityVoronoiParams(ClearancePlanParams):
     """Parameters of :class:`VisibilityVoronoi` (lengths in metres; margin, p_occ,
-    window_margin and max_window from :class:`WindowPlanParams`)."""
+    window_margin, max_window, clearance_weight and clearance_ref from
+    :class:`~ace_bt_plugins.planner.common.ClearancePlanParams`; here the clearance penalty is
+    integrated along each graph edge)."""
 
     window: float = 60.0
     """Least side of the planning window."""
@@ -70,11 +72,6 @@ class VisibilityVoronoiParams(WindowPlanParams):
     """Longest visibility edge that involves a Voronoi sample (box–box edges are unlimited)."""
     voronoi_keep: float = 0.9
     """An edge between two Voronoi samples must keep this fraction of its ends' clearance."""
-    clearance_weight: float = 1.0
-    """Extra cost per metre where the clearance beyond the inflation is below
-    ``clearance_ref`` (integrated along each edge; 0 gives the paper's Euclidean cost)."""
-    clearance_ref: float = 0.3
-    """Clearance beyond the inflation at which that extra cost vanishes."""
     use_roadmap: bool = True
     """Take the Voronoi samples from the roadmap stage when it provides a roadmap."""
 
