@@ -124,3 +124,32 @@ def test_roadmap_samples_are_used_when_given():
     assert len(vor_y) >= 20
     assert np.all(np.abs(vor_y - 11.5) <= 0.1)  # on the roadmap's line
     assert np.allclose(path.waypoints[-1], (55.0, 12.2))
+
+
+def test_obstacles_just_outside_the_window_still_inflate_into_it():
+    """The window planners inflate on a padded crop: a row of obstacle cells 0.3 m below the
+    window's bottom edge blocks the window's first cells, and the distance map sees it."""
+    from ace_bt_plugins.planner.common import make_problem
+
+    from ace_bt.gridops import window_around
+
+    p = np.zeros((100, 100), np.float32)
+    p[4, :] = 1.0  # y = 0.45
+    grid = OccupancyGrid((0.0, 0.0), 0.1, p)
+    start, goal = (2.0, 3.6), (8.0, 3.6)
+    win = window_around(grid, np.array([start, goal]), 3.0)  # bottom edge at y = 0.6
+    assert win.row0 == 6
+    prob = make_problem(grid, start, goal, win, 0.45, 0.65, 0.55)
+    assert not prob.raw.any()
+    inside = win.to_cell(np.array([[0.5, 1.0], [9.5, 1.0]]))[:, 1]  # window cols over the grid
+    cols = slice(inside[0], inside[1])
+    assert prob.inflated[0, cols].all() and prob.inflated[2, cols].all()
+    assert not prob.inflated[4, cols].any()
+    assert prob.dist[0, 50] == pytest.approx(0.2)
+    for planner in (
+        GridAstar(GridAstarParams(window_margin=3.0), _ctx()),
+        GridAstar(GridAstarParams(window_margin=3.0, clearance_weight=1.0), _ctx()),
+        Diffusion(DiffusionParams(window_margin=3.0), _ctx()),
+    ):
+        wp = planner.plan(FusedGrid(0.0, grid, None), None, (2.0, 1.0), (8.0, 1.0)).waypoints
+        assert wp[:, 1].min() >= 0.45 + 0.45 - 0.05

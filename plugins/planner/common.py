@@ -38,7 +38,7 @@ hence free, so growth ends at the latest once the window holds the whole grid.)
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from scipy import ndimage
@@ -48,7 +48,7 @@ from ace_bt.grid import P_OCC, OccupancyGrid
 from ace_bt.gridops import (
     Window,
     blocked_in_window,
-    inflate,
+    distance_m,
     line_of_sight,
     segment_min,
     window_around,
@@ -69,6 +69,9 @@ class Problem:
         start_xy, goal_xy: the query's metric points.
         start_rc, goal_rc: integer window cells the search starts and ends at (after escape).
         start_escaped, goal_escaped: whether the endpoint rule moved the point.
+        dist: distance (m) from each window cell to the nearest raw obstacle, counting the
+            obstacles just outside the window too (exact up to :data:`DIST_PAD_M` beyond the
+            inflation); None when the caller built the rasters itself.
     """
 
     win: Window
@@ -80,6 +83,7 @@ class Problem:
     goal_rc: tuple[int, int]
     start_escaped: bool
     goal_escaped: bool
+    dist: np.ndarray | None = None
 
     def waypoints(self, rc_path: np.ndarray) -> np.ndarray:
         """Metric waypoints for a window (row, col) path from start_rc to goal_rc: the true
@@ -224,6 +228,10 @@ def resolve_endpoint(
     return (int(best[0]), int(best[1]))
 
 
+DIST_PAD_M = 1.0
+"""How far beyond the inflation :func:`make_problem` looks outside the window for obstacles."""
+
+
 def make_problem(
     grid: OccupancyGrid,
     start: tuple[float, float],
@@ -233,10 +241,27 @@ def make_problem(
     p_occ: float,
     escape_m: float,
 ) -> Problem:
-    """Crop, inflate and resolve both endpoints (raises the typed errors)."""
-    raw = blocked_in_window(grid, win, p_occ)
-    inflated = inflate(raw, inflation_m, grid.resolution)
-    return problem_from(win, raw, inflated, start, goal, escape_m)
+    """Crop, inflate and resolve both endpoints (raises the typed errors).
+
+    The inflation and the distance map are computed on the window padded by the inflation plus
+    :data:`DIST_PAD_M`, so that an obstacle just outside the window still inflates into it (a
+    path along the window's edge once passed 0.3 m from such a cell's centre)."""
+    res = grid.resolution
+    pad = int(np.ceil((inflation_m + DIST_PAD_M) / res)) + 1
+    big = Window(
+        win.row0 - pad, win.row1 + pad, win.col0 - pad, win.col1 + pad, win.grid_origin, res
+    )
+    raw_big = blocked_in_window(grid, big, p_occ)
+    inner = (slice(pad, pad + win.shape[0]), slice(pad, pad + win.shape[1]))
+    raw = raw_big[inner]
+    if raw_big.any():
+        dist = distance_m(raw_big, res)[inner]
+        inflated = dist <= inflation_m + 1e-9  # as gridops.inflate
+    else:
+        dist = np.full(win.shape, np.inf)
+        inflated = raw.copy()
+    prob = problem_from(win, raw, inflated, start, goal, escape_m)
+    return replace(prob, dist=dist)
 
 
 def problem_from(

@@ -149,7 +149,9 @@ class Diffusion:
                 f"{prob.inflated.shape} window (max_iterations, max_work), or the ascent stalled"
             )
         res = prob.win.resolution
-        dist = distance_m(prob.raw, res) if p.segment_keep > 0 else None
+        dist = None
+        if p.segment_keep > 0:
+            dist = prob.dist if prob.dist is not None else distance_m(prob.raw, res)
         cap = self.ctx.robot.radius + p.margin + p.segment_keep
         tol, min_len = p.segment_tol / res, p.segment_min_len / res
         return segments(cells, prob.inflated, tol, min_len, p.segment_mode, dist, cap, 0.5 * res)

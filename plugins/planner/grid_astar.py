@@ -138,7 +138,7 @@ class GridAstar:
             return shortcut_path(prob.inflated, cells.astype(float)) if p.simplify else cells
         res = prob.win.resolution
         inflation = self.ctx.robot.radius + p.margin
-        dist = distance_m(prob.raw, res)
+        dist = prob.dist if prob.dist is not None else distance_m(prob.raw, res)
         cost = 1.0 + p.clearance_weight * clearance_penalty(dist, inflation, p.clearance_ref)
         cells = astar_cells(~prob.inflated, prob.start_rc, prob.goal_rc, cost)
         if not p.simplify:
