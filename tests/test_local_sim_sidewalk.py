@@ -53,22 +53,25 @@ SIDEWALK = {
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(
-    strict=False,
-    reason="known defect (issue 5 note): since dynamic_window reads the fused grid, a crossing "
-    "pedestrian's past positions stay in the map (the LMS200 map updates only while the robot "
-    "moves, the counting grid g^t never forgets) and can wall the robot in: seed 0 ends "
-    "'stuck' after 45 s; seeds 1 and 2 arrive",
-)
-def test_sidewalk_course_in_the_simulator() -> None:
+@pytest.mark.parametrize("seed", [0, 1, 2, 7])
+def test_sidewalk_course_in_the_simulator(seed: int) -> None:
     """Arrives without collisions. The margins are looser than in the harness test: people
     come in from the side outside the camera's field of view, so for a while they are laser
     points (0.2 m margin) and not tracks (0.5 m); the simulated people wait for a robot in
-    their way only once they are within 0.6 m of it."""
+    their way only once they are within 0.6 m of it.
+
+    Issue 5: people crossing the robot's way left trails of occupied cells in the fused grid
+    that walled the stopped robot in (seed 0 ended 'stuck' after 45 s). Now g^b refreshes
+    while the robot stands (rbpf_grid) and g^t forgets (plugins/traversability/
+    counting_grid.py: bounded evidence, and rays passing where a person was hit clear it).
+    Measured, seeds 0-9: all arrive in 38-60 s, 0.23 m or more from people; with g^b's
+    refresh alone (g^t counting for ever) they take 55-92 s, seed 7 ends 'stuck', seeds 6
+    and 8 come within 0.2 m of a person, seed 9 takes 92 s (hence seed 7 here).
+    """
     from ace_bt.testing import run_test_episode
 
     res = run_test_episode(
-        SIDEWALK, course=True, stages={"local": "dynamic_window"}, time_limit_s=120.0
+        SIDEWALK, course=True, stages={"local": "dynamic_window"}, time_limit_s=120.0, seed=seed
     )
     s = res.summary
     assert s["success"] and s["reason"] == "goal_reached"

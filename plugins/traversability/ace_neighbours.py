@@ -4,7 +4,9 @@ What it is: the thin stage layer over :func:`.ace_core.classify_scan_offset` —
 cloud is put into the map frame with the pose estimate (never the truth), classified against
 the previous scan and the short height memory of the last scans (:mod:`.ace_memory`, for
 the column test that finds curb faces), and counted into the grid g^t
-(:mod:`.counting_grid`). What it is not: the rule itself (documented, with its open choices
+(:mod:`.counting_grid`), which here forgets people who walked by (bounded evidence, and the
+cloud's rays clear tall evidence they pass through; ``max_hits``/``tall_z`` = inf: §2's
+count for ever). What it is not: the rule itself (documented, with its open choices
 and measured effects, in :mod:`.ace_core`).
 """
 
