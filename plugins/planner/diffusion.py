@@ -52,11 +52,12 @@ class DiffusionParams(WindowPlanParams):
     """Updates per round (the paper shows 100 and 400)."""
     max_iterations: int = 20000
     """Give up (no_path) when the start is still unreached after this many updates."""
-    max_work: float = 1e8
+    max_work: float = 4e8
     """... or after this many cell updates (window cells × updates): the bound on one query's
-    cost. A window grown to 100 m × 140 m to find a 160 m detour (a gap closed in the map)
-    needed 1600+ updates of 1.4 M cells, half an hour in log space; with this bound it
-    fails in seconds, while a 50 m leg in a 60 m × 13 m window (800 updates) stays well inside."""
+    cost. A window grown to 163 m × 160 m to find a 160 m detour (a gap closed in the map)
+    needed 1600+ updates of 2.6 M cells, half an hour in log space; now it fails after 150. The
+    longest bench query (two course legs, 76 m round a corner) needs 800 updates of 0.23 M
+    cells = 1.9e8."""
     gamma: float = 0.01
     """Decay γ; 0 ≤ γ ≤ 1/(2(1+M))."""
     neighbours: int = 8
