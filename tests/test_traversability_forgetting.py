@@ -113,17 +113,31 @@ def test_stopped_robot_clears_a_person_who_stood_where_it_cannot_see_the_ground(
     assert _occupied_in(stages["paper"], near) >= 3  # §2 never forgets them
 
 
-def test_standing_before_a_car_body_keeps_it() -> None:
-    """A car body (0.3-1.5 m) 1.2 m ahead: every ray through its cells at its heights is
-    stopped by it, so nothing clears it however long the robot waits."""
-    car = Prism((1.5, -1.0, 3.5, 1.0), 0.3, 1.5)
+@pytest.mark.parametrize(
+    "prism",
+    [
+        Prism((1.5, -1.0, 3.5, 1.0), 0.3, 1.5),  # a car body: 0.3-1.5 m, taller than the sensor
+        Prism((1.5, -0.75, 2.0, 0.75), 0.45, 0.9),  # a bench seat, top seen
+    ],
+    ids=["car_body", "bench_seat"],
+)
+def test_standing_before_an_overhang_keeps_all_its_cells(prism) -> None:
+    """1.2 m before a car body or a bench seat (the LMS200 sees neither), the LMS400 shaking:
+    rays through its cells at its heights end on it, so nothing clears it however long the
+    robot waits, not even the cells its ends only reach into."""
     stage = AceNeighbours(AceNeighboursParams(), CTX)
-    _stand(stage, Scene(FLAT, (car,)), 60, 0)
-    face = (1.45, -0.8, 1.65, 0.8)
-    first = _occupied_in(stage, face)
-    assert first >= 10
-    _stand(stage, Scene(FLAT, (car,)), 60, 60)
-    assert _occupied_in(stage, face) == first
+    rng = np.random.default_rng(0)
+    scanner = Scanner(shake=True)
+    x0, y0, _, y1 = prism.box
+    near = (x0 - 0.1, y0 - 0.05, x0 + 0.1, y1 + 0.05)
+    counts = []
+    for i in range(200):
+        cloud, _ = scanner.scan(Scene(FLAT, (prism,)), Pose2D(0.0, 0.0, 0.0), i / 20.0, rng)
+        stage.update(cloud, Pose2D(0.0, 0.0, 0.0))
+        if i % 20 == 19:
+            counts.append(_occupied_in(stage, near))
+    assert counts[0] >= 10 * (y1 - y0)  # its face, a cell per 0.1 m
+    assert min(counts[1:]) == max(counts[1:]) >= counts[0]  # none lost (one more seen)
 
 
 def test_a_drive_past_curb_ramp_bench_and_car_keeps_their_cells() -> None:
@@ -140,5 +154,5 @@ def test_a_drive_past_curb_ramp_bench_and_car_keeps_their_cells() -> None:
     occ_a = (ga.prob >= P_OCC) & ga.observed
     occ_p = (gp.prob >= P_OCC) & gp.observed
     assert occ_p.sum() > 300  # curb line, bench seat and car body
-    assert (occ_a & occ_p).sum() >= 0.98 * occ_p.sum()
+    assert (occ_a & occ_p).sum() >= 0.995 * occ_p.sum()  # measured: all 531
     assert (occ_a & ~occ_p).sum() <= 0.02 * occ_p.sum()

@@ -38,10 +38,14 @@ default here (``CountingGrid()`` is §2's model exactly) and on in ``ace_neighbo
   a car body or bench seat keeps its cells, as rays at its heights end on it. Limits: an
   object whose top was seen (a bench seat) can be carved by rays up to ``carve_up`` above
   it; heights are relative to the plane the robot drove on when they were seen, so after
-  stepping down a curb an old range is off by the curb's height. Measured: on the synthetic
-  sidewalk (curb, lowered curb, bench seat, car body, shaking) 530 of §2's 531 occupied
-  cells stay occupied (tests/test_traversability_forgetting.py); over the whole munich_mini
-  course 2126 of 2133 (shaking, seed 1) and 814 of 820 (no shaking).
+  stepping down a curb an old range is off by the curb's height. ``carve_radius`` 0.03 m:
+  with 0.05 m, rays passing just beyond the end of a bench seat cleared the cells its end
+  reaches into (32 -> 28 cells standing 1.2 m before it); the rays that hit a person lie
+  ~6 mm apart at 1.25 m, so a person's cells still clear within two scans. Measured: on the
+  synthetic sidewalk (curb, lowered curb, bench seat, car body, shaking) all 531 of §2's
+  occupied cells stay occupied (tests/test_traversability_forgetting.py); over the whole
+  munich_mini course 2129 of 2133 (shaking, seed 1) and 815 of 820 (no shaking), none of
+  the lost ones within a cell of a blocking prism or curb.
 """
 
 from __future__ import annotations
@@ -85,7 +89,7 @@ class CountingGrid:
         carve_step: float = 0.04,
         carve_up: float = 0.0,
         carve_weight: float = 1.0,
-        carve_radius: float = 0.05,
+        carve_radius: float = 0.03,
     ) -> None:
         if not max_hits > 0:
             raise ValueError("max_hits must be positive (inf: no bound)")
