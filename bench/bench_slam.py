@@ -7,7 +7,8 @@
 2. Peak memory (tracemalloc) of 100 particles exploring a synthetic 200 m x 150 m grid city,
    beside what unshared float32 grids of the explored extent would take.
 3. The ATE table (RMS position error), map agreement and occupied IoU over observed cells of
-   rbpf_grid / odometry_only / ground_truth, replayed from one recorded stream of the default
+   rbpf_grid (and with the paper's proposal: no particle refinement) / odometry_only /
+   ground_truth, replayed from one recorded stream of the default
    world's course (``--recording FILE``; made with
    ``ace-bt run --experiment experiments/baseline.yaml --record FILE`` when missing).
 4. ace_max fusion of g^b alone, per step, over the first 3000 steps of that stream: with the
@@ -36,7 +37,7 @@ from ace_bt_plugins.slam.tiles import TILE
 
 from ace_bt.stages import StageContext
 
-PARTS = ("scan_matching", "sampling", "weighting", "integration", "resampling")
+PARTS = ("scan_matching", "sampling", "refining", "weighting", "integration", "resampling")
 ROOT = Path(__file__).resolve().parents[1]
 
 
@@ -145,6 +146,7 @@ def print_ate(path: Path) -> None:
     ctx = StageContext(rng=np.random.default_rng(rec.seed))
     plugins = {
         "rbpf_grid": RbpfGrid(RbpfGridParams(), ctx),
+        "  (paper: no refine)": RbpfGrid(RbpfGridParams(particle_refine=0), ctx),
         "odometry_only": OdometryOnly(MappingParams(), ctx),
         "ground_truth": GroundTruthSlam(MappingParams(), StageContext(ctx.rng, oracle=oracle)),
     }

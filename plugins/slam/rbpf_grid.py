@@ -17,7 +17,16 @@ since the last one and a scan is at hand:
 2. **sampling**: every particle moves by that motion through Thrun's odometry motion model
    with α1..α4 (:mod:`motion`). The α are the noise of the *scan-matched* motion, far
    smaller than the raw odometry's (measured: proposal noise that the weights of eq 3-5
-   cannot tell apart at 0.1 m cells random-walks the map);
+   cannot tell apart at 0.1 m cells random-walks the map); then, beyond the paper, every
+   sampled pose takes ``particle_refine`` Gauss-Newton steps on the likelihood field the
+   match was made on (the best map's; one field, so this costs point look-ups, not a
+   matching per particle), each pulled towards its own sample. Without it only the best
+   particle is ever corrected: the others random-walk by the α noise against their own
+   maps (measured spread after 550 updates: 0.45 m, 1.6°), the weights of eq 3-5 barely
+   tell them apart, and every switch of the best particle brings its drift into the
+   estimate. The weights stay w·ρ (the proposal/motion-model ratio of eq 2 is taken as 1).
+   Measured on the recorded default course (filter seeds 0-9): mean ATE 0.42 m without the
+   refinement (0.17-0.62 m by seed, seeds 0-4), 0.155 m with it (0.151-0.160 m).
 3. **weighting**: the map correlation ρ of eq 3-5 between the local map of the scan at the
    particle's pose (its returns and the free cells just before them) and the particle's map
    over their overlap (:mod:`mapping`); ρ is clipped below at ``rho_floor``; since the
@@ -46,12 +55,20 @@ step instead of 14 ms diffing the whole raster). Scans with fewer than ``min_ret
 returns (a burst of max-range readings) are not integrated; the update waits for a good
 one. ``timings`` holds the seconds each part of the last update took (diagnostics only).
 
-Measured and not kept (recorded default course, 346 m, filter seeds 0-4, mean ATE 0.42 m
-with the defaults; it varies 0.16-0.73 m with the seed, set by heading drift on the streets
-first driven, and along-track error where the walls are featureless — the matched step is
-0.4% short on average, the odometry's 0.25%): a stronger pull (match_prior_xy 0.01, 0.005:
-1.09, 1.07 m), a weaker one (0.04: 0.38 m, noise), no heading pull (no change), a faster
-turn-bias gain (no change), learning an odometry distance scale like the turn bias (worse).
+Measured and not kept, on the recorded default course (bench/bench_slam.py's recording, 346 m,
+mean ATE over filter seeds; the defaults give 0.155 m over seeds 0-9, 0.151-0.160 m). With the
+particle refinement the error is set by the odometry along featureless facades (the scan
+cannot see motion along a plain wall; driving the true heading with the odometry's distances
+gives 0.127 m) and by slow heading drift on streets first driven. Tried: updates every 0.3 m
+(turn-bias gain 0.03: 0.147 m over seeds 0-9, but gains 0.02 and 0.05 there let the heading
+drift away on 2 of 10 and 1 of 5 seeds, ATE over 1.1 m: not robust), 0.4 m (0.158), 0.8 m
+(0.336); a weaker pull (match_prior_xy 0.05: 0.219) or a stronger one (0.01: 0.301); a weaker
+heading pull (0.15 rad: 0.159); turn-bias gains 0.02 and 0.01 (0.154, 0.159); learning the turn
+bias on straight updates only (no better, one seed drifted); 100 particles (0.153); sigma
+0.08 (0.154); returns to 30 m (1.87); ignoring returns in unobserved map cells, and dropping
+the correction along directions the scan's surface normals leave unconstrained (degeneracy
+remapping after Zhang et al. 2016): no gain over the pull. Before the particle refinement
+(the paper's proposal): 0.42 m, 0.17-0.62 m by seed.
 
 What it is not: per-particle scan matching (the paper found it not worth its cost), or a
 loop-closure back end. It never reads the world: only odometry and scans.
@@ -74,7 +91,7 @@ from ace_bt.stages import StageContext
 
 from .mapping import MapModel, integrate, map_correlation, place, scan_samples
 from .motion import Trigger, as_pose, sample_motion
-from .scanmatch import MatchParams, match
+from .scanmatch import MatchParams, match, refine_poses
 from .tiles import TileStore
 
 log = logging.getLogger(__name__)
@@ -112,6 +129,8 @@ class RbpfGridParams:
     l_free: float = -0.4  # log-odds of a beam passing
     l_clamp: float = 4.0  # log-odds clamp (±)
     max_range_free: float = 10.0  # free space along max-range beams (m)
+    particle_refine: int = 3  # Gauss-Newton steps of every sampled particle on the matched
+    # field (0: off)
     scan_matching: bool = True  # correct the odometry by scan matching once per update
     match_range: float = 20.0  # returns used for matching (m)
     match_sigma: float = 0.1  # likelihood-field width (m); measured: 0.08 lowered the ATE on
@@ -286,6 +305,12 @@ class RbpfGrid:
         self.poses = sample_motion(
             self.poses, motion, (p.alpha1, p.alpha2, p.alpha3, p.alpha4), self.rng
         )
+        t_sampled = time.perf_counter()
+        m = self.last_match
+        if p.particle_refine > 0 and m is not None and m.field is not None:
+            self.poses = refine_poses(
+                m.field, m.points, self.poses, self.match_params, p.particle_refine
+            )
         t2 = time.perf_counter()
         flat = place(self.store, samples, self.poses, p.resolution)
         t3 = time.perf_counter()
@@ -295,7 +320,8 @@ class RbpfGrid:
         t5 = time.perf_counter()
         self._maybe_resample()
         t6 = time.perf_counter()
-        t.update(scan_matching=t1 - t0, sampling=t2 - t1, weighting=t4 - t3)
+        t.update(scan_matching=t1 - t0, sampling=t_sampled - t1, refining=t2 - t_sampled)
+        t.update(weighting=t4 - t3)
         # map integration: tracing the scan once, placing it at every particle (with copy on
         # write), and writing the log-odds
         t.update(integration=self._tracing + (t3 - t2) + (t5 - t4), resampling=t6 - t5)

@@ -61,11 +61,15 @@ class MatchParams:
 
 @dataclass(frozen=True)
 class MatchResult:
-    """The matched pose, its score (mean field value, 0..1) and how it was found."""
+    """The matched pose, its score (mean field value, 0..1) and how it was found; with the
+    field and the returns it was matched on, so other poses can be refined on them
+    (:func:`refine_poses`)."""
 
     pose: Pose2D
     score: float
     method: str  # "local" | "unpulled" (odometry overridden) | "wide"
+    field: _Field | None = None
+    points: np.ndarray | None = None
 
 
 class _Field:
@@ -132,6 +136,32 @@ def _refine(
         x += step
         if abs(step[0]) + abs(step[1]) < 1e-4 and abs(step[2]) < 1e-4:
             break
+    return x
+
+
+def refine_poses(
+    field: _Field, pts: np.ndarray, poses: np.ndarray, p: MatchParams, iterations: int
+) -> np.ndarray:
+    """A few Gauss-Newton steps of many poses (P, 3) at once on one field: the cost of
+    :func:`_refine`, each pose pulled towards where it started (so directions the scan leaves
+    unconstrained keep their spread). Returns the refined (P, 3) poses."""
+    x = poses.astype(float).copy()
+    px, py = pts[None, :, 0], pts[None, :, 1]
+    w = 0.01 * pts.shape[0] / np.array([p.prior_xy, p.prior_xy, p.prior_theta]) ** 2
+    for _ in range(iterations):
+        c, s = np.cos(x[:, 2:3]), np.sin(x[:, 2:3])
+        wx, wy = c * px - s * py + x[:, 0:1], s * px + c * py + x[:, 1:2]
+        f, gx, gy = (a.reshape(wx.shape) for a in field.sample(wx.ravel(), wy.ravel()))
+        jac = np.stack([gx, gy, gx * (-s * px - c * py) + gy * (c * px - s * py)], axis=2)
+        h = np.einsum("pni,pnj->pij", jac, jac) + np.diag(w)
+        h += np.einsum("pii->pi", h)[:, :, None] * np.eye(3) * 0.1
+        dx = x - poses
+        dx[:, 2] = (dx[:, 2] + math.pi) % (2 * math.pi) - math.pi
+        g = np.einsum("pni,pn->pi", jac, 1.0 - f) - w * dx
+        step = np.linalg.solve(h, g[:, :, None])[:, :, 0]
+        step[:, :2] = np.clip(step[:, :2], -0.2, 0.2)
+        step[:, 2] = np.clip(step[:, 2], -0.1, 0.1)
+        x += step
     return x
 
 
@@ -236,4 +266,7 @@ def match(
                 local, score, method = wide, wide_score, "wide"
     if score < params.min_score:
         return None
-    return MatchResult(Pose2D(float(local[0]), float(local[1]), float(local[2])), score, method)
+    used = wfield if method == "wide" else field
+    return MatchResult(
+        Pose2D(float(local[0]), float(local[1]), float(local[2])), score, method, used, near
+    )
