@@ -2,9 +2,11 @@
 the default perception stages (rbpf_grid, ace_neighbours, ace_max, nearest_neighbour), plus
 the plumbing that hands the fused grid to the local stage (fast tests).
 
-The slow run is the default planner on the default world (see COMBINATIONS); it records its
-least clearance (``min_clearance_m``) as a test property. A full course takes 1–5 minutes of
-wall time on a loaded 2-core machine, so the other combinations are left to
+The slow runs are the default planner on the default world (see COMBINATIONS) and grid_astar
+on the narrow world with the SLAM oracle (the planner and local stage through 1.2 m gaps
+without SLAM drift deciding); each records its least clearance (``min_clearance_m``) and
+simulated time as test properties. A full course takes 1–5 minutes of wall time on a loaded 2-core
+machine, so the other combinations are left to
 `ace-bt run --course --experiment experiments/course_check.yaml --world W --variant V`.
 """
 
@@ -129,10 +131,14 @@ def test_dynamic_window_keeps_map_cells_farther_than_scan_points():
 # -- the mission-free check ----------------------------------------------------------------
 COMBINATIONS = [("munich_mini", "vis-vor")]
 """(world, variant of experiments/course_check.yaml) pairs run here: the default planner on
-the default world (about 2–5 minutes of wall time). On 2026-12-13 munich_mini also passed
-with grid-astar and diffusion; narrow did not pass with any planner (stuck at 1.2 m gaps:
-phantom or widened obstacle cells from traversability, SLAM drift beside curbs), so it is
-left out rather than marked xfail at minutes of CI time each."""
+the default world (about 1–5 minutes of wall time). Measured on 2026-12-13, seed 1 (tree of
+14:47 UTC): munich_mini also passed with grid-astar; munich_mini with diffusion stops for good
+facing a standing pedestrian at the first corner (person_guard holds it still). On narrow,
+grid-astar and diffusion passed and vis-vor reached the goal with one curb collision; on the
+tree of 15:06 grid-astar ended stuck there again, 0.94 m of along-track SLAM error at the
+bench gap. Narrow outcomes flip with every SLAM and traversability change, so narrow is
+tested with the SLAM oracle below and the other combinations are left to the experiment
+rather than marked xfail at minutes of CI time each."""
 
 
 @pytest.mark.slow
@@ -171,3 +177,36 @@ def test_dynamic_window_brakes_for_a_corner_in_time():
     far = np.array([[0.0, 0.0], [8.0, 0.0], [8.0, 5.0]])
     assert dw.corner_limit(far, 0.0) == math.inf  # beyond braking reach
     assert dw.corner_limit(far, 7.5) == pytest.approx(math.sqrt(0.3**2 + 0.2), abs=0.1)
+
+
+NARROW_ORACLE = """experiment: narrow-planner-check
+world: {world}
+seeds: [1]
+course: true
+stages: {{slam: ground_truth, local: dynamic_window, planner: grid_astar, roadmap: null}}
+params:
+  grid_astar: {{clearance_weight: 1.0}}
+"""
+
+
+@pytest.mark.slow
+def test_narrow_course_with_the_slam_oracle_succeeds_without_collisions(tmp_path, record_property):
+    """The narrow world's 1.2 m gaps for the planner and dynamic_window alone: grid_astar with
+    the clearance cost (as experiments/course_check.yaml sets it), default traversability and
+    fusion, SLAM replaced by the oracle so that along-track drift (0.4-0.9 m on its straight
+    sidewalks, measured) does not decide the outcome. About 1-2 minutes of wall time."""
+    exp = tmp_path / "narrow.yaml"
+    exp.write_text(NARROW_ORACLE.format(world=data_dir("worlds") / "narrow.yaml"))
+    out = tmp_path / "out"
+    cmd = [str(ACE_BT), "run", "--course", "--experiment", str(exp), "--out", str(out)]
+    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=900)
+    summary = json.loads((out / "summary.json").read_text())
+    record_property("min_clearance_m", summary["min_clearance_m"])
+    record_property("sim_time_s", summary["sim_time_s"])
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    assert summary["success"] and summary["reason"] == "goal_reached"
+    assert summary["collisions"] == 0
+    assert summary["min_clearance_m"] > 0.0
+    assert summary["oracles"] == ["slam:ground_truth"]
+    assert summary["stages"]["planner"] == "grid_astar"
+    assert summary["stages"]["traversability"] == "ace_neighbours"
