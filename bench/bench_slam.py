@@ -143,12 +143,15 @@ def print_ate(path: Path) -> None:
     spec = load_world(ROOT / "worlds" / "munich_mini.yaml")
     truth_grid = Simulator(spec, rec.seed).truth_raster(0.1)
     oracle = syn.ReplayOracle(rec.truth)
-    ctx = StageContext(rng=np.random.default_rng(rec.seed))
+
+    def ctx(oracle=None) -> StageContext:  # each plugin its own generator, the same seed
+        return StageContext(rng=np.random.default_rng(rec.seed), oracle=oracle)
+
     plugins = {
-        "rbpf_grid": RbpfGrid(RbpfGridParams(), ctx),
-        "  (paper: no refine)": RbpfGrid(RbpfGridParams(particle_refine=0), ctx),
-        "odometry_only": OdometryOnly(MappingParams(), ctx),
-        "ground_truth": GroundTruthSlam(MappingParams(), StageContext(ctx.rng, oracle=oracle)),
+        "rbpf_grid": RbpfGrid(RbpfGridParams(), ctx()),
+        "  (paper: no refine)": RbpfGrid(RbpfGridParams(particle_refine=0), ctx()),
+        "odometry_only": OdometryOnly(MappingParams(), ctx()),
+        "ground_truth": GroundTruthSlam(MappingParams(), ctx(oracle)),
     }
     length = sum(a.distance_to(b) for a, b in itertools.pairwise(rec.truth))
     print(f"\n== SLAM on the recorded course ({len(rec)} steps, {length:.0f} m, seed {rec.seed})")
