@@ -144,13 +144,22 @@ rather than marked xfail at minutes of CI time each."""
 @pytest.mark.slow
 @pytest.mark.parametrize(("world", "variant"), COMBINATIONS)
 def test_course_succeeds_without_collisions(world, variant, tmp_path, record_property):
+    summary = _course_succeeds(
+        [
+            "--world", str(data_dir("worlds") / f"{world}.yaml"),
+            "--experiment", str(data_dir("experiments") / "course_check.yaml"),
+            "--variant", variant,
+        ],
+        tmp_path, record_property,
+    )  # fmt: skip
+    assert summary["stages"]["slam"] == "rbpf_grid"
+
+
+def _course_succeeds(args: list[str], tmp_path, record_property) -> dict:
+    """Run ``ace-bt run --course ARGS``; assert it reached the goal without collisions and
+    return its summary."""
     out = tmp_path / "out"
-    cmd = [
-        str(ACE_BT), "run", "--course",
-        "--world", str(data_dir("worlds") / f"{world}.yaml"),
-        "--experiment", str(data_dir("experiments") / "course_check.yaml"),
-        "--variant", variant, "--out", str(out),
-    ]  # fmt: skip
+    cmd = [str(ACE_BT), "run", "--course", *args, "--out", str(out)]
     proc = subprocess.run(cmd, capture_output=True, text=True, timeout=900)
     summary = json.loads((out / "summary.json").read_text())
     record_property("min_clearance_m", summary["min_clearance_m"])
@@ -159,7 +168,7 @@ def test_course_succeeds_without_collisions(world, variant, tmp_path, record_pro
     assert summary["success"] and summary["reason"] == "goal_reached"
     assert summary["collisions"] == 0
     assert summary["min_clearance_m"] > 0.0
-    assert summary["stages"]["slam"] == "rbpf_grid"
+    return summary
 
 
 def test_dynamic_window_brakes_for_a_corner_in_time():
@@ -197,16 +206,7 @@ def test_narrow_course_with_the_slam_oracle_succeeds_without_collisions(tmp_path
     sidewalks, measured) does not decide the outcome. About 1-2 minutes of wall time."""
     exp = tmp_path / "narrow.yaml"
     exp.write_text(NARROW_ORACLE.format(world=data_dir("worlds") / "narrow.yaml"))
-    out = tmp_path / "out"
-    cmd = [str(ACE_BT), "run", "--course", "--experiment", str(exp), "--out", str(out)]
-    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=900)
-    summary = json.loads((out / "summary.json").read_text())
-    record_property("min_clearance_m", summary["min_clearance_m"])
-    record_property("sim_time_s", summary["sim_time_s"])
-    assert proc.returncode == 0, proc.stdout + proc.stderr
-    assert summary["success"] and summary["reason"] == "goal_reached"
-    assert summary["collisions"] == 0
-    assert summary["min_clearance_m"] > 0.0
+    summary = _course_succeeds(["--experiment", str(exp)], tmp_path, record_property)
     assert summary["oracles"] == ["slam:ground_truth"]
     assert summary["stages"]["planner"] == "grid_astar"
     assert summary["stages"]["traversability"] == "ace_neighbours"
