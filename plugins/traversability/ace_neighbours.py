@@ -13,7 +13,7 @@ and measured effects, in :mod:`.ace_core`).
 from __future__ import annotations
 
 from collections import deque
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
 import numpy as np
 from ace_bt_plugins.traversability.ace_core import AceRule, classify_scan_offset
@@ -75,58 +75,37 @@ class AceNeighboursParams:
             lies within this below the ray (a bench seat's top).
     """
 
-    k: int = 5
-    z_lower: float = -0.02
-    z_upper: float = 0.02
-    z_diff: float = 0.025
-    rule: str = "components"
-    vote: float = 0.5
-    slope_max: float = 1.0
-    slope_tol: float = 0.002
-    chord_slope_max: float = 0.25
-    veto: bool = True
-    common_mode: bool = True
-    common_band: float = 0.06
-    common_min: int = 16
-    history: int = 4
-    history_slope: float = 0.3
-    column: int = 8
-    column_k: int = 3
-    column_radius: float = 0.05
-    column_dz: float = 0.02
-    column_overrides_a: bool = True
-    column_same_beam: bool = True
+    k: int = AceRule.k
+    z_lower: float = AceRule.z_lower
+    z_upper: float = AceRule.z_upper
+    z_diff: float = AceRule.z_diff
+    rule: str = AceRule.rule
+    vote: float = AceRule.vote
+    slope_max: float = AceRule.slope_max
+    slope_tol: float = AceRule.slope_tol
+    chord_slope_max: float = AceRule.chord_slope_max
+    veto: bool = AceRule.veto
+    common_mode: bool = AceRule.common_mode
+    common_band: float = AceRule.common_band
+    common_min: int = AceRule.common_min
+    history: int = AceRule.history
+    history_slope: float = AceRule.history_slope
+    column: int = AceRule.column
+    column_k: int = AceRule.column_k
+    column_radius: float = AceRule.column_radius
+    column_dz: float = AceRule.column_dz
+    column_overrides_a: bool = AceRule.column_overrides_a
+    column_same_beam: bool = AceRule.column_same_beam
     resolution: float = 0.1
     max_hits: float = 40.0
     tall_z: float = 0.2
     tall_up: float = 0.15
 
     def to_rule(self) -> AceRule:
-        """The :class:`AceRule` these parameters describe."""
-        return AceRule(
-            k=self.k,
-            z_lower=self.z_lower,
-            z_upper=self.z_upper,
-            z_diff=self.z_diff,
-            rule=self.rule,
-            vote=self.vote,
-            slope_max=self.slope_max,
-            slope_tol=self.slope_tol,
-            chord_slope_max=self.chord_slope_max,
-            veto=self.veto,
-            common_mode=self.common_mode,
-            common_band=self.common_band,
-            common_min=self.common_min,
-            guard_compensated=self.common_mode,
-            history=self.history,
-            history_slope=self.history_slope,
-            column=self.column,
-            column_k=self.column_k,
-            column_radius=self.column_radius,
-            column_dz=self.column_dz,
-            column_overrides_a=self.column_overrides_a,
-            column_same_beam=self.column_same_beam,
-        )
+        """The :class:`AceRule` these parameters describe (the rule's own defaults for what
+        the plugin does not expose; the guard is compensated exactly when common mode is)."""
+        shared = {f.name: getattr(self, f.name) for f in fields(AceRule) if hasattr(self, f.name)}
+        return AceRule(**shared, guard_compensated=self.common_mode)
 
 
 class AceNeighbours:
