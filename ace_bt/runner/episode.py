@@ -141,7 +141,7 @@ class Episode:
         self.sim = Simulator(config.world, config.seed, shaking=config.shaking, robot=config.robot)
         stages = build_stages(config.selections, config.seed, config.robot, self.sim.oracle)
         self.perception = Perception(stages)
-        self.navigator = Navigator(stages, config.navigator)
+        self.navigator = Navigator(stages, config.navigator, config.robot)
         self.names = dict(stages.names)
         observers = []
         if config.pm is not None:

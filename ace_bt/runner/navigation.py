@@ -7,6 +7,17 @@ later after a planning failure (the map grows); it hands the local stage each ne
 (its optional ``observe_map``, see :class:`ace_bt.stages.LocalStage`) and then calls it every
 step; it reports a :class:`NavStatus`. It never sees the world: only the pose estimate, the
 fused grid, the roadmap, the newest scan and the tracks.
+
+People who stand are planned around: the planner gets a copy of the fused grid with every
+fresh track slower than ``standing_speed`` stamped as an occupied disc of
+``person_keepout_m`` (a person's body and the local stage's gap to people; the planner adds
+the robot's radius), shrunk so the robot's own position stays free and left out near the
+goal (a person standing on the goal is the local stage's to handle). A path that passes that
+close to a standing person it was not planned around is replaced ("person"). Without this a
+person standing at a corner, whose legs the map shows only as a few cells, left the planner's
+path within the local stage's margin of them, and the robot turned on the spot until the
+stuck detector ended the run (munich_mini, seed 1, diffusion). Walking people are the local
+stage's alone: their stamp would be stale by the time the path gets there.
 What it is not: a behaviour (behaviours choose goals; this only pursues the current one) or a
 planner (that is the planner stage).
 
@@ -31,6 +42,7 @@ from ace_bt.geometry import Pose2D
 from ace_bt.grid import P_OCC
 from ace_bt.messages import FusedGrid, LaserScan, NavGoal, NavState, NavStatus, Path, Track
 from ace_bt.plugins import PluginFailure, Stages
+from ace_bt.robot import RobotSpec
 
 
 @dataclass(frozen=True)
@@ -45,6 +57,11 @@ class NavigatorParams:
     # less a margin, so a path the planner inflated by the radius never blocks itself)
     near_m: float = 0.8  # ... except cells this close to the robot: the local stage's to
     # avoid (a path from a pose near an obstacle was otherwise blocked at once, for ever)
+    person_keepout_m: float = 0.75  # standing people are planned around as discs this big:
+    # a person's 0.25 m and dynamic_window's 0.5 m gap (the planner adds the robot's radius)
+    standing_speed: float = 0.3  # a track slower than this stands (m/s; walkers: 1-1.4)
+    track_fresh_s: float = 1.0  # only tracks seen this recently are planned around (s)
+    moved_m: float = 0.5  # a person planned around who moved this far counts as new (m)
 
 
 @dataclass
@@ -62,9 +79,12 @@ class NavResult:
 class Navigator:
     """Pursues the current :class:`NavGoal` through the planner and local stages."""
 
-    def __init__(self, stages: Stages, params: NavigatorParams | None = None) -> None:
+    def __init__(
+        self, stages: Stages, params: NavigatorParams | None = None, robot: RobotSpec | None = None
+    ) -> None:
         self.stages = stages
         self.params = params or NavigatorParams()
+        self.robot = robot or RobotSpec()
         self.goal: NavGoal | None = None
         self.path: Path | None = None
         self.state = NavState.IDLE
@@ -74,6 +94,7 @@ class Navigator:
         self._next_check = 0.0
         self._progress = 0  # index of the waypoint the robot is heading for
         self._observed: FusedGrid | None = None  # the fused grid last handed to the local stage
+        self._planned_around: dict[int, tuple[float, float]] = {}  # track id -> where it stood
 
     # ------------------------------------------------------------------------------
     def fail_for_good(self, failure: PluginFailure) -> None:
@@ -111,16 +132,18 @@ class Navigator:
                 events.append({"event": "reached", "x": goal.x, "y": goal.y})
             self.state, self.error = NavState.REACHED, None
             return self._result(0.0, 0.0, t, None, events)
+        standing = self._standing(t, tracks)
         if self.path is not None and t >= self._next_check:
             self._next_check = t + self.params.check_period_s
-            why = self._invalid(pose, fused)
+            why = self._invalid(pose, fused) or self._person_on_path(pose, standing)
             if why:
                 events.append({"event": "path_invalid", "why": why})
                 self.path = None
                 self._retry_at = -math.inf
         if self.path is None and fused is not None and t >= self._retry_at:
             try:
-                self.path = self.stages.plan(fused, roadmap, (pose.x, pose.y), (goal.x, goal.y))
+                seen = self._with_people(fused, pose, goal, standing)
+                self.path = self.stages.plan(seen, roadmap, (pose.x, pose.y), (goal.x, goal.y))
                 self._progress = 0
                 self.state, self.error = NavState.ACTIVE, None
                 events.append(
@@ -163,6 +186,65 @@ class Navigator:
     ) -> NavResult:
         status = NavStatus(t, self.state, self.goal, self.error)
         return NavResult(v, omega, status, self.path, error, tuple(events))
+
+    def _standing(self, t: float, tracks: Sequence[Track]) -> list[Track]:
+        """The fresh tracks of people standing (or nearly)."""
+        p = self.params
+        return [
+            tr
+            for tr in tracks
+            if t - tr.last_seen <= p.track_fresh_s and math.hypot(tr.vx, tr.vy) < p.standing_speed
+        ]
+
+    def _with_people(
+        self, fused: FusedGrid, pose: Pose2D, goal: NavGoal, standing: Sequence[Track]
+    ) -> FusedGrid:
+        """The grid the planner gets: ``fused``, or a copy with the standing people stamped
+        (see the module docstring); remembers whom the new path goes around."""
+        p, res = self.params, fused.grid.resolution
+        self._planned_around = {}
+        discs = []
+        for tr in standing:
+            if math.hypot(tr.x - goal.x, tr.y - goal.y) < p.person_keepout_m + self.robot.radius:
+                continue  # on the goal: the local stage's
+            gap = math.hypot(tr.x - pose.x, tr.y - pose.y) - self.robot.radius - 2.0 * res
+            radius = min(p.person_keepout_m, gap)
+            self._planned_around[tr.id] = (tr.x, tr.y)
+            if radius > res:
+                discs.append((tr.x, tr.y, radius))
+        if not discs:
+            return fused
+        grid = fused.grid.copy()
+        for x, y, radius in discs:
+            rc = grid.world_to_cell(np.array([[x, y]]))[0] + _disc(radius, res)
+            rc = rc[grid.in_bounds(rc)]
+            grid.prob[rc[:, 0], rc[:, 1]] = 1.0
+            grid.observed[rc[:, 0], rc[:, 1]] = True
+        return FusedGrid(fused.stamp, grid, None, fused.shift)
+
+    def _person_on_path(self, pose: Pose2D, standing: Sequence[Track]) -> str | None:
+        """ "person" when the path ahead passes within the keep-out of a standing person it
+        was not planned around (or who has moved since)."""
+        p = self.params
+        new = [
+            tr
+            for tr in standing
+            if tr.id not in self._planned_around
+            or math.dist(self._planned_around[tr.id], (tr.x, tr.y)) > p.moved_m
+        ]
+        if not new or self.path is None or len(self.path.waypoints) < 2:
+            return None
+        wp = self.path.waypoints
+        _, _, foot = _nearest_segment(wp, self._progress, (pose.x, pose.y))
+        ahead = _resample(np.vstack([foot[None, :], wp[self._progress + 1 :]]), 0.1,
+                          p.check_ahead_m)  # fmt: skip
+        if len(ahead) == 0:
+            return None
+        reach = p.person_keepout_m + self.robot.radius - 0.1  # the stamp's, less a cell
+        for tr in new:
+            if np.min(np.hypot(ahead[:, 0] - tr.x, ahead[:, 1] - tr.y)) < reach:
+                return "person"
+        return None
 
     def _invalid(self, pose: Pose2D, fused: FusedGrid | None) -> str | None:
         """Why the current path should be replaced, or None."""

@@ -1,0 +1,127 @@
+"""The navigator plans around people who stand, and leaves walkers to the local stage."""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+import pytest
+from ace_bt_plugins.planner.grid_astar import GridAstar, GridAstarParams
+
+from ace_bt.geometry import Pose2D
+from ace_bt.grid import P_OCC, OccupancyGrid
+from ace_bt.messages import FusedGrid, NavGoal, Path, Track
+from ace_bt.runner.navigation import Navigator, NavigatorParams
+from ace_bt.stages import StageContext
+
+
+class Recording:
+    """Plans a straight line and keeps the grids it was given."""
+
+    def __init__(self) -> None:
+        self.seen: list[FusedGrid] = []
+
+    def plan(self, fused, roadmap, start, goal):
+        self.seen.append(fused)
+        return Path(0.0, np.array([start, goal], dtype=float))
+
+    def local(self, pose, velocity, path, scan, tracks, t):
+        return 0.5, 0.0
+
+
+class AStar(Recording):
+    """grid_astar behind the recorder."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.planner = GridAstar(GridAstarParams(), StageContext(rng=np.random.default_rng(0)))
+
+    def plan(self, fused, roadmap, start, goal):
+        self.seen.append(fused)
+        return self.planner.plan(fused, roadmap, start, goal)
+
+
+def street() -> FusedGrid:
+    """A free, observed 20 m × 6 m street with walls along both long sides."""
+    g = OccupancyGrid.empty(-5, -3, 15, 3, 0.1)
+    g.prob[:] = 0.1
+    g.prob[:3, :] = g.prob[-3:, :] = 1.0
+    g.observed[:] = True
+    return FusedGrid(0.0, g, None)
+
+
+def person(x, y, speed=0.0, pid=1, seen=0.0) -> Track:
+    return Track(pid, x, y, speed, 0.0, seen)
+
+
+def occupied_at(fused: FusedGrid, x: float, y: float) -> bool:
+    rc = fused.grid.world_to_cell(np.array([[x, y]]))[0]
+    return bool(fused.grid.prob[rc[0], rc[1]] >= P_OCC)
+
+
+def test_a_standing_person_is_stamped_into_the_planners_grid_only():
+    st, fused = Recording(), street()
+    Navigator(st).step(0.0, Pose2D(0, 0, 0), (0, 0), NavGoal(10, 0), fused, None, None,
+                       (person(5.0, 0.0),))  # fmt: skip
+    seen = st.seen[0]
+    keep = NavigatorParams().person_keepout_m
+    assert occupied_at(seen, 5.0, 0.0) and occupied_at(seen, 5.0 + keep - 0.05, 0.0)
+    assert not occupied_at(seen, 5.0 + keep + 0.1, 0.0)
+    assert not occupied_at(fused, 5.0, 0.0), "the fused grid itself is left alone"
+
+
+@pytest.mark.parametrize(
+    "track",
+    [
+        person(5.0, 0.0, speed=1.2),  # walking: the local stage's
+        person(5.0, 0.0, seen=-5.0),  # stale
+        person(9.5, 0.0),  # on the goal
+    ],
+    ids=["walking", "stale", "on-goal"],
+)
+def test_walkers_stale_tracks_and_people_on_the_goal_are_not_stamped(track):
+    st = Recording()
+    Navigator(st).step(0.0, Pose2D(0, 0, 0), (0, 0), NavGoal(10, 0), street(), None, None,
+                       (track,))  # fmt: skip
+    assert not occupied_at(st.seen[0], track.x, track.y)
+
+
+def test_the_robots_own_position_stays_free_beside_a_person():
+    st = Recording()
+    Navigator(st).step(0.0, Pose2D(0, 0, 0), (0, 0), NavGoal(10, 0), street(), None, None,
+                       (person(0.0, 0.9),))  # fmt: skip
+    seen = st.seen[0]
+    assert occupied_at(seen, 0.0, 0.9)
+    radius = 0.4  # RobotSpec's: the planner's inflation of the start must stay free
+    for x, y in [(0.0, radius), (radius, 0.0), (-radius, 0.0), (0.0, 0.0)]:
+        assert not occupied_at(seen, x, y)
+
+
+def test_grid_astar_passes_a_standing_person_with_the_local_stages_gap():
+    st = AStar()
+    nav = Navigator(st)
+    res = nav.step(0.0, Pose2D(0, 0, 0), (0, 0), NavGoal(10, 0), street(), None, None,
+                   (person(5.0, 0.3),))  # fmt: skip
+    wp = res.path.waypoints
+    dense = np.concatenate([np.linspace(a, b, 50) for a, b in itertools.pairwise(wp)])
+    gap = np.min(np.hypot(dense[:, 0] - 5.0, dense[:, 1] - 0.3))
+    # centre to centre: robot 0.4 + person 0.25 + dynamic_window's 0.5, less a cell
+    assert gap >= 1.15 - 0.1
+
+
+def test_a_person_who_stops_on_the_path_makes_it_replan_once():
+    st, fused, goal = Recording(), street(), NavGoal(10, 0)
+    nav = Navigator(st)
+    nav.step(0.0, Pose2D(0, 0, 0), (0, 0), goal, fused, None, None, ())
+    walker = (person(5.0, 0.0, speed=1.2),)
+    res = nav.step(1.0, Pose2D(0.5, 0, 0), (0, 0), goal, fused, None, None, walker)
+    assert len(st.seen) == 1 and not res.events, "a walker does not invalidate the path"
+    stopped = (person(5.0, 0.0, seen=2.0),)
+    res = nav.step(2.0, Pose2D(1.0, 0, 0), (0, 0), goal, fused, None, None, stopped)
+    assert [e.get("why") for e in res.events if e["event"] == "path_invalid"] == ["person"]
+    assert len(st.seen) == 2
+    # the new path was planned around them: checking again does not replan
+    for k in range(3, 8):
+        nav.step(float(k), Pose2D(1.0, 0, 0), (0, 0), goal, fused, None, None,
+                 (person(5.0, 0.0, seen=float(k)),))  # fmt: skip
+    assert len(st.seen) == 2
