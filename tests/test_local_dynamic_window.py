@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from pathlib import Path as Path_
 
 import numpy as np
 import pytest
@@ -223,3 +224,29 @@ def test_fused_grid_shows_what_the_scan_plane_misses(with_map) -> None:
         assert 5.0 - pose.x - 0.4 >= 0.2 - 0.05  # cell centres: within half a cell
     else:
         assert pose.x > 8.0  # blind to it: drove through (why observe_map exists)
+
+
+def test_wriggles_out_of_a_pocket_once_stalled() -> None:
+    """A scene recorded in the narrow world (seed 1, visibility_voronoi, t = 226.7 s; robot
+    frame): a bench seat ahead on the left (map cells only), a pole cell 0.57 m behind on the
+    right, the way on a 1.3 m gap 15° to the right. Every arc from standstill swings the body
+    closer to the rear cell or the seat than it is now, and no straight line keeps the full
+    margin for a metre, so plain DWA (and the escape turn) stood still there until the stuck
+    detector ended the run. Once stalled for ``wriggle_after_s`` it turns on the spot towards
+    a direction a creep keeps, and from there a creep is admissible."""
+    d = np.load(Path_(__file__).parent / "data" / "local" / "pocket_narrow_seed1.npz")
+    dw = DynamicWindow(DynamicWindowParams(), StageContext(rng=np.random.default_rng(0)))
+    args = (d["target"], float(d["remaining"]), d["points"], np.zeros((0, 2)), np.zeros((0, 2)),
+            d["near_path"], d["mapped"])  # fmt: skip
+    v, w = dw.choose(0.0, 0.0, *args)
+    assert v == 0.0 and abs(w) < 1e-9 and dw._stalled and dw._escape is None
+    dw.choose(0.0, 0.0, *args, wriggle=True)
+    heading = dw._escape
+    assert heading is not None and math.radians(-40) < heading < math.radians(-5)
+    # turned on the spot to that heading, a forward creep keeps the squeeze margin
+    c, s = math.cos(-heading), math.sin(-heading)
+    rot = np.array([[c, -s], [s, c]])
+    turned = [a @ rot.T for a in (d["target"], d["points"], d["near_path"], d["mapped"])]
+    v, w = dw.choose(0.0, 0.0, turned[0], float(d["remaining"]), turned[1],
+                     np.zeros((0, 2)), np.zeros((0, 2)), turned[2], turned[3])  # fmt: skip
+    assert v > 0.0

@@ -15,7 +15,10 @@ the path lies far off the heading; stops at the goal; slows to ``corner_speed`` 
 of the path ahead (braking for it in time). When obstacles block every forward
 arc it first turns on the spot towards a clear direction (within 90° of the target), else
 creeps through with ``squeeze_margin`` at ``squeeze_speed`` (a gap narrower than the margins
-allow; map cells then get no extra margin either). A runner may also hand it the fused grid
+allow; map cells then get no extra margin either); stalled for ``wriggle_after_s`` with no
+roomy progress, it turns on the spot towards a direction such a creep keeps (a pocket whose
+way out lies off the heading: every arc from standstill swings the body into what is beside
+it; narrow world, seed 1, at the bench gap). A runner may also hand it the fused grid
 (:meth:`DynamicWindow.observe_map`), whose occupied cells then count as obstacle points, kept
 ``map_margin`` farther than laser points (a cell centre is not the edge, and the map is drawn
 at estimated poses). Vectorised over samples × time steps × points.
@@ -73,6 +76,8 @@ class DynamicWindowParams:
     squeeze_margin: float = 0.1  # ... except in a gap too narrow for it, crept through (m)
     squeeze_speed: float = 0.3  # ... at most this fast (m/s)
     escape_m: float = 1.0  # a blocked robot turns towards a direction clear this far (m)
+    wriggle_after_s: float = 3.0  # stalled this long (no roomy progress for the obstacles),
+    # turn towards a direction that keeps the squeeze margin (s); people usually clear first
     map_radius: float = 3.0  # with observe_map(): occupied cells this near count (m)
     map_p_occ: float = P_OCC  # ... at this occupancy or above
     map_margin: float = 0.1  # ... kept this much farther than laser points (m): a cell centre
@@ -162,6 +167,8 @@ class DynamicWindow:
         self._escape: float | None = None  # set by choose(): turn this far (robot frame)
         self._escape_to: float | None = None  # the heading (map frame) being turned to
         self._last: tuple[float, float] | None = None  # the last command sent
+        self._stalled = False  # set by choose(): standing, obstacles leave no roomy progress
+        self._stalled_since: float | None = None
 
     # -- the stage ----------------------------------------------------------------------
     def command(
@@ -227,9 +234,15 @@ class DynamicWindow:
         near_path = resample(local, max(0.0, la.along - 0.5), span + 0.5, 0.1)
         self._escape = None
         v_limit = self.corner_limit(local, la.along)
+        since = self._stalled_since
+        wriggle = since is not None and stamp - since >= self.params.wriggle_after_s
         cmd = self.choose(
-            v0, w0, la.point, remaining, points, ppos, pvel, near_path, mapped, v_limit
+            v0, w0, la.point, remaining, points, ppos, pvel, near_path, mapped, v_limit, wriggle
         )
+        if not self._stalled or wriggle:
+            self._stalled_since = None
+        elif since is None:
+            self._stalled_since = stamp
         if self._escape is not None:
             self._escape_to = float(wrap_angle(pose.theta + self._escape))
         return cmd
@@ -332,13 +345,18 @@ class DynamicWindow:
         near_path: np.ndarray | None = None,
         mapped: np.ndarray | None = None,
         v_limit: float = math.inf,
+        wriggle: bool = False,
     ) -> tuple[float, float]:
         """Score the window against scan points and people (all robot frame); return the
         first step of the best admissible roll-out (or of the least bad one). ``near_path``
         are points of the path ahead (robot frame), for the path-distance term; ``mapped``
         are occupied map cells (robot frame), kept ``map_margin`` farther than scan points;
-        ``v_limit`` caps the sampled speeds (a corner ahead)."""
+        ``v_limit`` caps the sampled speeds (a corner ahead); ``wriggle`` (the caller has
+        been stalled for ``wriggle_after_s``) lets a robot that the obstacles leave no roomy
+        progress turn on the spot towards a direction a creep with ``squeeze_margin`` keeps.
+        Sets ``_stalled`` when standing with no roomy progress for the obstacles."""
         p, r = self.params, self.robot
+        self._stalled = False
         vt, wt = self.window(v0, w0, remaining, v_limit)
         ro = rollout(v0, w0, vt, wt, r, p.sim_dt, self._k_h, self._k_tail)
         obs_ok, obs_score = self._obstacles(ro, points, mapped)
@@ -371,6 +389,16 @@ class DynamicWindow:
         safe_progress = ok & moving & closer & roomy
         if safe_progress.any():  # standing still is never better than safe progress (it
             ok = safe_progress  # would win on clearance in front of a narrow passage)
+        elif abs(v0) < 0.05 and not (obs_ok & moving & closer & roomy).any():
+            self._stalled = True
+            if wriggle:
+                # in a pocket whose way out lies off the heading every arc from standstill
+                # swings the body into what is beside it: face the way a creep would keep
+                bearing = math.atan2(target[1], target[0])
+                heading = self.escape_heading(points, bearing, p.squeeze_margin)
+                if heading is not None:
+                    self._escape = heading
+                    return self._rotate(v0, w0, heading)
         if ok.any():
             best = int(np.argmax(np.where(ok, score, -np.inf)))
         elif obs_ok.any():  # a person closes in whatever we do: keep as far as we can
@@ -388,14 +416,19 @@ class DynamicWindow:
         dev = np.sqrt((dx * dx + dy * dy).min(axis=2)).max(axis=1)
         return np.minimum(dev, 1.0)
 
-    def escape_heading(self, points: np.ndarray, bearing: float) -> float | None:
+    def escape_heading(
+        self, points: np.ndarray, bearing: float, margin: float | None = None
+    ) -> float | None:
         """The direction (robot frame) nearest ``bearing``, and within 90° of it, along which
-        a straight move of ``escape_m`` keeps the obstacle margin (or does not reduce the
-        current gap); None if no direction does, or the best one needs less than 2°."""
+        a straight move of ``escape_m`` keeps ``margin`` (default: the obstacle margin and a
+        little extra room, so that arcs close to the chosen direction are clear too) or does
+        not reduce the current gap; None if no direction does, or the best one needs less
+        than 2°."""
         p, r = self.params, self.robot
         if len(points) == 0:
             return None
-        need = r.radius + p.obstacle_margin + p.buffer
+        margin = p.obstacle_margin + 0.05 if margin is None else margin
+        need = r.radius + margin + p.buffer
         d_now = float(np.min(np.hypot(points[:, 0], points[:, 1])))
         phi = np.linspace(-math.pi, math.pi, 72, endpoint=False)
         steps = np.linspace(0.1, p.escape_m, 8)
@@ -403,8 +436,7 @@ class DynamicWindow:
             [np.cos(phi)[:, None] * steps[None, :], np.sin(phi)[:, None] * steps[None, :]], -1
         ).reshape(-1, 2)
         d, _ = cKDTree(points).query(ray, distance_upper_bound=need + 1.0)
-        # a little extra room, so that arcs close to the chosen direction are clear too
-        clear = d.reshape(len(phi), len(steps)).min(axis=1) >= min(need + 0.05, d_now)
+        clear = d.reshape(len(phi), len(steps)).min(axis=1) >= min(need, d_now)
         if not clear.any():
             return None
         err = (phi - bearing + math.pi) % (2.0 * math.pi) - math.pi
