@@ -18,6 +18,7 @@ from ace_bt_plugins.traversability.synthetic_scans import (
     Scanner,
     crossing_scene,
     drive,
+    drop_scene,
     sidewalk_scene,
     traversable_share,
 )
@@ -214,6 +215,22 @@ def test_ramp_grows_traversable_scan_after_scan_and_head_on_curb_is_not(crossing
     )
     assert plain["face"][0] >= 0.9
     assert ace["level"][0] >= 0.98
+
+
+@pytest.mark.parametrize("shake", [False, True])
+def test_street_below_a_curb_met_head_on_is_not_traversable(shake) -> None:
+    """Driving at a curb down to the street: the scan line crosses it all at once, so the
+    whole scan drops 12 cm. The common mode (the shaking's pitch moves a whole scan) took
+    that for a pitch change and the street inherited "traversable" (measured 1.000 of its
+    points, 0.996 with shaking) until common_max clipped it."""
+    data = drive(drop_scene(), Pose2D(0, 0, 0), 3.0, Scanner(shake=shake), np.random.default_rng(3))
+    share, _ = _run(_ace(), data)
+    assert share["lower"][1] > 1000 and share["lower"][0] <= 0.01
+    assert share["level"][0] >= 0.98
+    unclipped = AceNeighbours(
+        AceNeighboursParams(common_max=math.inf), StageContext(np.random.default_rng(0))
+    )
+    assert _run(unclipped, data)[0]["lower"][0] >= 0.9
 
 
 @pytest.mark.parametrize("scene", ["crossing", "sidewalk"])

@@ -123,6 +123,14 @@ class AceRule:
             scan, which the height memory accumulated into phantom faces on level ground);
             over all beams when fewer than ``common_min`` beams qualify; inf: all beams.
         common_min: see ``common_band``.
+        common_max: the cross-scan median change is clipped to ± this (m): more than the
+            shaking moves one scan against the last (SPEC's 1° at 1 Hz plus 0.05° per scan,
+            scans at 20 Hz; measured at most 3.1 cm in the synthetic sidewalk and crossing
+            drives). The history test, over several scans, is not clipped.
+            Unclipped, a scan line that crossed a curb down all at once (driving head-on
+            towards the street) was taken for a pitch change, and the street inherited
+            "traversable" from the sidewalk (narrow world, seed 1: the robot turned the
+            corner onto the street's curb).
         guard_compensated: the slope guard uses the compensated dz too.
         history: how many scans back ``older`` is (the stage keeps them).
         history_slope: a beam whose hit changed height (relative to the scan's median
@@ -156,6 +164,7 @@ class AceRule:
     common_mode: bool = True
     common_band: float = 0.06
     common_min: int = 16
+    common_max: float = 0.05
     guard_compensated: bool = True
     history: int = 4
     history_slope: float = 0.3
@@ -296,7 +305,9 @@ def _cross_links(
     steep = _steep(points, rule)
     with np.errstate(invalid="ignore"):
         raw = points[:, 2] - nn[:, 2]
-        common = _common_change(raw, has, points, nn, rule) if rule.common_mode else 0.0
+        common = (
+            _common_change(raw, has, points, nn, rule, rule.common_max) if rule.common_mode else 0.0
+        )
         dz = np.abs(raw - common)
         ok = has & (dz < rule.z_diff) & prev_traversable[j]
         if math.isfinite(rule.slope_max):
@@ -368,16 +379,22 @@ def _same_beam_change(
 
 
 def _common_change(
-    raw: np.ndarray, ok: np.ndarray, new: np.ndarray, old: np.ndarray, rule: AceRule
+    raw: np.ndarray,
+    ok: np.ndarray,
+    new: np.ndarray,
+    old: np.ndarray,
+    rule: AceRule,
+    limit: float = math.inf,
 ) -> float:
     """Median of ``raw[ok]`` over the ground beams (both heights within ``common_band`` of
-    the driving plane), or over all ``ok`` beams when fewer than ``common_min`` are ground."""
+    the driving plane), or over all ``ok`` beams when fewer than ``common_min`` are ground;
+    clipped to ±``limit``."""
     with np.errstate(invalid="ignore"):
         ground = (
             ok & (np.abs(new[:, 2]) < rule.common_band) & (np.abs(old[:, 2]) < rule.common_band)
         )
     use = ground if ground.sum() >= rule.common_min else ok
-    return float(np.median(raw[use]))
+    return float(np.clip(np.median(raw[use]), -limit, limit))
 
 
 def _climbs_in_place(points: np.ndarray, older: np.ndarray, rule: AceRule) -> np.ndarray:

@@ -51,6 +51,9 @@ class AceNeighboursParams:
             plane in both scans (ground; a wall in view biased an all-beam median); over all
             beams when fewer than ``common_min`` qualify; inf: all beams.
         common_min: see ``common_band``.
+        common_max: the common mode is clipped to ± this (m), the most the shaking moves
+            a scan; a larger change is the ground changing (a curb down, crossed by the
+            whole scan line at once, head-on).
         history: compare each beam with the same beam this many scans back ...
         history_slope: ... and refuse it if its height changed faster than this per metre
             its hit moved (a face seen head-on); a large value (e.g. 1e9) switches it off.
@@ -88,6 +91,7 @@ class AceNeighboursParams:
     common_mode: bool = AceRule.common_mode
     common_band: float = AceRule.common_band
     common_min: int = AceRule.common_min
+    common_max: float = AceRule.common_max
     history: int = AceRule.history
     history_slope: float = AceRule.history_slope
     column: int = AceRule.column

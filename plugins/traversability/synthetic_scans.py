@@ -238,6 +238,17 @@ def crossing_scene() -> Scene:
     )
 
 
+def drop_scene() -> Scene:
+    """The robot on a sidewalk (+0.12) driving +x towards a curb down to the street (0) at
+    x = 4, all across the scan line (a corner where the sidewalk ends at a carriageway)."""
+    return Scene(
+        areas=(
+            Area("street", (-50, -50, 50, 50), 0.0),
+            Area("sidewalk", (-50, -50, 4.0, 50), 0.12),
+        ),
+    )
+
+
 def traversable_share(labels: list[np.ndarray], traversable: list[np.ndarray]) -> dict:
     """Per label: (share of points classified traversable, number of points)."""
     lab = np.concatenate(labels)
