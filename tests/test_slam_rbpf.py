@@ -151,3 +151,44 @@ def test_standing_still_the_map_clears_where_a_pedestrian_stood():
         p = f.grid.prob[cell[0], cell[1]]
         assert (p < 0.4) == expect_free, (period, p)
         assert (f.refreshes > 0) == expect_free
+
+
+def _narrow_start() -> tuple[list, np.ndarray]:
+    """The first 4 s of the narrow world's course (seed 1, recorded from a live episode):
+    (odometry, scan-or-None) per step, and the true poses."""
+    from pathlib import Path
+
+    from ace_bt.messages import LaserScan
+
+    d = np.load(Path(__file__).parent / "data" / "slam" / "narrow_start_seed1.npz")
+    a_min, inc, r_max, mx, my, mth, height = d["scan_meta"]
+    scans = iter(d["ranges"])
+    steps = []
+    for (t, x, y, th, v, w), has in zip(d["odom"], d["has_scan"], strict=True):
+        scan = None
+        if has:
+            scan = LaserScan(t, a_min, inc, next(scans).astype(float), r_max,
+                             Pose2D(mx, my, mth), height)  # fmt: skip
+        steps.append((Odometry(t, Pose2D(x, y, th), v, w), scan))
+    return steps, d["truth"]
+
+
+@pytest.mark.parametrize("fault_after", [5, 0])
+def test_the_first_updates_along_a_facade_keep_the_odometry(fault_after):
+    """Along a plain facade the map of the first scan has far wall returns metres apart; the
+    first update's unpulled fit slid 0.27 m back along the wall by aliasing with them and
+    overruled correct odometry, for good (narrow world, seed 1: 0.3 m along-track from the
+    first metre, 0.9 m later, stuck at the bench gap). The matcher may overrule the odometry
+    only from the ``fault_after``-th update on."""
+    steps, truth = _narrow_start()
+    f = RbpfGrid(
+        RbpfGridParams(fault_after=fault_after), StageContext(rng=np.random.default_rng(1))
+    )
+    worst = max(
+        f.update(odom, scan).pose.distance_to(Pose2D(*t))
+        for (odom, scan), t in zip(steps, truth, strict=True)
+    )
+    if fault_after:
+        assert worst < 0.1
+    else:
+        assert worst > 0.2  # the failure this guards against

@@ -121,6 +121,10 @@ class RbpfGridParams:
     turn_bias_max: float = 0.05  # clamp of that estimate (rad/m)
     jump_distance: float = 0.1  # an odometry step this much beyond v·dt is a jump (m)
     jump_angle: float = 0.05  # the same for ω·dt (rad)
+    fault_after: int = 5  # the matcher may overrule the odometry (an unnoticed slip) only
+    # from this update on: a map of the first scans, whose far returns along a facade lie
+    # metres apart, scores a slide along it better by aliasing (narrow world, seed 1: the
+    # first update overruled a correct 0.52 m of odometry with 0.24 m, for good)
     rho_floor: float = 0.01  # negative/small correlations are clipped to this
     sharpness: float = 1.0  # likelihood = rho ** sharpness (1: the paper's p ∝ ρ)
     min_overlap: int = 30  # cells of overlap needed to weight a particle
@@ -294,7 +298,7 @@ class RbpfGrid:
             predicted = best_prev.compose(motion)
             self.last_match = match(
                 self.store, self.best, p.resolution, samples.hits, predicted, self.match_params,
-                trust_odometry=not self._odom_jumped,
+                trust_odometry=not self._odom_jumped, fault_override=self.updates >= p.fault_after,
             )  # fmt: skip
             self._odom_jumped = False
             if self.last_match is not None:

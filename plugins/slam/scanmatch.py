@@ -217,11 +217,14 @@ def match(
     predicted: Pose2D,
     params: MatchParams,
     trust_odometry: bool = True,
+    fault_override: bool = True,
 ) -> MatchResult | None:
     """Match the returns ``hits`` (robot frame, metres) against grid ``grid`` of ``store``.
 
     ``trust_odometry`` False (the caller saw the odometry jump) drops the pull towards the
-    prediction and always runs the wide search.
+    prediction and always runs the wide search. ``fault_override`` False keeps the pulled
+    fit however much better the unpulled one scores (a map of a scan or two, whose far
+    returns are metres apart along a facade, scores a slide along it better by aliasing).
 
     Returns:
         The matched pose, or None when there is too little to match against (or the best
@@ -251,7 +254,7 @@ def match(
     # odometry was wrong (a wheel slip) and the pull must not hold the pose back
     unpulled = _refine(field, near, x0, free, x0)
     unpulled_score = _score(field, near, unpulled)
-    if unpulled_score > score + params.fault_margin:
+    if fault_override and unpulled_score > score + params.fault_margin:
         local, score, method = unpulled, unpulled_score, "unpulled"
     if score < params.accept:
         # a wide search means the odometry is not trusted: no pull towards it
