@@ -59,11 +59,13 @@ def test_turns_in_place_towards_a_path_behind() -> None:
 
 
 def test_ignores_obstacles() -> None:
-    pp = PurePursuit(PurePursuitParams(), StageContext(np.random.default_rng(0)))
+    def fresh():
+        return PurePursuit(PurePursuitParams(), StageContext(np.random.default_rng(0)))
+
     path = Path(0.0, np.array([[0.0, 0.0], [5.0, 0.0]]))
     wall = tw.laser_scan(Pose2D(0, 0, 0), np.array([[0.6, -2, 0.6, 2]]), np.zeros((0, 3)), 0.0)
-    assert pp.command(Pose2D(0, 0, 0), (0.5, 0.0), path, wall, (), 0.0) == pytest.approx(
-        pp.command(Pose2D(0, 0, 0), (0.5, 0.0), path, None, (), 0.0)
+    assert fresh().command(Pose2D(0, 0, 0), (0.5, 0.0), path, wall, (), 0.0) == pytest.approx(
+        fresh().command(Pose2D(0, 0, 0), (0.5, 0.0), path, None, (), 0.0)
     )
 
 
@@ -74,3 +76,28 @@ def test_check_plugin(module) -> None:
     from ace_bt.testing import check_plugin
 
     assert check_plugin(importlib.import_module(f"ace_bt_plugins.local.{module}"))
+
+
+def test_a_sharp_corner_with_noisy_odometry_speeds_is_taken_cleanly() -> None:
+    """The odometry's speeds carry SPEC's per-step noise (about 0.05 m/s and rad/s), as much
+    as one step's acceleration limit, and the command takes effect a step later. Stepping
+    from the measured speeds turned the noise into a random walk of the command: 1.7-3.2 m
+    of cross-track error after this corner (and a bench hit on the default world's course).
+    Stepping from the last command while the odometry agrees keeps it near the ideal 0.22 m."""
+    corner = np.array([[0.0, 0.0], [10.0, 0.0], [9.75, -28.6]])  # a 99° right turn
+    for seed in range(3):
+        rng = np.random.default_rng(seed)
+        pp = PurePursuit(PurePursuitParams(), StageContext(rng=np.random.default_rng(0)))
+        pose, v, w, pending, worst = Pose2D(0.0, 0.0, 0.0), 0.0, 0.0, (0.0, 0.0), 0.0
+        for k in range(1500):
+            measured = (v + rng.normal(0.0, 0.05), w + rng.normal(0.0, 0.05 + 0.05 * abs(w)))
+            applied, pending = pending, pp.command(pose, measured, Path(0.0, corner), None, (),
+                                                   k * 0.05)  # fmt: skip
+            v += float(np.clip(applied[0] - v, -0.025, 0.025))  # the robot's own ramp
+            w += float(np.clip(applied[1] - w, -0.05, 0.05))
+            pose = tw.unicycle_step(pose, v, w, 0.05)
+            worst = max(worst, lookahead(corner, np.array([pose.x, pose.y]), 0.0).cross_track)
+            if math.hypot(pose.x - corner[-1, 0], pose.y - corner[-1, 1]) < 0.3:
+                break
+        assert math.hypot(pose.x - corner[-1, 0], pose.y - corner[-1, 1]) < 0.3
+        assert worst < 0.35

@@ -35,6 +35,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from ace_bt_plugins.local.path_follow import lookahead, resample
+from ace_bt_plugins.local.velocity import planned_from
 from scipy.spatial import cKDTree
 
 from ace_bt import StagePlugin, hookimpl
@@ -187,13 +188,7 @@ class DynamicWindow:
 
     def _current(self, velocity: tuple[float, float]) -> tuple[float, float]:
         """The velocity to plan from: the last command while the odometry agrees with it."""
-        r, tol = self.robot, self.params.velocity_trust
-        v = float(np.clip(velocity[0], -r.v_max, r.v_max))
-        w = float(np.clip(velocity[1], -r.omega_max, r.omega_max))
-        last = self._last
-        if last is not None and abs(v - last[0]) <= tol and abs(w - last[1]) <= 2.0 * tol:
-            return last
-        return v, w
+        return planned_from(velocity, self._last, self.robot, self.params.velocity_trust)
 
     def _command(
         self,

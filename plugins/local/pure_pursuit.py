@@ -2,8 +2,9 @@
 
 What it is: steers along the arc through a lookahead point on the path (curvature
 κ = 2·y / L² in the robot frame), with the speed limited by the curvature (|κ|·v ≤ ω_max), by
-the distance left to the goal (v² ≤ 2·a·d) and by the acceleration limits; turns in place when
-the lookahead point lies behind. What it is not: obstacle avoidance — it ignores the scan and
+the distance left to the goal (v² ≤ 2·a·d) and by the acceleration limits, stepping from the
+last command while the odometry agrees with it (:mod:`.velocity`); turns in place when the
+lookahead point lies behind. What it is not: obstacle avoidance — it ignores the scan and
 the tracks entirely, which is what makes it a baseline.
 """
 
@@ -15,6 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from ace_bt_plugins.local.path_follow import lookahead
+from ace_bt_plugins.local.velocity import planned_from
 
 from ace_bt import StagePlugin, hookimpl
 from ace_bt.geometry import Pose2D
@@ -31,6 +33,11 @@ class PurePursuitParams:
     speed: float = 1.0  # cruise speed, capped by the robot's v_max (m/s)
     rotate_threshold: float = 1.2  # turn in place above this bearing (rad)
     goal_tolerance: float = 0.2  # stop within this distance of the last waypoint (m)
+    velocity_trust: float = 0.15  # the last command stands for the current speed while the
+    # odometry's (noisy) speed lies this near it (m/s; rad/s for the turn rate times 2);
+    # stepping from the noisy value each step made the command a random walk (measured on an
+    # L-shaped path with SPEC's noise: 1.7-3.2 m cross-track error at the corner, and a bench
+    # hit on the default world's course)
 
 
 class PurePursuit:
@@ -39,6 +46,7 @@ class PurePursuit:
     def __init__(self, params: PurePursuitParams, ctx: StageContext) -> None:
         self.params = params
         self.robot = ctx.robot
+        self._last: tuple[float, float] | None = None  # the last command sent
 
     def command(
         self,
@@ -50,9 +58,12 @@ class PurePursuit:
         stamp: float,
     ) -> tuple[float, float]:
         """The next (v, ω); ``scan`` and ``tracks`` are ignored."""
+        v0, w0 = planned_from(velocity, self._last, self.robot, self.params.velocity_trust)
+        self._last = self._command(pose, v0, w0, path)
+        return self._last
+
+    def _command(self, pose: Pose2D, v0: float, w0: float, path: Path) -> tuple[float, float]:
         p, r = self.params, self.robot
-        v0 = float(np.clip(velocity[0], -r.v_max, r.v_max))
-        w0 = float(np.clip(velocity[1], -r.omega_max, r.omega_max))
         wp = np.asarray(path.waypoints, dtype=float).reshape(-1, 2)
         if len(wp) == 0:
             return self._limit(v0, w0, 0.0, 0.0)
