@@ -2,11 +2,11 @@
 the default perception stages (rbpf_grid, ace_neighbours, ace_max, nearest_neighbour), plus
 the plumbing that hands the fused grid to the local stage (fast tests).
 
-The slow runs are the default planner on the default world (see COMBINATIONS) and grid_astar
-on the narrow world with the SLAM oracle (the planner and local stage through 1.2 m gaps
-without SLAM drift deciding); each records its least clearance (``min_clearance_m``) and
-simulated time as test properties. A full course takes 1–5 minutes of wall time on a loaded 2-core
-machine, so the other combinations are left to
+The slow runs are the default planner on both worlds (see COMBINATIONS) and grid_astar on
+the narrow world with the SLAM oracle (the planner and local stage through 1.2 m gaps without
+SLAM deciding); each records its least clearance (``min_clearance_m``) and simulated time as
+test properties. A full course takes about 45 s of wall time on a quiet 2-core machine (up to
+5 minutes loaded), so the other combinations are left to
 `ace-bt run --course --experiment experiments/course_check.yaml --world W --variant V`.
 """
 
@@ -129,16 +129,18 @@ def test_dynamic_window_keeps_map_cells_farther_than_scan_points():
 
 
 # -- the mission-free check ----------------------------------------------------------------
-COMBINATIONS = [("munich_mini", "vis-vor")]
+COMBINATIONS = [("munich_mini", "vis-vor"), ("narrow", "vis-vor")]
 """(world, variant of experiments/course_check.yaml) pairs run here: the default planner on
-the default world (about 1–5 minutes of wall time). Measured on 2026-12-13, seed 1 (tree of
-14:47 UTC): munich_mini also passed with grid-astar; munich_mini with diffusion stops for good
-facing a standing pedestrian at the first corner (person_guard holds it still). On narrow,
-grid-astar and diffusion passed and vis-vor reached the goal with one curb collision; on the
-tree of 15:06 grid-astar ended stuck there again, 0.94 m of along-track SLAM error at the
-bench gap. Narrow outcomes flip with every SLAM and traversability change, so narrow is
-tested with the SLAM oracle below and the other combinations are left to the experiment
-rather than marked xfail at minutes of CI time each."""
+both worlds (about 45 s of wall time each on a quiet 2-core machine). Measured on 2026-12-13
+(tree of 16:40 UTC), all 18 runs of {munich_mini, narrow} x {vis-vor, diffusion, grid-astar}
+x seeds {1, 2, 3} reached the goal without collisions; least clearance 0.054-0.316 m
+(munich_mini vis-vor seed 2 the least), ATE 0.11-0.35 m. What it took (earlier trees failed
+4 of the 6 seed-1 runs): the navigator plans around people who stand (munich diffusion
+stalled facing one at the first corner), dynamic_window wriggles out of a pocket once
+stalled (narrow vis-vor at the bench gap), ace_neighbours no longer takes a curb down met
+head-on for a pitch change (narrow vis-vor then hit the street's curb at the SW corner), and
+rbpf_grid does not let the first updates overrule the odometry (narrow grid-astar started
+0.3 m off along-track and stuck at the bench gap 0.9 m off)."""
 
 
 @pytest.mark.slow
@@ -202,8 +204,9 @@ params:
 def test_narrow_course_with_the_slam_oracle_succeeds_without_collisions(tmp_path, record_property):
     """The narrow world's 1.2 m gaps for the planner and dynamic_window alone: grid_astar with
     the clearance cost (as experiments/course_check.yaml sets it), default traversability and
-    fusion, SLAM replaced by the oracle so that along-track drift (0.4-0.9 m on its straight
-    sidewalks, measured) does not decide the outcome. About 1-2 minutes of wall time."""
+    fusion, SLAM replaced by the oracle so that SLAM does not decide the outcome (it did:
+    0.4-0.9 m along-track error on the straight sidewalks before rbpf_grid's fault_after).
+    About 1-2 minutes of wall time."""
     exp = tmp_path / "narrow.yaml"
     exp.write_text(NARROW_ORACLE.format(world=data_dir("worlds") / "narrow.yaml"))
     summary = _course_succeeds(["--experiment", str(exp)], tmp_path, record_property)
