@@ -3,6 +3,8 @@ a roadmap given by the roadmap stage."""
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 import pytest
 from ace_bt_plugins.planner.diffusion import Diffusion, DiffusionParams
@@ -153,3 +155,42 @@ def test_obstacles_just_outside_the_window_still_inflate_into_it():
     ):
         wp = planner.plan(FusedGrid(0.0, grid, None), None, (2.0, 1.0), (8.0, 1.0)).waypoints
         assert wp[:, 1].min() >= 0.45 + 0.45 - 0.05
+
+
+def test_visibility_voronoi_keeps_the_inflation_from_obstacles_beyond_its_window():
+    """visibility_voronoi inflates its own cached crop: a row of cells 5 cm beyond the
+    window's top edge, and a wall leaving a gap just under it, made its path pass 0.40 m from
+    that row (inflation 0.45 m). Obstacles just outside now inflate into the crop, also when
+    the cached graph is updated."""
+    from scipy.spatial import cKDTree
+
+    from ace_bt.gridops import window_around
+
+    res, p = 0.1, np.zeros((800, 1000), np.float32)  # 100 m x 80 m from (0, -20)
+    start, goal = (10.0, 20.0), (70.0, 20.0)
+    vv = VisibilityVoronoi(VisibilityVoronoiParams(), _ctx())
+    pp = vv.params
+    win = window_around(OccupancyGrid((0.0, -20.0), res, p), np.array([start, goal]),
+                        pp.window_margin, min_size_m=pp.window, snap_m=pp.window_snap)  # fmt: skip
+    top = win.extent[3]
+    p[: round((top - 0.7 + 20) / res), 399:401] = 1.0  # wall at x = 40 up to the gap
+    p[round((top + 0.05 + 20) / res), :] = 1.0  # the row beyond the window
+    grid = OccupancyGrid((0.0, -20.0), res, p)
+    occ = cKDTree(grid.cell_to_world(np.argwhere(p >= 0.65)))
+
+    def least(path):
+        wp = path.waypoints
+        dense = np.concatenate([np.linspace(a, b, 400) for a, b in itertools.pairwise(wp)])
+        return occ.query(dense)[0].min()
+
+    assert least(vv.plan(FusedGrid(0.0, grid, None), None, start, goal)) >= vv.inflation - 1e-6
+    # the cached graph of that window, updated after a change far from the edge, keeps it
+    from ace_bt_plugins.planner.common import outside_inflation
+
+    vv.graph_for(grid, win, None)
+    p[100, 500] = 1.0
+    grid2 = OccupancyGrid((0.0, -20.0), res, p)
+    g = vv.graph_for(grid2, win, None)
+    assert vv.last_retested >= 0  # updated, not rebuilt
+    band = outside_inflation(grid2, win, vv.inflation)
+    assert band[-1].all() and g.inflated[band].all()

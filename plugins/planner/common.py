@@ -264,6 +264,39 @@ def make_problem(
     return replace(prob, dist=dist)
 
 
+def outside_inflation(
+    grid: OccupancyGrid, win: Window, inflation_m: float, p_occ: float = P_OCC
+) -> np.ndarray:
+    """(rows, cols) of ``win``: the cells within ``inflation_m`` of a blocked cell just
+    outside the window. A planner that inflates its own crop (visibility_voronoi keeps one
+    crop and its graph across queries) ORs this in, or a path along the window's edge passes
+    an obstacle just beyond it closer than the inflation. Only the four border strips are
+    cropped and inflated (each ``2·pad`` cells wide), so this costs far less than padding
+    the whole window."""
+    res = grid.resolution
+    pad = int(np.ceil(inflation_m / res)) + 1
+    rows, cols = win.shape
+    band = np.zeros((rows, cols), dtype=bool)
+    r0, r1, c0, c1 = win.row0, win.row1, win.col0, win.col1
+    strips = (
+        (r0 - pad, r0 + pad, c0 - pad, c1 + pad),
+        (r1 - pad, r1 + pad, c0 - pad, c1 + pad),
+        (r0 - pad, r1 + pad, c0 - pad, c0 + pad),
+        (r0 - pad, r1 + pad, c1 - pad, c1 + pad),
+    )
+    for a0, a1, b0, b1 in strips:
+        raw = blocked_in_window(grid, Window(a0, a1, b0, b1, win.grid_origin, res), p_occ)
+        # the strip's part inside the window, in strip and in window cells
+        i0, i1, j0, j1 = max(r0, a0), min(r1, a1), max(c0, b0), min(c1, b1)
+        inner = (slice(i0 - a0, i1 - a0), slice(j0 - b0, j1 - b0))
+        raw[inner] = False  # obstacles inside the window are the planner's own
+        if not raw.any():
+            continue
+        near = distance_m(raw, res) <= inflation_m + 1e-9
+        band[i0 - r0 : i1 - r0, j0 - c0 : j1 - c0] |= near[inner]
+    return band
+
+
 def problem_from(
     win: Window,
     raw: np.ndarray,

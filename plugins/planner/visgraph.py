@@ -331,9 +331,11 @@ def update_graph(
     p: GraphParams,
     roadmap: Roadmap | None = None,
     to_rc=None,
+    outside: np.ndarray | None = None,
 ) -> tuple[VisGraph, int]:
     """Update ``old`` to the new raw raster of the same window, re-testing only the pairs that
-    involve a new node or cross the region whose inflation changed.
+    involve a new node or cross the region whose inflation changed. ``outside``: cells
+    inflated by obstacles beyond the window (unchanged since ``old``), kept inflated.
 
     The inflation is recomputed only in the changed cells' bounding box padded by the
     inflation radius; the distance map and the Voronoi cells only in that box padded by
@@ -356,6 +358,8 @@ def update_graph(
     inflated = old.inflated.copy()
     sub = inflate(raw[e0:e1, f0:f1], p.inflation, res)
     inflated[a0:a1, b0:b1] = sub[a0 - e0 : a1 - e0, b0 - f0 : b1 - f0]
+    if outside is not None:
+        inflated[a0:a1, b0:b1] |= outside[a0:a1, b0:b1]
     vor, dist = _local_voronoi(old, raw, (rr.min(), rr.max() + 1, cc.min(), cc.max() + 1), p)
     nodes, kind, signs = _nodes(inflated, vor, dist, res, p, roadmap, to_rc)
     g = VisGraph(raw, inflated, dist, res, nodes, kind, signs, *_empty_edges())

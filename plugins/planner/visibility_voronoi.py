@@ -19,7 +19,10 @@ Caching: the graph is kept with the window's raw raster. Each query crops the gr
 compares (under a millisecond); changed cells trigger :func:`visgraph.update_graph`, which
 re-tests only the pairs that touch new nodes or cross the changed region. This does not rely
 on ``FusedGrid.changed`` (which covers only the last fusion step, while the planner runs only
-now and then), so no change is ever missed.
+now and then), so no change is ever missed. Obstacles just beyond the window inflate into it
+(:func:`~ace_bt_plugins.planner.common.outside_inflation`, four border strips, about 1 ms a
+query); without that a path along the window's edge passed 0.40 m from a cell 5 cm outside it
+(inflation 0.45 m). The distance map and the edge costs still see only the window.
 
 Failure handling: the endpoint and window rules of :mod:`ace_bt_plugins.planner.common`. If
 the graph has no path although start and goal are connected in the window (a passage without
@@ -34,7 +37,12 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from ace_bt_plugins.planner.common import ClearancePlanParams, connectivity, problem_from
+from ace_bt_plugins.planner.common import (
+    ClearancePlanParams,
+    connectivity,
+    outside_inflation,
+    problem_from,
+)
 from ace_bt_plugins.planner.grid_astar import astar_cells
 from ace_bt_plugins.planner.visgraph import GraphParams, VisGraph, build_graph, query, update_graph
 
@@ -81,6 +89,7 @@ class _Cache:
     extent: tuple[float, float, float, float]
     resolution: float
     graph: VisGraph
+    outside: np.ndarray  # what obstacles beyond the window inflate into it
 
 
 class VisibilityVoronoi:
@@ -124,6 +133,7 @@ class VisibilityVoronoi:
     def graph_for(self, grid: OccupancyGrid, win: Window, roadmap: Roadmap | None) -> VisGraph:
         """The graph of ``win`` on ``grid``: cached, updated incrementally, or built."""
         raw = blocked_in_window(grid, win, self.params.p_occ)
+        outside = outside_inflation(grid, win, self.inflation, self.params.p_occ)
         rm = roadmap if self.params.use_roadmap else None
         c = self._cache
         if (
@@ -131,13 +141,14 @@ class VisibilityVoronoi:
             and c.resolution == grid.resolution
             and np.allclose(c.extent, win.extent)
             and c.graph.raw.shape == raw.shape
+            and np.array_equal(c.outside, outside)
         ):
-            g, self.last_retested = update_graph(c.graph, raw, self.gparams, rm, win.to_rc)
+            g, self.last_retested = update_graph(c.graph, raw, self.gparams, rm, win.to_rc, outside)
         else:
-            infl = inflate(raw, self.inflation, grid.resolution)
+            infl = inflate(raw, self.inflation, grid.resolution) | outside
             g = build_graph(raw, infl, grid.resolution, self.gparams, rm, win.to_rc)
             self.last_retested = -1
-        self._cache = _Cache(win.extent, grid.resolution, g)
+        self._cache = _Cache(win.extent, grid.resolution, g, outside)
         return g
 
     # -- planning -------------------------------------------------------------------------
