@@ -18,7 +18,7 @@ from dataclasses import dataclass, fields
 import numpy as np
 from ace_bt_plugins.traversability.ace_core import AceRule, classify_scan_offset
 from ace_bt_plugins.traversability.ace_memory import HeightMemory
-from ace_bt_plugins.traversability.counting_grid import CountingGrid, sensor_in_map
+from ace_bt_plugins.traversability.counting_grid import CountingGrid
 from ace_bt_plugins.traversability.stage_base import PointClassifierStage
 
 from ace_bt import StagePlugin, hookimpl
@@ -121,14 +121,11 @@ class AceNeighbours:
         self._prev: tuple[np.ndarray, np.ndarray] | None = None
         self._older: deque[np.ndarray] = deque(maxlen=max(1, params.history))
         self._memory = HeightMemory(params.column)
-        self._stage = PointClassifierStage(self._classify, params.resolution)
-        # the stage's counting grid, with this plugin's bound on the evidence
-        self._stage.counts = CountingGrid(
-            params.resolution,
-            max_hits=params.max_hits,
-            tall_z=params.tall_z,
+        counts = CountingGrid(
+            params.resolution, max_hits=params.max_hits, tall_z=params.tall_z,
             carve_up=params.tall_up,
-        )
+        )  # fmt: skip
+        self._stage = PointClassifierStage(self._classify, counts)
 
     def _classify(self, points: np.ndarray) -> np.ndarray:
         prev_pts, prev_trav = self._prev if self._prev is not None else (None, None)
@@ -144,11 +141,7 @@ class AceNeighbours:
     def update(self, cloud: PointCloud, pose: Pose2D) -> TraversabilityEstimate:
         """Classify one cloud against the previous one and count it into g^t; its rays then
         clear the tall evidence they pass through (:meth:`.CountingGrid.carve`)."""
-        est = self._stage.update(cloud, pose)
-        self._stage.counts.carve(
-            sensor_in_map(cloud, pose), est.points, est.traversable, cloud.stamp
-        )
-        return est
+        return self._stage.update(cloud, pose)
 
 
 @hookimpl

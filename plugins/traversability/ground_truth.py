@@ -13,7 +13,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from ace_bt_plugins.traversability.counting_grid import cloud_to_map
+from ace_bt_plugins.traversability.counting_grid import CountingGrid, cloud_to_map
 from ace_bt_plugins.traversability.stage_base import PointClassifierStage
 
 from ace_bt import StagePlugin, hookimpl
@@ -44,7 +44,7 @@ class GroundTruthTraversability:
                 "when a simulated world is running)"
             )
         self._oracle: Oracle = ctx.oracle
-        self._stage = PointClassifierStage(self._classify, params.resolution)
+        self._stage = PointClassifierStage(self._classify, CountingGrid(params.resolution))
         self._true: np.ndarray | None = None
 
     def _classify(self, points: np.ndarray) -> np.ndarray:

@@ -11,6 +11,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from ace_bt_plugins.traversability.counting_grid import CountingGrid
 from ace_bt_plugins.traversability.stage_base import PointClassifierStage
 
 from ace_bt import StagePlugin, hookimpl
@@ -41,7 +42,7 @@ class HeightThreshold:
         if not params.z_lower < params.z_upper:
             raise ValueError("z_lower must be below z_upper")
         self.params = params
-        self._stage = PointClassifierStage(self._classify, params.resolution)
+        self._stage = PointClassifierStage(self._classify, CountingGrid(params.resolution))
 
     def _classify(self, points: np.ndarray) -> np.ndarray:
         z = points[:, 2]

@@ -2,7 +2,9 @@
 
 What it is: :class:`PointClassifierStage`, which turns each LMS400 cloud into map-frame
 points with the pose estimate, asks a ``classify(points) -> bool array`` function for their
-classes, counts them into g^t and returns the :class:`ace_bt.messages.TraversabilityEstimate`.
+classes, counts them into g^t (the plugin's :class:`.counting_grid.CountingGrid`; its rays then
+clear the tall evidence they pass through when the grid carves) and returns the
+:class:`ace_bt.messages.TraversabilityEstimate`.
 g^t is one :class:`.counting_grid.TrackedGrid` updated in place (the same object every call;
 consumers must not modify it; it reports where it changed, for fusion). What it is not: a
 classification rule (each plugin brings its own).
@@ -13,7 +15,7 @@ from __future__ import annotations
 from collections.abc import Callable
 
 import numpy as np
-from ace_bt_plugins.traversability.counting_grid import CountingGrid, cloud_to_map
+from ace_bt_plugins.traversability.counting_grid import CountingGrid, cloud_to_map, sensor_in_map
 
 from ace_bt.geometry import Pose2D
 from ace_bt.messages import PointCloud, TraversabilityEstimate
@@ -26,12 +28,12 @@ class PointClassifierStage:
 
     Args:
         classify: (N, 3) map-frame points (NaN rows possible) -> (N,) bool traversable.
-        resolution: g^t cell size (m).
+        counts: g^t's counter (its resolution, evidence bound and carving).
     """
 
-    def __init__(self, classify: Classifier, resolution: float = 0.1) -> None:
+    def __init__(self, classify: Classifier, counts: CountingGrid) -> None:
         self._classify = classify
-        self.counts = CountingGrid(resolution)
+        self.counts = counts
 
     def update(self, cloud: PointCloud, pose: Pose2D) -> TraversabilityEstimate:
         """Classify one cloud with the pose estimate and count it into g^t."""
@@ -41,5 +43,6 @@ class PointClassifierStage:
         here = np.array([pose.x, pose.y])
         self.counts.cover(here, here)
         self.counts.add(points[:, :2], trav, cloud.stamp)
+        self.counts.carve(sensor_in_map(cloud, pose), points, trav, cloud.stamp)
         assert self.counts.grid is not None
         return TraversabilityEstimate(cloud.stamp, points, trav, self.counts.grid)
