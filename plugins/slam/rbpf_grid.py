@@ -59,9 +59,15 @@ Measured and not kept, on the recorded default course (bench/bench_slam.py's rec
 mean ATE over filter seeds; the defaults give 0.155 m over seeds 0-9, 0.151-0.160 m). With the
 particle refinement the error is set by the odometry along featureless facades (the scan
 cannot see motion along a plain wall; driving the true heading with the odometry's distances
-gives 0.127 m) and by slow heading drift on streets first driven. Tried: updates every 0.3 m
-(turn-bias gain 0.03: 0.147 m over seeds 0-9, but gains 0.02 and 0.05 there let the heading
-drift away on 2 of 10 and 1 of 5 seeds, ATE over 1.1 m: not robust), 0.4 m (0.158), 0.8 m
+gives 0.127 m) and by slow heading drift on streets first driven (after a corner the last
+street's along-track error is the new street's cross-track offset). Tried: updates every
+0.3 m (turn-bias gain 0.03: 0.147 m over seeds 0-9, but gains 0.02 and 0.05 there let the
+heading drift away on 2 of 10 and 1 of 5 seeds, ATE over 1.1 m: the per-update gain learnt a
+noisier bias, 0.3-1.0°/m against the wheels' 0.57°/m). With the gain counted per metre
+travelled (0.1 per metre) 0.3 m updates gave 0.132 m over seeds 0-9 (0.122-0.149), but live
+episodes diverged (experiments/course_check.yaml, munich_mini, diffusion, seed 2: ATE 1.7 m
+and 7-8 curb hits, with an unpulled-override margin of 0.05 or 0.1; narrow grid-astar seed
+1: 0.74 m), where 0.5 m updates pass all 18 runs: not kept. Also tried: 0.4 m (0.158), 0.8 m
 (0.336); a weaker pull (match_prior_xy 0.05: 0.219) or a stronger one (0.01: 0.301); a weaker
 heading pull (0.15 rad: 0.159); turn-bias gains 0.02 and 0.01 (0.154, 0.159); learning the turn
 bias on straight updates only (no better, one seed drifted); 100 particles (0.153); sigma
