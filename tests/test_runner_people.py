@@ -125,3 +125,14 @@ def test_a_person_who_stops_on_the_path_makes_it_replan_once():
         nav.step(float(k), Pose2D(1.0, 0, 0), (0, 0), goal, fused, None, None,
                  (person(5.0, 0.0, seen=float(k)),))  # fmt: skip
     assert len(st.seen) == 2
+
+
+def test_a_person_standing_on_the_goal_does_not_make_it_replan_again_and_again():
+    """People on the goal are left to the local stage (not stamped); they count as planned
+    with, so the path check does not replace the path every half second."""
+    st, fused, goal = Recording(), street(), NavGoal(10, 0)
+    nav = Navigator(st)
+    for k in range(10):
+        nav.step(0.5 * k, Pose2D(0.1 * k, 0, 0), (0, 0), goal, fused, None, None,
+                 (person(9.6, 0.0, seen=0.5 * k),))  # fmt: skip
+    assert len(st.seen) == 1 and not occupied_at(st.seen[0], 9.6, 0.0)

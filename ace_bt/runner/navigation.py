@@ -200,16 +200,16 @@ class Navigator:
         self, fused: FusedGrid, pose: Pose2D, goal: NavGoal, standing: Sequence[Track]
     ) -> FusedGrid:
         """The grid the planner gets: ``fused``, or a copy with the standing people stamped
-        (see the module docstring); remembers whom the new path goes around."""
+        (see the module docstring); remembers whom the new path was planned with, stamped or
+        deliberately not (on the goal, or too close to the robot for a disc)."""
         p, res = self.params, fused.grid.resolution
-        self._planned_around = {}
+        self._planned_around = {tr.id: (tr.x, tr.y) for tr in standing}
         discs = []
         for tr in standing:
             if math.hypot(tr.x - goal.x, tr.y - goal.y) < p.person_keepout_m + self.robot.radius:
                 continue  # on the goal: the local stage's
             gap = math.hypot(tr.x - pose.x, tr.y - pose.y) - self.robot.radius - 2.0 * res
             radius = min(p.person_keepout_m, gap)
-            self._planned_around[tr.id] = (tr.x, tr.y)
             if radius > res:
                 discs.append((tr.x, tr.y, radius))
         if not discs:
@@ -234,10 +234,8 @@ class Navigator:
         ]
         if not new or self.path is None or len(self.path.waypoints) < 2:
             return None
-        wp = self.path.waypoints
-        _, _, foot = _nearest_segment(wp, self._progress, (pose.x, pose.y))
-        ahead = _resample(np.vstack([foot[None, :], wp[self._progress + 1 :]]), 0.1,
-                          p.check_ahead_m)  # fmt: skip
+        seg, _, foot = _nearest_segment(self.path.waypoints, self._progress, (pose.x, pose.y))
+        ahead = self._ahead(seg, foot, 0.1)
         if len(ahead) == 0:
             return None
         reach = p.person_keepout_m + self.robot.radius - 0.1  # the stamp's, less a cell
@@ -245,6 +243,13 @@ class Navigator:
             if np.min(np.hypot(ahead[:, 0] - tr.x, ahead[:, 1] - tr.y)) < reach:
                 return "person"
         return None
+
+    def _ahead(self, seg: int, foot: np.ndarray, step: float) -> np.ndarray:
+        """Points every ``step`` along the path from ``foot`` (on segment ``seg``) on, up to
+        ``check_ahead_m``: the part of the path whose validity is checked."""
+        assert self.path is not None
+        rest = np.vstack([foot[None, :], self.path.waypoints[seg + 1 :]])
+        return _resample(rest, step, self.params.check_ahead_m)
 
     def _invalid(self, pose: Pose2D, fused: FusedGrid | None) -> str | None:
         """Why the current path should be replaced, or None."""
@@ -260,8 +265,7 @@ class Navigator:
             return "strayed"
         if fused is None:
             return None
-        rest = np.vstack([foot[None, :], wp[seg + 1 :]])
-        ahead = _resample(rest, fused.grid.resolution, self.params.check_ahead_m)
+        ahead = self._ahead(seg, foot, fused.grid.resolution)
         if len(ahead) == 0:
             return None
         grid = fused.grid
