@@ -85,6 +85,11 @@ class Problem:
     goal_escaped: bool
     dist: np.ndarray | None = None
 
+    def distance(self) -> np.ndarray:
+        """:attr:`dist`, or (when the caller built the rasters itself) the distance to the
+        nearest raw obstacle within the window alone."""
+        return self.dist if self.dist is not None else distance_m(self.raw, self.win.resolution)
+
     def waypoints(self, rc_path: np.ndarray) -> np.ndarray:
         """Metric waypoints for a window (row, col) path from start_rc to goal_rc: the true
         start first (replacing the start cell's centre unless the start escaped), and the true

@@ -36,7 +36,6 @@ from ace_bt_plugins.planner.diffusion_core import (
 
 from ace_bt import StagePlugin, hookimpl
 from ace_bt.errors import NoPathFound
-from ace_bt.gridops import distance_m
 from ace_bt.messages import FusedGrid, Path, Roadmap
 from ace_bt.stages import StageContext
 
@@ -152,7 +151,7 @@ class Diffusion:
         res = prob.win.resolution
         dist = None
         if p.segment_keep > 0:
-            dist = prob.dist if prob.dist is not None else distance_m(prob.raw, res)
+            dist = prob.distance()
         cap = self.ctx.robot.radius + p.margin + p.segment_keep
         tol, min_len = p.segment_tol / res, p.segment_min_len / res
         return segments(cells, prob.inflated, tol, min_len, p.segment_mode, dist, cap, 0.5 * res)

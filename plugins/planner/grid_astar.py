@@ -37,7 +37,7 @@ from ace_bt_plugins.planner.common import (
 
 from ace_bt import StagePlugin, hookimpl
 from ace_bt.errors import NoPathFound
-from ace_bt.gridops import distance_m, shortcut_path
+from ace_bt.gridops import shortcut_path
 from ace_bt.messages import FusedGrid, Path, Roadmap
 from ace_bt.stages import StageContext
 
@@ -138,7 +138,7 @@ class GridAstar:
             return shortcut_path(prob.inflated, cells.astype(float)) if p.simplify else cells
         res = prob.win.resolution
         inflation = self.ctx.robot.radius + p.margin
-        dist = prob.dist if prob.dist is not None else distance_m(prob.raw, res)
+        dist = prob.distance()
         cost = 1.0 + p.clearance_weight * clearance_penalty(dist, inflation, p.clearance_ref)
         cells = astar_cells(~prob.inflated, prob.start_rc, prob.goal_rc, cost)
         if not p.simplify:

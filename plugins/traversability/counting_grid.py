@@ -211,7 +211,7 @@ class CountingGrid:
         zz = z[ray, step]
         rc = g.world_to_cell(np.stack([x, y], axis=1))
         ny, nx = g.shape
-        in_grid = (rc[:, 0] >= 0) & (rc[:, 0] < ny) & (rc[:, 1] >= 0) & (rc[:, 1] < nx)
+        in_grid = g.in_bounds(rc)
         ray, zz, rc = ray[in_grid], zz[in_grid], rc[in_grid]
         r, c = rc[:, 0], rc[:, 1]
         hit = (zz >= self.z_lo[r, c]) & (zz <= self.z_hi[r, c] + self.carve_up) & ~self.low[r, c]
@@ -236,8 +236,7 @@ class CountingGrid:
         if len(blocked_pts) == 0:
             return
         rc = g.world_to_cell(blocked_pts[:, :2])
-        ny, nx = g.shape
-        ok = (rc[:, 0] >= 0) & (rc[:, 0] < ny) & (rc[:, 1] >= 0) & (rc[:, 1] < nx)
+        ok = g.in_bounds(rc)
         rc, z = rc[ok], blocked_pts[ok, 2]
         tall = z >= self.tall_z
         np.minimum.at(self.z_lo, (rc[tall, 0], rc[tall, 1]), z[tall].astype(np.float32))
