@@ -109,3 +109,27 @@ def test_the_grid_reports_where_it_changed_so_fusion_can_update_only_there():
     x0, y0, x1, y1 = grid.changes_since(rev)
     assert x0 <= 0.0 and y0 <= -5.0 and x1 >= 5.0 and y1 >= 5.0  # the half room ahead
     assert mapper.render(3.0).changes_since(rev + 1) is None  # nothing written: no change
+
+
+def _one_facade_rho(turns, unseen_returns):
+    """ρ of a scan along a single facade (on the left, 3 m away, 35 m long) with the robot
+    turned by each of ``turns`` (rad) from the pose the map was built at."""
+    world = syn.World(np.array([[-5.0, 3.0, 30.0, 3.0]]), sigma=0.0, p_max_range=0)
+    model = MapModel()
+    mapper = SinglePoseMapper(model)
+    for dx in np.arange(0.0, 2.0, 0.5):
+        mapper.add_scan(world.scan(Pose2D(dx, 0.0, 0.0), 0.0), Pose2D(dx, 0.0, 0.0), 0.0)
+    s = scan_samples(world.scan(Pose2D(2.0, 0.0, 0.0), 0.0), model)
+    store = mapper.store
+    flats = [place(store, s, np.array([[2.0, 0.0, th]]), 0.1) for th in turns]
+    return [map_correlation(store, f, s, unseen_returns=unseen_returns)[0] for f in flats]
+
+
+def test_returns_turned_behind_a_facade_cost_correlation_only_when_counted():
+    """Turning left moves the far returns on a left facade behind it, into cells the laser
+    never saw; turning right moves them into the free street. Left out of the overlap (the
+    default), returns behind the facade cost nothing; counted at the prior 0.5, they do."""
+    at, left, right = _one_facade_rho([0.0, 0.02, -0.02], unseen_returns=False)
+    assert at - left < 0.05 < 0.3 < at - right, (at, left, right)
+    at, left, right = _one_facade_rho([0.0, 0.02, -0.02], unseen_returns=True)
+    assert at - left > 0.1 and at - right > 0.1, (at, left, right)

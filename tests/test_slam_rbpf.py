@@ -173,22 +173,23 @@ def _narrow_start() -> tuple[list, np.ndarray]:
     return steps, d["truth"]
 
 
-@pytest.mark.parametrize("fault_after", [5, 0])
-def test_the_first_updates_along_a_facade_keep_the_odometry(fault_after):
+@pytest.mark.parametrize(
+    ("fault_margin", "fault_after", "slides"), [(0.05, 5, False), (0.05, 0, True), (None, 0, False)]
+)
+def test_the_first_updates_along_a_facade_keep_the_odometry(fault_margin, fault_after, slides):
     """Along a plain facade the map of the first scan has far wall returns metres apart; the
     first update's unpulled fit slid 0.27 m back along the wall by aliasing with them and
     overruled correct odometry, for good (narrow world, seed 1: 0.3 m along-track from the
     first metre, 0.9 m later, stuck at the bench gap). The matcher may overrule the odometry
-    only from the ``fault_after``-th update on."""
+    only from the ``fault_after``-th update on, and never with ``fault_margin`` None."""
     steps, truth = _narrow_start()
-    f = RbpfGrid(
-        RbpfGridParams(fault_after=fault_after), StageContext(rng=np.random.default_rng(1))
-    )
+    params = RbpfGridParams(fault_margin=fault_margin, fault_after=fault_after)
+    f = RbpfGrid(params, StageContext(rng=np.random.default_rng(1)))
     worst = max(
         f.update(odom, scan).pose.distance_to(Pose2D(*t))
         for (odom, scan), t in zip(steps, truth, strict=True)
     )
-    if fault_after:
-        assert worst < 0.1
-    else:
+    if slides:
         assert worst > 0.2  # the failure this guards against
+    else:
+        assert worst < 0.1

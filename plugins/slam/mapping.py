@@ -245,7 +245,11 @@ def integrate(store: TileStore, flat: np.ndarray, samples: ScanSamples, model: M
 
 
 def map_correlation(
-    store: TileStore, flat: np.ndarray, samples: ScanSamples, min_overlap: int = 20
+    store: TileStore,
+    flat: np.ndarray,
+    samples: ScanSamples,
+    min_overlap: int = 20,
+    unseen_returns: bool = False,
 ) -> np.ndarray:
     """ALGORITHMS §1 eq 3-4: correlation ρ of each particle's map with the scan's local map.
 
@@ -254,9 +258,21 @@ def map_correlation(
     it the particle's map has observed; m is the map's occupancy probability there, m̄ the
     mean of both maps over the overlap. Returns (P,) ρ in [-1, 1]; NaN where the overlap has
     fewer than ``min_overlap`` cells or either map has no variance over it.
+
+    ``unseen_returns`` True also counts the scan's returns whose cell the particle's map has
+    not observed, at the prior 0.5. Left out (the default), a return turned behind a wall,
+    into cells a facade's front never lets the laser see, costs nothing, while one turned into
+    the street in front costs correlation: the weights favour poses turned towards the
+    facades. Measured: turning 0.02 rad towards a lone facade raised ρ by 0.013 (away: -0.41;
+    counted: -0.18 and -0.44), and replayed in rbpf_grid with 0.3 m updates (narrow world,
+    seed 1) the best particle's heading crept 1.2° in 150 s (under 0.1° counted). Not the
+    default: with 0.5 m updates counting raised the recorded default course's ATE on 3 of 5
+    filter seeds (0.27-0.38 m against 0.15-0.16).
     """
     lo = store.pool.reshape(-1)[flat[:, samples.band]]
     mask = lo != 0.0
+    if unseen_returns:
+        mask |= (samples.value[samples.band] > 0.5)[None, :]
     m = np.where(mask, 1.0 / (1.0 + np.exp(-lo)), 0.0)
     ml = np.where(mask, samples.value[samples.band][None, :], 0.0)
     n = mask.sum(axis=1).astype(float)
