@@ -9,8 +9,11 @@
 3. The ATE table (RMS position error), map agreement and occupied IoU over observed cells of
    rbpf_grid (and with the paper's proposal: no particle refinement) / odometry_only /
    ground_truth, replayed from one recorded stream of the default
-   world's course (``--recording FILE``; made with
-   ``ace-bt run --experiment experiments/baseline.yaml --record FILE`` when missing).
+   world's course, recorded afresh with
+   ``ace-bt run --experiment experiments/baseline.yaml --record FILE`` (about a minute);
+   ``--recording FILE`` keeps it in FILE and reuses it when it exists. A stream recorded by
+   older code is another stream: the planner and local stage decide the path (rbpf_grid's
+   defaults gave 0.154 m on a recording of 12:23 on 2026-12-13, 0.324 m on one made at 165bca6).
 4. ace_max fusion of g^b alone, per step, over the first 3000 steps of that stream: with the
    grid's own change log (``revision``/``changes_since``, what the SLAM plugins publish) and
    with the same raster handed over as a plain OccupancyGrid (fusion diffs it whole).
@@ -24,6 +27,7 @@ import argparse
 import itertools
 import subprocess
 import sys
+import tempfile
 import time
 import tracemalloc
 from pathlib import Path
@@ -135,6 +139,17 @@ def record(path: Path) -> None:
     )  # fmt: skip
 
 
+def fine_params() -> RbpfGridParams:
+    """experiments/slam.yaml's rbpf-grid-fine: it meets issue 4's 0.15 m here, the defaults do
+    not; it is not the default (it failed a closed-loop course check the defaults pass; see
+    rbpf_grid's docstring)."""
+    import yaml
+
+    doc = yaml.safe_load((ROOT / "experiments" / "slam.yaml").read_text())
+    (fine,) = (v for v in doc["variants"] if v["name"] == "rbpf-grid-fine")
+    return RbpfGridParams(**fine["params"]["rbpf_grid"])
+
+
 def print_ate(path: Path) -> None:
     from ace_bt.runner.record import load_recording
     from ace_bt.sim import Simulator, load_world
@@ -149,6 +164,7 @@ def print_ate(path: Path) -> None:
 
     plugins = {
         "rbpf_grid": RbpfGrid(RbpfGridParams(), ctx()),
+        "  (fine)": RbpfGrid(fine_params(), ctx()),
         "  (paper: no refine)": RbpfGrid(RbpfGridParams(particle_refine=0), ctx()),
         "odometry_only": OdometryOnly(MappingParams(), ctx()),
         "ground_truth": GroundTruthSlam(MappingParams(), ctx(oracle)),
@@ -205,7 +221,7 @@ def print_fusion(path: Path, steps: int = 3000) -> None:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--recording", type=Path, default=Path("/tmp/ace_bt_slam_course.pkl.gz"))
+    ap.add_argument("--recording", type=Path, default=None, help="keep/reuse the stream here")
     ap.add_argument("--skip-memory", action="store_true")
     ap.add_argument("--quick", action="store_true", help="small city for the memory run")
     args = ap.parse_args()
@@ -215,10 +231,14 @@ def main() -> None:
     print_timing(frames)
     if not args.skip_memory:
         print_memory(args.quick)
-    if not args.recording.exists():
-        record(args.recording)
-    print_ate(args.recording)
-    print_fusion(args.recording)
+    with tempfile.TemporaryDirectory() as tmp:
+        path = args.recording or Path(tmp) / "course.pkl.gz"
+        if path.exists():
+            print(f"\nreusing the recording {path} (made by the code of its day)")
+        else:
+            record(path)
+        print_ate(path)
+        print_fusion(path)
 
 
 if __name__ == "__main__":

@@ -2,12 +2,17 @@
 a waypoint follower in this harness (never inside a plugin), then replayed into each plugin.
 
 The whole course (353 m, driven here at 0.8 m/s by the harness) takes about half a minute to
-drive and replay; bench/bench_slam.py measures the stream the runner records.
+drive and replay. The issue's figure is measured on the stream the runner records (the
+default course driven once by experiments/baseline.yaml, as bench/bench_slam.py records it):
+the last test records it and replays it into rbpf_grid and odometry_only.
 """
 
 from __future__ import annotations
 
 import math
+import subprocess
+import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -16,7 +21,7 @@ from ace_bt_plugins.slam.ground_truth import GroundTruthSlam
 from ace_bt_plugins.slam.odometry_only import MappingParams, OdometryOnly
 from ace_bt_plugins.slam.rbpf_grid import RbpfGrid, RbpfGridParams
 
-from ace_bt.paths import data_dir
+from ace_bt.paths import BASELINE_EXPERIMENT, data_dir
 from ace_bt.stages import StageContext
 
 STEPS = 20_000  # more than the whole course takes (it ends the drive)
@@ -65,3 +70,49 @@ def test_rbpf_on_the_default_course_beats_odometry_and_maps_what_the_lms200_sees
     # (measured 0.957; dropouts no longer cut free space through walls, before: 0.93)
     assert agree["rbpf_grid"][0] > 0.945 and agree["ground_truth"][0] > 0.945
     assert agree["rbpf_grid"][0] > agree["odometry_only"][0]
+
+
+def _fine_params() -> RbpfGridParams:
+    """experiments/slam.yaml's rbpf-grid-fine variant."""
+    import yaml
+
+    doc = yaml.safe_load((data_dir("experiments") / "slam.yaml").read_text())
+    (fine,) = (v for v in doc["variants"] if v["name"] == "rbpf-grid-fine")
+    return RbpfGridParams(**fine["params"]["rbpf_grid"])
+
+
+@pytest.mark.slow
+def test_rbpf_on_the_recorded_default_course(tmp_path):
+    """The stream bench/bench_slam.py measures, filter seed the recording's. Issue 4 asks for
+    ATE at most 0.15 m: experiments/slam.yaml's rbpf-grid-fine meets it (0.139 m; filter seeds
+    0-4: 0.116-0.142), the defaults do not (0.324 m; 0.163-0.326), bounded here at 0.35 so
+    that a regression shows. odometry_only over 1 m, map agreement at least 95%. About a
+    minute: recording drives the course."""
+    from ace_bt.runner.record import load_recording
+    from ace_bt.sim import Simulator, load_world
+
+    path = tmp_path / "course.pkl.gz"
+    ace_bt = Path(sys.executable).with_name("ace-bt")
+    subprocess.run(
+        [str(ace_bt), "run", "--experiment", str(data_dir("experiments") / BASELINE_EXPERIMENT),
+         "--record", str(path), "--out", str(tmp_path / "run")],
+        check=True, capture_output=True,
+    )  # fmt: skip
+    rec = load_recording(path)
+    sim = Simulator(load_world(data_dir("worlds") / "munich_mini.yaml"), rec.seed)
+    truth_grid = sim.truth_raster(0.1)
+
+    def ctx() -> StageContext:
+        return StageContext(rng=np.random.default_rng(rec.seed))
+
+    runs = {
+        "rbpf_grid": _replay(RbpfGrid(RbpfGridParams(), ctx()), rec.frames),
+        "rbpf-grid-fine": _replay(RbpfGrid(_fine_params(), ctx()), rec.frames),
+        "odometry_only": _replay(OdometryOnly(MappingParams(), ctx()), rec.frames),
+    }
+    ate = {n: syn.ate([e.pose for e in o], rec.truth) for n, o in runs.items()}
+    agree = {n: syn.map_scores(o[-1].grid, truth_grid)[0] for n, o in runs.items()}
+    print(ate, agree)
+    assert ate["rbpf-grid-fine"] <= 0.15 and ate["rbpf_grid"] <= 0.35, ate
+    assert ate["odometry_only"] > 1.0, ate
+    assert agree["rbpf_grid"] >= 0.95 and agree["rbpf-grid-fine"] >= 0.95, agree
