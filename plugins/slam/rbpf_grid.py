@@ -26,40 +26,46 @@ since the last one and a scan is at hand:
    tell them apart, and every switch of the best particle brings its drift into the
    estimate. The weights stay w·ρ (the proposal/motion-model ratio of eq 2 is taken as 1).
    Measured on the recorded default course (filter seeds 0-9): mean ATE 0.42 m without the
-refinement (0.17-0.62 m by seed, seeds 0-4), 0.155 m with it (0.151-0.160 m). 3. **weighting**:
-the map correlation ρ of eq 3-5 between the local map of the scan at the particle's pose (its
-returns and the free cells just before them) and the particle's map over their overlap
-(:mod:`mapping`); ρ is clipped below at ``rho_floor``; since the proposal is the motion model,
-eq 2 reduces to w_t = w_t-1 · p(z|m,x) with p(z|m,x) = ρ^``sharpness`` (default 1: the paper's p
-∝ ρ, no tempering); a particle whose overlap is too small keeps its weight; 4. **map
-integration** with free-space ray tracing into every particle's grid; 5. **adaptive resampling**
-(low-variance, with the plugin's generator) when N_eff = 1/Σw² < ``resample_ratio`` · N. Between
-updates the pose is dead-reckoned from odometry. While the robot stands still (odometry speeds
-under ``still_speed``) a scan is integrated every ``refresh_period`` seconds into every
-particle's map at its pose, with no matching, weighting or resampling, so that the map keeps up
-with what moves (a pedestrian's legs, seen while walking past, are cleared by the beams that
-later pass where they were). An odometry step that the reported velocities cannot explain (a
-wheel slip: more than ``jump_distance`` / ``jump_angle`` beyond v·dt, ω·dt) makes the next scan
-match ignore the odometry prediction and search its wide window. The output is the best particle
-(largest weight before resampling): its pose, and its grid as probabilities with the observed
-mask. The grid object is updated in place on every filter update (``PoseEstimate.updated`` says
-when; its ``stamp`` is that update's time); it is a
+   refinement (0.17-0.62 m by seed, seeds 0-4), 0.155 m with it (0.151-0.160 m), on the
+   12:23 recording (see the end of this docstring).
+3. **weighting**: the map correlation ρ of eq 3-5 between the local map of the scan at the
+   particle's pose (its returns and the free cells just before them) and the particle's map
+   over their overlap (:mod:`mapping`); ρ is clipped below at ``rho_floor``; since the
+   proposal is the motion model, eq 2 reduces to w_t = w_t-1 · p(z|m,x) with
+   p(z|m,x) = ρ^``sharpness`` (default 1: the paper's p ∝ ρ, no tempering); a particle
+   whose overlap is too small keeps its weight;
+4. **map integration** with free-space ray tracing into every particle's grid;
+5. **adaptive resampling** (low-variance, with the plugin's generator) when
+   N_eff = 1/Σw² < ``resample_ratio`` · N.
+
+Between updates the pose is dead-reckoned from odometry. While the robot stands still
+(odometry speeds under ``still_speed``) a scan is integrated every ``refresh_period`` seconds
+into every particle's map at its pose, with no matching, weighting or resampling, so that the
+map keeps up with what moves (a pedestrian's legs, seen while walking past, are cleared by
+the beams that later pass where they were). An odometry step that the
+reported velocities cannot explain (a wheel slip: more than ``jump_distance`` /
+``jump_angle`` beyond v·dt, ω·dt) makes the next scan match ignore the odometry prediction
+and search its wide window. The output is the best particle (largest weight before
+resampling): its pose, and its grid as probabilities with the observed mask. The grid
+object is updated in place on every filter update (``PoseEstimate.updated`` says when; its
+``stamp`` is that update's time); it is a
 :class:`~ace_bt_plugins.traversability.counting_grid.TrackedGrid` whose ``revision`` and
-``changes_since`` give the box of the tiles each update re-rendered, so ace_max fuses only there
-(measured on the recorded course, odometry_only's grid, 3000 steps: fusion 0.35 ms a step
-instead of 14 ms diffing the whole raster). Scans with fewer than ``min_returns`` returns (a
-burst of max-range readings) are not integrated; the update waits for a good one. ``timings``
-holds the seconds each part of the last update took (diagnostics only). Measured on the recorded
-default course (bench/bench_slam.py's recording, 346 m; ATE over filter seeds). The stream
-depends on the code that drove it: on one recorded at 165bca6 the defaults give 0.163-0.326 m
-(seeds 0-4; 0.324 m on seed 0, the bench's), on one of 12:23 the same day 0.151-0.160 m (seeds
-0-9), the figures below. With the particle refinement the error is set by the odometry along
-featureless facades (the scan cannot see motion along a plain wall; driving the true heading
-with the odometry's distances gives 0.127 m) and by slow heading drift on streets first driven
-(after a corner the last street's along-track error is the new street's cross-track offset), and
-by the 0.1 m cells: the matched pose snaps to put walls on cell centres (shifting the start by
-2.5 / 5 / 7.5 cm moved the first street's cross-track offset from +4.5 cm to +2.1 / +0.1 / -2.2
-cm).
+``changes_since`` give the box of the tiles each update re-rendered, so ace_max fuses only
+there (measured on the recorded course, odometry_only's grid, 3000 steps: fusion 0.35 ms a
+step instead of 14 ms diffing the whole raster). Scans with fewer than ``min_returns``
+returns (a burst of max-range readings) are not integrated; the update waits for a good
+one. ``timings`` holds the seconds each part of the last update took (diagnostics only).
+
+Measured on the recorded default course (bench/bench_slam.py's recording, 346 m; ATE over filter
+seeds). The stream depends on the code that drove it: on one recorded at 165bca6 the defaults
+give 0.163-0.326 m (seeds 0-4; 0.324 m on seed 0, the bench's), on one of 12:23 the same day
+0.151-0.160 m (seeds 0-9), the figures below. With the particle refinement the error is set by
+the odometry along featureless facades (the scan cannot see motion along a plain wall; driving
+the true heading with the odometry's distances gives 0.127 m) and by slow heading drift on
+streets first driven (after a corner the last street's along-track error is the new street's
+cross-track offset), and by the 0.1 m cells: the matched pose snaps to put walls on cell centres
+(shifting the start by 2.5 / 5 / 7.5 cm moved the first street's cross-track offset from +4.5 cm
+to +2.1 / +0.1 / -2.2 cm).
 
 Meeting 0.15 m there takes experiments/slam.yaml's ``rbpf-grid-fine`` (at 165bca6: 0.139 m,
 seeds 0-4 0.116-0.142; at 12:23: 0.113 m, seeds 0-9 0.113-0.147): updates every 0.3 m (the
@@ -73,19 +79,19 @@ on five recorded streams, 13 in all, slid the pose along a facade) and ``weigh_u
 closed loop it failed where the defaults pass (experiments/course_check.yaml, munich_mini,
 diffusion, seed 2: stuck after 3 curb hits, ATE 2.1 m; each of five 0.3 m variants failed that
 run; in the one analysed a 0.5° heading error taken at a corner grew past the 0.25 m a revisit
-can pull back), and a vis-vor run touched a curb (seed 3, ATE 0.11 m); the defaults over seeds
-1-6 of that check: 35 of 36 reach the goal, none collides. Tried before that: updates every 0.3
-m alone (0.132 m, 0.122-0.149, but live 3 of 22 runs collided or ended over 0.7 m), turn-bias
-gains 0.03-0.07 per metre there (1-2 of 10 seeds drift off), the weighted mean pose instead of
-the best particle's (one seed of three 1.18 m), the likelihood field as blurred occupancy
-(bilinear interpolation still peaks at cell centres: 0.6 m), a higher field threshold (log-odds
-2: 0.63 m). Also tried: 0.4 m (0.158), 0.8 m (0.336); a weaker pull (match_prior_xy 0.05: 0.219)
-or a stronger one (0.01: 0.301); a weaker heading pull (0.15 rad: 0.159); turn-bias gains 0.02
-and 0.01 (0.154, 0.159); learning the turn bias on straight updates only (no better, one seed
-drifted); 100 particles (0.153); sigma 0.08 (0.154); returns to 30 m (1.87); ignoring returns in
-unobserved map cells, and dropping the correction along directions the scan's surface normals
-leave unconstrained (degeneracy remapping after Zhang et al. 2016): no gain over the pull.
-Before the particle refinement (the paper's proposal): 0.42 m, 0.17-0.62 m by seed.
+can pull back), and a twin of it touched a curb (vis-vor seed 3, ATE 0.11 m); the defaults over
+seeds 1-6 of that check: 35 of 36 reach the goal, none collides. Tried before that: updates
+every 0.3 m alone (0.132 m, 0.122-0.149, but live 3 of 22 runs collided or ended over 0.7 m),
+turn-bias gains 0.03-0.07 per metre there (1-2 of 10 seeds drift off), the weighted mean pose
+instead of the best particle's (one seed of three 1.18 m), the likelihood field as blurred
+occupancy (bilinear interpolation still peaks at cell centres: 0.6 m), a higher field threshold
+(log-odds 2: 0.63 m). Also tried: 0.4 m (0.158), 0.8 m (0.336); a weaker pull (match_prior_xy
+0.05: 0.219) or a stronger one (0.01: 0.301); a weaker heading pull (0.15 rad: 0.159); turn-bias
+gains 0.02 and 0.01 (0.154, 0.159); learning the turn bias on straight updates only (no better,
+one seed drifted); 100 particles (0.153); sigma 0.08 (0.154); returns to 30 m (1.87); ignoring
+returns in unobserved map cells, and dropping the correction along directions the scan's surface
+normals leave unconstrained (degeneracy remapping after Zhang et al. 2016): no gain over the
+pull. Before the particle refinement (the paper's proposal): 0.42 m, 0.17-0.62 m by seed.
 
 What it is not: per-particle scan matching (the paper found it not worth its cost), or a
 loop-closure back end. It never reads the world: only odometry and scans.
