@@ -143,11 +143,11 @@ def fine_params() -> RbpfGridParams:
     """experiments/slam.yaml's rbpf-grid-fine: it meets issue 4's 0.15 m here, the defaults do
     not; it is not the default (it failed a closed-loop course check the defaults pass; see
     rbpf_grid's docstring)."""
-    import yaml
+    from ace_bt.experiment import load_experiment
 
-    doc = yaml.safe_load((ROOT / "experiments" / "slam.yaml").read_text())
-    (fine,) = (v for v in doc["variants"] if v["name"] == "rbpf-grid-fine")
-    return RbpfGridParams(**fine["params"]["rbpf_grid"])
+    exp = load_experiment(ROOT / "experiments" / "slam.yaml")
+    (fine,) = (v for v in exp.variants if v.name == "rbpf-grid-fine")
+    return RbpfGridParams(**fine.params["rbpf_grid"])
 
 
 def print_ate(path: Path) -> None:

@@ -74,11 +74,11 @@ def test_rbpf_on_the_default_course_beats_odometry_and_maps_what_the_lms200_sees
 
 def _fine_params() -> RbpfGridParams:
     """experiments/slam.yaml's rbpf-grid-fine variant."""
-    import yaml
+    from ace_bt.experiment import load_experiment
 
-    doc = yaml.safe_load((data_dir("experiments") / "slam.yaml").read_text())
-    (fine,) = (v for v in doc["variants"] if v["name"] == "rbpf-grid-fine")
-    return RbpfGridParams(**fine["params"]["rbpf_grid"])
+    exp = load_experiment(data_dir("experiments") / "slam.yaml")
+    (fine,) = (v for v in exp.variants if v.name == "rbpf-grid-fine")
+    return RbpfGridParams(**fine.params["rbpf_grid"])
 
 
 @pytest.mark.slow
