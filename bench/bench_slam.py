@@ -145,8 +145,7 @@ def fine_params() -> RbpfGridParams:
     rbpf_grid's docstring)."""
     from ace_bt.experiment import load_experiment
 
-    exp = load_experiment(ROOT / "experiments" / "slam.yaml")
-    (fine,) = (v for v in exp.variants if v.name == "rbpf-grid-fine")
+    fine = load_experiment(ROOT / "experiments" / "slam.yaml").variant("rbpf-grid-fine")
     return RbpfGridParams(**fine.params["rbpf_grid"])
 
 

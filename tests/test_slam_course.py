@@ -76,8 +76,7 @@ def _fine_params() -> RbpfGridParams:
     """experiments/slam.yaml's rbpf-grid-fine variant."""
     from ace_bt.experiment import load_experiment
 
-    exp = load_experiment(data_dir("experiments") / "slam.yaml")
-    (fine,) = (v for v in exp.variants if v.name == "rbpf-grid-fine")
+    fine = load_experiment(data_dir("experiments") / "slam.yaml").variant("rbpf-grid-fine")
     return RbpfGridParams(**fine.params["rbpf_grid"])
 
 

@@ -252,10 +252,11 @@ def match(
     method = "local"
     # without the pull: if the scan fits clearly better far from the prediction, the
     # odometry was wrong (a wheel slip) and the pull must not hold the pose back
-    unpulled = _refine(field, near, x0, free, x0)
-    unpulled_score = _score(field, near, unpulled)
-    if fault_override and unpulled_score > score + params.fault_margin:
-        local, score, method = unpulled, unpulled_score, "unpulled"
+    if fault_override:
+        unpulled = _refine(field, near, x0, free, x0)
+        unpulled_score = _score(field, near, unpulled)
+        if unpulled_score > score + params.fault_margin:
+            local, score, method = unpulled, unpulled_score, "unpulled"
     if score < params.accept:
         # a wide search means the odometry is not trusted: no pull towards it
         reach = math.hypot(*np.abs(near).max(axis=0)) * params.window_theta
