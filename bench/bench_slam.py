@@ -18,6 +18,9 @@
    grid's own change log (``revision``/``changes_since``, what the SLAM plugins publish) and
    with the same raster handed over as a plain OccupancyGrid (fusion diffs it whole).
 
+One stream is one path: bench/bench_slam_streams.py replays settings into the 36 closed-loop
+streams of the course check.
+
 Usage: ``.venv/bin/python bench/bench_slam.py [--recording F] [--skip-memory] [--quick]``.
 """
 

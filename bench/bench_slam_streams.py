@@ -1,0 +1,177 @@
+"""SLAM settings replayed on many closed-loop streams (issue 4): prints figures, asserts nothing.
+
+Why: one recorded stream is one path. A setting tuned on bench/bench_slam.py's single
+recording can lose elsewhere (a likelihood objective that took the defaults from 0.324 to
+0.16 m there doubled the mean error over the 36 streams below). The course check
+(experiments/course_check.yaml: munich_mini and narrow, three global planners, dynamic_window)
+drives other paths: turns in place, wiggles, tighter corners.
+
+What it does:
+
+1. records the course check's streams, one per world x variant x seed, with the code checked
+   out now (``ace-bt run --course ... --record``, two at a time; about 15 minutes for the 36
+   of the default selection on 2 cores), into ``--streams DIR`` with a ``manifest.json``
+   naming the commit and each run's closed-loop outcome (reason, collisions, ATE). A folder
+   that already has a manifest is reused as it is, and the manifest's commit is printed: a
+   stream depends on the code that drove it;
+2. replays each stream into rbpf_grid with the defaults, experiments/slam.yaml's
+   rbpf-grid-fine and any ``--params JSON`` settings, each with the generator the runner gives
+   the SLAM stage for that seed (``stage_rng(seed, "slam")``), so the defaults' replay of a
+   stream the defaults drove reproduces the live run's ATE exactly (printed side by side);
+3. prints per stream the ATE (RMS position error, m) of each setting, then mean, median, max
+   and the count of streams over 0.3 m.
+
+Usage::
+
+    .venv/bin/python bench/bench_slam_streams.py --streams /tmp/streams
+    .venv/bin/python bench/bench_slam_streams.py --streams /tmp/streams \\
+        --params '{"update_distance": 0.3}' --params '{"match_prior_theta": 0.02}'
+    .venv/bin/python bench/bench_slam_streams.py --quick   # 6 streams of munich_mini
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import tempfile
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+from ace_bt_plugins.slam import synthetic as syn
+from ace_bt_plugins.slam.rbpf_grid import RbpfGrid, RbpfGridParams
+from tqdm import tqdm
+
+from ace_bt.stages import StageContext
+
+ROOT = Path(__file__).resolve().parents[1]
+CHECK = ROOT / "experiments" / "course_check.yaml"
+
+
+@dataclass(frozen=True)
+class Stream:
+    """One closed-loop run of the course check, and what it did live."""
+
+    world: str
+    variant: str
+    seed: int
+    reason: str = ""
+    collisions: int = 0
+    live_ate: float = float("nan")
+
+    @property
+    def name(self) -> str:
+        return f"{self.world}-{self.variant}-{self.seed}"
+
+
+def _commit() -> str:
+    out = subprocess.run(
+        ["git", "-C", str(ROOT), "describe", "--always", "--dirty"], capture_output=True, text=True
+    )
+    return out.stdout.strip() or "unknown"
+
+
+def _record_one(args: tuple[Stream, Path]) -> Stream:
+    stream, folder = args
+    run_dir = folder / "runs" / stream.name
+    subprocess.run(
+        [sys.executable, "-m", "ace_bt.cli", "run", "--course", "--experiment", str(CHECK),
+         "--world", str(ROOT / "worlds" / f"{stream.world}.yaml"), "--variant", stream.variant,
+         "--seed", str(stream.seed), "--record", str(folder / f"{stream.name}.pkl.gz"),
+         "--out", str(run_dir)],
+        check=True, capture_output=True,
+    )  # fmt: skip
+    summary = json.loads((run_dir / "summary.json").read_text())
+    return Stream(
+        stream.world, stream.variant, stream.seed, summary["reason"], summary["collisions"],
+        float(summary["slam_ate_m"]),
+    )  # fmt: skip
+
+
+def record(folder: Path, wanted: list[Stream], jobs: int) -> list[Stream]:
+    """Record the streams into ``folder`` and write its manifest (or read an existing one)."""
+    manifest = folder / "manifest.json"
+    if manifest.exists():
+        data = json.loads(manifest.read_text())
+        print(f"reusing the streams in {folder}, recorded by {data['commit']}")
+        return [Stream(**s) for s in data["streams"]]
+    folder.mkdir(parents=True, exist_ok=True)
+    print(f"recording {len(wanted)} course-check streams into {folder} ({_commit()})")
+    with ProcessPoolExecutor(jobs) as pool:
+        done = list(
+            tqdm(pool.map(_record_one, [(s, folder) for s in wanted]), total=len(wanted),
+                 unit="run", file=sys.stderr)
+        )  # fmt: skip
+    manifest.write_text(
+        json.dumps({"commit": _commit(), "streams": [asdict(s) for s in done]}, indent=1)
+    )
+    return done
+
+
+def _replay_one(args: tuple[Path, dict]) -> float:
+    from ace_bt.runner.pipeline import stage_rng
+    from ace_bt.runner.record import load_recording
+
+    path, params = args
+    rec = load_recording(path)
+    slam = RbpfGrid(RbpfGridParams(**params), StageContext(rng=stage_rng(rec.seed, "slam")))
+    est = [slam.update(fr.odometry, fr.scan).pose for fr in rec.frames]
+    return syn.ate(est, rec.truth)
+
+
+def fine_params() -> dict:
+    """experiments/slam.yaml's rbpf-grid-fine parameters."""
+    from ace_bt.experiment import load_experiment
+
+    return dict(load_experiment(ROOT / "experiments" / "slam.yaml").variant("rbpf-grid-fine")
+                .params["rbpf_grid"])  # fmt: skip
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--streams", type=Path, default=None, help="record into / reuse this folder")
+    ap.add_argument("--params", action="append", default=[], help="rbpf_grid params as JSON")
+    ap.add_argument("--worlds", nargs="+", default=["munich_mini", "narrow"])
+    ap.add_argument("--variants", nargs="+", default=["vis-vor", "diffusion", "grid-astar"])
+    ap.add_argument("--seeds", nargs="+", type=int, default=[1, 2, 3, 4, 5, 6])
+    ap.add_argument("--quick", action="store_true", help="munich_mini, seeds 1-2 only")
+    ap.add_argument("--jobs", type=int, default=min(2, os.cpu_count() or 1))
+    args = ap.parse_args()
+    if args.quick:
+        args.worlds, args.seeds = ["munich_mini"], [1, 2]
+    wanted = [Stream(w, v, s) for w in args.worlds for v in args.variants for s in args.seeds]
+    settings = {"defaults": {}, "fine": fine_params()}
+    for i, text in enumerate(args.params):
+        settings[f"p{i + 1}"] = json.loads(text)
+    with tempfile.TemporaryDirectory() as tmp:
+        folder = args.streams or Path(tmp)
+        streams = record(folder, wanted, args.jobs)
+        paths = [folder / f"{s.name}.pkl.gz" for s in streams]
+        ate = {}
+        with ProcessPoolExecutor(args.jobs) as pool:
+            for label, params in settings.items():
+                ate[label] = np.array(
+                    list(tqdm(pool.map(_replay_one, [(p, params) for p in paths]),
+                              total=len(paths), desc=label, unit="stream", file=sys.stderr))
+                )  # fmt: skip
+    for label, params in settings.items():
+        print(f"{label:>9}: {json.dumps(params)}")
+    print(f"\n== rbpf_grid ATE (m) replayed on {len(streams)} closed-loop course-check streams")
+    live_head = "live: reason, collisions, ATE"
+    print(f"{'stream':<26}{live_head:>30}" + "".join(f"{k:>10}" for k in settings))
+    for i, s in enumerate(streams):
+        live = f"{s.reason} {s.collisions} {s.live_ate:.3f}"
+        print(f"{s.name:<26}{live:>30}" + "".join(f"{ate[k][i]:>10.3f}" for k in settings))
+    for stat, fn in (("mean", np.mean), ("median", np.median), ("max", np.max)):
+        print(f"{stat:<56}" + "".join(f"{fn(ate[k]):>10.3f}" for k in settings))
+    over = "".join(f"{int((ate[k] > 0.3).sum()):>10}" for k in settings)
+    print(f"{'streams over 0.3 m':<56}{over}")
+    print("live: the recording run's own outcome, with the code that recorded it")
+
+
+if __name__ == "__main__":
+    main()
