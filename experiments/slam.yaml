@@ -20,7 +20,9 @@ variants:
   # 0.116-0.142) is met by this setting, not by the defaults (0.324 m; 0.163-0.326); it is
   # not the default because in closed loop it failed where the defaults pass
   # (experiments/course_check.yaml, munich_mini, diffusion, seed 2: stuck after 3 curb hits,
-  # ATE 2.1 m); see rbpf_grid's docstring
+  # ATE 2.1 m), and replayed on the 36 course-check streams of bench/bench_slam_streams.py its
+  # median is lower (0.147 m against 0.167) but three streams diverge (1.48-1.70 m); see
+  # rbpf_grid's docstring
   - name: rbpf-grid-fine
     stages: {slam: rbpf_grid}
     params:

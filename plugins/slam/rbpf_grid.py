@@ -93,6 +93,17 @@ returns in unobserved map cells, and dropping the correction along directions th
 normals leave unconstrained (degeneracy remapping after Zhang et al. 2016): no gain over the
 pull. Before the particle refinement (the paper's proposal): 0.42 m, 0.17-0.62 m by seed.
 
+One recording is one path. Replayed on the 36 closed-loop streams of
+experiments/course_check.yaml (bench/bench_slam_streams.py; streams recorded at 5e5ae4f,
+whose defaults' replays reproduce the live ATE), the defaults give a mean ATE of 0.195 m
+(median 0.167, max 0.595; 4 streams over 0.3 m), rbpf-grid-fine a median of 0.147 but a mean of
+0.287 (max 1.70; 6 over 0.3 m: on three, diffusion seeds 2 and 5 and vis-vor seed 4, the
+heading jumps by 1-1.5° within a few updates and every street after is mapped turned; on the
+diffusion streams at one place, on the sidewalk along the west block's north face 0.6 m off the
+wall, just before its corner), and updates every 0.3 m with the defaults' pulls a mean of 0.194
+(median 0.137, max 1.47; 3 over 0.3 m; diffusion seed 1 jumps at that same place; the firm
+heading pull alone turns diffusion seed 2 from 0.136 to 2.3 m). Judge a change on both.
+
 What it is not: per-particle scan matching (the paper found it not worth its cost), or a
 loop-closure back end. It never reads the world: only odometry and scans.
 """

@@ -16,7 +16,15 @@ caller keeps the odometry). Measured precision against a map built at the true p
 cells, tests/test_slam_scanmatch.py): about 3 cm and 0.2°, limited by the cell size.
 Trimming (``trim``: returns whose field value is under it leave the Gauss-Newton steps) is
 off: measured on the recorded default course (rbpf_grid, filter seeds 0-3) trim 0.1 and 0.2
-raised the ATE (mean 0.63 and 0.67 m against 0.37 m).
+raised the ATE (mean 0.63 and 0.67 m against 0.37 m). Tried and not kept: Gauss-Newton on the
+capped point-to-obstacle distances, Σ min(d, 0.3 m)²/σ², instead of Σ (1 - f)². Near the fit
+(1 - f)² grows as d⁴, so the pull towards the odometry wins corrections of a centimetre or two
+and the pose follows the odometry along a street; the distances are quadratic there. On
+bench/bench_slam.py's recording that took rbpf_grid from 0.324 to 0.135 m (with the pulls
+0.015 m / 0.02 rad; filter seeds 0-9 0.107-0.206 m), but on the 36 closed-loop course-check
+streams of bench/bench_slam_streams.py it doubled the mean (0.394 against 0.195 m, 12 streams
+over 0.3 m against 4), and live 4 of the 36 course checks ended stuck and 3 collided (the
+defaults: 1 stuck, none collided).
 
 What it is not: a particle filter; it is called once per filter update, not per particle
 (ALGORITHMS §1).
