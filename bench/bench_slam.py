@@ -14,6 +14,8 @@
    ``--recording FILE`` keeps it in FILE and reuses it when it exists. A stream recorded by
    older code is another stream: the planner and local stage decide the path (rbpf_grid's
    defaults gave 0.154 m on a recording of 12:23 on 2026-12-13, 0.324 m on one made at 165bca6).
+   Then rbpf_grid's ATE (defaults and rbpf-grid-fine) over filter seeds 0-9 on that stream:
+   one seed is one draw.
 4. ace_max fusion of g^b alone, per step, over the first 3000 steps of that stream: with the
    grid's own change log (``revision``/``changes_since``, what the SLAM plugins publish) and
    with the same raster handed over as a plain OccupancyGrid (fusion diffs it whole).
@@ -28,6 +30,7 @@ from __future__ import annotations
 
 import argparse
 import itertools
+import os
 import subprocess
 import sys
 import tempfile
@@ -193,6 +196,31 @@ def print_ate(path: Path) -> None:
     )
 
 
+def _replay_ate(args: tuple[Path, int, bool]) -> float:
+    from ace_bt.runner.record import load_recording
+
+    path, seed, fine = args
+    rec = load_recording(path)
+    params = fine_params() if fine else RbpfGridParams()
+    slam = RbpfGrid(params, StageContext(rng=np.random.default_rng(seed)))
+    est = [slam.update(fr.odometry, fr.scan).pose for fr in rec.frames]
+    return syn.ate(est, rec.truth)
+
+
+def print_seed_spread(path: Path, seeds: range = range(10)) -> None:
+    """The ATE over filter seeds on the one stream: a single seed is one draw (on the stream of
+    5e5ae4f the defaults gave 0.324 m on seed 0 and 0.160 m with the runner's own generator)."""
+    from concurrent.futures import ProcessPoolExecutor
+
+    print(f"\n== rbpf_grid ATE (m) on the recorded course over filter seeds {seeds.start}-"
+          f"{seeds.stop - 1}")  # fmt: skip
+    with ProcessPoolExecutor(min(2, os.cpu_count() or 1)) as pool:
+        for label, fine in (("defaults", False), ("fine", True)):
+            ate = np.array(list(pool.map(_replay_ate, [(path, s, fine) for s in seeds])))
+            print(f"{label:<10} mean {ate.mean():.3f} median {np.median(ate):.3f} max "
+                  f"{ate.max():.3f}  by seed: " + " ".join(f"{a:.3f}" for a in ate))  # fmt: skip
+
+
 def print_fusion(path: Path, steps: int = 3000) -> None:
     from ace_bt_plugins.fusion.ace_max import AceMax, AceMaxParams
 
@@ -240,6 +268,7 @@ def main() -> None:
         else:
             record(path)
         print_ate(path)
+        print_seed_spread(path)
         print_fusion(path)
 
 
