@@ -1,8 +1,8 @@
 """SLAM settings replayed on many closed-loop streams (issue 4): prints figures, asserts nothing.
 
 Why: one recorded stream is one path. A setting tuned on bench/bench_slam.py's single
-recording can lose elsewhere (a likelihood objective that took the defaults from 0.324 to
-0.16 m there doubled the mean error over the 36 streams below). The course check
+recording can lose elsewhere (a distance-residual scan matcher that took the defaults from
+0.324 to 0.16 m there doubled the mean error over the 36 streams below). The course check
 (experiments/course_check.yaml: munich_mini and narrow, three global planners, dynamic_window)
 drives other paths: turns in place, wiggles, tighter corners.
 
