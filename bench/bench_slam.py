@@ -196,13 +196,17 @@ def print_ate(path: Path) -> None:
     )
 
 
-def _replay_ate(args: tuple[Path, int, bool]) -> float:
+def replay_ate(path: Path, params: RbpfGridParams, seed: int | None = None) -> float:
+    """ATE of rbpf_grid with ``params`` replayed on the recording at ``path``, its generator
+    ``default_rng(seed)``, or with ``seed`` None the one a live run gives the SLAM stage
+    (``stage_rng(recording seed, "slam")``: it reproduces the live ATE of the code that
+    recorded the stream)."""
+    from ace_bt.runner.pipeline import stage_rng
     from ace_bt.runner.record import load_recording
 
-    path, seed, fine = args
     rec = load_recording(path)
-    params = fine_params() if fine else RbpfGridParams()
-    slam = RbpfGrid(params, StageContext(rng=np.random.default_rng(seed)))
+    rng = stage_rng(rec.seed, "slam") if seed is None else np.random.default_rng(seed)
+    slam = RbpfGrid(params, StageContext(rng=rng))
     est = [slam.update(fr.odometry, fr.scan).pose for fr in rec.frames]
     return syn.ate(est, rec.truth)
 
@@ -215,8 +219,9 @@ def print_seed_spread(path: Path, seeds: range = range(10)) -> None:
     print(f"\n== rbpf_grid ATE (m) on the recorded course over filter seeds {seeds.start}-"
           f"{seeds.stop - 1}")  # fmt: skip
     with ProcessPoolExecutor(min(2, os.cpu_count() or 1)) as pool:
-        for label, fine in (("defaults", False), ("fine", True)):
-            ate = np.array(list(pool.map(_replay_ate, [(path, s, fine) for s in seeds])))
+        for label, params in (("defaults", RbpfGridParams()), ("fine", fine_params())):
+            runs = pool.map(replay_ate, itertools.repeat(path), itertools.repeat(params), seeds)
+            ate = np.array(list(runs))
             print(f"{label:<10} mean {ate.mean():.3f} median {np.median(ate):.3f} max "
                   f"{ate.max():.3f}  by seed: " + " ".join(f"{a:.3f}" for a in ate))  # fmt: skip
 

@@ -32,6 +32,7 @@ Usage::
 from __future__ import annotations
 
 import argparse
+import itertools
 import json
 import os
 import subprocess
@@ -42,11 +43,9 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
-from ace_bt_plugins.slam import synthetic as syn
-from ace_bt_plugins.slam.rbpf_grid import RbpfGrid, RbpfGridParams
+from ace_bt_plugins.slam.rbpf_grid import RbpfGridParams
+from bench_slam import fine_params, replay_ate  # this folder is on sys.path when run as a script
 from tqdm import tqdm
-
-from ace_bt.stages import StageContext
 
 ROOT = Path(__file__).resolve().parents[1]
 CHECK = ROOT / "experiments" / "course_check.yaml"
@@ -112,25 +111,6 @@ def record(folder: Path, wanted: list[Stream], jobs: int) -> list[Stream]:
     return done
 
 
-def _replay_one(args: tuple[Path, dict]) -> float:
-    from ace_bt.runner.pipeline import stage_rng
-    from ace_bt.runner.record import load_recording
-
-    path, params = args
-    rec = load_recording(path)
-    slam = RbpfGrid(RbpfGridParams(**params), StageContext(rng=stage_rng(rec.seed, "slam")))
-    est = [slam.update(fr.odometry, fr.scan).pose for fr in rec.frames]
-    return syn.ate(est, rec.truth)
-
-
-def fine_params() -> dict:
-    """experiments/slam.yaml's rbpf-grid-fine parameters."""
-    from ace_bt.experiment import load_experiment
-
-    return dict(load_experiment(ROOT / "experiments" / "slam.yaml").variant("rbpf-grid-fine")
-                .params["rbpf_grid"])  # fmt: skip
-
-
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--streams", type=Path, default=None, help="record into / reuse this folder")
@@ -144,9 +124,9 @@ def main() -> None:
     if args.quick:
         args.worlds, args.seeds = ["munich_mini"], [1, 2]
     wanted = [Stream(w, v, s) for w in args.worlds for v in args.variants for s in args.seeds]
-    settings = {"defaults": {}, "fine": fine_params()}
+    settings = {"defaults": RbpfGridParams(), "fine": fine_params()}
     for i, text in enumerate(args.params):
-        settings[f"p{i + 1}"] = json.loads(text)
+        settings[f"p{i + 1}"] = RbpfGridParams(**json.loads(text))
     with tempfile.TemporaryDirectory() as tmp:
         folder = args.streams or Path(tmp)
         streams = record(folder, wanted, args.jobs)
@@ -154,12 +134,13 @@ def main() -> None:
         ate = {}
         with ProcessPoolExecutor(args.jobs) as pool:
             for label, params in settings.items():
-                ate[label] = np.array(
-                    list(tqdm(pool.map(_replay_one, [(p, params) for p in paths]),
-                              total=len(paths), desc=label, unit="stream", file=sys.stderr))
-                )  # fmt: skip
+                runs = pool.map(replay_ate, paths, itertools.repeat(params))
+                ate[label] = np.array(list(tqdm(runs, total=len(paths), desc=label,
+                                                unit="stream", file=sys.stderr)))  # fmt: skip
+    defaults = asdict(RbpfGridParams())
     for label, params in settings.items():
-        print(f"{label:>9}: {json.dumps(params)}")
+        changed = {k: v for k, v in asdict(params).items() if v != defaults[k]}
+        print(f"{label:>9}: {json.dumps(changed)}")
     print(f"\n== rbpf_grid ATE (m) replayed on {len(streams)} closed-loop course-check streams")
     live_head = "live: reason, collisions, ATE"
     print(f"{'stream':<26}{live_head:>30}" + "".join(f"{k:>10}" for k in settings))
