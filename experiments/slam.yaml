@@ -16,17 +16,16 @@ params:
   rbpf_grid: {particles: 30}
 variants:
   - {name: rbpf-grid, stages: {slam: rbpf_grid}}
-  # issue 4's 0.15 m on the recorded course (bench/bench_slam.py: 0.139 m, filter seeds 0-4
-  # 0.116-0.142) is met by this setting, not by the defaults (0.324 m; 0.163-0.326); it is
-  # not the default because in closed loop it failed where the defaults pass
-  # (experiments/course_check.yaml, munich_mini, diffusion, seed 2: stuck after 3 curb hits,
-  # ATE 2.1 m), and replayed on the 36 course-check streams of bench/bench_slam_streams.py its
-  # median is lower (0.147 m against 0.167) but three streams diverge (1.48-1.70 m); see
-  # rbpf_grid's docstring
+  # issue 4's 0.15 m on the recorded course is met by this setting (bench/bench_slam.py:
+  # 0.113 m, filter seeds 0-9 0.113-0.141), not by the defaults (0.324 m; 0.156-0.334).
+  # Replayed on the 36 course-check streams of bench/bench_slam_streams.py it beats the
+  # defaults too (mean 0.154 m, max 0.245, against 0.195 and 0.595). Without heading_margin
+  # three of those streams diverged (1.48-1.70 m), as did a live course check (munich_mini,
+  # diffusion, seed 2); see rbpf_grid's docstring. Not yet the default: not yet checked live
   - name: rbpf-grid-fine
     stages: {slam: rbpf_grid}
     params:
       rbpf_grid: {update_distance: 0.3, turn_bias_gain: 0.03, match_prior_theta: 0.01,
-                  fault_margin: null, weigh_unseen_returns: true}
+                  fault_margin: null, weigh_unseen_returns: true, heading_margin: 0.03}
   - {name: odometry-only, stages: {slam: odometry_only}}
   - {name: ground-truth, stages: {slam: ground_truth}}

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -44,3 +45,22 @@ def test_nothing_to_match_returns_none(mapped):
     assert match(mapper.store, 0, 0.1, np.zeros((0, 2)), Pose2D(0, 0, 0), MatchParams()) is None
     far = np.array([[1.0, 0.0]] * 30)
     assert match(mapper.store, 0, 0.1, far, Pose2D(500.0, 500.0, 0), MatchParams()) is None
+
+
+def test_released_heading_overrules_a_firm_pull_towards_a_turned_prediction(mapped):
+    """The odometry's heading is off by 2° (an excursion of its noise over an update or two); a
+    firm heading pull keeps half of it, the heading released alone finds the scan's heading.
+    (On the recorded course the pull kept 1.1° of 1.65°: a facade seen at grazing angles
+    constrains the heading less than this block does, so the pull here is firmer.)"""
+    world, start, mapper = mapped
+    true = Pose2D(3.2, 0.05, 0.02)
+    hits = scan_samples(world.scan(start.compose(true), 0.0), MapModel()).hits
+    predicted = true.compose(Pose2D(0.0, 0.0, math.radians(2.0)))
+    firm = MatchParams(prior_theta=0.005, fault_margin=math.inf)
+    kept = match(mapper.store, 0, 0.1, hits, predicted, firm)
+    released = match(mapper.store, 0, 0.1, hits, predicted, replace(firm, heading_margin=0.03))
+    assert kept is not None and released is not None
+    assert kept.method == "local" and released.method == "heading"
+    assert abs(kept.pose.relative_to(true).theta) > math.radians(0.5)
+    assert abs(released.pose.relative_to(true).theta) < math.radians(0.3)
+    assert released.score > kept.score + 0.03

@@ -185,6 +185,8 @@ class RbpfGridParams:
     match_window_theta: float = 0.26  # wide search half-angle (rad)
     match_prior_xy: float = 0.02  # pull of the matcher towards the odometry (m; larger: weaker)
     match_prior_theta: float = 0.05  # the same for heading (rad)
+    heading_margin: float = 0.0  # score gain by which a fit with the heading pull released
+    # overrules the pulled fit (scanmatch.MatchParams.heading_margin); 0: off
 
     def map_model(self) -> MapModel:
         """The inverse sensor model."""
@@ -199,7 +201,7 @@ class RbpfGridParams:
             match_range=self.match_range, sigma=self.match_sigma, accept=self.match_accept,
             min_score=self.match_min_score, window_xy=self.match_window_xy,
             window_theta=self.match_window_theta, prior_xy=self.match_prior_xy,
-            prior_theta=self.match_prior_theta,
+            prior_theta=self.match_prior_theta, heading_margin=self.heading_margin,
             fault_margin=math.inf if self.fault_margin is None else self.fault_margin,
         )  # fmt: skip
 

@@ -11,9 +11,11 @@ follow the odometry) runs, and once more without the pull: if that fits clearly 
 below ``accept`` (or the caller says the odometry jumped), a correlative search over a wide
 window (±``window_xy``, ±``window_theta``, on a field built over a window widened to match)
 with a wider field (σ_coarse) finds the basin and Gauss-Newton refines from there without the
-pull (this is what recovers a wheel slip). A result below ``min_score`` is rejected (the
-caller keeps the odometry). Measured precision against a map built at the true poses (0.1 m
-cells, tests/test_slam_scanmatch.py): about 3 cm and 0.2°, limited by the cell size.
+pull (this is what recovers a wheel slip). With ``heading_margin`` the fit is also run with
+only the heading pull released, and wins by that margin. A result below ``min_score`` is
+rejected (the caller keeps the odometry). Measured precision against a map built at the true
+poses (0.1 m cells, tests/test_slam_scanmatch.py): about 3 cm and 0.2°, limited by the cell
+size.
 Trimming (``trim``: returns whose field value is under it leave the Gauss-Newton steps) is
 off: measured on the recorded default course (rbpf_grid, filter seeds 0-3) trim 0.1 and 0.2
 raised the ATE (mean 0.63 and 0.67 m against 0.37 m). Tried and not kept: Gauss-Newton on the
@@ -63,6 +65,10 @@ class MatchParams:
     prior_xy: float = 0.02  # scale of the pull towards the odometry prediction (m)
     prior_theta: float = 0.05  # the same for heading (rad)
     fault_margin: float = 0.05  # score gain that overrides the pull (odometry fault)
+    heading_margin: float = 0.0  # score gain by which a fit with the heading pull released (the
+    # position pull kept) overrules the pulled fit; 0: off. A firm heading pull otherwise keeps
+    # an excursion of the odometry's heading noise (SPEC's α2 δtrans is about 0.15° per 20 Hz
+    # step and rotation) in the pose, and the map is built turned from there on
     trim: float = 0.0  # from the third Gauss-Newton iteration on, returns whose field value is
     # below this are left out (outliers: a pedestrian's legs), if at least half remain; 0: off
 
@@ -75,7 +81,7 @@ class MatchResult:
 
     pose: Pose2D
     score: float
-    method: str  # "local" | "unpulled" (odometry overridden) | "wide"
+    method: str  # "local" | "unpulled" (odometry overridden) | "heading" (its heading) | "wide"
     field: _Field | None = None
     points: np.ndarray | None = None
 
@@ -265,6 +271,13 @@ def match(
         unpulled_score = _score(field, near, unpulled)
         if unpulled_score > score + params.fault_margin:
             local, score, method = unpulled, unpulled_score, "unpulled"
+    # the heading alone released: an odometry heading excursion, while the position pull still
+    # holds directions the scan leaves open (a slide along a facade is a translation)
+    if params.heading_margin > 0.0 and method == "local":
+        turned = _refine(field, near, x0, replace(params, prior_theta=1e3), x0)
+        turned_score = _score(field, near, turned)
+        if turned_score > score + params.heading_margin:
+            local, score, method = turned, turned_score, "heading"
     if score < params.accept:
         # a wide search means the odometry is not trusted: no pull towards it
         reach = math.hypot(*np.abs(near).max(axis=0)) * params.window_theta
