@@ -83,8 +83,8 @@ def _fine_params() -> RbpfGridParams:
 @pytest.mark.slow
 def test_rbpf_on_the_recorded_default_course(tmp_path):
     """The stream bench/bench_slam.py measures, filter seed the recording's. Issue 4 asks for
-    ATE at most 0.15 m: experiments/slam.yaml's rbpf-grid-fine meets it (0.139 m; filter seeds
-    0-4: 0.116-0.142), the defaults do not (0.324 m; 0.163-0.326), bounded here at 0.35 so
+    ATE at most 0.15 m: experiments/slam.yaml's rbpf-grid-fine meets it (0.113 m; filter seeds
+    0-9: 0.113-0.141), the defaults do not (0.324 m; 0.156-0.334), bounded here at 0.35 so
     that a regression shows. odometry_only over 1 m, map agreement at least 95%. About a
     minute: recording drives the course."""
     from ace_bt.runner.record import load_recording

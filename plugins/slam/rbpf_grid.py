@@ -104,6 +104,15 @@ wall, just before its corner), and updates every 0.3 m with the defaults' pulls 
 (median 0.137, max 1.47; 3 over 0.3 m; diffusion seed 1 jumps at that same place; the firm
 heading pull alone turns diffusion seed 2 from 0.136 to 2.3 m). Judge a change on both.
 
+The jump is the odometry's: on diffusion seed 2 the true heading stayed constant while the
+odometry's turned +1.65° over one 0.3 m update (SPEC's α2 δtrans is about 0.15° per 20 Hz step
+and rotation, so 0.5° an update, and this was a 3σ excursion); the pulled fit kept +1.12° of it
+(score 0.894) where the scan alone found -0.19° (0.946). The override would have taken it, but
+it is off in rbpf-grid-fine, and it also frees the position. ``heading_margin`` frees the
+heading alone (scanmatch): with 0.03 rbpf-grid-fine gives a mean of 0.154 m on the 36 streams
+(median 0.149, max 0.245, none over 0.3 m) and 0.113 m on bench_slam's recording (filter
+seeds 0-9: 0.113-0.141, mean 0.133; the defaults 0.156-0.334, mean 0.266).
+
 What it is not: per-particle scan matching (the paper found it not worth its cost), or a
 loop-closure back end. It never reads the world: only odometry and scans.
 """
