@@ -21,7 +21,9 @@ variants:
   # Replayed on the 36 course-check streams of bench/bench_slam_streams.py it beats the
   # defaults too (mean 0.154 m, max 0.245, against 0.195 and 0.595). Without heading_margin
   # three of those streams diverged (1.48-1.70 m), as did a live course check (munich_mini,
-  # diffusion, seed 2); see rbpf_grid's docstring. Not yet the default: not yet checked live
+  # diffusion, seed 2); see rbpf_grid's docstring. Not yet the default: live, on the 8 course
+  # checks where something had failed, all 8 reach the goal without collisions, but the mean
+  # ATE is 0.262 m against the defaults' 0.216 (munich diffusion seeds 1, 4, 6: 0.33-0.47 m)
   - name: rbpf-grid-fine
     stages: {slam: rbpf_grid}
     params:

@@ -111,7 +111,11 @@ and rotation, so 0.5° an update, and this was a 3σ excursion); the pulled fit 
 it is off in rbpf-grid-fine, and it also frees the position. ``heading_margin`` frees the
 heading alone (scanmatch): with 0.03 rbpf-grid-fine gives a mean of 0.154 m on the 36 streams
 (median 0.149, max 0.245, none over 0.3 m) and 0.113 m on bench_slam's recording (filter
-seeds 0-9: 0.113-0.141, mean 0.133; the defaults 0.156-0.334, mean 0.266).
+seeds 0-9: 0.113-0.141, mean 0.133; the defaults 0.156-0.334, mean 0.266). Live, on the 8
+course checks where something had failed (munich diffusion seeds 1-6, vis-vor seed 4, narrow
+vis-vor seed 6), all 8 reach the goal without collisions, but with a mean ATE of 0.262 m
+against the defaults' 0.216 (diffusion seeds 1, 4, 6: 0.37, 0.47, 0.33 m): the 36 streams are
+paths the defaults drove, and a setting's own paths differ. So it is not the default yet.
 
 What it is not: per-particle scan matching (the paper found it not worth its cost), or a
 loop-closure back end. It never reads the world: only odometry and scans.
