@@ -250,3 +250,21 @@ def test_wriggles_out_of_a_pocket_once_stalled() -> None:
     v, w = dw.choose(0.0, 0.0, turned[0], float(d["remaining"]), turned[1],
                      np.zeros((0, 2)), np.zeros((0, 2)), turned[2], turned[3])  # fmt: skip
     assert v > 0.0
+
+
+def test_creeps_on_once_stalled_inside_a_margin_with_the_way_ahead() -> None:
+    """A scene recorded in the narrow world (seed 1, visibility_voronoi, rbpf_grid with
+    heading_margin, t = 233.25 s; robot frame): facade cells 0.70 m to the left (inside the
+    map margin's 0.71 m), the heading 1.3° into the facade, a pole ahead on the right, the
+    path straight on. Straight ahead narrows the facade gap by millimetres; the arcs that do
+    not are not roomy, so standing scored best, and the escape turn found the way straight
+    ahead (less than 2°, no turn): stood still until the stuck detector ended the run. Once
+    stalled for ``wriggle_after_s`` it creeps along an arc that narrows no gap."""
+    d = np.load(Path_(__file__).parent / "data" / "local" / "facade_creep_narrow_seed1.npz")
+    dw = DynamicWindow(DynamicWindowParams(), StageContext(rng=np.random.default_rng(0)))
+    args = (d["target"], float(d["remaining"]), d["points"], np.zeros((0, 2)), np.zeros((0, 2)),
+            d["near_path"], d["mapped"])  # fmt: skip
+    assert dw.choose(0.0, 0.0, *args) == (0.0, 0.0) and dw._stalled
+    v, w = dw.choose(0.0, 0.0, *args, wriggle=True)
+    assert dw._escape is None  # no turn on the spot: the way out lies ahead
+    assert v > 0.0 and w <= 0.0  # forward, not into the facade on the left

@@ -18,10 +18,12 @@ creeps through with ``squeeze_margin`` at ``squeeze_speed`` (a gap narrower than
 allow; map cells then get no extra margin either); stalled for ``wriggle_after_s`` with no
 roomy progress, it turns on the spot towards a direction such a creep keeps (a pocket whose
 way out lies off the heading: every arc from standstill swings the body into what is beside
-it; narrow world, seed 1, at the bench gap). A runner may also hand it the fused grid
-(:meth:`DynamicWindow.observe_map`), whose occupied cells then count as obstacle points, kept
-``map_margin`` farther than laser points (a cell centre is not the edge, and the map is drawn
-at estimated poses). Vectorised over samples × time steps × points.
+it; narrow world, seed 1, at the bench gap), or, when that direction is straight ahead, creeps
+along an arc that narrows no gap (already inside a margin no arc is roomy, and standing would
+win on clearance for ever; narrow world, seed 1, beside a facade at the poles). A runner may
+also hand it the fused grid (:meth:`DynamicWindow.observe_map`), whose occupied cells then
+count as obstacle points, kept ``map_margin`` farther than laser points (a cell centre is not
+the edge, and the map is drawn at estimated poses). Vectorised over samples × time steps × points.
 
 What it is not: a planner (it follows the path it is given and never searches around
 obstacles); it does not reverse (the LMS200 sees the front half-plane only).
@@ -394,6 +396,13 @@ class DynamicWindow:
                 if heading is not None:
                     self._escape = heading
                     return self._rotate(v0, w0, heading)
+                # the way out lies ahead: creep along an arc that narrows no gap (already
+                # inside a margin, none is roomy, and standing wins on clearance for ever;
+                # narrow world, seed 1: 0.70 m from a facade, heading 1.3° into it, a pole
+                # ahead on the other side)
+                creep = ok & moving & closer
+                if creep.any():
+                    ok = creep
         if ok.any():
             best = int(np.argmax(np.where(ok, score, -np.inf)))
         elif obs_ok.any():  # a person closes in whatever we do: keep as far as we can
