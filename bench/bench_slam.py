@@ -12,10 +12,10 @@
    world's course, recorded afresh with
    ``ace-bt run --experiment experiments/baseline.yaml --record FILE`` (about a minute);
    ``--recording FILE`` keeps it in FILE and reuses it when it exists. A stream recorded by
-   older code is another stream: the planner and local stage decide the path (rbpf_grid's
-   defaults gave 0.154 m on a recording of 12:23 on 2026-12-13, 0.324 m on one made at 165bca6).
-   Then rbpf_grid's ATE (defaults and rbpf-grid-fine) over filter seeds 0-9 on that stream:
-   one seed is one draw.
+   older code is another stream: the planner and local stage decide the path (the defaults
+   before 2026-12-14 gave 0.154 m on a recording of 12:23 on 2026-12-13, 0.324 m on one made
+   at 165bca6). Then rbpf_grid's ATE over filter seeds 0-9 on that stream, the defaults beside
+   rbpf-grid-coarse (the defaults before 2026-12-14): one seed is one draw.
 4. ace_max fusion of g^b alone, per step, over the first 3000 steps of that stream: with the
    grid's own change log (``revision``/``changes_since``, what the SLAM plugins publish) and
    with the same raster handed over as a plain OccupancyGrid (fusion diffs it whole).
@@ -145,14 +145,13 @@ def record(path: Path) -> None:
     )  # fmt: skip
 
 
-def fine_params() -> RbpfGridParams:
-    """experiments/slam.yaml's rbpf-grid-fine: it meets issue 4's 0.15 m here, the defaults do
-    not; it is not the default (it failed a closed-loop course check the defaults pass; see
-    rbpf_grid's docstring)."""
+def coarse_params() -> RbpfGridParams:
+    """experiments/slam.yaml's rbpf-grid-coarse: the defaults before 2026-12-14 (0.5 m updates,
+    a softer heading pull, the override on), printed beside the defaults."""
     from ace_bt.experiment import load_experiment
 
-    fine = load_experiment(ROOT / "experiments" / "slam.yaml").variant("rbpf-grid-fine")
-    return RbpfGridParams(**fine.params["rbpf_grid"])
+    coarse = load_experiment(ROOT / "experiments" / "slam.yaml").variant("rbpf-grid-coarse")
+    return RbpfGridParams(**coarse.params["rbpf_grid"])
 
 
 def print_ate(path: Path) -> None:
@@ -169,7 +168,7 @@ def print_ate(path: Path) -> None:
 
     plugins = {
         "rbpf_grid": RbpfGrid(RbpfGridParams(), ctx()),
-        "  (fine)": RbpfGrid(fine_params(), ctx()),
+        "  (coarse)": RbpfGrid(coarse_params(), ctx()),
         "  (paper: no refine)": RbpfGrid(RbpfGridParams(particle_refine=0), ctx()),
         "odometry_only": OdometryOnly(MappingParams(), ctx()),
         "ground_truth": GroundTruthSlam(MappingParams(), ctx(oracle)),
@@ -213,13 +212,14 @@ def replay_ate(path: Path, params: RbpfGridParams, seed: int | None = None) -> f
 
 def print_seed_spread(path: Path, seeds: range = range(10)) -> None:
     """The ATE over filter seeds on the one stream: a single seed is one draw (on the stream of
-    5e5ae4f the defaults gave 0.324 m on seed 0 and 0.160 m with the runner's own generator)."""
+    5e5ae4f the coarse settings gave 0.324 m on seed 0 and 0.160 m with the runner's own
+    generator)."""
     from concurrent.futures import ProcessPoolExecutor
 
     print(f"\n== rbpf_grid ATE (m) on the recorded course over filter seeds {seeds.start}-"
           f"{seeds.stop - 1}")  # fmt: skip
     with ProcessPoolExecutor(min(2, os.cpu_count() or 1)) as pool:
-        for label, params in (("defaults", RbpfGridParams()), ("fine", fine_params())):
+        for label, params in (("defaults", RbpfGridParams()), ("coarse", coarse_params())):
             runs = pool.map(replay_ate, itertools.repeat(path), itertools.repeat(params), seeds)
             ate = np.array(list(runs))
             print(f"{label:<10} mean {ate.mean():.3f} median {np.median(ate):.3f} max "

@@ -1,10 +1,11 @@
 """SLAM settings replayed on many closed-loop streams (issue 4): prints figures, asserts nothing.
 
 Why: one recorded stream is one path. A setting tuned on bench/bench_slam.py's single
-recording can lose elsewhere (a distance-residual scan matcher that took the defaults from
-0.324 to 0.16 m there doubled the mean error over the 36 streams below). The course check
-(experiments/course_check.yaml: munich_mini and narrow, three global planners, dynamic_window)
-drives other paths: turns in place, wiggles, tighter corners.
+recording can lose elsewhere (a distance-residual scan matcher that took the defaults of the
+time, rbpf-grid-coarse now, from 0.324 to 0.16 m there doubled the mean error over the 36
+streams below). The course check (experiments/course_check.yaml: munich_mini and narrow,
+three global planners, dynamic_window) drives other paths: turns in place, wiggles, tighter
+corners.
 
 What it does:
 
@@ -15,9 +16,10 @@ What it does:
    that already has a manifest is reused as it is, and the manifest's commit is printed: a
    stream depends on the code that drove it;
 2. replays each stream into rbpf_grid with the defaults, experiments/slam.yaml's
-   rbpf-grid-fine and any ``--params JSON`` settings, each with the generator the runner gives
-   the SLAM stage for that seed (``stage_rng(seed, "slam")``), so the defaults' replay of a
-   stream the defaults drove reproduces the live run's ATE exactly (printed side by side);
+   rbpf-grid-coarse (the defaults before 2026-12-14) and any ``--params JSON`` settings,
+   each with the generator the runner gives the SLAM stage for that seed
+   (``stage_rng(seed, "slam")``), so the defaults' replay of a stream the defaults drove
+   reproduces the live run's ATE exactly (printed side by side);
 3. prints per stream the ATE (RMS position error, m) of each setting, then mean, median, max
    and the count of streams over 0.3 m.
 
@@ -44,7 +46,7 @@ from pathlib import Path
 
 import numpy as np
 from ace_bt_plugins.slam.rbpf_grid import RbpfGridParams
-from bench_slam import fine_params, replay_ate  # this folder is on sys.path when run as a script
+from bench_slam import coarse_params, replay_ate  # this folder is on sys.path when run as a script
 from tqdm import tqdm
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -124,7 +126,7 @@ def main() -> None:
     if args.quick:
         args.worlds, args.seeds = ["munich_mini"], [1, 2]
     wanted = [Stream(w, v, s) for w in args.worlds for v in args.variants for s in args.seeds]
-    settings = {"defaults": RbpfGridParams(), "fine": fine_params()}
+    settings = {"defaults": RbpfGridParams(), "coarse": coarse_params()}
     for i, text in enumerate(args.params):
         settings[f"p{i + 1}"] = RbpfGridParams(**json.loads(text))
     with tempfile.TemporaryDirectory() as tmp:

@@ -131,16 +131,19 @@ def test_dynamic_window_keeps_map_cells_farther_than_scan_points():
 # -- the mission-free check ----------------------------------------------------------------
 COMBINATIONS = [("munich_mini", "vis-vor"), ("narrow", "vis-vor")]
 """(world, variant of experiments/course_check.yaml) pairs run here: the default planner on
-both worlds (about 45 s of wall time each on a quiet 2-core machine). Measured on 2026-12-13
-(tree of 16:40 UTC), all 18 runs of {munich_mini, narrow} x {vis-vor, diffusion, grid-astar}
-x seeds {1, 2, 3} reached the goal without collisions; least clearance 0.054-0.316 m
-(munich_mini vis-vor seed 2 the least), ATE 0.11-0.35 m. What it took (earlier trees failed
-4 of the 6 seed-1 runs): the navigator plans around people who stand (munich diffusion
-stalled facing one at the first corner), dynamic_window wriggles out of a pocket once
-stalled (narrow vis-vor at the bench gap), ace_neighbours no longer takes a curb down met
-head-on for a pitch change (narrow vis-vor then hit the street's curb at the SW corner), and
-rbpf_grid does not let the first updates overrule the odometry (narrow grid-astar started
-0.3 m off along-track and stuck at the bench gap 0.9 m off)."""
+both worlds (about 45 s of wall time each on a quiet 2-core machine). Measured on 2026-12-14
+with rbpf_grid's present defaults, all 36 runs of {munich_mini, narrow} x {vis-vor,
+diffusion, grid-astar} x seeds 1-6 reached the goal without collisions; least clearance
+0.024-0.32 m (munich_mini vis-vor seed 3 the least), ATE 0.10-0.47 m (mean 0.175). What it
+took (earlier trees failed 4 of the 6 seed-1 runs): the navigator plans around people who
+stand (munich diffusion stalled facing one at the first corner), dynamic_window wriggles out
+of a pocket once stalled (narrow vis-vor at the bench gap), ace_neighbours no longer takes a
+curb down met head-on for a pitch change (narrow vis-vor then hit the street's curb at the SW
+corner), and rbpf_grid does not let the first updates overrule the odometry (narrow
+grid-astar started 0.3 m off along-track and stuck at the bench gap 0.9 m off); with 0.3 m
+SLAM updates,
+dynamic_window creeps on when stalled inside a margin with the way straight ahead (narrow
+vis-vor seed 1 and grid-astar seed 5 stood beside a facade at the poles)."""
 
 
 @pytest.mark.slow

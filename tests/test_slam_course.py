@@ -62,9 +62,10 @@ def test_rbpf_on_the_default_course_beats_odometry_and_maps_what_the_lms200_sees
         print(f"{n:<14} ATE {ate[n]:.3f} m  agreement {agree[n][0]:.3f}  IoU {agree[n][1]:.3f}")
     assert all(math.isfinite(v) for e in rbpf for v in e.pose)
     assert ate["ground_truth"] == 0.0
-    # issue 4 asks for 0.15 m, not met: 0.168-0.208 m here over filter seeds 0-3 (the paper's
-    # proposal, particle_refine=0: 0.184-0.372 m); bench/bench_slam.py's recording: 0.151-0.160
-    # m over seeds 0-9. The rest is odometry along plain facades (see rbpf_grid's docstring).
+    # the harness drives at 0.8 m/s, faster than the runner: 0.177 m here (the defaults before
+    # 2026-12-14: 0.168-0.208 m over filter seeds 0-3); issue 4's 0.15 m is measured on the
+    # runner's recording (the next test). The rest is odometry along plain facades (see
+    # rbpf_grid's docstring).
     assert ate["rbpf_grid"] < 0.25 and ate["odometry_only"] > 1.0
     # g^b sees no curbs and no car bodies above its plane: agreement is below the fused grid's
     # (measured 0.957; dropouts no longer cut free space through walls, before: 0.93)
@@ -72,21 +73,13 @@ def test_rbpf_on_the_default_course_beats_odometry_and_maps_what_the_lms200_sees
     assert agree["rbpf_grid"][0] > agree["odometry_only"][0]
 
 
-def _fine_params() -> RbpfGridParams:
-    """experiments/slam.yaml's rbpf-grid-fine variant."""
-    from ace_bt.experiment import load_experiment
-
-    fine = load_experiment(data_dir("experiments") / "slam.yaml").variant("rbpf-grid-fine")
-    return RbpfGridParams(**fine.params["rbpf_grid"])
-
-
 @pytest.mark.slow
 def test_rbpf_on_the_recorded_default_course(tmp_path):
     """The stream bench/bench_slam.py measures, filter seed the recording's. Issue 4 asks for
-    ATE at most 0.15 m: experiments/slam.yaml's rbpf-grid-fine meets it (0.113 m; filter seeds
-    0-9: 0.113-0.141), the defaults do not (0.324 m; 0.156-0.334), bounded here at 0.35 so
-    that a regression shows. odometry_only over 1 m, map agreement at least 95%. About a
-    minute: recording drives the course."""
+    ATE at most 0.15 m: the defaults give 0.113 m (filter seeds 0-9: 0.113-0.141; the
+    defaults before 2026-12-14, experiments/slam.yaml's rbpf-grid-coarse, 0.324 m and
+    0.156-0.334). odometry_only over 1 m, map agreement at least 95%. About a minute:
+    recording drives the course."""
     from ace_bt.runner.record import load_recording
     from ace_bt.sim import Simulator, load_world
 
@@ -106,12 +99,11 @@ def test_rbpf_on_the_recorded_default_course(tmp_path):
 
     runs = {
         "rbpf_grid": _replay(RbpfGrid(RbpfGridParams(), ctx()), rec.frames),
-        "rbpf-grid-fine": _replay(RbpfGrid(_fine_params(), ctx()), rec.frames),
         "odometry_only": _replay(OdometryOnly(MappingParams(), ctx()), rec.frames),
     }
     ate = {n: syn.ate([e.pose for e in o], rec.truth) for n, o in runs.items()}
     agree = {n: syn.map_scores(o[-1].grid, truth_grid)[0] for n, o in runs.items()}
     print(ate, agree)
-    assert ate["rbpf-grid-fine"] <= 0.15 and ate["rbpf_grid"] <= 0.35, ate
+    assert ate["rbpf_grid"] <= 0.15, ate
     assert ate["odometry_only"] > 1.0, ate
-    assert agree["rbpf_grid"] >= 0.95 and agree["rbpf-grid-fine"] >= 0.95, agree
+    assert agree["rbpf_grid"] >= 0.95, agree

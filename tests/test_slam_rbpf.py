@@ -183,7 +183,9 @@ def test_the_first_updates_along_a_facade_keep_the_odometry(fault_margin, fault_
     first metre, 0.9 m later, stuck at the bench gap). The matcher may overrule the odometry
     only from the ``fault_after``-th update on, and never with ``fault_margin`` None."""
     steps, truth = _narrow_start()
-    params = RbpfGridParams(fault_margin=fault_margin, fault_after=fault_after)
+    # the slide was measured with 0.5 m updates (the defaults then); at 0.3 m the first
+    # update's map is another one and does not alias so (worst 0.05 m with the override on)
+    params = RbpfGridParams(fault_margin=fault_margin, fault_after=fault_after, update_distance=0.5)
     f = RbpfGrid(params, StageContext(rng=np.random.default_rng(1)))
     worst = max(
         f.update(odom, scan).pose.distance_to(Pose2D(*t))

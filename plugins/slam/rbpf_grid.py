@@ -25,9 +25,9 @@ since the last one and a scan is at hand:
    maps (measured spread after 550 updates: 0.45 m, 1.6°), the weights of eq 3-5 barely
    tell them apart, and every switch of the best particle brings its drift into the
    estimate. The weights stay w·ρ (the proposal/motion-model ratio of eq 2 is taken as 1).
-   Measured on the recorded default course (filter seeds 0-9): mean ATE 0.42 m without the
-   refinement (0.17-0.62 m by seed, seeds 0-4), 0.155 m with it (0.151-0.160 m), on the
-   12:23 recording (see the end of this docstring).
+   Measured with the coarse settings (below) on a recording of the default course made on
+   2026-12-13 at 12:23: mean ATE 0.42 m without the refinement (0.17-0.62 m, filter seeds
+   0-4), 0.155 m with it (0.151-0.160 m, seeds 0-9).
 3. **weighting**: the map correlation ρ of eq 3-5 between the local map of the scan at the
    particle's pose (its returns and the free cells just before them) and the particle's map
    over their overlap (:mod:`mapping`); ρ is clipped below at ``rho_floor``; since the
@@ -56,66 +56,59 @@ step instead of 14 ms diffing the whole raster). Scans with fewer than ``min_ret
 returns (a burst of max-range readings) are not integrated; the update waits for a good
 one. ``timings`` holds the seconds each part of the last update took (diagnostics only).
 
-Measured on the recorded default course (bench/bench_slam.py's recording, 346 m; ATE over filter
-seeds). The stream depends on the code that drove it: on one recorded at 165bca6 the defaults
-give 0.163-0.326 m (seeds 0-4; 0.324 m on seed 0, the bench's), on one of 12:23 the same day
-0.151-0.160 m (seeds 0-9), the figures below. With the particle refinement the error is set by
-the odometry along featureless facades (the scan cannot see motion along a plain wall; driving
-the true heading with the odometry's distances gives 0.127 m) and by slow heading drift on
-streets first driven (after a corner the last street's along-track error is the new street's
-cross-track offset), and by the 0.1 m cells: the matched pose snaps to put walls on cell centres
-(shifting the start by 2.5 / 5 / 7.5 cm moved the first street's cross-track offset from +4.5 cm
-to +2.1 / +0.1 / -2.2 cm).
-
-Meeting 0.15 m there takes experiments/slam.yaml's ``rbpf-grid-fine`` (at 165bca6: 0.139 m,
-seeds 0-4 0.116-0.142; at 12:23: 0.113 m, seeds 0-9 0.113-0.147): updates every 0.3 m (the
-along-track part fell from 0.107 to 0.081 m RMS: features correct it more often) with the
-turn-bias gain 0.03, a firmer heading pull (``match_prior_theta`` 0.01: the scan's heading is
-set by the cells to about 0.2° an update, the odometry's change over 0.3 m straight is good to
-about 0.5°; 0.005 diverges, 1.9 m), the override off (``fault_margin`` None: every override seen
-on five recorded streams, 13 in all, slid the pose along a facade) and ``weigh_unseen_returns``
-(with 0.3 m updates the weights otherwise turned the best particle towards the facades: 1.2° in
-150 s, narrow world seed 1; without it one seed of ten gave 0.46 m). It is not the default:
-closed loop it failed where the defaults pass (experiments/course_check.yaml, munich_mini,
-diffusion, seed 2: stuck after 3 curb hits, ATE 2.1 m; each of five 0.3 m variants failed that
-run; in the one analysed a 0.5° heading error taken at a corner grew past the 0.25 m a revisit
-can pull back), and a twin of it touched a curb (vis-vor seed 3, ATE 0.11 m); the defaults over
-seeds 1-6 of that check: 35 of 36 reach the goal, none collides. Tried before that: updates
-every 0.3 m alone (0.132 m, 0.122-0.149, but live 3 of 22 runs collided or ended over 0.7 m),
-turn-bias gains 0.03-0.07 per metre there (1-2 of 10 seeds drift off), the weighted mean pose
-instead of the best particle's (one seed of three 1.18 m), the likelihood field as blurred
-occupancy (bilinear interpolation still peaks at cell centres: 0.6 m), a higher field threshold
-(log-odds 2: 0.63 m). Also tried: 0.4 m (0.158), 0.8 m (0.336); a weaker pull (match_prior_xy
-0.05: 0.219) or a stronger one (0.01: 0.301); a weaker heading pull (0.15 rad: 0.159); turn-bias
-gains 0.02 and 0.01 (0.154, 0.159); learning the turn bias on straight updates only (no better,
-one seed drifted); 100 particles (0.153); sigma 0.08 (0.154); returns to 30 m (1.87); ignoring
-returns in unobserved map cells, and dropping the correction along directions the scan's surface
-normals leave unconstrained (degeneracy remapping after Zhang et al. 2016): no gain over the
-pull. Before the particle refinement (the paper's proposal): 0.42 m, 0.17-0.62 m by seed.
+Measured on the recorded default course (bench/bench_slam.py's recording, 346 m, driven by
+experiments/baseline.yaml on the true pose; ATE over filter seeds 0-9): the defaults give
+0.113 m (0.113-0.141, mean 0.133), which meets issue 4's 0.15 m; the defaults before
+2026-12-14 (experiments/slam.yaml's ``rbpf-grid-coarse``: 0.5 m updates, turn-bias gain 0.05,
+heading pull 0.05 rad, the override on, unseen returns not weighed, no heading margin) give
+0.324 m (0.156-0.334, mean 0.266). The parts of the difference: updates every 0.3 m (the
+along-track part fell from 0.107 to 0.081 m RMS: features correct it more often), the firmer
+heading pull (the scan's heading is set by the cells to about 0.2° an update, the odometry's
+change over 0.3 m straight is good to about 0.5°; 0.005 rad diverged, 1.9 m), the override off
+(every override seen on five recorded streams, 13 in all, slid the pose along a facade),
+``weigh_unseen_returns`` (with 0.3 m updates the weights otherwise turned the best particle
+towards the facades: 1.2° in 150 s, narrow world seed 1) and ``heading_margin`` (below).
+What is left is the odometry along featureless facades (the scan cannot see motion along a
+plain wall; driving the true heading with the odometry's distances gives 0.127 m), slow
+heading drift on streets first driven (after a corner the last street's along-track error is
+the new street's cross-track offset), and the 0.1 m cells: the matched pose snaps to put walls
+on cell centres (shifting the start by 2.5 / 5 / 7.5 cm moved the first street's cross-track
+offset from +4.5 cm to +2.1 / +0.1 / -2.2 cm).
 
 One recording is one path. Replayed on the 36 closed-loop streams of
-experiments/course_check.yaml (bench/bench_slam_streams.py; streams recorded at 5e5ae4f,
-whose defaults' replays reproduce the live ATE), the defaults give a mean ATE of 0.195 m
-(median 0.167, max 0.595; 4 streams over 0.3 m), rbpf-grid-fine a median of 0.147 but a mean of
-0.287 (max 1.70; 6 over 0.3 m: on three, diffusion seeds 2 and 5 and vis-vor seed 4, the
-heading jumps by 1-1.5° within a few updates and every street after is mapped turned; on the
-diffusion streams at one place, on the sidewalk along the west block's north face 0.6 m off the
-wall, just before its corner), and updates every 0.3 m with the defaults' pulls a mean of 0.194
-(median 0.137, max 1.47; 3 over 0.3 m; diffusion seed 1 jumps at that same place; the firm
-heading pull alone turns diffusion seed 2 from 0.136 to 2.3 m). Judge a change on both.
+experiments/course_check.yaml (bench/bench_slam_streams.py; streams recorded at 5e5ae4f by the
+coarse settings, whose replays reproduce the live ATE), the defaults give a mean ATE of 0.154 m
+(median 0.149, max 0.245, none over 0.3 m), the coarse settings 0.195 (median 0.167, max 0.595;
+4 over 0.3 m), and the defaults without ``heading_margin`` 0.287 (median 0.147, max 1.70; 6
+over 0.3 m). Live, each setting driving its own paths through the 36 course checks, the
+defaults reach the goal in 36 (with dynamic_window's creep, 34 without: both others stalled
+beside a facade at the narrow world's poles, ATE 0.15 and 0.17 m), none collides, mean ATE
+0.175 m (median 0.146, max 0.466; 4 over 0.3 m); the coarse settings 35 (one stuck at 0.52 m),
+none collides, 0.195 (median 0.167, max 0.595; 4 over 0.3 m). Judge a change on all three.
+Updates come about 1.6 times as often as at 0.5 m: 2.6 ms per 20 Hz step on the recorded course
+against 1.7 (30 particles); one update 12.6 ms with 30 particles, 33.4 with 100.
 
-The jump is the odometry's: on diffusion seed 2 the true heading stayed constant while the
-odometry's turned +1.65° over one 0.3 m update (SPEC's α2 δtrans is about 0.15° per 20 Hz step
-and rotation, so 0.5° an update, and this was a 3σ excursion); the pulled fit kept +1.12° of it
-(score 0.894) where the scan alone found -0.19° (0.946). The override would have taken it, but
-it is off in rbpf-grid-fine, and it also frees the position. ``heading_margin`` frees the
-heading alone (scanmatch): with 0.03 rbpf-grid-fine gives a mean of 0.154 m on the 36 streams
-(median 0.149, max 0.245, none over 0.3 m) and 0.113 m on bench_slam's recording (filter
-seeds 0-9: 0.113-0.141, mean 0.133; the defaults 0.156-0.334, mean 0.266). Live, on the 8
-course checks where something had failed (munich diffusion seeds 1-6, vis-vor seed 4, narrow
-vis-vor seed 6), all 8 reach the goal without collisions, but with a mean ATE of 0.262 m
-against the defaults' 0.216 (diffusion seeds 1, 4, 6: 0.37, 0.47, 0.33 m): the 36 streams are
-paths the defaults drove, and a setting's own paths differ. So it is not the default yet.
+Why ``heading_margin``: with the firm heading pull, three of those streams diverged (1.5-1.7 m).
+On munich_mini diffusion seed 2 the true heading stayed constant while the odometry's turned
++1.65° over one 0.3 m update (SPEC's α2 δtrans is about 0.15° per 20 Hz step, so 0.5° an
+update: a 3σ excursion); the pulled fit kept +1.12° of it (score 0.894) where the scan alone
+found -0.19° (0.946), and every street after was mapped turned. The override would have taken
+it but also frees the position; the heading margin refits with the heading pull released and
+takes that fit when it scores 0.03 better (scanmatch).
+
+Tried and not kept (ATE on the recorded course unless said): updates every 0.3 m with the coarse
+pulls (0.132 m, but live 3 of 22 runs collided or ended over 0.7 m); turn-bias gains 0.01-0.07
+per metre; the weighted mean pose instead of the best particle's (one seed of three 1.18 m); the
+likelihood field as blurred occupancy (bilinear interpolation still peaks at cell centres:
+0.6 m); a higher field threshold (log-odds 2: 0.63 m); 0.4 m and 0.8 m updates (0.158, 0.336
+with the coarse pulls); a weaker or stronger position pull (match_prior_xy 0.05: 0.219; 0.01:
+0.301); 100 particles (0.153); sigma 0.08 (0.154); returns to 30 m (1.87); dropping the
+correction along directions the scan's surface normals leave unconstrained (degeneracy
+remapping after Zhang et al. 2016): no gain over the pull; a distance-residual scan matcher
+(0.16 m here, but double the mean over the 36 streams); learning the odometry's distance scale
+like its turn (windows of 20-100 m: no stable estimate, as chaotic as without, and even the true
++0.25% fixed made one live stream 1.85 m). Before the particle refinement (the paper's
+proposal): 0.42 m, 0.17-0.62 m by seed.
 
 What it is not: per-particle scan matching (the paper found it not worth its cost), or a
 loop-closure back end. It never reads the world: only odometry and scans.
@@ -159,18 +152,21 @@ class RbpfGridParams:
     alpha2: float = 0.0005  # rot noise from translation (rad/m)
     alpha3: float = 0.001  # trans noise from translation
     alpha4: float = 0.0005  # trans noise from rotation (m/rad)
-    update_distance: float = 0.5  # travel that triggers an update (m)
+    update_distance: float = 0.3  # travel that triggers an update (m); features correct the
+    # along-track drift more often than at 0.5 m (recorded course: 0.107 -> 0.081 m RMS)
     update_angle: float = 0.3  # turn that triggers an update (rad)
     min_returns: int = 20  # scans with fewer returns are not integrated
     refresh_period: float = 0.5  # standing still, integrate a scan this often (s; 0: off)
     still_speed: float = 0.05  # below this speed (m/s and rad/s) the robot stands still
-    turn_bias_gain: float = 0.05  # learning rate of the odometry's turn per metre (0: off)
+    turn_bias_gain: float = 0.03  # learning rate of the odometry's turn per metre (0: off;
+    # per update, so 0.05 at 0.5 m updates is about this at 0.3 m)
     turn_bias_max: float = 0.05  # clamp of that estimate (rad/m)
     jump_distance: float = 0.1  # an odometry step this much beyond v·dt is a jump (m)
     jump_angle: float = 0.05  # the same for ω·dt (rad)
-    fault_margin: float | None = 0.05  # score gain by which a fit without the pull towards
-    # the odometry overrules it (an unnoticed wheel slip); None: never (every override
-    # measured on five recorded streams, 13 in all, slid the pose along a plain facade)
+    fault_margin: float | None = None  # score gain by which a fit without the pull towards
+    # the odometry overrules it (an unnoticed wheel slip); None, the default: never (every
+    # override measured on five recorded streams, 13 in all, slid the pose along a plain
+    # facade; the slip the issue injects is reported by the odometry's jump, see jump_distance)
     fault_after: int = 5  # the matcher may overrule the odometry (an unnoticed slip) only
     # from this update on: a map of the first scans, whose far returns along a facade lie
     # metres apart, scores a slide along it better by aliasing (narrow world, seed 1: the
@@ -178,8 +174,10 @@ class RbpfGridParams:
     rho_floor: float = 0.01  # negative/small correlations are clipped to this
     sharpness: float = 1.0  # likelihood = rho ** sharpness (1: the paper's p ∝ ρ)
     min_overlap: int = 30  # cells of overlap needed to weight a particle
-    weigh_unseen_returns: bool = False  # eq 3-5 also over returns in cells the particle's
-    # map has not observed, at the prior 0.5 (see mapping.map_correlation)
+    weigh_unseen_returns: bool = True  # eq 3-5 also over returns in cells the particle's
+    # map has not observed, at the prior 0.5 (see mapping.map_correlation); off, with 0.3 m
+    # updates the weights turned the best particle towards the facades (1.2° in 150 s,
+    # narrow world seed 1; one recorded-course seed of ten 0.46 m)
     resample_ratio: float = 0.5  # resample when N_eff < ratio * N
     l_occ: float = 0.85  # log-odds of a return
     l_free: float = -0.4  # log-odds of a beam passing
@@ -197,9 +195,13 @@ class RbpfGridParams:
     match_window_xy: float = 0.7  # wide search half-width (m)
     match_window_theta: float = 0.26  # wide search half-angle (rad)
     match_prior_xy: float = 0.02  # pull of the matcher towards the odometry (m; larger: weaker)
-    match_prior_theta: float = 0.05  # the same for heading (rad)
-    heading_margin: float = 0.0  # score gain by which a fit with the heading pull released
-    # overrules the pulled fit (scanmatch.MatchParams.heading_margin); 0: off
+    match_prior_theta: float = 0.01  # the same for heading (rad): the scan's heading is set by
+    # the cells to about 0.2° an update, the odometry's over 0.3 m straight to about 0.5°
+    # (0.005 diverged, 1.9 m); heading_margin releases it when the odometry turned
+    heading_margin: float = 0.03  # score gain by which a fit with the heading pull released
+    # overrules the pulled fit (scanmatch.MatchParams.heading_margin); 0: off (an odometry
+    # heading excursion of 1.65° over one update, kept by the firm pull, then turned every
+    # street after: 1.5-1.7 m on three of 36 streams)
 
     def map_model(self) -> MapModel:
         """The inverse sensor model."""

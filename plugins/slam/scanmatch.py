@@ -26,7 +26,7 @@ bench/bench_slam.py's recording that took rbpf_grid from 0.324 to 0.135 m (with 
 0.015 m / 0.02 rad; filter seeds 0-9 0.107-0.206 m), but on the 36 closed-loop course-check
 streams of bench/bench_slam_streams.py it doubled the mean (0.394 against 0.195 m, 12 streams
 over 0.3 m against 4), and live 4 of the 36 course checks ended stuck and 3 collided (the
-defaults: 1 stuck, none collided).
+defaults then, rbpf-grid-coarse now: 1 stuck, none collided).
 
 What it is not: a particle filter; it is called once per filter update, not per particle
 (ALGORITHMS §1).
