@@ -84,7 +84,10 @@ over 0.3 m). Live, each setting driving its own paths through the 36 course chec
 defaults reach the goal in 36 (with dynamic_window's creep, 34 without: both others stalled
 beside a facade at the narrow world's poles, ATE 0.15 and 0.17 m), none collides, mean ATE
 0.175 m (median 0.146, max 0.466; 4 over 0.3 m); the coarse settings 35 (one stuck at 0.52 m),
-none collides, 0.195 (median 0.167, max 0.595; 4 over 0.3 m). Judge a change on all three.
+none collides, 0.195 (median 0.167, max 0.595; 4 over 0.3 m). Replayed on the 36 streams the
+defaults drove there (their replays reproduce the live ATE to 1 mm), the coarse settings give
+0.204 (median 0.174, max 0.982; 4 over 0.3 m): the defaults win on either set of paths.
+Judge a change on all three.
 Updates come about 1.6 times as often as at 0.5 m: 2.6 ms per 20 Hz step on the recorded course
 against 1.7 (30 particles); one update 12.6 ms with 30 particles, 33.4 with 100.
 
