@@ -27,7 +27,7 @@ Usage::
 
     .venv/bin/python bench/bench_slam_streams.py --streams /tmp/streams
     .venv/bin/python bench/bench_slam_streams.py --streams /tmp/streams \\
-        --params '{"update_distance": 0.3}' --params '{"match_prior_theta": 0.02}'
+        --params '{"update_distance": 0.4}' --params '{"match_prior_theta": 0.02}'
     .venv/bin/python bench/bench_slam_streams.py --quick   # 6 streams of munich_mini
 """
 
