@@ -110,8 +110,8 @@ correction along directions the scan's surface normals leave unconstrained (dege
 remapping after Zhang et al. 2016): no gain over the pull; a distance-residual scan matcher
 (0.16 m here, but double the mean over the 36 streams); learning the odometry's distance scale
 like its turn (windows of 20-100 m: no stable estimate, as chaotic as without, and even the true
-+0.25% fixed made one live stream 1.85 m). Before the particle refinement (the paper's
-proposal): 0.42 m, 0.17-0.62 m by seed.
++0.25% fixed made one live stream 1.85 m). Without the particle refinement (the paper's
+proposal): 0.368 m with the defaults, 0.42 m with the coarse settings (0.17-0.62 m by seed).
 
 What it is not: per-particle scan matching (the paper found it not worth its cost), or a
 loop-closure back end. It never reads the world: only odometry and scans.
