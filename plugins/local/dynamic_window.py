@@ -383,7 +383,8 @@ class DynamicWindow:
         h = ro.k_h - 1
         closer = np.hypot(target[0] - ro.x[:, h], target[1] - ro.y[:, h]) < math.hypot(*target)
         roomy = obs_score * p.clearance_cap > p.buffer  # not creeping along the margin
-        safe_progress = ok & moving & closer & roomy
+        progress = ok & moving & closer
+        safe_progress = progress & roomy
         if safe_progress.any():  # standing still is never better than safe progress (it
             ok = safe_progress  # would win on clearance in front of a narrow passage)
         elif abs(v0) < 0.05 and not (obs_ok & moving & closer & roomy).any():
@@ -400,9 +401,8 @@ class DynamicWindow:
                 # inside a margin, none is roomy, and standing wins on clearance for ever;
                 # narrow world, seed 1: 0.70 m from a facade, heading 1.3° into it, a pole
                 # ahead on the other side)
-                creep = ok & moving & closer
-                if creep.any():
-                    ok = creep
+                if progress.any():
+                    ok = progress
         if ok.any():
             best = int(np.argmax(np.where(ok, score, -np.inf)))
         elif obs_ok.any():  # a person closes in whatever we do: keep as far as we can
