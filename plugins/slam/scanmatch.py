@@ -223,6 +223,15 @@ def _field(
     return _Field(lo, r0, c0, res, p, coarse)
 
 
+def _overrules(
+    field: _Field, near: np.ndarray, x0: np.ndarray, released: MatchParams, beat: float
+) -> tuple[np.ndarray, float] | None:
+    """The fit from ``x0`` with the pulls of ``released`` and its score, if that beats ``beat``."""
+    fit = _refine(field, near, x0, released, x0)
+    fit_score = _score(field, near, fit)
+    return (fit, fit_score) if fit_score > beat else None
+
+
 def match(
     store: TileStore,
     grid: int,
@@ -267,17 +276,17 @@ def match(
     # without the pull: if the scan fits clearly better far from the prediction, the
     # odometry was wrong (a wheel slip) and the pull must not hold the pose back
     if fault_override:
-        unpulled = _refine(field, near, x0, free, x0)
-        unpulled_score = _score(field, near, unpulled)
-        if unpulled_score > score + params.fault_margin:
-            local, score, method = unpulled, unpulled_score, "unpulled"
+        won = _overrules(field, near, x0, free, score + params.fault_margin)
+        if won is not None:
+            (local, score), method = won, "unpulled"
     # the heading alone released: an odometry heading excursion, while the position pull still
-    # holds directions the scan leaves open (a slide along a facade is a translation)
-    if params.heading_margin > 0.0 and method == "local":
-        turned = _refine(field, near, x0, replace(params, prior_theta=1e3), x0)
-        turned_score = _score(field, near, turned)
-        if turned_score > score + params.heading_margin:
-            local, score, method = turned, turned_score, "heading"
+    # holds directions the scan leaves open (a slide along a facade is a translation); an
+    # untrusted odometry has no pull left to release
+    if params.heading_margin > 0.0 and method == "local" and trust_odometry:
+        turned = replace(params, prior_theta=1e3)
+        won = _overrules(field, near, x0, turned, score + params.heading_margin)
+        if won is not None:
+            (local, score), method = won, "heading"
     if score < params.accept:
         # a wide search means the odometry is not trusted: no pull towards it
         reach = math.hypot(*np.abs(near).max(axis=0)) * params.window_theta
