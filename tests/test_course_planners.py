@@ -141,9 +141,8 @@ of a pocket once stalled (narrow vis-vor at the bench gap), ace_neighbours no lo
 curb down met head-on for a pitch change (narrow vis-vor then hit the street's curb at the SW
 corner), and rbpf_grid does not let the first updates overrule the odometry (narrow
 grid-astar started 0.3 m off along-track and stuck at the bench gap 0.9 m off); with 0.3 m
-SLAM updates,
-dynamic_window creeps on when stalled inside a margin with the way straight ahead (narrow
-vis-vor seed 1 and grid-astar seed 5 stood beside a facade at the poles)."""
+SLAM updates, dynamic_window creeps on when stalled inside a margin with the way straight
+ahead (narrow vis-vor seed 1 and grid-astar seed 5 stood beside a facade at the poles)."""
 
 
 @pytest.mark.slow
