@@ -135,14 +135,20 @@ def print_memory(quick: bool) -> None:
     print(f"  ATE on this drive: {syn.ate(est, truth):.3f} m")
 
 
+def record_run(path: Path, out: Path, *run_args: str, quiet: bool = False) -> None:
+    """``ace-bt run RUN_ARGS --record PATH --out OUT`` with this interpreter (output captured
+    when ``quiet``)."""
+    subprocess.run(
+        [sys.executable, "-m", "ace_bt.cli", "run", *run_args, "--record", str(path),
+         "--out", str(out)],
+        check=True, capture_output=quiet,
+    )  # fmt: skip
+
+
 def record(path: Path) -> None:
     print(f"recording the default course to {path} (baseline experiment, ground-truth stages)")
-    subprocess.run(
-        [sys.executable, "-m", "ace_bt.cli", "run", "--experiment",
-         str(ROOT / "experiments" / "baseline.yaml"), "--record", str(path), "--out",
-         str(path.parent / "bench_slam_run")],
-        check=True,
-    )  # fmt: skip
+    baseline = str(ROOT / "experiments" / "baseline.yaml")
+    record_run(path, path.parent / "bench_slam_run", "--experiment", baseline)
 
 
 def coarse_params() -> RbpfGridParams:

@@ -46,7 +46,7 @@ from pathlib import Path
 
 import numpy as np
 from ace_bt_plugins.slam.rbpf_grid import RbpfGridParams
-from bench_slam import coarse_params, replay_ate  # this folder is on sys.path when run as a script
+from bench_slam import coarse_params, record_run, replay_ate  # run as a script: bench/ on sys.path
 from tqdm import tqdm
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -79,12 +79,10 @@ def _commit() -> str:
 def _record_one(args: tuple[Stream, Path]) -> Stream:
     stream, folder = args
     run_dir = folder / "runs" / stream.name
-    subprocess.run(
-        [sys.executable, "-m", "ace_bt.cli", "run", "--course", "--experiment", str(CHECK),
-         "--world", str(ROOT / "worlds" / f"{stream.world}.yaml"), "--variant", stream.variant,
-         "--seed", str(stream.seed), "--record", str(folder / f"{stream.name}.pkl.gz"),
-         "--out", str(run_dir)],
-        check=True, capture_output=True,
+    record_run(
+        folder / f"{stream.name}.pkl.gz", run_dir, "--course", "--experiment", str(CHECK),
+        "--world", str(ROOT / "worlds" / f"{stream.world}.yaml"), "--variant", stream.variant,
+        "--seed", str(stream.seed), quiet=True,
     )  # fmt: skip
     summary = json.loads((run_dir / "summary.json").read_text())
     return Stream(
