@@ -137,12 +137,17 @@ def print_memory(quick: bool) -> None:
 
 def record_run(path: Path, out: Path, *run_args: str, quiet: bool = False) -> None:
     """``ace-bt run RUN_ARGS --record PATH --out OUT`` with this interpreter (output captured
-    when ``quiet``)."""
-    subprocess.run(
+    when ``quiet``). An episode that ends without success (exit status 1: stuck, time limit)
+    is a stream like any other; any other status, or no stream written, raises."""
+    proc = subprocess.run(
         [sys.executable, "-m", "ace_bt.cli", "run", *run_args, "--record", str(path),
          "--out", str(out)],
-        check=True, capture_output=quiet,
+        capture_output=quiet, text=True,
     )  # fmt: skip
+    if proc.returncode not in (0, 1) or not path.exists():
+        raise RuntimeError(
+            f"ace-bt run {' '.join(run_args)} exited {proc.returncode}: {proc.stderr or ''}"
+        )
 
 
 def record(path: Path) -> None:
