@@ -15,7 +15,6 @@ import time
 
 import numpy as np
 from ace_bt_plugins.exploration.frontiers import Frontiers, FrontiersParams, frontier_cells
-from ace_bt_plugins.local import toy_world as tw
 from ace_bt_plugins.local.dynamic_window import DynamicWindow, DynamicWindowParams
 from ace_bt_plugins.local.pure_pursuit import PurePursuit, PurePursuitParams
 from ace_bt_plugins.tracking.nearest_neighbour import NearestNeighbour, NearestNeighbourParams
@@ -25,6 +24,7 @@ from ace_bt.geometry import Pose2D
 from ace_bt.grid import OccupancyGrid
 from ace_bt.messages import FusedGrid, Path, PersonDetections
 from ace_bt.stages import StageContext
+from ace_bt.testing import toy_world as tw
 
 
 def timeit(fn, repeat: int) -> np.ndarray:

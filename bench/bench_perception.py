@@ -30,17 +30,17 @@ from ace_bt_plugins.traversability.height_threshold import (
     HeightThreshold,
     HeightThresholdParams,
 )
-from ace_bt_plugins.traversability.synthetic_scans import (
+
+from ace_bt.geometry import Pose2D
+from ace_bt.grid import OccupancyGrid, TrackedGrid
+from ace_bt.stages import StageContext
+from ace_bt.testing.synthetic_scans import (
     Scanner,
     crossing_scene,
     drive,
     sidewalk_scene,
     traversable_share,
 )
-
-from ace_bt.geometry import Pose2D
-from ace_bt.grid import OccupancyGrid, TrackedGrid
-from ace_bt.stages import StageContext
 
 CTX = StageContext(np.random.default_rng(0))
 RULES = {
@@ -193,7 +193,7 @@ def table_synthetic(seed: int) -> None:
 
 def table_course(seed: int) -> None:
     """The default world's course (the simulator, harness outside the wall)."""
-    from ace_bt_plugins.traversability.course_harness import drive_course
+    from ace_bt.testing.traversability_course import drive_course
 
     print(
         "\n== share traversable on the default world's course (munich_mini, seed "
@@ -227,10 +227,9 @@ def main() -> None:
     data = drive(crossing_scene(), Pose2D(0, 0, 0), 3.0, Scanner(shake=True), rng)
     bench_scan([cloud_to_map(c, p) for p, c, _ in data], "synthetic, shaking")
     try:
-        from ace_bt_plugins.traversability.course_harness import drive_course  # noqa: F401
-
         from ace_bt.paths import data_dir
         from ace_bt.sim import Simulator, load_world
+        from ace_bt.testing.traversability_course import drive_course  # noqa: F401
 
         sim = Simulator(load_world(data_dir("worlds") / "munich_mini.yaml"), 1, shaking=True)
         from ace_bt.messages import VelocityCommand

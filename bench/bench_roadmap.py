@@ -29,13 +29,13 @@ from ace_bt_plugins.roadmap.evg import ExtendedVoronoiGraph
 from ace_bt_plugins.roadmap.extended_voronoi import ExtendedVoronoi, ExtendedVoronoiParams
 from ace_bt_plugins.roadmap.lvd import Lvd
 from ace_bt_plugins.roadmap.lvd_core import LvdParams, label_lvd, pool
-from ace_bt_plugins.roadmap.synthetic import city, to_grid
 from scipy.spatial import cKDTree
 from skimage.morphology import medial_axis, skeletonize
 
 from ace_bt.grid import OccupancyGrid
 from ace_bt.messages import FusedGrid
 from ace_bt.stages import StageContext
+from ace_bt.testing.roadmap_grids import city, to_grid
 
 
 def best(fn, repeat: int) -> float:

@@ -39,13 +39,13 @@ import tracemalloc
 from pathlib import Path
 
 import numpy as np
-from ace_bt_plugins.slam import synthetic as syn
 from ace_bt_plugins.slam.ground_truth import GroundTruthSlam
 from ace_bt_plugins.slam.odometry_only import MappingParams, OdometryOnly
 from ace_bt_plugins.slam.rbpf_grid import RbpfGrid, RbpfGridParams
 from ace_bt_plugins.slam.tiles import TILE
 
 from ace_bt.stages import StageContext
+from ace_bt.testing import slam_world as syn
 
 PARTS = ("scan_matching", "sampling", "refining", "weighting", "integration", "resampling")
 ROOT = Path(__file__).resolve().parents[1]

@@ -7,7 +7,6 @@ from pathlib import Path as Path_
 
 import numpy as np
 import pytest
-from ace_bt_plugins.local import toy_world as tw
 from ace_bt_plugins.local.dynamic_window import DynamicWindow, DynamicWindowParams
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -15,6 +14,7 @@ from hypothesis import strategies as st
 from ace_bt.geometry import Pose2D
 from ace_bt.messages import LaserScan, Path, Track
 from ace_bt.stages import LocalStage, StageContext
+from ace_bt.testing import toy_world as tw
 
 GAPS = [(4.0, 5.5), (8.0, 9.5), (12.0, 13.5), (16.0, 17.5)]
 """Openings in both walls of the corridor (shop doors, side passages) that people cross by."""

@@ -7,13 +7,13 @@ import math
 
 import numpy as np
 import pytest
-from ace_bt_plugins.local import toy_world as tw
 from ace_bt_plugins.local.path_follow import lookahead
 from ace_bt_plugins.local.pure_pursuit import PurePursuit, PurePursuitParams
 
 from ace_bt.geometry import Pose2D
 from ace_bt.messages import Path
 from ace_bt.stages import LocalStage, StageContext
+from ace_bt.testing import toy_world as tw
 
 
 def s_curve() -> np.ndarray:

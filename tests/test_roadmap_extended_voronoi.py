@@ -7,7 +7,6 @@ import numpy as np
 import pytest
 from ace_bt_plugins.roadmap.evg import ExtendedVoronoiGraph, change_windows
 from ace_bt_plugins.roadmap.extended_voronoi import ExtendedVoronoi, ExtendedVoronoiParams
-from ace_bt_plugins.roadmap.synthetic import corridor, to_grid
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from scipy import ndimage
@@ -15,6 +14,7 @@ from scipy import ndimage
 from ace_bt.messages import FusedGrid
 from ace_bt.plugins import Registry, make_plugin_manager
 from ace_bt.stages import RoadmapStage, StageContext
+from ace_bt.testing.roadmap_grids import corridor, to_grid
 
 RES = 0.1
 
@@ -264,7 +264,7 @@ def test_graph_invariants(boxes, unknown_cols, clearance):
 def test_incremental_equals_full_on_a_growing_city():
     """Exploration-like sequence on a city: cells become observed strip by strip, clutter
     appears, the grid grows; the windowed graph equals a rebuild at every step."""
-    from ace_bt_plugins.roadmap.synthetic import city
+    from ace_bt.testing.roadmap_grids import city
 
     rng = np.random.default_rng(11)
     truth = city(60.0, 50.0, RES, rng)

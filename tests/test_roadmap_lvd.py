@@ -18,7 +18,6 @@ from ace_bt_plugins.roadmap.lvd_core import (
     label_lvd,
     pool,
 )
-from ace_bt_plugins.roadmap.synthetic import to_grid
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.spatial import cKDTree
@@ -26,6 +25,7 @@ from scipy.spatial import cKDTree
 from ace_bt.messages import FusedGrid
 from ace_bt.plugins import Registry, make_plugin_manager
 from ace_bt.stages import RoadmapStage, StageContext
+from ace_bt.testing.roadmap_grids import to_grid
 
 P = LvdParams()
 

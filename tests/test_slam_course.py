@@ -16,13 +16,13 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from ace_bt_plugins.slam import synthetic as syn
 from ace_bt_plugins.slam.ground_truth import GroundTruthSlam
 from ace_bt_plugins.slam.odometry_only import MappingParams, OdometryOnly
 from ace_bt_plugins.slam.rbpf_grid import RbpfGrid, RbpfGridParams
 
 from ace_bt.paths import BASELINE_EXPERIMENT, data_dir
 from ace_bt.stages import StageContext
+from ace_bt.testing import slam_world as syn
 
 STEPS = 20_000  # more than the whole course takes (it ends the drive)
 

@@ -5,7 +5,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from ace_bt_plugins.slam import synthetic as syn
 from ace_bt_plugins.slam.mapping import (
     MapModel,
     SinglePoseMapper,
@@ -16,6 +15,7 @@ from ace_bt_plugins.slam.mapping import (
 
 from ace_bt.geometry import Pose2D
 from ace_bt.messages import LaserScan
+from ace_bt.testing import slam_world as syn
 
 
 def _scan(ranges, range_max=30.0) -> LaserScan:

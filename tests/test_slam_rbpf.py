@@ -1,6 +1,6 @@
 """rbpf_grid, odometry_only and ground_truth on a synthetic city block with SPEC's noise.
 
-The world, scanner and odometry are the harness in ``ace_bt_plugins.slam.synthetic`` (exact
+The world, scanner and odometry are the harness in ``ace_bt.testing.slam_world`` (exact
 ray casting, σ 1 cm, 1% max-range beams; Thrun odometry noise α = 0.05 and a 0.5% right-wheel
 bias); the robot is driven on its TRUE pose by a waypoint follower, outside the plugins.
 """
@@ -12,7 +12,6 @@ import math
 
 import numpy as np
 import pytest
-from ace_bt_plugins.slam import synthetic as syn
 from ace_bt_plugins.slam.ground_truth import GroundTruthSlam
 from ace_bt_plugins.slam.odometry_only import MappingParams, OdometryOnly
 from ace_bt_plugins.slam.rbpf_grid import RbpfGrid, RbpfGridParams, low_variance_resample
@@ -21,6 +20,7 @@ from ace_bt.geometry import Pose2D
 from ace_bt.messages import Odometry, PoseEstimate
 from ace_bt.plugins import Registry, Selection, build_stage, make_plugin_manager
 from ace_bt.stages import SlamStage, StageContext
+from ace_bt.testing import slam_world as syn
 
 
 def _run(plugin, frames):

@@ -7,11 +7,11 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
-from ace_bt_plugins.slam import synthetic as syn
 from ace_bt_plugins.slam.mapping import MapModel, SinglePoseMapper, scan_samples
 from ace_bt_plugins.slam.scanmatch import MatchParams, match
 
 from ace_bt.geometry import Pose2D
+from ace_bt.testing import slam_world as syn
 
 
 @pytest.fixture(scope="module")

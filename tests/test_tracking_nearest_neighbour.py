@@ -6,7 +6,6 @@ import math
 
 import numpy as np
 import pytest
-from ace_bt_plugins.local.toy_world import person_detections
 from ace_bt_plugins.tracking.nearest_neighbour import NearestNeighbour, NearestNeighbourParams
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -14,6 +13,7 @@ from hypothesis import strategies as st
 from ace_bt.geometry import Pose2D
 from ace_bt.messages import PersonDetections
 from ace_bt.stages import StageContext, TrackingStage
+from ace_bt.testing.toy_world import person_detections
 
 FOV = 1.2  # rad
 

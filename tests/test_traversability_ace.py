@@ -14,7 +14,10 @@ from ace_bt_plugins.traversability.height_threshold import (
     HeightThreshold,
     HeightThresholdParams,
 )
-from ace_bt_plugins.traversability.synthetic_scans import (
+
+from ace_bt.geometry import Pose2D
+from ace_bt.stages import StageContext
+from ace_bt.testing.synthetic_scans import (
     Scanner,
     crossing_scene,
     drive,
@@ -22,9 +25,6 @@ from ace_bt_plugins.traversability.synthetic_scans import (
     sidewalk_scene,
     traversable_share,
 )
-
-from ace_bt.geometry import Pose2D
-from ace_bt.stages import StageContext
 
 
 def _run(stage, data):

@@ -16,7 +16,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 from ace_bt_plugins.traversability.ace_neighbours import AceNeighbours, AceNeighboursParams
-from ace_bt_plugins.traversability.course_harness import drive_course
 from ace_bt_plugins.traversability.height_threshold import (
     HeightThreshold,
     HeightThresholdParams,
@@ -24,6 +23,7 @@ from ace_bt_plugins.traversability.height_threshold import (
 
 from ace_bt.paths import data_dir
 from ace_bt.stages import StageContext
+from ace_bt.testing.traversability_course import drive_course
 
 CTX = StageContext(np.random.default_rng(0))
 STAGES = {

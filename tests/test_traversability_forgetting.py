@@ -9,7 +9,11 @@ import numpy as np
 import pytest
 from ace_bt_plugins.traversability.ace_neighbours import AceNeighbours, AceNeighboursParams
 from ace_bt_plugins.traversability.counting_grid import CountingGrid
-from ace_bt_plugins.traversability.synthetic_scans import (
+
+from ace_bt.geometry import Pose2D
+from ace_bt.grid import P_OCC
+from ace_bt.stages import StageContext
+from ace_bt.testing.synthetic_scans import (
     Area,
     Prism,
     Scanner,
@@ -17,10 +21,6 @@ from ace_bt_plugins.traversability.synthetic_scans import (
     drive,
     sidewalk_scene,
 )
-
-from ace_bt.geometry import Pose2D
-from ace_bt.grid import P_OCC
-from ace_bt.stages import StageContext
 
 CTX = StageContext(np.random.default_rng(0))
 PAPER = {"max_hits": math.inf, "tall_z": math.inf}  # ALGORITHMS §2: count for ever

@@ -9,11 +9,11 @@ from ace_bt_plugins.traversability.ground_truth import (
     GroundTruthTraversability,
     GroundTruthTraversabilityParams,
 )
-from ace_bt_plugins.traversability.synthetic_scans import Scanner, crossing_scene
 
 from ace_bt.geometry import Pose2D
 from ace_bt.plugins import make_plugin_manager
 from ace_bt.stages import StageContext, TraversabilityStage
+from ace_bt.testing.synthetic_scans import Scanner, crossing_scene
 
 
 def test_counting_model_and_only_hit_cells_change() -> None:

@@ -1,7 +1,8 @@
 """Measurement harness: drive a simulated world's course and score traversability per point.
 
 What it is: OUTSIDE the information wall, for tests and benchmarks only — it steps
-:class:`ace_bt.sim.Simulator` with a simple pure-pursuit follower on the TRUE pose, feeds
+:class:`ace_bt.sim.Simulator` along the course on the TRUE pose (the harnesses' one
+follower, :mod:`ace_bt.testing.course_driver`), feeds
 each LMS400 cloud to the traversability stages under test with the ODOMETRY pose (an
 estimate, never the truth), and labels every point from the simulator's ground truth
 ("level": the robot's own level, "ramp", "lower", "upper", "face": a curb step more than
@@ -20,10 +21,11 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
-from ace_bt_plugins.traversability.synthetic_scans import LABELS, STEP
 
-from ace_bt.geometry import Pose2D
-from ace_bt.messages import PointCloud, VelocityCommand
+from ace_bt.messages import PointCloud
+
+from .course_driver import drive_true_course
+from .synthetic_scans import LABELS, STEP
 
 Stage = object  # anything with update(cloud, pose) -> TraversabilityEstimate
 
@@ -85,52 +87,6 @@ def label_cloud(sim, cloud: PointCloud, shaking: bool) -> np.ndarray:
     return out
 
 
-class Follower:
-    """Pure pursuit along a world-frame polyline on the true pose (harness only)."""
-
-    def __init__(self, course: list, speed: float = 0.8, lookahead: float = 1.0) -> None:
-        pts = np.asarray(course, dtype=float)
-        keep = np.concatenate([[True], np.linalg.norm(np.diff(pts, axis=0), axis=1) > 0.05])
-        self.pts = pts[keep]
-        self.speed = speed
-        self.lookahead = lookahead
-        self.i = 0
-        self.done = False
-
-    def command(self, pose: Pose2D) -> VelocityCommand:
-        """(v, omega) towards the point ``lookahead`` ahead on the course."""
-        p = np.array([pose.x, pose.y])
-        while self.i < len(self.pts) - 1:
-            a, b = self.pts[self.i], self.pts[self.i + 1]
-            t = np.dot(p - a, b - a) / max(np.dot(b - a, b - a), 1e-9)
-            if t < 1.0 and np.linalg.norm(b - p) > 0.3:
-                break
-            self.i += 1
-        if self.i >= len(self.pts) - 1 and np.linalg.norm(self.pts[-1] - p) < 0.5:
-            self.done = True
-            return VelocityCommand(0.0, 0.0)
-        target = self._ahead(p)
-        alpha = math.atan2(target[1] - pose.y, target[0] - pose.x) - pose.theta
-        alpha = (alpha + math.pi) % (2 * math.pi) - math.pi
-        v = self.speed * max(0.2, math.cos(alpha)) if abs(alpha) < 1.2 else 0.0
-        omega = float(np.clip(2.5 * alpha, -1.0, 1.0))
-        return VelocityCommand(v, omega)
-
-    def _ahead(self, p: np.ndarray) -> np.ndarray:
-        left = self.lookahead
-        j = self.i
-        cur = p
-        while j < len(self.pts) - 1:
-            b = self.pts[j + 1]
-            d = np.linalg.norm(b - cur)
-            if d >= left:
-                return cur + (b - cur) * (left / d)
-            left -= d
-            cur = b
-            j += 1
-        return self.pts[-1]
-
-
 def drive_course(
     stages: dict[str, Callable[[], Stage]],
     *,
@@ -162,22 +118,18 @@ def drive_course(
 
     spec = load_world(data_dir("worlds") / world)
     sim = Simulator(spec, seed, shaking=shaking)
-    follower = Follower(list(spec.course), speed=speed)
     built = {k: f() for k, f in stages.items()}
     tallies = {k: Tally() for k in stages}
-    travelled = 0.0
-    last = sim.true_pose_world()
-    while sim.time < time_limit and not follower.done and travelled < max_distance:
-        frame = sim.step(follower.command(sim.true_pose_world()))
-        now = sim.true_pose_world()
-        travelled += now.distance_to(last)
-        last = now
-        if frame.cloud is None:
+    for step in drive_true_course(
+        sim, speed=speed, time_limit=time_limit, max_distance=max_distance
+    ):
+        cloud = step.frame.cloud
+        if cloud is None:
             continue
-        labels = label_cloud(sim, frame.cloud, shaking)
+        labels = label_cloud(sim, cloud, shaking)
         for k, stage in built.items():
             t0 = time.perf_counter()
-            est = stage.update(frame.cloud, frame.odometry.pose)
+            est = stage.update(cloud, step.frame.odometry.pose)
             tallies[k].seconds += time.perf_counter() - t0
             tallies[k].scans += 1
             tallies[k].add(labels, est.traversable)

@@ -18,11 +18,10 @@ from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
+from ace_bt_plugins.slam.motion import decompose
 
 from ace_bt.geometry import IDENTITY, Pose2D, wrap_angle
 from ace_bt.messages import LaserScan, Odometry
-
-from .motion import decompose
 
 LMS200_MOUNT = Pose2D(0.25, 0.0, 0.0)
 
@@ -223,26 +222,17 @@ def block_city(rng: np.random.Generator | None = None) -> tuple[World, list, Pos
 # ----------------------------------------------------------------- the real simulator --
 
 
-def drive_simulator(spec, seed: int, max_steps: int, tolerance: float = 0.5):
-    """Drive :class:`ace_bt.sim.Simulator` along the world's course on the TRUE pose (a harness
-    outside any plugin) and return (sensor frames, true map-frame poses, simulator)."""
-    from ace_bt.messages import VelocityCommand
+def drive_simulator(spec, seed: int, max_steps: int, speed: float = 0.8):
+    """Drive :class:`ace_bt.sim.Simulator` along the world's course on the TRUE pose with the
+    harnesses' one follower (:mod:`ace_bt.testing.course_driver`) and return (sensor frames,
+    true map-frame poses, simulator)."""
     from ace_bt.sim import Simulator
 
+    from .course_driver import drive_true_course
+
     sim = Simulator(spec, seed)
-    course = sim.course_in_map_frame()
-    frames, truth, wp = [], [], 0
-    for _ in range(max_steps):
-        true = sim.true_pose_map()
-        while wp < len(course) and math.hypot(course[wp][0] - true.x,
-                                              course[wp][1] - true.y) < tolerance:  # fmt: skip
-            wp += 1
-        if wp >= len(course):
-            break
-        v, w = follow(true, course[wp], v_max=0.8)
-        frames.append(sim.step(VelocityCommand(v, w)))
-        truth.append(sim.true_pose_map())
-    return frames, truth, sim
+    steps = list(drive_true_course(sim, speed=speed, max_steps=max_steps, time_limit=math.inf))
+    return [s.frame for s in steps], [s.true_map for s in steps], sim
 
 
 def map_scores(grid, truth) -> tuple[float, float, int]:
