@@ -58,7 +58,7 @@ def _pick_experiment(args: argparse.Namespace, registry: Any) -> tuple[Any, str 
 def cmd_run(args: argparse.Namespace) -> int:
     """``ace-bt run``: one episode."""
     from ace_bt.experiment import WorldSource
-    from ace_bt.paths import DEFAULT_TREE, data_dir
+    from ace_bt.paths import DEFAULT_TREE, data_dir, folder_name
     from ace_bt.runner.episode import EpisodeConfig, run_episode
     from ace_bt.tree import load_tree
 
@@ -93,7 +93,11 @@ def cmd_run(args: argparse.Namespace) -> int:
             + "; summary.json lists it under 'oracles'"
         )
     limit = args.time_limit or exp.time_limit_s or 900.0
-    out = Path(args.out) if args.out else Path("runs") / f"{exp.name}-{source.label}-s{seed}"
+    out = (
+        Path(args.out)
+        if args.out
+        else Path("runs") / folder_name(f"{exp.name}-{source.label}-s{seed}")
+    )
     meta = {
         "experiment": exp.name,
         "variant": args.variant or "base",
@@ -336,7 +340,11 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--time-limit", type=float, help="simulated seconds (default 900)")
     run.add_argument("--out", help="output folder (default runs/<experiment>-<world>-s<seed>)")
     run.add_argument("--gif", action="store_true", help="also write episode.gif (pillow)")
-    run.add_argument("--record", help="record the sensor stream to this file (.pkl.gz)")
+    run.add_argument(
+        "--record",
+        help="record the sensor stream to this file (.pkl.gz); a recording is a pickle: "
+        "replay only recordings you made or trust (loading one can run code)",
+    )
     run.set_defaults(fn=cmd_run)
 
     sw = sub.add_parser("sweep", help="variants × seeds × worlds in parallel")

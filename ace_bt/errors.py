@@ -23,6 +23,7 @@ class ErrorCode(str, Enum):
     PERSON_REFUSED = "person_refused"
     PERSON_DONT_KNOW = "person_dont_know"
     PERSON_WALKED_AWAY = "person_walked_away"
+    PERSON_IGNORED = "person_ignored"
     ROUTE_CONFLICT = "route_conflict"
     ROUTE_EXHAUSTED = "route_exhausted"
     DEAD_END = "dead_end"
@@ -30,6 +31,9 @@ class ErrorCode(str, Enum):
     STUCK = "stuck"
     TIME_LIMIT = "time_limit"
     PLUGIN_ERROR = "plugin_error"
+    TREE_FAILURE = "tree_failure"  # the root failed with no code
+    TIMEOUT = "timeout"  # a sweep's per-episode wall-clock limit
+    WRONG_PLACE = "wrong_place"  # the tree reported the goal, the truth says otherwise
     GOAL_REACHED = "goal_reached"
 
     def __str__(self) -> str:

@@ -22,6 +22,7 @@ from pathlib import Path
 from typing import Any
 
 from ace_bt.errors import InputError
+from ace_bt.paths import folder_name
 from ace_bt.runner.summary import SUMMARY_FIELDS
 
 KEY_COLUMNS = ("variant", "world", "seed")
@@ -63,7 +64,7 @@ def plan_jobs(
     for variant in exp.variant_names():
         for i, world in enumerate(exp.worlds):
             for seed in exp.seeds:
-                folder = out / variant / world.label / f"seed{seed}"
+                folder = out / folder_name(variant) / folder_name(world.label) / f"seed{seed}"
                 jobs.append(
                     Job(
                         str(experiment_path),
@@ -192,7 +193,7 @@ def run_sweep(
     from ace_bt.experiment import load_experiment
 
     exp = load_experiment(experiment_path)
-    out = out or Path("sweeps") / exp.name
+    out = out or Path("sweeps") / folder_name(exp.name)
     out.mkdir(parents=True, exist_ok=True)
     csv_path = out / "results.csv"
     jobs = plan_jobs(experiment_path, out, time_limit_s)

@@ -101,6 +101,12 @@ class FakeSim:
     def course_in_map_frame(self):
         return self.world.get("course", COURSE)
 
+    def goal_distance(self, course: bool) -> float | None:
+        """To the course's last waypoint, or to the world's ``goal`` (map frame, default the
+        start) for a mission."""
+        goal = self.course_in_map_frame()[-1] if course else self.world.get("goal", (0.0, 0.0))
+        return math.hypot(goal[0] - self.x, goal[1] - self.y)
+
     def truth_raster(self, resolution: float) -> OccupancyGrid:
         g = OccupancyGrid.empty(-10, -10, 10, 10, resolution)
         g.prob[:] = 0.0

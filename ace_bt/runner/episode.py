@@ -40,7 +40,7 @@ from ace_bt.runner.events import EventLog, Events
 from ace_bt.runner.metrics import EpisodeMetrics
 from ace_bt.runner.navigation import Navigator, NavigatorParams
 from ace_bt.runner.pipeline import NAV_STAGES, Perception, build_stages
-from ace_bt.runner.summary import SUMMARY_FIELDS, build_summary, write_outputs
+from ace_bt.runner.summary import SUMMARY_FIELDS, build_summary, rounded, write_outputs
 
 __all__ = ["SUMMARY_FIELDS", "Episode", "EpisodeConfig", "EpisodeResult", "run_episode"]
 
@@ -48,6 +48,11 @@ OPTIONAL_TREE_STAGES = {"exploration": "/exploration/goals"}
 """Stages only behaviours consume: skipped when no node of the tree reads their key."""
 
 _STORAGE = Blackboard.storage
+
+COURSE_GOAL_RADIUS_M = 1.0
+"""A course run succeeds only this close (true distance) to the course's last waypoint."""
+MISSION_GOAL_RADIUS_M = 3.0
+"""A mission succeeds only this close (true distance) to the goal place's approach point."""
 _Behaviour = py_trees.behaviour.Behaviour
 
 
@@ -173,6 +178,7 @@ class Episode:
         self.steps = 0
         self.reason: str | None = None
         self.success = False
+        self.goal_distance_m: float | None = None
         self._pending_error: str | None = None
         self._next_tick_event = 0.0
         self._stuck_anchor: tuple[float, float, float] | None = None
@@ -417,6 +423,15 @@ class Episode:
         self.success = self.reason == ErrorCode.GOAL_REACHED.value
         return True
 
+    def _judge_on_the_truth(self) -> None:
+        """SPEC "Outcome": the tree's goal_reached counts only when the true distance to the
+        goal is within the bound; otherwise the reason becomes wrong_place."""
+        self.goal_distance_m = self.sim.goal_distance(self.config.course)
+        bound = COURSE_GOAL_RADIUS_M if self.config.course else MISSION_GOAL_RADIUS_M
+        there = self.goal_distance_m is not None and self.goal_distance_m <= bound
+        if self.success and not there:
+            self.success, self.reason = False, ErrorCode.WRONG_PLACE.value
+
     def _stuck(self, t: float) -> bool:
         x, y, _ = self.sim.true_pose_map()
         a = self._stuck_anchor
@@ -440,7 +455,14 @@ class Episode:
         finally:
             if bar is not None:
                 bar.close()
-        self.log.emit(self.t, "end", reason=self.reason, success=self.success)
+        self._judge_on_the_truth()
+        self.log.emit(
+            self.t,
+            "end",
+            reason=self.reason,
+            success=self.success,
+            goal_distance_m=rounded(self.goal_distance_m),
+        )
         summary = build_summary(self, time.perf_counter() - wall0)
         write_outputs(self, summary)
         self.log.close()

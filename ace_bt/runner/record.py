@@ -96,6 +96,9 @@ def save_recording(recording: Recording, path: str | Path) -> None:
 def load_recording(path: str | Path) -> Recording:
     """Read a recording written by :func:`save_recording`.
 
+    A recording is a pickle: trusted input only. Unpickling a file someone else made can run
+    arbitrary code, so load only recordings you recorded or trust.
+
     Raises:
         InputError: missing file or not a recording.
     """

@@ -30,6 +30,7 @@ SUMMARY_FIELDS = (
     "map_agreement",
     "map_iou",
     "oracles",
+    "goal_distance_m",
 )
 """The fields SPEC requires in summary.json (more follow them)."""
 
@@ -60,6 +61,7 @@ def build_summary(ep: Any, wall_time_s: float) -> dict[str, Any]:
         "map_agreement": agreement,
         "map_iou": iou,
         "oracles": [f"{s}:{n}" for s, n in ep.names.items() if n == "ground_truth"],
+        "goal_distance_m": rounded(ep.goal_distance_m),
         "seed": ep.config.seed,
         "course": ep.config.course,
         "stages": dict(ep.names),
@@ -69,6 +71,10 @@ def build_summary(ep: Any, wall_time_s: float) -> dict[str, Any]:
     for key, value in ep.config.meta.items():
         summary.setdefault(key, value)
     return summary
+
+
+def rounded(value: float | None) -> float | None:
+    return None if value is None else round(float(value), 3)
 
 
 def write_outputs(ep: Any, summary: dict[str, Any]) -> None:

@@ -71,7 +71,7 @@ def load_world(path_or_mapping: str | Path | dict, source: str | None = None) ->
     )
     inters = _named_points(c, doc, "intersections")
     streets = _streets(c, doc, inters)
-    places = _named_points(c, doc, "places")
+    places, approaches = _places(c, doc)
     start, goal = _robot(c, doc, places)
     course = (
         tuple(map(tuple, c.points(doc, "course", "course", 2, "a course")))
@@ -85,6 +85,7 @@ def load_world(path_or_mapping: str | Path | dict, source: str | None = None) ->
         "intersections": inters,
         "streets": streets,
         "places": places,
+        "place_approaches": approaches,
         "robot_start": start,
         "course": course,
         "pedestrians": peds,
@@ -197,6 +198,29 @@ def _named_points(c: Reader, doc: Any, key: str) -> dict[str, tuple[float, float
             raise c.error(f"a name must be a string, got {k!r}", m, k, f"{key}.{k}")
         out[k] = c.point(m, k, f"{key}.{k}")
     return out
+
+
+def _places(
+    c: Reader, doc: Any
+) -> tuple[dict[str, tuple[float, float]], dict[str, tuple[float, float]]]:
+    """Places as ``name: [x, y]`` or ``name: {at: [x, y], approach: [x, y]}`` (SPEC: a place
+    mid-block names the sidewalk point from which it counts as reached)."""
+    if "places" not in doc or doc["places"] is None:
+        return {}, {}
+    m = c.mapping(doc, "places", "places")
+    places, approaches = {}, {}
+    for k, v in m.items():
+        where = f"places.{k}"
+        if not isinstance(k, str):
+            raise c.error(f"a name must be a string, got {k!r}", m, k, where)
+        if isinstance(v, dict):
+            c.keys(v, where, ("at",), ("approach",))
+            places[k] = c.point(v, "at", f"{where}.at")
+            if v.get("approach") is not None:
+                approaches[k] = c.point(v, "approach", f"{where}.approach")
+        else:
+            places[k] = c.point(m, k, where)
+    return places, approaches
 
 
 def _streets(c: Reader, doc: Any, inters: dict) -> tuple[tuple[str, str], ...]:

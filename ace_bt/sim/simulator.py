@@ -21,7 +21,7 @@ from ace_bt.grid import OccupancyGrid
 from ace_bt.messages import SensorFrame, Utterance, VelocityCommand
 from ace_bt.robot import RobotSpec
 from ace_bt.sim.detectors import Vision, VisionParams
-from ace_bt.sim.geom import segment_distance
+from ace_bt.sim.geom import contains, segment_distance
 from ace_bt.sim.ground import ground_of
 from ace_bt.sim.hri import Hri, HriParams
 from ace_bt.sim.lasers import LaserScene, Lms200, Lms200Params, Lms400, Lms400Params
@@ -249,6 +249,30 @@ class Simulator:
         return [(float(x), float(y)) for x, y in pts]
 
     @inside
+    def goal_point_world(self, course: bool) -> tuple[float, float] | None:
+        """Where the episode's goal is, world frame (SPEC "Outcome"): the course's last
+        waypoint for a course run; for the mission, the goal place's approach point — the
+        world's ``approach`` when it gives one, else the place itself when it lies on a
+        sidewalk, else the nearest open sidewalk point to it (within 20 m). None when there is no
+        such point (a course run on a world without a course)."""
+        if course:
+            return tuple(map(float, self.spec.course[-1])) if self.spec.course else None
+        name = self.spec.goal_name
+        given = self.spec.place_approaches.get(name)
+        if given is not None:
+            return (float(given[0]), float(given[1]))
+        return _nearest_sidewalk_point(self, self.spec.places[name])
+
+    @inside
+    def goal_distance(self, course: bool) -> float | None:
+        """True distance (m) from the robot's centre to :meth:`goal_point_world`."""
+        goal = self.goal_point_world(course)
+        if goal is None:
+            return None
+        x, y, _ = self.physics.pose
+        return math.hypot(goal[0] - x, goal[1] - y)
+
+    @inside
     def clearance(self) -> float:
         """Edge-to-edge distance from the robot to the nearest blocking prism or curb."""
         x, y, _ = self.physics.pose
@@ -342,3 +366,30 @@ def _nearest_block(sim: Simulator, x: float, y: float) -> float:
     if "blockers" not in cache:
         cache["blockers"] = _Blockers(sim)
     return cache["blockers"].distance(x, y)
+
+
+def _nearest_sidewalk_point(
+    sim: Simulator, place: tuple[float, float], reach: float = 20.0, res: float = 0.1
+) -> tuple[float, float]:
+    """The place itself when it stands on open sidewalk, else the nearest sidewalk point
+    outside every blocking prism on a ``res`` lattice within ``reach`` (the place itself when
+    there is none)."""
+    px, py = float(place[0]), float(place[1])
+    offsets = np.arange(-reach, reach + res / 2, res)
+    gx, gy = np.meshgrid(px + offsets, py + offsets)
+    xy = np.concatenate([[[px, py]], np.stack([gx.ravel(), gy.ravel()], axis=1)])
+    ground = sim.ground
+    _, tops = ground.compose(xy)
+    kinds = np.array([a.kind == "sidewalk" for a in ground.areas] + [False])
+    open_ = kinds[tops]
+    lo, hi = xy.min(axis=0), xy.max(axis=0)
+    for ob in sim.spec.obstacles:
+        box_lo, box_hi = ob.polygon.min(axis=0), ob.polygon.max(axis=0)
+        if not ground.blocks(ob) or (box_hi < lo).any() or (box_lo > hi).any():
+            continue
+        open_[open_] &= ~contains(ob.polygon, xy[open_])
+    if not open_.any():
+        return (px, py)
+    d2 = np.sum((xy[open_] - (px, py)) ** 2, axis=1)
+    best = xy[open_][int(np.argmin(d2))]
+    return (float(best[0]), float(best[1]))

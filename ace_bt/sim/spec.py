@@ -135,7 +135,8 @@ class WorldSpec:
 
     Fields (guarded): ``areas`` (tuple of :class:`Area`), ``obstacles`` (tuple of
     :class:`Prism`), ``intersections`` (dict id → (x, y)), ``streets`` (tuple of id pairs),
-    ``places`` (dict name → (x, y)), ``robot_start`` ((x, y, yaw) radians, world frame),
+    ``places`` (dict name → (x, y)), ``place_approaches`` (dict name → (x, y), for places
+    given as ``{at, approach}``), ``robot_start`` ((x, y, yaw) radians, world frame),
     ``course`` (tuple of (x, y), maybe empty), ``pedestrians`` (tuple of PedestrianSpec).
     """
 
@@ -150,6 +151,7 @@ class WorldSpec:
     intersections = _guarded("intersections")
     streets = _guarded("streets")
     places = _guarded("places")
+    place_approaches = _guarded("place_approaches")
     robot_start = _guarded("robot_start")
     course = _guarded("course")
     pedestrians = _guarded("pedestrians")
