@@ -149,23 +149,33 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     """``ace-bt sweep``: variants × seeds × worlds."""
     from ace_bt.sweep import run_sweep
 
-    rows = run_sweep(
+    result = run_sweep(
         args.experiment,
         out=Path(args.out) if args.out else None,
         workers=args.workers,
         dask=args.dask,
         resume=args.resume,
+        retry=[r for r in (args.retry or "").split(",") if r],
         time_limit_s=args.time_limit,
+        episode_timeout_s=args.episode_timeout,
     )
-    print(f"ace-bt: {len(rows)} episodes in results.csv")
+    if result.report is not None:
+        print(result.report.text)
+        print()
+    kept = f", {result.skipped} kept from before" if args.resume else ""
+    print(f"ace-bt: ran {len(result.rows)} episodes{kept}; results in {result.csv_path}")
+    if result.report is not None:
+        print(f"ace-bt: wrote {result.report.markdown} and {result.report.plot}")
     return EXIT_OK
 
 
 def cmd_report(args: argparse.Namespace) -> int:
     """``ace-bt report CSV``: a table and plots."""
-    from ace_bt.sweep import report
+    from ace_bt.report import write_report
 
-    print(report(args.csv))
+    report = write_report(args.csv)
+    print(report.text)
+    print(f"\nace-bt: wrote {report.markdown} and {report.plot}")
     return EXIT_OK
 
 
@@ -327,6 +337,8 @@ def cmd_world_show(args: argparse.Namespace) -> int:
 
 def build_parser() -> argparse.ArgumentParser:
     """The argparse parser of every sub-command."""
+    from ace_bt.sweep import DEFAULT_EPISODE_TIMEOUT_S
+
     p = argparse.ArgumentParser(prog="ace-bt", description=__doc__.splitlines()[0])
     sub = p.add_subparsers(dest="command", metavar="COMMAND")
 
@@ -353,7 +365,20 @@ def build_parser() -> argparse.ArgumentParser:
     sw.add_argument("--dask", metavar="ADDRESS|local", help="run on a Dask cluster")
     sw.add_argument("--out", help="output folder (default sweeps/<experiment>)")
     sw.add_argument("--resume", action="store_true", help="skip episodes already in results.csv")
+    sw.add_argument(
+        "--retry",
+        metavar="errors,timeout",
+        help="with --resume: run again the rows whose reason is an error or a timeout",
+    )
     sw.add_argument("--time-limit", type=float, help="simulated seconds per episode")
+    sw.add_argument(
+        "--episode-timeout",
+        type=float,
+        default=DEFAULT_EPISODE_TIMEOUT_S,
+        metavar="S",
+        help="wall-clock seconds per episode before it is a 'timeout' row "
+        f"(default {DEFAULT_EPISODE_TIMEOUT_S:.0f})",
+    )
     sw.set_defaults(fn=cmd_sweep)
 
     rep = sub.add_parser("report", help="table and plots of a sweep's results.csv")

@@ -1,10 +1,16 @@
-"""Sweeps: an experiment's variants × seeds × worlds in parallel, results.csv, comparison plots.
+"""Sweeps: an experiment's variants × seeds × worlds in parallel, results.csv row by row.
 
-What it is: :func:`run_sweep` (a process pool, or a Dask cluster with ``dask=ADDRESS|local``,
-the optional ``dask`` extra), which appends one row to ``results.csv`` as each episode
-finishes, so an interrupted sweep keeps its rows and ``resume=True`` skips them; and
-:func:`report`, the table and ``comparison.png`` of a results.csv (``ace-bt report``). What it
-is not: the episode runner (each job calls :func:`ace_bt.runner.episode.run_episode`).
+What it is: :func:`run_sweep`, which runs every episode of an experiment on local workers
+(``workers``) or a Dask cluster (``dask=ADDRESS|local``, the optional ``dask`` extra) and
+appends one row to ``results.csv`` as each episode finishes, so an interrupted sweep keeps
+its rows and ``resume=True`` skips them (``retry=("errors", "timeout")`` re-runs those).
+Every episode runs in a child process of its own (``python -m ace_bt.sweep --job``) under a
+wall-clock limit (``episode_timeout_s``): a hung episode becomes a row with reason
+``timeout``, a worker that dies a row with reason ``error: worker died ...`` — never a
+stalled or lost sweep. Local workers and Dask run the same child, so they give the same rows
+(wall-time fields aside). At the end the report (:mod:`ace_bt.report`) is written beside the
+CSV. What it is not: the episode runner (each child calls
+:func:`ace_bt.runner.episode.run_episode`) or the report.
 
 Each episode writes its own outputs to ``<out>/<variant>/<world>/seed<N>/``.
 """
@@ -12,11 +18,14 @@ Each episode writes its own outputs to ``<out>/<variant>/<world>/seed<N>/``.
 from __future__ import annotations
 
 import csv
-import math
+import dataclasses
+import json
 import os
+import subprocess
 import sys
+import tempfile
 from collections.abc import Iterable
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures import ThreadPoolExecutor, as_completed
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -29,6 +38,13 @@ KEY_COLUMNS = ("variant", "world", "seed")
 METRIC_COLUMNS = SUMMARY_FIELDS
 """One column per SPEC summary field, in summary.json's order."""
 COLUMNS = (*KEY_COLUMNS, *METRIC_COLUMNS, "out_dir")
+
+DEFAULT_EPISODE_TIMEOUT_S = 3600.0
+"""Wall-clock seconds one episode may take before it is a ``timeout`` row. A 900 s course
+takes 2-4 minutes on one core; an hour leaves room for a loaded machine and long missions."""
+
+RETRYABLE = {"errors": "error", "timeout": "timeout"}
+"""``retry`` names → the reason (prefix) of the rows they re-run."""
 
 
 @dataclass(frozen=True)
@@ -123,21 +139,65 @@ def run_job(job: Job) -> dict[str, Any]:
     return row
 
 
-def _done_keys(csv_path: Path) -> set[tuple[str, str, str]]:
+def _failure_row(job: Job, reason: str, wall_time_s: float | None = None) -> dict[str, Any]:
+    row: dict[str, Any] = {"variant": job.variant, "world": job.world, "seed": job.seed}
+    row.update(success=False, reason=reason, wall_time_s=wall_time_s, out_dir=job.out_dir)
+    return row
+
+
+def run_job_isolated(job: Job, timeout_s: float | None) -> dict[str, Any]:
+    """Run one job in a child process under a wall-clock limit; returns its row, never raises.
+
+    The child (``python -m ace_bt.sweep --job JSON --row FILE``) writes its row to a file;
+    a child still running after ``timeout_s`` is killed (reason ``timeout``), one that exits
+    without a row is a dead worker (reason ``error: worker died ...``, its last stderr line).
+    """
+    with tempfile.TemporaryDirectory(prefix="ace-bt-job-") as tmp:
+        row_file = Path(tmp) / "row.json"
+        cmd = [sys.executable, "-m", "ace_bt.sweep", "--job", json.dumps(dataclasses.asdict(job))]
+        cmd += ["--row", str(row_file)]
+        try:
+            proc = subprocess.run(
+                cmd, capture_output=True, text=True, timeout=timeout_s, check=False
+            )
+        except subprocess.TimeoutExpired:
+            return _failure_row(job, "timeout", timeout_s)
+        if proc.returncode == 0 and row_file.is_file():
+            return json.loads(row_file.read_text(encoding="utf-8"))
+        last = (proc.stderr.strip().splitlines() or ["no output"])[-1][:300]
+        return _failure_row(job, f"error: worker died (exit {proc.returncode}): {last}")
+
+
+def _done_rows(csv_path: Path) -> list[dict[str, str]]:
     if not csv_path.is_file():
-        return set()
+        return []
     with open(csv_path, newline="", encoding="utf-8") as fh:
-        return {(r["variant"], r["world"], r["seed"]) for r in csv.DictReader(fh)}
+        return list(csv.DictReader(fh))
+
+
+def _row_key(row: dict[str, Any]) -> tuple[str, str, str]:
+    return (str(row["variant"]), str(row["world"]), str(row["seed"]))
+
+
+def _retried(row: dict[str, str], retry: Iterable[str]) -> bool:
+    reason = row.get("reason") or ""
+    return any(reason.startswith(RETRYABLE[r]) for r in retry)
 
 
 class _CsvAppender:
-    def __init__(self, path: Path, fresh: bool) -> None:
-        new = fresh or not path.is_file()
-        self.fh = open(path, "w" if new else "a", newline="", encoding="utf-8")  # noqa: SIM115
-        self.writer = csv.DictWriter(self.fh, fieldnames=COLUMNS)
-        if new:
-            self.writer.writeheader()
-            self.fh.flush()
+    """results.csv, one row written and flushed as each episode finishes."""
+
+    def __init__(self, path: Path, keep: list[dict[str, str]] | None) -> None:
+        """``keep``: rows to start from (the file is rewritten with them); None: append."""
+        if keep is not None or not path.is_file():
+            tmp = path.with_suffix(".csv.tmp")
+            with open(tmp, "w", newline="", encoding="utf-8") as fh:
+                writer = csv.DictWriter(fh, fieldnames=COLUMNS, extrasaction="ignore")
+                writer.writeheader()
+                writer.writerows(keep or [])
+            os.replace(tmp, path)
+        self.fh = open(path, "a", newline="", encoding="utf-8")  # noqa: SIM115
+        self.writer = csv.DictWriter(self.fh, fieldnames=COLUMNS, extrasaction="ignore")
 
     def add(self, row: dict[str, Any]) -> None:
         self.writer.writerow({k: ("" if row.get(k) is None else row.get(k)) for k in COLUMNS})
@@ -147,7 +207,9 @@ class _CsvAppender:
         self.fh.close()
 
 
-def _dask_results(jobs: list[Job], address: str, workers: int | None) -> Iterable[dict[str, Any]]:
+def _dask_results(
+    jobs: list[Job], address: str, workers: int | None, timeout_s: float | None
+) -> Iterable[dict[str, Any]]:
     try:
         from dask.distributed import Client
         from dask.distributed import as_completed as dask_completed
@@ -158,22 +220,35 @@ def _dask_results(jobs: list[Job], address: str, workers: int | None) -> Iterabl
     else:
         client = Client(address)
     try:
-        futures = client.map(run_job, jobs, pure=False)
+        futures = client.map(run_job_isolated, jobs, timeout_s=timeout_s, pure=False)
         for future in dask_completed(futures):
             yield future.result()
     finally:
         client.close()
 
 
-def _pool_results(jobs: list[Job], workers: int | None) -> Iterable[dict[str, Any]]:
-    if workers == 1:
-        for job in jobs:
-            yield run_job(job)
-        return
-    with ProcessPoolExecutor(max_workers=workers) as pool:
-        futures = [pool.submit(run_job, job) for job in jobs]
+def _local_results(
+    jobs: list[Job], workers: int | None, timeout_s: float | None
+) -> Iterable[dict[str, Any]]:
+    # threads only wait: each episode runs in its own child process
+    pool = ThreadPoolExecutor(max_workers=workers or os.cpu_count() or 1)
+    try:
+        futures = [pool.submit(run_job_isolated, job, timeout_s) for job in jobs]
         for future in as_completed(futures):
             yield future.result()
+    finally:
+        # an interrupted sweep starts no further episode (the running ones end with it)
+        pool.shutdown(wait=True, cancel_futures=True)
+
+
+@dataclass(frozen=True)
+class SweepResult:
+    """What :func:`run_sweep` did and wrote."""
+
+    rows: list[dict[str, Any]]  # the rows this call ran
+    skipped: int  # rows already in results.csv, kept
+    csv_path: Path
+    report: Any  # ace_bt.report.Report, or None when results.csv has no rows
 
 
 def run_sweep(
@@ -183,26 +258,40 @@ def run_sweep(
     workers: int | None = None,
     dask: str | None = None,
     resume: bool = False,
+    retry: Iterable[str] = (),
     time_limit_s: float | None = None,
-) -> list[dict[str, Any]]:
-    """Run every job of an experiment; returns the rows written by this call.
+    episode_timeout_s: float | None = DEFAULT_EPISODE_TIMEOUT_S,
+) -> SweepResult:
+    """Run every job of an experiment (see the module docstring).
 
     Raises:
-        InputError: a bad experiment (nothing runs), or Dask missing.
+        InputError: a bad experiment or option (nothing runs), or Dask missing.
     """
     from ace_bt.experiment import load_experiment
+    from ace_bt.report import write_report
 
+    if workers is not None and workers < 1:
+        raise InputError(f"--workers must be at least 1, got {workers}")
+    if episode_timeout_s is not None and not episode_timeout_s > 0:
+        raise InputError(f"--episode-timeout must be positive, got {episode_timeout_s}")
+    unknown = set(retry) - set(RETRYABLE)
+    if unknown:
+        raise InputError(f"--retry takes {', '.join(RETRYABLE)}; got {', '.join(sorted(unknown))}")
     exp = load_experiment(experiment_path)
     out = out or Path("sweeps") / folder_name(exp.name)
     out.mkdir(parents=True, exist_ok=True)
     csv_path = out / "results.csv"
     jobs = plan_jobs(experiment_path, out, time_limit_s)
-    done = _done_keys(csv_path) if resume else set()
+    kept = [r for r in _done_rows(csv_path) if not _retried(r, retry)] if resume else []
+    done = {_row_key(r) for r in kept}
     pending = [j for j in jobs if j.key not in done]
-    appender = _CsvAppender(csv_path, fresh=not resume)
+    appender = _CsvAppender(csv_path, keep=kept if resume else [])
     rows = []
     try:
-        results = _dask_results(pending, dask, workers) if dask else _pool_results(pending, workers)
+        if dask:
+            results = _dask_results(pending, dask, workers, episode_timeout_s)
+        else:
+            results = _local_results(pending, workers, episode_timeout_s)
         if sys.stderr.isatty():
             from tqdm import tqdm
 
@@ -212,85 +301,22 @@ def run_sweep(
             rows.append(row)
     finally:
         appender.close()
-    if _done_keys(csv_path):
-        report(csv_path)
-    return rows
+    report = write_report(csv_path, title=f"{exp.name}") if _done_rows(csv_path) else None
+    return SweepResult(rows, len(kept), csv_path, report)
 
 
-# ============================================================================ report ==
+def _child(argv: list[str]) -> int:
+    """``python -m ace_bt.sweep --job JSON --row FILE``: one episode, its row to FILE."""
+    import argparse
+
+    ap = argparse.ArgumentParser(prog="python -m ace_bt.sweep")
+    ap.add_argument("--job", required=True, help="the Job as JSON")
+    ap.add_argument("--row", required=True, help="where to write the row (JSON)")
+    args = ap.parse_args(argv)
+    row = run_job(Job(**json.loads(args.job)))
+    Path(args.row).write_text(json.dumps(row), encoding="utf-8")
+    return 0
 
 
-def _num(value: str) -> float | None:
-    try:
-        x = float(value)
-    except (TypeError, ValueError):
-        return None
-    return x if math.isfinite(x) else None
-
-
-def _mean(values: list[float | None]) -> float | None:
-    xs = [v for v in values if v is not None]
-    return sum(xs) / len(xs) if xs else None
-
-
-TABLE = (
-    ("success", "success"),
-    ("sim_time_s", "sim s"),
-    ("path_length_m", "path m"),
-    ("collisions", "collisions"),
-    ("slam_ate_m", "ATE m"),
-    ("map_agreement", "agreement"),
-    ("map_iou", "IoU"),
-)
-
-
-def report(csv_path: str | Path) -> str:
-    """A per-variant table (means over worlds and seeds) and ``comparison.png`` beside the
-    CSV; returns the table as text."""
-    path = Path(csv_path)
-    if not path.is_file():
-        raise InputError("no such file", str(path))
-    with open(path, newline="", encoding="utf-8") as fh:
-        rows = list(csv.DictReader(fh))
-    if not rows or "variant" not in rows[0]:
-        raise InputError(
-            "not a results.csv of ace-bt sweep (no rows or no 'variant' column)", str(path)
-        )
-    variants: dict[str, list[dict[str, str]]] = {}
-    for r in rows:
-        variants.setdefault(r["variant"], []).append(r)
-    stats: dict[str, dict[str, float | None]] = {}
-    for name, rs in variants.items():
-        stats[name] = {"n": float(len(rs))}
-        for col, _ in TABLE:
-            if col == "success":
-                stats[name][col] = _mean([1.0 if r[col] == "True" else 0.0 for r in rs])
-            else:
-                stats[name][col] = _mean([_num(r[col]) for r in rs])
-    header = f"{'variant':<18}{'n':>4}" + "".join(f"{label:>12}" for _, label in TABLE)
-    lines = [header, "-" * len(header)]
-    for name, st in stats.items():
-        cells = "".join(f"{'-':>12}" if st[c] is None else f"{st[c]:>12.3f}" for c, _ in TABLE)
-        lines.append(f"{name:<18}{int(st['n'] or 0):>4}{cells}")
-    _plot(stats, path.parent / "comparison.png")
-    return "\n".join(lines)
-
-
-def _plot(stats: dict[str, dict[str, float | None]], png: Path) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg", force=False)
-    import matplotlib.pyplot as plt
-
-    names = list(stats)
-    fig, axes = plt.subplots(1, len(TABLE), figsize=(2.6 * len(TABLE), 3.2), dpi=100)
-    try:
-        for ax, (col, label) in zip(axes, TABLE, strict=True):
-            values = [stats[n][col] or 0.0 for n in names]
-            ax.bar(range(len(names)), values, color="tab:blue")
-            ax.set_xticks(range(len(names)), names, rotation=45, ha="right", fontsize=7)
-            ax.set_title(label, fontsize=9)
-        fig.tight_layout()
-        fig.savefig(png)
-    finally:
-        plt.close(fig)
+if __name__ == "__main__":
+    raise SystemExit(_child(sys.argv[1:]))

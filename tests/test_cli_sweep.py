@@ -59,7 +59,7 @@ def test_sweep_runs_variants_by_seeds_in_a_pool(tmp_path, capsys):
 def test_interrupted_sweep_keeps_rows_and_resume_skips_them(tmp_path, monkeypatch):
     calls = []
 
-    def fake_run(job):
+    def fake_run(job, timeout_s):
         calls.append(job.key)
         if len(calls) == 3:
             raise KeyboardInterrupt
@@ -72,14 +72,14 @@ def test_interrupted_sweep_keeps_rows_and_resume_skips_them(tmp_path, monkeypatc
             "sim_time_s": 1.0,
         }
 
-    monkeypatch.setattr(sweep, "run_job", fake_run)
+    monkeypatch.setattr(sweep, "run_job_isolated", fake_run)
     exp, out = experiment(tmp_path), tmp_path / "out"
     with pytest.raises(KeyboardInterrupt):
         sweep.run_sweep(exp, out=out, workers=1)
     assert len(rows(out / "results.csv")) == 2  # written as they finished
     calls.clear()
     new = sweep.run_sweep(exp, out=out, workers=1, resume=True)
-    assert len(new) == 2 and len(calls) == 2
+    assert len(new.rows) == 2 and len(calls) == 2 and new.skipped == 2
     assert len(rows(out / "results.csv")) == 4
     assert len({(r["variant"], r["seed"]) for r in rows(out / "results.csv")}) == 4
 
@@ -94,9 +94,87 @@ def test_report_table_and_plot(tmp_path, capsys):
         w.writerow({"variant": "b", "world": "w", "seed": 1, "success": True, "sim_time_s": 5})
     assert cli.main(["report", str(path)]) == 0
     out = capsys.readouterr().out.splitlines()
-    a = next(line for line in out if line.startswith("a "))
-    assert a.split()[1:4] == ["2", "0.500", "15.000"]
-    assert (tmp_path / "comparison.png").is_file()
+    head = next(line for line in out if line.startswith("metric"))
+    assert head.split()[1:] == ["a", "b"]
+    ok = next(line for line in out if line.startswith("success"))
+    # 1 of 2: Wilson 95% [0.09, 0.91]; 1 of 1: [0.21, 1.00]
+    assert "1/2 = 0.50 [0.09, 0.91]" in ok and "1/1 = 1.00 [0.21, 1.00]" in ok
+    sim = next(line for line in out if line.startswith("sim_time_s"))
+    assert "15 ± 7.1" in sim  # mean ± sample std of 10 and 20
+    md = (tmp_path / "results.md").read_text()
+    assert "| success [95% Wilson] | 1/2 = 0.50 [0.09, 0.91] |" in md
+    assert (tmp_path / "comparison.png").stat().st_size > 1000
+
+
+def test_wilson_interval_known_values():
+    from ace_bt.report import wilson_interval
+
+    assert wilson_interval(0, 10) == pytest.approx((0.0, 0.2775), abs=1e-4)
+    assert wilson_interval(10, 10) == pytest.approx((0.7225, 1.0), abs=1e-4)
+    assert wilson_interval(19, 20) == pytest.approx((0.7639, 0.9911), abs=1e-4)
+    assert wilson_interval(0, 0) == (0.0, 1.0)
+
+
+def test_a_report_groups_by_world_when_there_are_several(tmp_path):
+    from ace_bt.report import write_report
+
+    path = tmp_path / "results.csv"
+    with open(path, "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=sweep.COLUMNS)
+        w.writeheader()
+        for world in ("w1", "w2"):
+            w.writerow({"variant": "a", "world": world, "seed": 1, "success": True,
+                        "min_clearance_m": 0.2, "interactions": 3})  # fmt: skip
+    report = write_report(path)
+    assert [g.label for g in report.groups] == ["a / w1", "a / w2"]
+    assert "min_clearance_m (m)" in report.text and "interactions" in report.text
+
+
+def test_an_episode_over_its_wall_clock_limit_is_a_timeout_row(tmp_path):
+    jobs = sweep.plan_jobs(experiment(tmp_path), tmp_path / "out")
+    row = sweep.run_job_isolated(jobs[0], timeout_s=0.3)  # the child cannot even start
+    assert row["reason"] == "timeout" and row["success"] is False
+    assert (row["variant"], row["world"], row["seed"]) == ("pp", "tiny", 1)
+
+
+def test_a_worker_that_dies_is_a_row(tmp_path, monkeypatch):
+    dies = tmp_path / "dies.sh"
+    dies.write_text("#!/bin/sh\nkill -9 $$\n")
+    dies.chmod(0o755)
+    monkeypatch.setattr(sweep.sys, "executable", str(dies))
+    jobs = sweep.plan_jobs(experiment(tmp_path), tmp_path / "out")
+    row = sweep.run_job_isolated(jobs[0], timeout_s=30)
+    assert row["reason"].startswith("error: worker died (exit -9)")
+
+
+def test_resume_with_retry_runs_only_errors_and_timeouts_again(tmp_path, monkeypatch):
+    reasons = iter(["timeout", "error: boom", "goal_reached", "time_limit"])
+    calls = []
+
+    def fake_run(job, timeout_s):
+        calls.append(job.key)
+        return {"variant": job.variant, "world": job.world, "seed": job.seed,
+                "success": False, "reason": next(reasons, "goal_reached")}  # fmt: skip
+
+    monkeypatch.setattr(sweep, "run_job_isolated", fake_run)
+    exp, out = experiment(tmp_path), tmp_path / "out"
+    sweep.run_sweep(exp, out=out, workers=1)
+    first = {(r["variant"], r["seed"]): r["reason"] for r in rows(out / "results.csv")}
+    redo = {k for k, v in first.items() if v in ("timeout", "error: boom")}
+    calls.clear()
+    again = sweep.run_sweep(exp, out=out, workers=1, resume=True, retry=["errors", "timeout"])
+    assert {(k[0], k[2]) for k in calls} == redo and again.skipped == 2
+    final = rows(out / "results.csv")
+    assert len(final) == 4 and all(r["reason"] == "goal_reached" or (r["variant"], r["seed"])
+                                   not in redo for r in final)  # fmt: skip
+
+
+@pytest.mark.parametrize("argv", [["--workers", "0"], ["--episode-timeout", "0"],
+                                  ["--resume", "--retry", "everything"]])  # fmt: skip
+def test_bad_sweep_options_are_bad_input(tmp_path, capsys, argv):
+    code = cli.main(["sweep", str(experiment(tmp_path)), "--out", str(tmp_path / "o"), *argv])
+    assert code == 2
+    assert len(capsys.readouterr().err.strip().splitlines()) == 1
 
 
 def test_sweep_with_bad_experiment_runs_nothing(tmp_path, capsys):
@@ -114,9 +192,17 @@ def test_sweep_on_a_local_dask_cluster(tmp_path):
     exp = experiment(tmp_path)
     text = exp.read_text().replace("seeds: [1, 2]", "seeds: [1]")
     exp.write_text(text)
-    rows_ = sweep.run_sweep(exp, out=out, workers=1, dask="local")
-    assert sorted(r["variant"] for r in rows_) == ["dwa", "pp"]
-    assert all(r["reason"] == "time_limit" for r in rows_)
+    dask_rows = sweep.run_sweep(exp, out=out, workers=1, dask="local").rows
+    assert sorted(r["variant"] for r in dask_rows) == ["dwa", "pp"]
+    assert all(r["reason"] == "time_limit" for r in dask_rows)
+    # the same jobs on local workers give the same rows, wall-time fields aside
+    local_rows = sweep.run_sweep(exp, out=tmp_path / "local", workers=2).rows
+
+    def comparable(rs):
+        drop = {"wall_time_s", "out_dir"}
+        return sorted(tuple(sorted((k, str(v)) for k, v in r.items() if k not in drop)) for r in rs)
+
+    assert comparable(dask_rows) == comparable(local_rows)
 
 
 def test_dask_missing_is_a_clear_message(tmp_path, monkeypatch, capsys):
