@@ -41,6 +41,7 @@ from ace_bt.runner.metrics import EpisodeMetrics
 from ace_bt.runner.navigation import Navigator, NavigatorParams
 from ace_bt.runner.pipeline import NAV_STAGES, Perception, build_stages
 from ace_bt.runner.summary import SUMMARY_FIELDS, build_summary, write_outputs
+from ace_bt.sim import wall
 
 __all__ = ["SUMMARY_FIELDS", "Episode", "EpisodeConfig", "EpisodeResult", "run_episode"]
 
@@ -139,7 +140,11 @@ class Episode:
         if self.out_dir is not None:
             self.out_dir.mkdir(parents=True, exist_ok=True)
         self.sim = Simulator(config.world, config.seed, shaking=config.shaking, robot=config.robot)
-        stages = build_stages(config.selections, config.seed, config.robot, self.sim.oracle)
+        oracle = None
+        if any(sel.plugin.name == "ground_truth" for sel in config.selections.values()):
+            with wall.measuring():  # SPEC's one hand-over: ground_truth plugins get an oracle
+                oracle = self.sim.oracle
+        stages = build_stages(config.selections, config.seed, config.robot, oracle)
         self.perception = Perception(stages)
         self.navigator = Navigator(stages, config.navigator, config.robot)
         self.names = dict(stages.names)
@@ -276,7 +281,9 @@ class Episode:
         self._frame = frame
         t = self.t = float(frame.stamp)
         self.steps += 1
-        for ev in sim.drain_events():
+        with wall.measuring():  # world-side events go to the log and observers only
+            sim_events = sim.drain_events()
+        for ev in sim_events:
             ev = dict(ev)
             kind = ev.pop("type", ev.pop("event", "sim"))
             log.emit(t, "sim", event=kind, **ev)
@@ -299,9 +306,10 @@ class Episode:
         self._log_status_changes(t)
         self._speak(t)
         est = self.perception.pose if self.perception.estimate is not None else None
-        true_pose = sim.true_pose_map()
-        self.metrics.step(true_pose, est, sim.clearance(), sim.person_distance())
-        self._sample(t, est, true_pose)
+        with wall.measuring():  # the metrics; nothing in here reaches the robot's side
+            true_pose = sim.true_pose_map()
+            self.metrics.step(true_pose, est, sim.clearance(), sim.person_distance())
+            self._sample(t, est, true_pose)
         if self._ended(t):
             self.command = VelocityCommand(0.0, 0.0, 0.0)
             return True
@@ -418,7 +426,8 @@ class Episode:
         return True
 
     def _stuck(self, t: float) -> bool:
-        x, y, _ = self.sim.true_pose_map()
+        with wall.measuring():  # the stuck detector judges progress on the truth
+            x, y, _ = self.sim.true_pose_map()
         a = self._stuck_anchor
         if a is None or math.hypot(x - a[0], y - a[1]) >= self.config.stuck_distance_m:
             self._stuck_anchor = (x, y, t)

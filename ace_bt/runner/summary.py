@@ -12,6 +12,7 @@ from typing import Any
 
 from ace_bt.runner.events import jsonable
 from ace_bt.runner.metrics import map_metrics
+from ace_bt.sim import wall
 
 SUMMARY_FIELDS = (
     "success",
@@ -34,6 +35,7 @@ SUMMARY_FIELDS = (
 """The fields SPEC requires in summary.json (more follow them)."""
 
 
+@wall.measuring()  # the runner's measurement side: the outcome and metrics read the truth
 def build_summary(ep: Any, wall_time_s: float) -> dict[str, Any]:
     """summary.json of a finished episode (every SPEC field first, then extras)."""
     stats = dict(ep.sim.stats())

@@ -2,7 +2,8 @@
 
 What it is: :func:`truth_raster` (blocking prisms and curbs rasterised in the map frame, every
 cell observed) and :class:`SimOracle`, the :class:`ace_bt.stages.Oracle` the simulator hands
-to plugins named ``ground_truth``. What it is not: available to any other plugin.
+to plugins named ``ground_truth`` (the one way past the information wall a plugin has). What
+it is not: available to any other plugin.
 """
 
 from __future__ import annotations
@@ -16,7 +17,7 @@ from scipy import ndimage
 from ace_bt.geometry import Pose2D
 from ace_bt.grid import OccupancyGrid
 from ace_bt.sim.geom import contains
-from ace_bt.sim.wall import inside
+from ace_bt.sim.wall import inside, truth
 
 if TYPE_CHECKING:
     from ace_bt.sim.simulator import Simulator
@@ -76,8 +77,13 @@ def truth_raster(sim: Simulator, resolution: float) -> OccupancyGrid:
 
 
 class SimOracle:
-    """Ground truth for ``ground_truth`` plugins, in the map frame (see ace_bt.stages.Oracle)."""
+    """Ground truth for ``ground_truth`` plugins, in the map frame (see ace_bt.stages.Oracle).
 
+    Made only on an allowed side of the wall (``Simulator.oracle``); its methods then run on
+    the simulator's side wherever they are called from: holding the oracle is the permission.
+    """
+
+    @truth
     def __init__(self, sim: Simulator) -> None:
         self._sim = sim
         self._reach: tuple[OccupancyGrid, np.ndarray] | None = None

@@ -6,7 +6,9 @@ and the HRI channel; every random draw comes from generators spawned from the ep
 advances ``dt``, and returns the :class:`~ace_bt.messages.SensorFrame` of that step. It also
 offers the truth the runner needs for metrics (clearance, collisions, truth raster) and an
 :class:`~ace_bt.stages.Oracle` for ``ground_truth`` plugins, all in the map frame (the robot's
-true start pose). What it is not: the episode loop (the runner owns time and the stages).
+true start pose); those methods are marked :func:`ace_bt.sim.wall.truth`, so while the wall is
+enforced they raise unless called from the simulator, the runner's metrics or the oracle.
+What it is not: the episode loop (the runner owns time and the stages).
 """
 
 from __future__ import annotations
@@ -30,7 +32,7 @@ from ace_bt.sim.pedestrians import Crowd, CrowdParams, Pedestrian
 from ace_bt.sim.physics import Physics
 from ace_bt.sim.spec import WorldSpec
 from ace_bt.sim.streets import StreetGraph, find_crossings
-from ace_bt.sim.wall import inside
+from ace_bt.sim.wall import inside, truth
 
 _ROBOT = RobotSpec()
 STREAMS = ("odometry", "lms200", "lms400", "vision", "hri", "crowd")
@@ -113,7 +115,7 @@ class Simulator:
             dict(spec.places),
         )
         self.start = Pose2D(*spec.robot_start)
-        self.collisions: list[dict] = []
+        self._collisions: list[dict] = []
         self._events: list[dict] = []
         self._v = 0.0
         self._w = 0.0
@@ -149,7 +151,7 @@ class Simulator:
         self.time = self.steps * self.dt
         t = self.time
         for h in hits:
-            self.collisions.append({"t": t, "with": h})
+            self._collisions.append({"t": t, "with": h})
             self._events.append({"t": t, "event": "collision", "with": h})
         pose = self.physics.pose
         c, s = math.cos(th0), math.sin(th0)
@@ -209,7 +211,13 @@ class Simulator:
             self._in_street = False
             self._last_sidewalk = i
 
-    @inside
+    @property
+    @truth
+    def collisions(self) -> list[dict]:
+        """Every collision so far: ``{"t": time, "with": what}`` (the list itself)."""
+        return self._collisions
+
+    @truth
     def drain_events(self) -> list[dict]:
         """World-side events since the last call (pedestrians heard/replied/walked away,
         crossings, collisions), stamped with simulated time."""
@@ -218,7 +226,7 @@ class Simulator:
         out.sort(key=lambda e: e["t"])
         return out
 
-    @inside
+    @truth
     def stats(self) -> dict:
         """Episode counters for summary.json."""
         return {
@@ -228,33 +236,34 @@ class Simulator:
             "crossings_led": self._crossings_led,
         }
 
-    # -- truth (metrics and the oracle) ---------------------------------------------
-    @inside
+    # -- truth (metrics and the oracle; guarded by the wall) ----------------------------
+    @truth
     def true_pose_world(self) -> Pose2D:
         """The robot's true pose, world frame."""
         return Pose2D(*self.physics.pose)
 
-    @inside
+    @truth
     def true_pose_map(self) -> Pose2D:
         """The robot's true pose in the map frame (= its true start pose)."""
         return self.true_pose_world().relative_to(self.start)
 
     @inside
     def course_in_map_frame(self) -> list[tuple[float, float]]:
-        """The world's course (maybe empty), transformed into the map frame."""
+        """The world's course (maybe empty), transformed into the map frame. Not guarded:
+        it is course mode's instruction to the robot (``/course``), not a measurement."""
         course = self.spec.course
         if not course:
             return []
         pts = self.start.inverse_transform_points(np.array(course, dtype=float))
         return [(float(x), float(y)) for x, y in pts]
 
-    @inside
+    @truth
     def clearance(self) -> float:
         """Edge-to-edge distance from the robot to the nearest blocking prism or curb."""
         x, y, _ = self.physics.pose
         return max(0.0, _nearest_block(self, x, y) - self.robot.radius)
 
-    @inside
+    @truth
     def person_distance(self) -> float:
         """Edge-to-edge distance from the robot to the nearest pedestrian (inf if none)."""
         peds = self.crowd.states()
@@ -264,7 +273,7 @@ class Simulator:
         d = np.hypot(peds[:, 0] - x, peds[:, 1] - y).min()
         return max(0.0, float(d) - self.robot.radius - self.params.crowd.radius)
 
-    @inside
+    @truth
     def truth_raster(self, resolution: float) -> OccupancyGrid:
         """Map-frame raster: blocking prisms and curbs 1, else 0; every cell observed."""
         from ace_bt.sim.oracle import truth_raster
@@ -272,6 +281,7 @@ class Simulator:
         return truth_raster(self, resolution)
 
     @property
+    @truth
     def oracle(self):
         """Ground truth for ``ground_truth`` plugins (ace_bt.stages.Oracle), map frame."""
         if self._oracle is None:
@@ -280,7 +290,7 @@ class Simulator:
             self._oracle = SimOracle(self)
         return self._oracle
 
-    @inside
+    @truth
     def pedestrian_poses_world(self) -> dict[str, tuple[float, float, float]]:
         """Every pedestrian's (x, y, heading), world frame (for drawing and tests)."""
         return {p.id: (float(p.xy[0]), float(p.xy[1]), p.heading) for p in self.crowd.peds}
