@@ -59,10 +59,12 @@ def cmd_run(args: argparse.Namespace) -> int:
     """``ace-bt run``: one episode."""
     from ace_bt.experiment import WorldSource
     from ace_bt.paths import DEFAULT_TREE, data_dir
+    from ace_bt.plugins import make_observer_manager
     from ace_bt.runner.episode import EpisodeConfig, run_episode
     from ace_bt.tree import load_tree
 
-    pm, registry = _registry()
+    _, registry = _registry()
+    observers = make_observer_manager()  # the "ace_bt.observers" entry points, apart
     exp, note = _pick_experiment(args, registry)
     if note:
         print(f"ace-bt: {note}")
@@ -111,7 +113,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         out_dir=out,
         gif=args.gif,
         record=Path(args.record) if args.record else None,
-        pm=pm,
+        observers=observers,
         meta=meta,
     )
     print(

@@ -8,6 +8,8 @@ list of keys behaviours and the runner share. What it is not: the plugin manager
 Stage hooks *register* implementations: each returns :class:`ace_bt.stages.StagePlugin`
 descriptors; an experiment then picks one per stage by name. The runner calls the chosen
 stage objects through :class:`ace_bt.plugins.Stages`, never through ``pm.hook`` directly.
+The module-level hooks (stages and behaviours: the robot's side) are the stage manager's;
+:class:`ObserverSpecs` (the episode's event stream) are the observer manager's, apart.
 """
 
 from __future__ import annotations
@@ -136,23 +138,32 @@ def ace_behaviours() -> Sequence[type]:
     """
 
 
-# ======================================================================== episodes ==
+# ======================================================================= observers ==
 
 
-@hookspec
-def ace_episode_start(info: dict[str, Any]) -> None:
-    """Called by the runner before the first step; ``info`` holds the world name, seed,
-    chosen plugins and output folder. Observers only: the return value is ignored."""
+class ObserverSpecs:
+    """The hooks of episode observers (SPEC "The information wall").
 
+    They hand over what the robot must never see — the event stream carries the true pose,
+    the simulator's events and the outcome — so they live on a plugin manager of their own
+    (:func:`ace_bt.plugins.make_observer_manager`), loaded from the ``"ace_bt.observers"``
+    entry-point group; the stage manager does not know them, and a plugin implementing both
+    an observer hook and a stage or behaviour hook is rejected on either manager.
+    """
 
-@hookspec
-def ace_episode_event(event: dict[str, Any]) -> None:
-    """Called for every event the runner writes to events.jsonl, after writing it."""
+    @hookspec
+    def ace_episode_start(self, info: dict[str, Any]) -> None:
+        """Called by the runner before the first step; ``info`` holds the world name, seed,
+        chosen plugins and output folder. The return value is ignored."""
 
+    @hookspec
+    def ace_episode_event(self, event: dict[str, Any]) -> None:
+        """Called for every event the runner writes to events.jsonl, after writing it
+        (``tick`` events carry the true pose, ``sim`` events the simulator's)."""
 
-@hookspec
-def ace_episode_end(summary: dict[str, Any]) -> None:
-    """Called once with the summary.json content after the episode ended."""
+    @hookspec
+    def ace_episode_end(self, summary: dict[str, Any]) -> None:
+        """Called once with the summary.json content after the episode ended."""
 
 
 # ===================================================================== blackboard ==

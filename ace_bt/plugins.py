@@ -2,7 +2,11 @@
 runner calls stages through.
 
 What it is: :func:`make_plugin_manager` (hookspecs, the "ace_bt" entry points — built-ins
-included — ``check_pending``, optional tracing with ``ACE_BT_TRACE=1``); :class:`Registry`,
+included — ``check_pending``, optional tracing with ``ACE_BT_TRACE=1``);
+:func:`make_observer_manager`, the separate manager of episode observers (the
+:class:`ace_bt.hookspecs.ObserverSpecs` hooks, the "ace_bt.observers" entry points), kept apart
+so that no hook hands an event or a true pose to the robot's side (a plugin implementing hooks
+of both managers is rejected by either, naming it); :class:`Registry`,
 what the hooks registered, by stage and name; :class:`Stages`, the chosen stage objects
 behind typed methods that contain a plugin's unexpected exception as :class:`PluginFailure`
 (documented :class:`ace_bt.errors.StageError` subclasses pass through). What it is not: the
@@ -11,6 +15,7 @@ experiment format (which plugin to choose is :mod:`ace_bt.experiment`'s job).
 
 from __future__ import annotations
 
+import inspect
 import logging
 import os
 from collections.abc import Sequence
@@ -29,13 +34,76 @@ log = logging.getLogger(__name__)
 STAGE_HOOKS = {stage: f"ace_{stage}_plugins" for stage in STAGE_NAMES}
 """The registering hook of each stage."""
 
+OBSERVER_GROUP = f"{PROJECT_NAME}.observers"
+"""The entry-point group episode observers load from (stage plugins: :data:`PROJECT_NAME`)."""
+
+
+def _spec_names(namespace: Any) -> frozenset[str]:
+    marker = f"{PROJECT_NAME}_spec"
+    return frozenset(n for n in dir(namespace) if hasattr(getattr(namespace, n), marker))
+
+
+ROBOT_HOOKS = _spec_names(hookspecs)
+"""Hooks of the robot's side: the stages' and the behaviours' (the stage manager's)."""
+
+OBSERVER_HOOKS = _spec_names(hookspecs.ObserverSpecs)
+"""Hooks of episode observers (the observer manager's)."""
+
 
 class PluginLoadError(InputError):
-    """A plugin could not be loaded or registered (bad entry point, misspelt hook)."""
+    """A plugin could not be loaded or registered (bad entry point, misspelt hook, a plugin
+    that is both a stage or behaviour plugin and an observer)."""
+
+
+class _SideManager(pluggy.PluginManager):
+    """A plugin manager that refuses plugins implementing the other side's hooks."""
+
+    def __init__(self, side: str, forbidden: frozenset[str]) -> None:
+        super().__init__(PROJECT_NAME)
+        self.side, self.forbidden = side, forbidden
+
+    def register(self, plugin: object, name: str | None = None) -> str | None:
+        """pluggy's register, after checking that ``plugin`` keeps to this side."""
+        other = sorted(h for h in self.forbidden if self._implements(plugin, h))
+        if other:
+            mine = [
+                h for h in sorted(dir(plugin)) if h not in other and self._implements(plugin, h)
+            ]
+            raise PluginLoadError(_mixed_message(plugin, name, self.side, other, mine))
+        return super().register(plugin, name)
+
+    def _implements(self, plugin: object, hook: str) -> bool:
+        return hasattr(plugin, hook) and self.parse_hookimpl_opts(plugin, hook) is not None
+
+
+def _mixed_message(
+    plugin: object, name: str | None, side: str, other: list[str], mine: list[str]
+) -> str:
+    if inspect.ismodule(plugin):
+        what = f"module {plugin.__name__}"
+    else:
+        what = f"a {type(plugin).__qualname__} object"
+    label = f"plugin {name!r} ({what})" if name else f"plugin ({what})"
+    if side == "observer":
+        where = (
+            f"implements stage/behaviour hooks ({', '.join(other)})"
+            + (f" and observer hooks ({', '.join(mine)})" if mine else "")
+            + f"; stage and behaviour plugins load through the {PROJECT_NAME!r} group"
+        )
+    else:
+        where = (
+            f"implements observer hooks ({', '.join(other)})"
+            + (f" and stage/behaviour hooks ({', '.join(mine)})" if mine else "")
+            + f"; observers load through the {OBSERVER_GROUP!r} entry-point group"
+        )
+    return (
+        f"{label} {where}. A module is a stage/behaviour plugin or an observer, never "
+        "both: the robot's side never receives an event or a true pose through a hook"
+    )
 
 
 def make_plugin_manager(autoload: bool = True) -> pluggy.PluginManager:
-    """Build a plugin manager.
+    """Build the plugin manager of stages and behaviours (the robot's side).
 
     Args:
         autoload: load every "ace_bt" entry point (the built-ins are entry points too). Tests
@@ -43,11 +111,37 @@ def make_plugin_manager(autoload: bool = True) -> pluggy.PluginManager:
 
     Returns:
         The manager, with ``check_pending()`` done, so a misspelt hook fails loudly.
+
+    Raises:
+        PluginLoadError: a plugin failed to load, misspelt a hook, or implements an observer
+            hook (:data:`OBSERVER_HOOKS`; observers use :func:`make_observer_manager`).
     """
-    pm = pluggy.PluginManager(PROJECT_NAME)
+    pm = _SideManager("robot", OBSERVER_HOOKS)
     pm.add_hookspecs(hookspecs)
-    if autoload:
-        _load_entry_points(pm)
+    return _finish(pm, PROJECT_NAME if autoload else None)
+
+
+def make_observer_manager(autoload: bool = True) -> pluggy.PluginManager:
+    """Build the plugin manager of episode observers (``EpisodeConfig.observers``).
+
+    Args:
+        autoload: load every "ace_bt.observers" entry point.
+
+    Returns:
+        The manager, with ``check_pending()`` done.
+
+    Raises:
+        PluginLoadError: an observer failed to load, misspelt a hook, or implements a stage or
+            behaviour hook (:data:`ROBOT_HOOKS`).
+    """
+    pm = _SideManager("observer", ROBOT_HOOKS)
+    pm.add_hookspecs(hookspecs.ObserverSpecs)
+    return _finish(pm, OBSERVER_GROUP if autoload else None)
+
+
+def _finish(pm: pluggy.PluginManager, group: str | None) -> pluggy.PluginManager:
+    if group is not None:
+        _load_entry_points(pm, group)
     check(pm)
     if os.environ.get("ACE_BT_TRACE"):
         pm.trace.root.setwriter(lambda msg: log.debug("pluggy: %s", msg.rstrip()))
@@ -55,10 +149,10 @@ def make_plugin_manager(autoload: bool = True) -> pluggy.PluginManager:
     return pm
 
 
-def _load_entry_points(pm: pluggy.PluginManager) -> None:
+def _load_entry_points(pm: pluggy.PluginManager, group: str) -> None:
     from importlib.metadata import entry_points
 
-    for ep in entry_points(group=PROJECT_NAME):
+    for ep in entry_points(group=group):
         if pm.get_plugin(ep.name) is not None or pm.is_blocked(ep.name):
             continue
         try:

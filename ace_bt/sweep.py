@@ -82,7 +82,7 @@ def run_job(job: Job) -> dict[str, Any]:
     """Run one job (in a worker process); returns its results.csv row. Never raises."""
     from ace_bt.experiment import load_experiment
     from ace_bt.paths import DEFAULT_TREE, data_dir
-    from ace_bt.plugins import Registry, make_plugin_manager
+    from ace_bt.plugins import Registry, make_observer_manager, make_plugin_manager
     from ace_bt.runner.episode import EpisodeConfig, run_episode
     from ace_bt.tree import load_tree
 
@@ -104,7 +104,7 @@ def run_job(job: Job) -> dict[str, Any]:
             time_limit_s=job.time_limit_s or exp.time_limit_s or 900.0,
             out_dir=Path(job.out_dir),
             progress=False,
-            pm=pm,
+            observers=make_observer_manager(),
             meta={
                 "experiment": exp.name,
                 "variant": job.variant,

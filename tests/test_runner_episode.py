@@ -208,11 +208,16 @@ def test_episode_observer_hooks_are_called(registry):
         def ace_episode_end(self, summary):
             seen["end"] += 1
 
-    pm, reg = fake_registry()
-    pm.register(Observer())
-    res = run_episode(course_config(reg, pm=pm, time_limit_s=2.0))
+    from ace_bt.plugins import make_observer_manager
+
+    observers = make_observer_manager(autoload=False)
+    observers.register(Observer())
+    _, reg = fake_registry()
+    res = run_episode(course_config(reg, observers=observers, time_limit_s=2.0))
     assert seen["start"] == 1 and seen["end"] == 1
     assert seen["event"] == len(res.events)
+    with pytest.raises(ValueError, match="make_observer_manager"):
+        run_episode(course_config(reg, observers=fake_registry()[0]))  # the stage manager
 
 
 def test_exploration_is_skipped_when_no_behaviour_reads_it(registry):

@@ -68,7 +68,10 @@ class EpisodeConfig:
         gif: also write an animation (needs pillow).
         progress: a progress bar on stderr (None: only when stderr is a terminal).
         record: write the sensor stream to this file.
-        pm: a plugin manager whose episode hooks observe the run.
+        observers: an observer manager (:func:`ace_bt.plugins.make_observer_manager`) whose
+            episode hooks observe the run; the stage plugins' manager has no such hooks.
+        force_stages: optional stages (:data:`OPTIONAL_TREE_STAGES`) run even when no node of
+            the tree reads their output (e.g. exploration on a course, for the wall test).
         meta: extra facts for summary.json and the start event (world, experiment, variant).
     """
 
@@ -82,7 +85,8 @@ class EpisodeConfig:
     gif: bool = False
     progress: bool | None = None
     record: Path | None = None
-    pm: Any = None
+    observers: Any = None
+    force_stages: frozenset[str] = frozenset()
     shaking: bool = False
     robot: RobotSpec = field(default_factory=RobotSpec)
     stuck_window_s: float = 30.0
@@ -149,8 +153,13 @@ class Episode:
         self.navigator = Navigator(stages, config.navigator, config.robot)
         self.names = dict(stages.names)
         observers = []
-        if config.pm is not None:
-            observers.append(lambda e: config.pm.hook.ace_episode_event(event=e))
+        if config.observers is not None and not hasattr(config.observers.hook, "ace_episode_event"):
+            raise ValueError(
+                "EpisodeConfig.observers must come from ace_bt.plugins.make_observer_manager() "
+                "(the stage plugins' manager has no observer hooks)"
+            )
+        if config.observers is not None:
+            observers.append(lambda e: config.observers.hook.ace_episode_event(event=e))
         self.log = EventLog(
             self.out_dir / "events.jsonl" if self.out_dir is not None else None, observers
         )
@@ -191,8 +200,13 @@ class Episode:
         self.gif = GifFrames() if config.gif else None
 
     def _skip_unread_stages(self) -> list[str]:
-        """Stages whose output only the tree reads, and no node of this tree reads it."""
-        read: set[str] = set()
+        """Stages whose output only the tree reads, no node of this tree reads it, and the
+        config does not force on."""
+        unknown = set(self.config.force_stages) - set(OPTIONAL_TREE_STAGES)
+        if unknown:
+            known = sorted(OPTIONAL_TREE_STAGES)
+            raise ValueError(f"force_stages: {sorted(unknown)} are not optional stages ({known})")
+        read = {OPTIONAL_TREE_STAGES[s] for s in self.config.force_stages}
         for node in self.nodes:
             for client in getattr(node, "blackboards", ()):
                 read.update(client.remappings.get(k, k) for k in client.read)
@@ -264,8 +278,8 @@ class Episode:
             **{k: v for k, v in self.config.meta.items() if k != "out_dir"},
         }
         self.log.emit(0.0, "start", **info)
-        if self.config.pm is not None:
-            self.config.pm.hook.ace_episode_start(
+        if self.config.observers is not None:
+            self.config.observers.hook.ace_episode_start(
                 info={**info, "out_dir": str(self.out_dir) if self.out_dir else None}
             )
         for stage in self.skipped:
@@ -453,8 +467,8 @@ class Episode:
         summary = build_summary(self, time.perf_counter() - wall0)
         write_outputs(self, summary)
         self.log.close()
-        if self.config.pm is not None:
-            self.config.pm.hook.ace_episode_end(summary=summary)
+        if self.config.observers is not None:
+            self.config.observers.hook.ace_episode_end(summary=summary)
         return EpisodeResult(summary, Events(self.log.events), self.out_dir)
 
     _until: Callable[[Episode], bool] | None = None
