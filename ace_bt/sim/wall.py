@@ -74,17 +74,28 @@ def inside_block() -> Iterator[None]:
         _INSIDE.reset(token)
 
 
-@contextlib.contextmanager
-def measuring() -> Iterator[None]:
+class _Measuring(contextlib.ContextDecorator):
+    """One entry into the measurement side (a class, not a generator: the runner enters it
+    every step, and this costs a fraction of a generator-based context manager)."""
+
+    __slots__ = ("_token",)
+
+    def __enter__(self) -> None:
+        self._token = _INSIDE.set(_INSIDE.get() + 1)
+
+    def __exit__(self, *exc: object) -> None:
+        _INSIDE.reset(self._token)
+
+    def _recreate_cm(self) -> _Measuring:  # as a decorator: a fresh entry per call
+        return _Measuring()
+
+
+def measuring() -> _Measuring:
     """The runner's measurement side (module docstring): truth may be read in here.
 
     Usable as ``with wall.measuring():`` or as a decorator ``@wall.measuring()``.
     """
-    token = _INSIDE.set(_INSIDE.get() + 1)
-    try:
-        yield
-    finally:
-        _INSIDE.reset(token)
+    return _Measuring()
 
 
 def truth(fn: F) -> F:
