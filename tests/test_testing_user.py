@@ -83,7 +83,10 @@ def test_scripted_pedestrian_answers_in_order(
     tree = tmp_path / "ask.yaml"
     tree.write_text("tree: ask\nroot: {type: ask_once, params: {goal: Cafe}}\n")
     result = ace_episode(world, tree=tree, stages=STAGES, registry=registry, time_limit_s=10)
-    assert result.summary["success"], result.summary
+    # the tree succeeds once anna has answered, with the robot still at its start, far from
+    # the Cafe: judged on the truth (SPEC "Outcome") that is wrong_place, not a success
+    assert result.summary["reason"] == "wrong_place", result.summary
+    assert result.summary["goal_distance_m"] > 3.0
     assert result.summary["interactions"] == 1
     said = result.events.of("dialogue", role="robot")
     heard = result.events.of("dialogue", role="person")
@@ -154,5 +157,7 @@ def test_until_event_stops_at_the_reply(tmp_path, registry, ace_world, ace_dialo
         registry=registry,
         until=until_event("dialogue", role="person"),
     )
-    assert result.summary["reason"] in ("until", "goal_reached")
+    # stopped at the reply ("until"), or the tree finished on the same tick: far from the
+    # Cafe, which the truth calls wrong_place
+    assert result.summary["reason"] in ("until", "wrong_place")
     assert result.events.of("dialogue", role="person")[0]["kind"] == "refuse"

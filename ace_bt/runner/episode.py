@@ -41,6 +41,7 @@ from ace_bt.runner.metrics import EpisodeMetrics
 from ace_bt.runner.navigation import Navigator, NavigatorParams
 from ace_bt.runner.pipeline import NAV_STAGES, Perception, build_stages
 from ace_bt.runner.summary import SUMMARY_FIELDS, build_summary, rounded, write_outputs
+from ace_bt.sim import wall
 
 __all__ = ["SUMMARY_FIELDS", "Episode", "EpisodeConfig", "EpisodeResult", "run_episode"]
 
@@ -72,7 +73,10 @@ class EpisodeConfig:
         gif: also write an animation (needs pillow).
         progress: a progress bar on stderr (None: only when stderr is a terminal).
         record: write the sensor stream to this file.
-        pm: a plugin manager whose episode hooks observe the run.
+        observers: an observer manager (:func:`ace_bt.plugins.make_observer_manager`) whose
+            episode hooks observe the run; the stage plugins' manager has no such hooks.
+        force_stages: optional stages (:data:`OPTIONAL_TREE_STAGES`) run even when no node of
+            the tree reads their output (e.g. exploration on a course, for the wall test).
         meta: extra facts for summary.json and the start event (world, experiment, variant).
     """
 
@@ -86,7 +90,8 @@ class EpisodeConfig:
     gif: bool = False
     progress: bool | None = None
     record: Path | None = None
-    pm: Any = None
+    observers: Any = None
+    force_stages: frozenset[str] = frozenset()
     shaking: bool = False
     robot: RobotSpec = field(default_factory=RobotSpec)
     stuck_window_s: float = 30.0
@@ -144,13 +149,22 @@ class Episode:
         if self.out_dir is not None:
             self.out_dir.mkdir(parents=True, exist_ok=True)
         self.sim = Simulator(config.world, config.seed, shaking=config.shaking, robot=config.robot)
-        stages = build_stages(config.selections, config.seed, config.robot, self.sim.oracle)
+        oracle = None
+        if any(sel.plugin.name == "ground_truth" for sel in config.selections.values()):
+            with wall.measuring():  # SPEC's one hand-over: ground_truth plugins get an oracle
+                oracle = self.sim.oracle
+        stages = build_stages(config.selections, config.seed, config.robot, oracle)
         self.perception = Perception(stages)
         self.navigator = Navigator(stages, config.navigator, config.robot)
         self.names = dict(stages.names)
         observers = []
-        if config.pm is not None:
-            observers.append(lambda e: config.pm.hook.ace_episode_event(event=e))
+        if config.observers is not None and not hasattr(config.observers.hook, "ace_episode_event"):
+            raise ValueError(
+                "EpisodeConfig.observers must come from ace_bt.plugins.make_observer_manager() "
+                "(the stage plugins' manager has no observer hooks)"
+            )
+        if config.observers is not None:
+            observers.append(lambda e: config.observers.hook.ace_episode_event(event=e))
         self.log = EventLog(
             self.out_dir / "events.jsonl" if self.out_dir is not None else None, observers
         )
@@ -192,8 +206,13 @@ class Episode:
         self.gif = GifFrames() if config.gif else None
 
     def _skip_unread_stages(self) -> list[str]:
-        """Stages whose output only the tree reads, and no node of this tree reads it."""
-        read: set[str] = set()
+        """Stages whose output only the tree reads, no node of this tree reads it, and the
+        config does not force on."""
+        unknown = set(self.config.force_stages) - set(OPTIONAL_TREE_STAGES)
+        if unknown:
+            known = sorted(OPTIONAL_TREE_STAGES)
+            raise ValueError(f"force_stages: {sorted(unknown)} are not optional stages ({known})")
+        read = {OPTIONAL_TREE_STAGES[s] for s in self.config.force_stages}
         for node in self.nodes:
             for client in getattr(node, "blackboards", ()):
                 read.update(client.remappings.get(k, k) for k in client.read)
@@ -265,8 +284,8 @@ class Episode:
             **{k: v for k, v in self.config.meta.items() if k != "out_dir"},
         }
         self.log.emit(0.0, "start", **info)
-        if self.config.pm is not None:
-            self.config.pm.hook.ace_episode_start(
+        if self.config.observers is not None:
+            self.config.observers.hook.ace_episode_start(
                 info={**info, "out_dir": str(self.out_dir) if self.out_dir else None}
             )
         for stage in self.skipped:
@@ -282,7 +301,9 @@ class Episode:
         self._frame = frame
         t = self.t = float(frame.stamp)
         self.steps += 1
-        for ev in sim.drain_events():
+        with wall.measuring():  # world-side events go to the log and observers only
+            sim_events = sim.drain_events()
+        for ev in sim_events:
             ev = dict(ev)
             kind = ev.pop("type", ev.pop("event", "sim"))
             log.emit(t, "sim", event=kind, **ev)
@@ -305,9 +326,10 @@ class Episode:
         self._log_status_changes(t)
         self._speak(t)
         est = self.perception.pose if self.perception.estimate is not None else None
-        true_pose = sim.true_pose_map()
-        self.metrics.step(true_pose, est, sim.clearance(), sim.person_distance())
-        self._sample(t, est, true_pose)
+        with wall.measuring():  # the metrics; nothing in here reaches the robot's side
+            true_pose = sim.true_pose_map()
+            self.metrics.step(true_pose, est, sim.clearance(), sim.person_distance())
+            self._sample(t, est, true_pose)
         if self._ended(t):
             self.command = VelocityCommand(0.0, 0.0, 0.0)
             return True
@@ -426,14 +448,16 @@ class Episode:
     def _judge_on_the_truth(self) -> None:
         """SPEC "Outcome": the tree's goal_reached counts only when the true distance to the
         goal is within the bound; otherwise the reason becomes wrong_place."""
-        self.goal_distance_m = self.sim.goal_distance(self.config.course)
+        with wall.measuring():
+            self.goal_distance_m = self.sim.goal_distance(self.config.course)
         bound = COURSE_GOAL_RADIUS_M if self.config.course else MISSION_GOAL_RADIUS_M
         there = self.goal_distance_m is not None and self.goal_distance_m <= bound
         if self.success and not there:
             self.success, self.reason = False, ErrorCode.WRONG_PLACE.value
 
     def _stuck(self, t: float) -> bool:
-        x, y, _ = self.sim.true_pose_map()
+        with wall.measuring():  # the stuck detector judges progress on the truth
+            x, y, _ = self.sim.true_pose_map()
         a = self._stuck_anchor
         if a is None or math.hypot(x - a[0], y - a[1]) >= self.config.stuck_distance_m:
             self._stuck_anchor = (x, y, t)
@@ -466,8 +490,8 @@ class Episode:
         summary = build_summary(self, time.perf_counter() - wall0)
         write_outputs(self, summary)
         self.log.close()
-        if self.config.pm is not None:
-            self.config.pm.hook.ace_episode_end(summary=summary)
+        if self.config.observers is not None:
+            self.config.observers.hook.ace_episode_end(summary=summary)
         return EpisodeResult(summary, Events(self.log.events), self.out_dir)
 
     _until: Callable[[Episode], bool] | None = None
