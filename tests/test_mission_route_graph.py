@@ -11,7 +11,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from ace_bt.geometry import Pose2D
-from ace_bt.messages import Turn
+from ace_bt.messages import HriReply, Question, ReplyKind, Turn
 from ace_bt.mission import GOAL, START, Answer, ConflictKind, EdgeOdometry, RouteGraph
 from ace_bt.mission.draw import save_route_graph_png
 from ace_bt.runner.events import Events
@@ -298,3 +298,33 @@ def test_route_graph_png_is_written(tmp_path):
     assert img.shape[0] >= 500 and img.shape[1] >= 1000
     assert path.stat().st_size > 20_000
     assert (img.std(axis=2) > 30).mean() > 0.01  # coloured edges and matrix cells drawn
+
+
+def test_an_answer_from_a_reply_is_in_the_map_frame():
+    reply = HriReply(4.0, Question.DIRECTION, ReplyKind.ANSWER, 0.3, math.radians(30), (L, S))
+    a = Answer.from_reply(reply, Pose2D(5.0, 1.0, math.radians(80)), person=7)
+    assert a.bearing == pytest.approx(math.radians(110))
+    assert (a.turns, a.stamp, a.person, a.pose) == (
+        (L, S),
+        4.0,
+        7,
+        Pose2D(5.0, 1.0, math.radians(80)),
+    )
+    coarse = HriReply(4.0, Question.DIRECTION, ReplyKind.ANSWER, math.radians(-20), None, ())
+    assert Answer.from_reply(coarse, HERE).bearing == pytest.approx(math.radians(-20))
+    with pytest.raises(ValueError, match="refuse"):
+        Answer.from_reply(HriReply(4.0, Question.DIRECTION, ReplyKind.REFUSE), HERE)
+
+
+@given(st.floats(-180, 180), st.lists(st.sampled_from([L, R, S]), max_size=3))
+def test_the_plausibility_check_changes_nothing(bearing, turns):
+    g = driven_east()
+    g.add_answer(answer(90.0, (R,), pose=Pose2D(40, 0, 0), t=6.0))
+    matrix, edges, ids = (
+        g.matrix.copy(),
+        {k: (e.bearing, e.head) for k, e in g.edges.items()},
+        list(g.ids),
+    )
+    g.check(answer(bearing, turns, pose=Pose2D(40, 0, 0), t=7.0))
+    assert np.array_equal(g.matrix, matrix) and g.ids == ids
+    assert {k: (e.bearing, e.head) for k, e in g.edges.items()} == edges

@@ -13,6 +13,16 @@ poses at its ends) for a later mass-spring relaxation (ALGORITHMS §8). Every ch
 ``route`` event given to the ``sink`` callback, stamped with the simulated time the caller
 passes in.
 
+Events (``{"t", "type": "route", "change", ...}``, nodes named "S", "G", "N1", ...):
+``node_added`` (node, source: answer | detection, size: the matrix's new order),
+``connection_added`` (edge [tail, head], value, bearing_deg, turn), ``raised`` / ``lowered``
+(edge, before, value, reason: agreement | contradiction), ``deleted`` (edge, before, reason:
+dead_end | exhausted | refined — a goal leg replaced by a longer answer that agrees with it),
+``node_metric`` (node, xy, sigma, detections, bearings_deg, snapped: the onward bearings
+snapped to the streets seen, refined: True when an already metric node moved),
+``nodes_merged`` (kept, removed, size), and ``traversed`` (edge, value, distance,
+heading_change_deg, odometry_start, odometry_end, head_metric).
+
 The matrix is directed: ``matrix[i, j]`` is the certainty of the action "from N_i follow the
 road to N_j" (a person's directions are one-way instructions; driving back is a new action).
 
@@ -42,7 +52,7 @@ from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
 
 from ace_bt.geometry import Pose2D, wrap_angle
-from ace_bt.messages import Turn
+from ace_bt.messages import HriReply, ReplyKind, Turn
 
 START = "S"
 """Id of the start node (the map frame's origin)."""
@@ -171,6 +181,25 @@ class Answer:
     turns: tuple[Turn, ...]
     stamp: float
     person: int | None = None
+
+    @classmethod
+    def from_reply(cls, reply: HriReply, pose: Pose2D, person: int | None = None) -> Answer:
+        """A directions reply (bearings in the robot frame) seen from the map-frame ``pose``:
+        the fine bearing picked on the screen, or the coarse gesture when there is none.
+
+        Raises:
+            ValueError: for a reply that is not an answer or carries no bearing.
+        """
+        bearing = reply.fine_bearing if reply.fine_bearing is not None else reply.coarse_bearing
+        if reply.kind is not ReplyKind.ANSWER or bearing is None:
+            raise ValueError(f"a {reply.kind.value!r} reply without a bearing is no directions")
+        return cls(
+            Pose2D(*pose),
+            float(wrap_angle(pose.theta + bearing)),
+            tuple(Turn(t) for t in reply.route),
+            reply.stamp,
+            person,
+        )
 
 
 class ConflictKind(str, Enum):
@@ -603,7 +632,9 @@ class RouteGraph:
         return e
 
     def dead_end(self, stamp: float, edge: Edge | None = None) -> Edge:
-        """The environment contradicts ``edge`` (default: the one being driven): delete it."""
+        """The environment contradicts ``edge`` (default: the one being driven): delete it.
+        The stretch driven along it no longer counts for the plausibility check: being sent
+        back out of a dead end is no conflict."""
         edge = edge if edge is not None else self.following
         if edge is None or edge not in self.edges:
             raise ValueError(f"no such edge to delete: {edge}")
