@@ -202,6 +202,16 @@ def test_a_longer_answer_refines_a_leg_into_the_goal():
     assert (START, GOAL) not in g.edges
     assert g.certainty(res.edges[0]) == 0.75  # the agreeing first leg keeps its support
     assert g.certainty(res.edges[1]) == 0.5
+    assert g.edges[res.edges[0]].bearing == 0.0  # both pointed: the first, as good, is kept
+
+
+def test_refining_the_goal_leg_being_driven_keeps_driving_it():
+    g = RouteGraph()
+    g.add_answer(answer(0.0, ()))
+    g.begin_edge((START, GOAL), HERE, 1.0)
+    g.record_odometry(Pose2D(12.0, 0.0, 0.0))
+    res = g.add_answer(answer(0.0, (R,), pose=Pose2D(12.0, 0.0, 0.0), t=5.0))
+    assert g.following == res.edges[0] and g.driven == 12.0
 
 
 def test_route_exhausted_where_the_described_route_runs_out():

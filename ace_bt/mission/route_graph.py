@@ -43,7 +43,7 @@ from __future__ import annotations
 import itertools
 import math
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from enum import Enum
 from typing import Any
 
@@ -431,11 +431,7 @@ class RouteGraph:
         """The person is sure: apply the held answer and lower the edges it contradicts."""
         pending = self._take_pending()
         self._walk_still_valid(pending)
-        return self._apply(
-            Answer(pending.answer.pose, pending.answer.bearing, pending.answer.turns, stamp),
-            pending.walk,
-            pending.conflict,
-        )
+        return self._apply(replace(pending.answer, stamp=stamp), pending.walk, pending.conflict)
 
     def discard(self) -> Answer:
         """The person is not sure: drop the held answer (the graph does not change)."""
@@ -480,6 +476,8 @@ class RouteGraph:
                 if agree is not None:  # agrees with a goal leg, and knows more: refine it
                     walk.superseded.append(agree.key)
                     value = self._raised_value(self.certainty(agree.key))
+                    if agree.sigma <= sigma:  # keep the better-known direction
+                        bearing, origin, sigma = agree.bearing, agree.origin, agree.sigma
                 elif walk.contradiction is None:
                     walk.contradiction = self._contradiction(node, bearing, k)
                 diverged = True
@@ -575,12 +573,16 @@ class RouteGraph:
         for e in walk.raised:
             self._raise(t, e, "agreement")
         names = {f"?{k}": self._add_node(t, "answer") for k in range(walk.new_nodes)}
+        driving = (self.following, self._track) if self.following in walk.superseded else None
         for e in walk.superseded:
             self._delete(t, e, "refined")
         added = []
         for leg in walk.legs:
             tail, head = names.get(leg.tail, leg.tail), names.get(leg.head, leg.head)
             added.append(self._add_edge(t, _Leg(tail, head, *_leg_rest(leg))).key)
+        if driving is not None:  # the leg being driven was refined: drive its replacement
+            self.following = next(k for k in added if k[0] == driving[0][0])  # type: ignore[index]
+            self._track = driving[1]
         lowered = conflict.lowered if conflict is not None else ()
         for e in lowered:
             if e in self.edges:
