@@ -104,6 +104,9 @@ def draw_graph(
         )
     for node_id, xy in pos.items():
         _draw_node(ax, graph, node_id, xy)
+    if GOAL not in pos:
+        ax.text(0.99, 0.01, "goal G: no known way to it", transform=ax.transAxes, ha="right",
+                va="bottom", fontsize=9, color="tab:red")  # fmt: skip
     if graph.current in pos:
         ax.plot(*pos[graph.current], "o", ms=17, mfc="none", mec="tab:orange", mew=2.0, zorder=4)
         extra.append(
