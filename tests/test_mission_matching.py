@@ -228,6 +228,7 @@ def detections(g, m, xy, bearings, n=6, t0=1.0):
         ((30.0, 0.5), (0.0, math.pi / 2), "arrival_bearing"),  # no street back west
         ((30.0, 0.5), (math.pi, math.pi / 2), "turn_bearing"),  # no street to the right
         ((-8.0, 0.0), CROSS, "behind"),
+        ((3.0, 0.5), CROSS, "behind"),  # the intersection the person stood at, not the next
     ],
 )
 def test_each_gate_rejects(xy, bearings, reason):

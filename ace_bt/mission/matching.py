@@ -51,7 +51,10 @@ class MatchParams:
     arrival_min_deg: float = 15.0  # the arrival street's tolerance, clipped to this range
     arrival_max_deg: float = 45.0
     turn_tolerance_deg: float = 45.0  # a button's turn against the street taken
-    min_leg: float = 5.0  # a node lies at least this far (m) along an edge from its tail
+    # A node lies at least this far (m) along its edge from where the edge starts: the tail, or
+    # where the person pointed (asked within a few metres of an intersection, people describe
+    # the way from that one).
+    min_leg: float = 5.0
     min_detections: int = 5  # a cluster this large makes a node metric
     stale_s: float = 5.0  # a candidate cluster unseen this long is dropped
     report_move: float = 0.1  # a refined node moving this far (m) is reported again
@@ -199,7 +202,7 @@ class IntersectionMatcher:
         along = v[0] * u[0] + v[1] * u[1]
         lateral = v[1] * u[0] - v[0] * u[1]
         from_tail = edge.origin is None
-        if along <= (p.min_leg if from_tail else 0.0):
+        if along <= p.min_leg:  # the tail, or the corner the person was asked at
             return "behind"
         sigma_origin = g.nodes[edge.tail].sigma if from_tail else p.pose_sigma
         sigma = math.sqrt(
