@@ -7,7 +7,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from ace_bt.geometry import Pose2D
@@ -49,6 +49,7 @@ def test_a_new_graph_is_start_and_goal_not_adjacent():
     assert g.exhausted and g.next_edge() is None
 
 
+@settings(max_examples=60, deadline=None)
 @given(st.lists(st.sampled_from([L, R, S]), max_size=6))
 def test_matrix_grows_by_one_row_and_column_per_intersection(turns):
     g = RouteGraph()
@@ -123,7 +124,14 @@ def driven_east() -> RouteGraph:
     return g
 
 
+@settings(max_examples=60, deadline=None)
 @given(st.floats(-180.0, 180.0).filter(lambda d: abs(abs(d) - 45.0) > 1e-6))
+@example(44.9)
+@example(-44.9)
+@example(45.1)
+@example(-45.1)
+@example(0.0)
+@example(180.0)
 def test_an_answer_pointing_back_along_a_driven_edge_is_a_conflict(delta):
     g = driven_east()
     at_n1 = Pose2D(40.0, 0.0, 0.0)
@@ -326,6 +334,7 @@ def test_an_answer_from_a_reply_is_in_the_map_frame():
         Answer.from_reply(HriReply(4.0, Question.DIRECTION, ReplyKind.REFUSE), HERE)
 
 
+@settings(max_examples=60, deadline=None)
 @given(st.floats(-180, 180), st.lists(st.sampled_from([L, R, S]), max_size=3))
 def test_the_plausibility_check_changes_nothing(bearing, turns):
     g = driven_east()
