@@ -411,8 +411,10 @@ class RouteGraph:
     # -- answers ----------------------------------------------------------------------
     def check(self, answer: Answer) -> Conflict | None:
         """The plausibility check of ALGORITHMS §6 "Made concrete here", changing nothing: a
-        first leg within ``back_deg`` of a driven edge, reversed (sending the robot back), or
-        a leg contradicting an edge of certainty at least ``conflict_certainty``."""
+        first leg within ``back_deg`` of the way back along a driven edge that ends where the
+        robot is (an edge driven into the current node, or the stretch driven so far of the
+        edge being driven), or a leg contradicting — leaving a node more than ``agree_deg``
+        away from every edge there — an edge of certainty at least ``conflict_certainty``."""
         return self._conflict(answer, self._walk(answer))
 
     def add_answer(self, answer: Answer) -> AnswerResult:
