@@ -247,3 +247,39 @@ def test_gated_detections_make_the_node_metric_and_snap_the_next_leg():
     assert g.edges[("N1", "G")].bearing == pytest.approx(-math.pi / 2, abs=1e-9)
     more = detections(g, m, (30.0, 0.5), CROSS, n=3, t0=2.0)
     assert {r.reason for r in more} == {"merged"} and {r.node for r in more} == {"N1"}
+
+
+def test_a_revisited_intersection_is_merged_with_its_node():
+    """Sent back along a driven street (and sure of it), the robot sees N1 again: the new node
+    the answer made is N1, and further detections refine N1."""
+    rng = np.random.default_rng(5)
+    g = RouteGraph()
+    res = g.add_answer(Answer(Pose2D(0, 0, 0), 0.0, (Turn.LEFT, Turn.LEFT), 0.0))
+    m = IntersectionMatcher(g)
+
+    def see(junction, robot, t, n=8):
+        out = []
+        for k in range(n):
+            pose = Pose2D(*robot)
+            g.record_odometry(pose)
+            noisy = np.asarray(junction) + rng.normal(0.0, 0.5, 2)
+            local = pose.inverse_transform_points(noisy[None])[0]
+            det = IntersectionDetection(t, (float(local[0]), float(local[1])), CROSS)
+            out.append(m.update(det, pose, t + 0.1 * k))
+        return out
+
+    g.begin_edge(res.edges[0], Pose2D(0, 0, 0), 0.0)
+    see((40.0, 0.0), (34.0, -4.0, 0.0), 30.0)
+    g.mark_traversed(36.0, Pose2D(36.0, -4.0, math.pi / 2))
+    g.begin_edge(res.edges[1], Pose2D(36.0, -4.0, math.pi / 2), 36.0)
+    see((40.0, 50.0), (36.0, 44.0, math.pi / 2), 80.0)
+    g.mark_traversed(85.0, Pose2D(36.0, 46.0, 0.0))
+    back = g.add_answer(Answer(Pose2D(36, 46, 0), -math.pi / 2, (Turn.RIGHT,), 90.0))
+    assert back.conflict is not None
+    done = g.confirm(91.0)
+    g.begin_edge(done.edges[0], Pose2D(36.0, 46.0, -math.pi / 2), 92.0)
+    results = see((40.0, 0.0), (36.0, 6.0, -math.pi / 2), 130.0, n=10)
+    assert [r.reason for r in results[:5]] == ["candidate"] * 4 + ["metric"]
+    assert results[4].node == "N1" and done.nodes[0] not in g.nodes
+    assert {r.node for r in results[5:]} == {"N1"} and {r.reason for r in results[5:]} == {"merged"}
+    assert math.dist(g.nodes["N1"].xy, (40.0, 0.0)) < 0.4
