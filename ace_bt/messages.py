@@ -116,15 +116,33 @@ class PlaceRecognition:
 
 
 class Question(str, Enum):
-    """What the robot can ask (SPEC dialogue ``ask`` values)."""
+    """What the robot can say: the dialogue protocol's steps (SPEC "Dialogue protocol").
 
+    In protocol order: HELP ("could you help me? please touch the screen": YES when the person
+    touches it, or REFUSE / WALK_AWAY / no reply at all), DIRECTION ("point to the next
+    intersection I must reach": the coarse pointing gesture), PICK ("touch the exact
+    direction on this image": the fine bearing, after the head panned that way), ROUTE ("the
+    rest of the route, please": the left / right / straight buttons, one per intersection),
+    CROSS_STREET ("would you lead me across the street at this bearing?", with
+    :attr:`Utterance.bearing`), THANKS ("thank you": no reply; the conversation ends).
+    CONFIRM ("are you sure?") follows an answer that conflicts with the route graph.
+
+    A DIRECTION reply also carries the fine bearing and the route (the whole answer, for
+    trees that ask once); PICK and ROUTE repeat those parts of the same answer as their own
+    steps. Dialogue scripts answer PICK with the ``direction`` entry that answered DIRECTION.
+    """
+
+    HELP = "help"
     DIRECTION = "direction"
+    PICK = "pick"
+    ROUTE = "route"
     CONFIRM = "confirm"
     CROSS_STREET = "cross_street"
+    THANKS = "thanks"
 
 
 class ReplyKind(str, Enum):
-    """How a pedestrian can respond."""
+    """How a pedestrian can respond (an ignored question gets no reply at all)."""
 
     ANSWER = "answer"  # directions: gestures and a route
     YES = "yes"
@@ -142,13 +160,33 @@ class Turn(str, Enum):
     STRAIGHT = "straight"
 
 
+HRI_REPLY_TIMEOUT_S = 10.0
+"""No reply within this many seconds of an utterance means the person ignored it
+(``person_ignored``). The HRI channel never replies to an ignored question: the robot side
+detects the silence, e.g. with :meth:`Utterance.unanswered`."""
+
+
 @dataclass(frozen=True)
 class Utterance:
-    """The robot speaks to whoever stands in front of it (robot → HRI channel)."""
+    """The robot speaks to whoever stands in front of it (robot → HRI channel).
+
+    ``goal`` names the place asked about (DIRECTION, PICK, ROUTE); ``bearing`` is, for
+    CROSS_STREET, the direction across the street to cross, in the robot frame at ``stamp``
+    (radians; None: the nearest crossing). ``stamp`` identifies the utterance: a reply's
+    ``in_reply_to`` is this very object, so ``reply.in_reply_to == utterance`` matches them.
+    """
 
     stamp: float
     question: Question
     goal: str = ""
+    bearing: float | None = None
+
+    def unanswered(self, now: float, replies: tuple[HriReply, ...] = ()) -> bool:
+        """True when ``now`` is :data:`HRI_REPLY_TIMEOUT_S` or more after ``stamp`` and none of
+        ``replies`` answers this utterance (the robot side's person_ignored test)."""
+        if any(r.in_reply_to == self for r in replies):
+            return False
+        return now - self.stamp >= HRI_REPLY_TIMEOUT_S
 
 
 @dataclass(frozen=True)
@@ -157,8 +195,10 @@ class HriReply:
 
     For ``ANSWER``: ``coarse_bearing`` is the pointing gesture (σ 15°) and ``fine_bearing`` the
     direction picked on the screen (σ 3°), both in the robot frame at ``stamp`` (radians);
-    ``route`` the turns at the pointed intersection and each one after. ``ignore`` sends no
-    reply at all; the robot must time out.
+    ``route`` the turns at the pointed intersection and each one after. A DIRECTION answer
+    carries all three, a PICK answer only ``fine_bearing``, a ROUTE answer only ``route``.
+    ``in_reply_to`` is the utterance answered (None only from senders that predate it).
+    ``ignore`` sends no reply at all; the robot must time out (:data:`HRI_REPLY_TIMEOUT_S`).
     """
 
     stamp: float
@@ -167,6 +207,11 @@ class HriReply:
     coarse_bearing: float | None = None
     fine_bearing: float | None = None
     route: tuple[Turn, ...] = ()
+    in_reply_to: Utterance | None = None
+
+    def answers(self, utterance: Utterance) -> bool:
+        """True when this reply answers ``utterance``."""
+        return self.in_reply_to == utterance
 
 
 @dataclass(frozen=True)

@@ -2,7 +2,11 @@
 
 What it is: :func:`load_dialogue` and the parser shared with inline scripts in world files.
 Each entry becomes an :class:`~ace_bt.sim.spec.Answer`; YAML booleans (``yes``/``no``) become
-the replies "yes"/"no"; bearings are degrees in YAML and radians after. What it is not: the
+the replies "yes"/"no"; bearings are degrees in YAML and radians after. Entries answer the
+dialogue protocol's steps by their ``ask`` name: ``help`` (yes: touches the screen; refuse,
+walk_away, ignore), ``direction`` (both pointing steps, and with ``route`` the buttons too),
+``route`` (the buttons only: ``route: [left, straight]``, or a reply such as walk_away),
+``confirm``, ``cross_street``, or ``any``. What it is not: the
 matching rule (that is :mod:`ace_bt.sim.hri`), nor the check of ``point_to`` ids against a
 world's intersections (done by :func:`ace_bt.sim.parse.load_world`).
 """
@@ -77,7 +81,7 @@ def parse_dialogue(c: Reader, doc: Any, prefix: str) -> Dialogue:
                     "point_to",
                     f"{w}.point_to",
                 )
-        route: tuple[str, ...] = ()
+        route: tuple[str, ...] | None = None
         if "route" in a:
             rs = c.seq(a, "route", f"{w}.route")
             for j, t in enumerate(rs):
@@ -90,21 +94,48 @@ def parse_dialogue(c: Reader, doc: Any, prefix: str) -> Dialogue:
                         did_you_mean(str(t), TURN_VALUES),
                     )
             route = tuple(rs)
-        if (point_to is not None or route) and ask not in ("direction", "any"):
-            raise c.error(
-                f"point_to and route answer a direction question, not {ask!r}", a, "ask", f"{w}.ask"
-            )
-        if point_to is None and route:
-            raise c.error(
-                "a route needs point_to (where the first leg goes)", a, "route", f"{w}.route"
-            )
-        if point_to is None and reply is None:
-            raise c.error("an answer needs reply or point_to", a, None, w)
-        if point_to is not None and reply not in (None, "answer"):
-            raise c.error(
-                f"point_to goes with reply 'answer', not {reply!r}", a, "reply", f"{w}.reply"
-            )
-        if point_to is not None:
-            reply = "answer"
+        reply = _check_combination(c, a, w, ask, reply, point_to, route)
         out.append(Answer(ask, reply, point_to, route, line_of(seq, i)))
     return Dialogue(tuple(out), c.file)
+
+
+def _check_combination(
+    c: Reader,
+    a: dict,
+    w: str,
+    ask: str,
+    reply: str | None,
+    point_to: str | float | None,
+    route: tuple[str, ...] | None,
+) -> str | None:
+    """The reply an entry stands for, after checking that its keys fit its ``ask``."""
+    if ask == "route":  # the buttons only: a route, or a reply such as walk_away
+        if point_to is not None:
+            raise c.error(
+                "a route entry answers only the buttons: point_to belongs to a direction entry",
+                a,
+                "point_to",
+                f"{w}.point_to",
+            )
+        if route is None and reply is None:
+            raise c.error("a route entry needs route or reply", a, None, w)
+        if route is not None and reply not in (None, "answer"):
+            raise c.error(
+                f"route goes with reply 'answer', not {reply!r}", a, "reply", f"{w}.reply"
+            )
+        return "answer" if route is not None else reply
+    if point_to is not None and ask not in ("direction", "any"):
+        raise c.error(
+            f"point_to and route answer a direction question, not {ask!r}", a, "ask", f"{w}.ask"
+        )
+    if route is not None and ask not in ("direction", "any"):
+        raise c.error(
+            f"route answers a direction or route question, not {ask!r}", a, "ask", f"{w}.ask"
+        )
+    if point_to is None and route is not None:
+        raise c.error("a route needs point_to (where the first leg goes)", a, "route", f"{w}.route")
+    if point_to is None and reply is None:
+        raise c.error("an answer needs reply or point_to", a, None, w)
+    if point_to is not None and reply not in (None, "answer"):
+        raise c.error(f"point_to goes with reply 'answer', not {reply!r}", a, "reply", f"{w}.reply")
+    return "answer" if point_to is not None else reply

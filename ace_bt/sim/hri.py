@@ -1,12 +1,22 @@
 """The HRI channel: who hears the robot, what they answer, and when the reply arrives.
 
 What it is: :class:`Hri`. A pedestrian hears an utterance only when the robot has stopped
-within ``hear_distance`` (edge to edge) and faces them. The answer comes from the pedestrian's
-dialogue script (the first unused entry whose ``ask`` matches the question or is ``any``) or,
-when the script is missing or used up, from their ``knows`` behaviour (the street graph's
-shortest route). Pointing becomes a coarse and a fine noisy bearing in the robot frame at the
-time of the reply, which arrives ``reply_delay`` later. What it is not: the pedestrians' motion
-(it only tells :mod:`ace_bt.sim.pedestrians` to stop, walk away or lead).
+within ``hear_distance`` (edge to edge) and faces them. Each question is one step of the
+dialogue protocol (:class:`~ace_bt.messages.Question`): help, direction (pointing), pick (the
+exact direction), route (the buttons), cross_street, confirm, thanks. The answer comes from the
+pedestrian's dialogue script (the first unused entry whose ``ask`` matches the step's name in
+:data:`ASK_OF` or is ``any``) or, when the script has none left, from their knowledge: the
+street graph's shortest route, only its next ``legs`` legs for ``knows: {legs: N}``, with one
+leg or turn wrong for ``misleads: true``. One conversation has one directions answer: the
+``direction`` step fixes it (from a script entry or knowledge), ``pick`` points the same way,
+and ``route`` shows its turns (a ``route`` entry, if the pointing came from knowledge or from
+a ``direction`` entry without ``route``). Pointing becomes a coarse and a fine noisy bearing in
+the robot frame at the time of the reply, which arrives ``reply_delay`` later carrying the
+utterance it answers (``in_reply_to``). An ignored question gets no reply at all (the robot
+times out, :data:`~ace_bt.messages.HRI_REPLY_TIMEOUT_S`); "thank you" needs none and ends the
+conversation. What it is not: the pedestrians' motion (it only tells
+:mod:`ace_bt.sim.pedestrians` to stop, walk away or lead), nor the robot's side of the
+protocol (the mission's behaviours).
 """
 
 from __future__ import annotations
@@ -19,7 +29,7 @@ import numpy as np
 
 from ace_bt.geometry import wrap_angle
 from ace_bt.messages import HriReply, Question, ReplyKind, Turn, Utterance
-from ace_bt.sim.pedestrians import LEADING, LEAVING, TALKING, WAITING, Crowd, Pedestrian
+from ace_bt.sim.pedestrians import IDLE, LEADING, LEAVING, TALKING, WAITING, Crowd, Pedestrian
 from ace_bt.sim.spec import Answer
 from ace_bt.sim.streets import Crossing, GeneratedAnswer, StreetGraph
 
@@ -36,15 +46,47 @@ class HriParams:
     fine_sigma_deg: float = 3.0
 
 
+ASK_OF: dict[Question, str] = {
+    Question.HELP: "help",
+    Question.DIRECTION: "direction",
+    Question.PICK: "direction",
+    Question.ROUTE: "route",
+    Question.CONFIRM: "confirm",
+    Question.CROSS_STREET: "cross_street",
+}
+"""The script ``ask`` name each question matches (THANKS takes no entry: it needs no reply)."""
+
+LEAD_RANGE = 15.0
+"""A person leads across a crossing whose near ramp lies within this distance (m) of the robot
+when the robot names the street by bearing."""
+
+_DIRECTIONS = (Question.DIRECTION, Question.PICK, Question.ROUTE)
+
+
+@dataclass
+class _Directions:
+    """The directions answer of a conversation: what the pointing, the picking and the
+    buttons describe."""
+
+    target: tuple[float, float] | None = None  # world point pointed at
+    bearing_world: float | None = None  # or a world-frame bearing (a script's {bearing: θ})
+    route: tuple[str, ...] | None = None  # None: the buttons are left to later steps
+    scripted: bool = False
+    wrong: bool = False  # counted in wrong_answers already
+
+
 @dataclass
 class _Pending:
     due: float
     ped: Pedestrian
-    question: Question
+    utterance: Utterance
     kind: ReplyKind
-    target: tuple[float, float] | None = None  # world point pointed at
-    bearing_world: float | None = None
-    route: tuple[str, ...] = ()
+    directions: _Directions | None = None
+    crossing: tuple[Crossing, bool] | None = None  # (crossing, from side B) to lead across
+
+    @property
+    def question(self) -> Question:
+        return self.utterance.question
 
 
 class Hri:
@@ -76,6 +118,7 @@ class Hri:
         self.events: list[dict] = []
         self.interactions = 0
         self.wrong_answers = 0
+        self._talks: dict[str, _Directions] = {}  # pedestrian id -> this conversation's answer
 
     # -- hearing ----------------------------------------------------------------------
     def listener(
@@ -108,9 +151,13 @@ class Hri:
         if ped is None:
             self.events.append({"t": t, "event": "utterance_unheard", "question": q.value})
             return
-        if not ped.speaking:
+        if q == Question.THANKS:
+            self._thank(t, ped)
+            return
+        if not ped.speaking:  # a new conversation: nothing said before it counts
             self.interactions += 1
             ped.speaking = True
+            self._talks.pop(ped.id, None)
         if ped.state != WAITING:
             ped.set_state(TALKING, t)
         ped.last_heard = t
@@ -120,19 +167,14 @@ class Hri:
         self.place_xy = self.places.get(utt.goal, None) if utt.goal else self.goal_xy
         if utt.goal and not self.places:
             self.place_xy = self.goal_xy
-        entry = self._script_entry(ped, q)
-        pend = (
-            self._from_entry(t, ped, q, entry, pose)
-            if entry
-            else self._from_knowledge(t, ped, q, pose)
-        )
+        pend, scripted = self._respond(t, ped, utt, pose)
         self.events.append(
             {
                 "t": t,
                 "event": "pedestrian_heard",
                 "pedestrian": ped.id,
                 "question": q.value,
-                "scripted": entry is not None,
+                "scripted": scripted,
             }
         )
         if pend is None:
@@ -140,61 +182,144 @@ class Hri:
             return
         self.pending.append(pend)
 
-    def _script_entry(self, ped: Pedestrian, q: Question) -> Answer | None:
+    def _respond(
+        self, t: float, ped: Pedestrian, utt: Utterance, pose
+    ) -> tuple[_Pending | None, bool]:
+        """The reply to one question (None: ignored) and whether a script decided it.
+
+        PICK takes the pointing of this conversation's answer; ROUTE the buttons of a scripted
+        ``direction`` entry that had a ``route``, else the first unused ``route`` / ``any``
+        entry, else the buttons of this conversation's answer, else the person's knowledge."""
+        q = Question(utt.question)
+        due = t + self.p.reply_delay
+        talk = self._talks.get(ped.id)
+        if q == Question.PICK and talk is not None:
+            return _Pending(due, ped, utt, ReplyKind.ANSWER, talk), talk.scripted
+        if q == Question.ROUTE and talk is not None and talk.scripted and talk.route is not None:
+            return _Pending(due, ped, utt, ReplyKind.ANSWER, talk), True
+        entry = self._script_entry(ped, ASK_OF[q])
+        if entry is not None:
+            return self._from_entry(due, ped, utt, entry, pose), True
+        if q == Question.ROUTE and talk is not None and talk.route is not None:
+            return _Pending(due, ped, utt, ReplyKind.ANSWER, talk), False
+        return self._from_knowledge(due, ped, utt, pose), False
+
+    def _script_entry(self, ped: Pedestrian, ask: str) -> Answer | None:
         if ped.spec.dialogue is None:
             return None
         for i, a in enumerate(ped.spec.dialogue.answers):
-            if not ped.used[i] and a.ask in (q.value, "any"):
+            if not ped.used[i] and a.ask in (ask, "any"):
                 ped.used[i] = True
                 return a
         return None
 
     def _from_entry(
-        self, t: float, ped: Pedestrian, q: Question, a: Answer, pose
+        self, due: float, ped: Pedestrian, utt: Utterance, a: Answer, pose
     ) -> _Pending | None:
-        due = t + self.p.reply_delay
+        q = Question(utt.question)
         reply = a.reply or "answer"
         if reply == "ignore":
             return None
-        if reply == "answer" and q == Question.DIRECTION:
+        if reply == "answer" and q in _DIRECTIONS:
             if self.place_xy is None:  # a scripted answer for a place nobody knows
                 self.place_xy = self.goal_xy
+            if q == Question.ROUTE:
+                return _Pending(due, ped, utt, ReplyKind.ANSWER, self._scripted_route(ped, a, pose))
             if a.point_to is None:
-                return self._generated(due, ped, q, pose)
-            if isinstance(a.point_to, str):
-                target = tuple(self.graph.xy[self.graph.index[a.point_to]])
-                pend = _Pending(due, ped, q, ReplyKind.ANSWER, target=target, route=a.route)
-                gen = self.graph.answer(pose[:2], self.place_xy)
-                if gen.target_id != a.point_to or tuple(gen.route) != tuple(a.route):
-                    self.wrong_answers += 1
-                return pend
-            gen = self.graph.answer(pose[:2], self.place_xy)
-            gb = math.atan2(gen.target[1] - pose[1], gen.target[0] - pose[0])
-            if abs(float(wrap_angle(gb - a.point_to))) > math.radians(45.0) or tuple(
-                gen.route
-            ) != tuple(a.route):
-                self.wrong_answers += 1
-            return _Pending(
-                due, ped, q, ReplyKind.ANSWER, bearing_world=float(a.point_to), route=a.route
-            )
+                d = self._knowledge(ped, pose)
+            else:
+                d = self._scripted_pointing(a, pose)
+            self._talks[ped.id] = d
+            return _Pending(due, ped, utt, ReplyKind.ANSWER, d)
         if reply == "answer":
             reply = "yes"
         kind = ReplyKind(reply)
-        return _Pending(due, ped, q, kind)
+        if q == Question.CROSS_STREET and kind == ReplyKind.YES:
+            return _Pending(due, ped, utt, kind, crossing=self._crossing_for(pose, utt.bearing))
+        return _Pending(due, ped, utt, kind)
 
-    def _from_knowledge(self, t: float, ped: Pedestrian, q: Question, pose) -> _Pending:
-        due = t + self.p.reply_delay
-        if q == Question.DIRECTION:
+    def _scripted_pointing(self, a: Answer, pose) -> _Directions:
+        """A ``direction`` entry with ``point_to``; counted wrong when it is not what a
+        knowing person would say (another first intersection, a bearing off by more than
+        45°, or other turns)."""
+        gen = self.graph.answer(pose[:2], self.place_xy)
+        route_wrong = a.route is not None and tuple(gen.route) != tuple(a.route)
+        if isinstance(a.point_to, str):
+            target = tuple(self.graph.xy[self.graph.index[a.point_to]])
+            d = _Directions(target=target, route=a.route, scripted=True)
+            d.wrong = gen.target_id != a.point_to or route_wrong
+        else:
+            gb = math.atan2(gen.target[1] - pose[1], gen.target[0] - pose[0])
+            off = abs(float(wrap_angle(gb - a.point_to))) > math.radians(45.0)
+            d = _Directions(bearing_world=float(a.point_to), route=a.route, scripted=True)
+            d.wrong = off or route_wrong
+        self.wrong_answers += int(d.wrong)
+        return d
+
+    def _scripted_route(self, ped: Pedestrian, a: Answer, pose) -> _Directions:
+        """A ``route`` (or ``any``) entry answering the buttons; counted wrong when its turns
+        differ from a knowing person's and this conversation's answer was not wrong already."""
+        talk = self._talks.get(ped.id)
+        if a.route is None:  # reply: answer without turns: the person's knowledge
+            route = self._knowledge(ped, pose).route if ped.spec.knows else ()
+        else:
+            route = a.route
+            gen = self.graph.answer(pose[:2], self.place_xy)
+            if tuple(route) != tuple(gen.route) and not (talk is not None and talk.wrong):
+                self.wrong_answers += 1
+                if talk is not None:
+                    talk.wrong = True
+        if talk is not None:
+            talk.route = route
+        return _Directions(route=route, scripted=True)
+
+    def _from_knowledge(self, due: float, ped: Pedestrian, utt: Utterance, pose) -> _Pending:
+        q = Question(utt.question)
+        if q in _DIRECTIONS:
             if not ped.spec.knows or self.place_xy is None:
-                return _Pending(due, ped, q, ReplyKind.DONT_KNOW)
-            return self._generated(due, ped, q, pose)
+                return _Pending(due, ped, utt, ReplyKind.DONT_KNOW)
+            talk = self._talks.get(ped.id)
+            d = self._knowledge(ped, pose)
+            if q == Question.ROUTE and talk is not None:  # buttons for a scripted pointing
+                talk.route = d.route
+            else:
+                self._talks[ped.id] = d
+            return _Pending(due, ped, utt, ReplyKind.ANSWER, d)
         if q == Question.CONFIRM:
-            return _Pending(due, ped, q, ReplyKind.YES if ped.spec.knows else ReplyKind.DONT_KNOW)
-        return _Pending(due, ped, q, ReplyKind.YES)
+            kind = ReplyKind.YES if ped.spec.knows else ReplyKind.DONT_KNOW
+            return _Pending(due, ped, utt, kind)
+        if q == Question.CROSS_STREET:
+            crossing = self._crossing_for(pose, utt.bearing)
+            if crossing is None:  # no crossing of that street nearby: "no, not here"
+                return _Pending(due, ped, utt, ReplyKind.NO)
+            return _Pending(due, ped, utt, ReplyKind.YES, crossing=crossing)
+        return _Pending(due, ped, utt, ReplyKind.YES)  # HELP: touches the screen
 
-    def _generated(self, due: float, ped: Pedestrian, q: Question, pose) -> _Pending:
+    def _knowledge(self, ped: Pedestrian, pose) -> _Directions:
+        """What this person knows of the way from here: the street graph's answer, only its
+        next ``legs`` legs (``knows: {legs: N}``), with one leg or turn wrong when they
+        mislead (drawn from the channel's seeded generator; counted in wrong_answers)."""
         gen: GeneratedAnswer = self.graph.answer(pose[:2], self.place_xy)
-        return _Pending(due, ped, q, ReplyKind.ANSWER, target=gen.target, route=gen.route)
+        if ped.spec.legs is not None:
+            gen = gen.truncated(ped.spec.legs)
+        wrong = False
+        if ped.spec.misleads:
+            told = self.graph.mislead(gen, self.rng)
+            wrong = told != gen
+            gen = told
+        self.wrong_answers += int(wrong)
+        return _Directions(target=gen.target, route=gen.route, wrong=wrong)
+
+    def _thank(self, t: float, ped: Pedestrian) -> None:
+        """ "Thank you": no reply; the conversation ends and the person goes on (a person who
+        led the robot across stays on this side)."""
+        self._talks.pop(ped.id, None)
+        ped.speaking = False
+        if ped.state == WAITING:
+            ped.path = []
+        if ped.state in (TALKING, WAITING):
+            ped.set_state(IDLE, t)
+        self.events.append({"t": t, "event": "pedestrian_thanked", "pedestrian": ped.id})
 
     # -- delivery -----------------------------------------------------------------------
     def deliver(
@@ -207,7 +332,8 @@ class Hri:
         self.pending = [p for p in self.pending if p.due > t + 1e-9]
         out = []
         for p in due:
-            out.append(self._reply(t, p, pose))
+            reply = self._reply(t, p, pose)
+            out.append(reply)
             self.events.append(
                 {
                     "t": t,
@@ -215,32 +341,39 @@ class Hri:
                     "pedestrian": p.ped.id,
                     "question": p.question.value,
                     "reply": p.kind.value,
-                    "route": list(p.route),
+                    "route": [r.value for r in reply.route],
                 }
             )
             if p.kind == ReplyKind.WALK_AWAY:
                 self._walk_away(t, p.ped, robot_xy)
             elif p.question == Question.CROSS_STREET and p.kind == ReplyKind.YES:
-                self._lead(t, p.ped, robot_xy)
+                self._lead(t, p.ped, p.crossing)
         return tuple(out)
 
     def _reply(self, t: float, p: _Pending, pose) -> HriReply:
-        if p.kind != ReplyKind.ANSWER:
-            return HriReply(t, p.question, p.kind)
-        if p.target is not None:
-            bw = math.atan2(p.target[1] - pose[1], p.target[0] - pose[0])
+        """The message: a DIRECTION answer carries both bearings and the route, PICK the fine
+        bearing, ROUTE the route (the noise drawn now, in the robot frame now)."""
+        utt, q = p.utterance, p.question
+        d = p.directions
+        if p.kind != ReplyKind.ANSWER or d is None:
+            return HriReply(t, q, p.kind, in_reply_to=utt)
+        route = tuple(Turn(r) for r in (d.route or ()))
+        if q == Question.ROUTE:
+            return HriReply(t, q, ReplyKind.ANSWER, route=route, in_reply_to=utt)
+        if d.target is not None:
+            bw = math.atan2(d.target[1] - pose[1], d.target[0] - pose[0])
         else:
-            bw = float(p.bearing_world)  # type: ignore[arg-type]
+            bw = float(d.bearing_world)  # type: ignore[arg-type]
         b = bw - pose[2]
-        coarse = float(
-            wrap_angle(b + math.radians(self.p.coarse_sigma_deg) * self.rng.standard_normal())
-        )
-        fine = float(
-            wrap_angle(b + math.radians(self.p.fine_sigma_deg) * self.rng.standard_normal())
-        )
-        return HriReply(
-            t, p.question, ReplyKind.ANSWER, coarse, fine, tuple(Turn(r) for r in p.route)
-        )
+        if q == Question.PICK:
+            fine = self._noisy(b, self.p.fine_sigma_deg)
+            return HriReply(t, q, ReplyKind.ANSWER, fine_bearing=fine, in_reply_to=utt)
+        coarse = self._noisy(b, self.p.coarse_sigma_deg)
+        fine = self._noisy(b, self.p.fine_sigma_deg)
+        return HriReply(t, q, ReplyKind.ANSWER, coarse, fine, route, utt)
+
+    def _noisy(self, bearing: float, sigma_deg: float) -> float:
+        return float(wrap_angle(bearing + math.radians(sigma_deg) * self.rng.standard_normal()))
 
     def _walk_away(self, t: float, ped: Pedestrian, robot_xy: np.ndarray) -> None:
         """Walk off, away from the robot, along whichever direction stays walkable (off the
@@ -264,19 +397,31 @@ class Hri:
         ped.targets = [(float(target[0]), float(target[1]))]
         ped.set_state(LEAVING, t)
         ped.speaking = False
+        self._talks.pop(ped.id, None)
         self.events.append({"t": t, "event": "pedestrian_walked_away", "pedestrian": ped.id})
 
-    def _lead(self, t: float, ped: Pedestrian, robot_xy: np.ndarray) -> None:
-        if not self.crossings:
+    def _crossing_for(self, pose, bearing: float | None) -> tuple[Crossing, bool] | None:
+        """The crossing to lead across, and whether from its side B: the nearest one when
+        ``bearing`` is None, else the nearest within :data:`LEAD_RANGE` whose direction
+        across lies within 45° of ``bearing`` (robot frame)."""
+        best, best_d = None, math.inf
+        for c in self.crossings:
+            for flip, near, far in ((False, c.a_top, c.b_top), (True, c.b_top, c.a_top)):
+                d = float(np.hypot(near[0] - pose[0], near[1] - pose[1]))
+                if bearing is not None:
+                    across = math.atan2(far[1] - near[1], far[0] - near[0])
+                    off = abs(float(wrap_angle(across - pose[2] - bearing)))
+                    if d > LEAD_RANGE or off > math.radians(45.0):
+                        continue
+                if d < best_d:
+                    best, best_d = (c, flip), d
+        return best
+
+    def _lead(self, t: float, ped: Pedestrian, crossing: tuple[Crossing, bool] | None) -> None:
+        if crossing is None:
             self.events.append({"t": t, "event": "no_crossing_nearby", "pedestrian": ped.id})
             return
-        best, best_d, flip = None, math.inf, False
-        for c in self.crossings:
-            for f, near in ((False, c.a_top), (True, c.b_top)):
-                d = float(np.hypot(near[0] - robot_xy[0], near[1] - robot_xy[1]))
-                if d < best_d:
-                    best, best_d, flip = c, d, f
-        assert best is not None
+        best, flip = crossing
         pts = [best.a_top, best.a_low, best.b_low, best.b_top]
         if flip:
             pts = pts[::-1]
@@ -286,6 +431,7 @@ class Hri:
         )
         ped.targets = [tuple(map(float, q)) for q in pts] + [tuple(map(float, beyond))]
         ped.set_state(LEADING, t)
+        self._talks.pop(ped.id, None)
         self.events.append({"t": t, "event": "crossing_started", "pedestrian": ped.id})
 
     def leading(self) -> bool:

@@ -247,7 +247,7 @@ def _pedestrians(
         w = f"pedestrians[{i}]"
         if not isinstance(p, dict):
             raise c.error(f"expected a mapping, got {p!r}", seq, i, w)
-        c.keys(p, w, ("id", "at"), ("walk", "knows", "dialogue"))
+        c.keys(p, w, ("id", "at"), ("walk", "knows", "misleads", "dialogue"))
         pid = c.string(p, "id", f"{w}.id")
         if pid in seen:
             raise c.error(f"duplicate pedestrian id {pid!r}", p, "id", f"{w}.id")
@@ -265,7 +265,15 @@ def _pedestrians(
                 )
             loop = c.boolean(wk, "loop", f"{w}.walk.loop") if "loop" in wk else True
             walk = Walk(tuple(map(tuple, path)), speed, loop)
-        knows = c.boolean(p, "knows", f"{w}.knows") if "knows" in p else True
+        knows, legs = _knows(c, p, w)
+        misleads = c.boolean(p, "misleads", f"{w}.misleads") if "misleads" in p else False
+        if misleads and not knows:
+            raise c.error(
+                "misleads needs a person who knows (knows: true or {legs: N})",
+                p,
+                "misleads",
+                f"{w}.misleads",
+            )
         dialogue = None
         if p.get("dialogue") is not None:
             d = p["dialogue"]
@@ -288,8 +296,28 @@ def _pedestrians(
                     f"{w}.dialogue",
                 )
             _check_point_to(dialogue, inters, dfile, f"{w}.dialogue" if isinstance(d, dict) else "")
-        out.append(PedestrianSpec(pid, at, walk, knows, dialogue))
+        out.append(PedestrianSpec(pid, at, walk, knows, dialogue, legs, misleads))
     return tuple(out)
+
+
+def _knows(c: Reader, p: dict, w: str) -> tuple[bool, int | None]:
+    """``knows: true | false | {legs: N}`` as (knows, legs); legs None: the whole route."""
+    if "knows" not in p:
+        return True, None
+    k = p["knows"]
+    if not isinstance(k, dict):
+        return c.boolean(p, "knows", f"{w}.knows"), None
+    c.keys(k, f"{w}.knows", ("legs",))
+    legs = k["legs"]
+    if isinstance(legs, bool) or not isinstance(legs, int) or legs < 1:
+        raise c.error(
+            f"legs is how many legs of the route the person describes, an integer >= 1, "
+            f"got {legs!r}",
+            k,
+            "legs",
+            f"{w}.knows.legs",
+        )
+    return True, legs
 
 
 def _check_point_to(dialogue: Dialogue, inters: dict, file: str | None, prefix: str) -> None:

@@ -19,7 +19,7 @@ from ace_bt.sim import wall
 
 AREA_KINDS = ("street", "sidewalk", "ramp", "crosswalk")
 CARRIAGEWAY_KINDS = ("street", "crosswalk")
-ASK_VALUES = ("direction", "confirm", "cross_street", "any")
+ASK_VALUES = ("help", "direction", "route", "confirm", "cross_street", "any")
 REPLY_VALUES = ("answer", "yes", "no", "dont_know", "refuse", "walk_away", "ignore")
 TURN_VALUES = ("left", "right", "straight")
 
@@ -92,12 +92,14 @@ class Answer:
     """One entry of a dialogue script (SPEC "Dialogue script format").
 
     ``point_to`` is an intersection id, or a world-frame bearing in radians (a float);
-    ``reply`` is one of :data:`REPLY_VALUES` (None for a direction entry with point_to)."""
+    ``reply`` is one of :data:`REPLY_VALUES` (None for a direction entry with point_to);
+    ``route`` the turns, None when the entry has no ``route`` key (a ``direction`` entry
+    without one leaves the buttons to a ``route`` entry or to the person's knowledge)."""
 
     ask: str
     reply: str | None = None
     point_to: str | float | None = None
-    route: tuple[str, ...] = ()
+    route: tuple[str, ...] | None = None
     line: int | None = None
 
 
@@ -111,13 +113,19 @@ class Dialogue:
 
 @dataclass(frozen=True)
 class PedestrianSpec:
-    """A pedestrian as the world file describes them."""
+    """A pedestrian as the world file describes them.
+
+    ``knows`` False: "I don't know"; True: answers from the street graph, the whole route, or
+    only its next ``legs`` legs (``knows: {legs: N}``: the pointed leg and N - 1 turns).
+    ``misleads``: every directions answer has one wrong leg or turn."""
 
     id: str
     at: tuple[float, float]
     walk: Walk | None = None
     knows: bool = True
     dialogue: Dialogue | None = None
+    legs: int | None = None
+    misleads: bool = False
 
 
 def _guarded(name: str) -> property:

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import heapq
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -36,11 +36,23 @@ def turn_between(incoming: np.ndarray, outgoing: np.ndarray) -> str:
 @dataclass(frozen=True)
 class GeneratedAnswer:
     """A directions answer: the world point pointed at, its intersection id (None when
-    pointing at the place), and the turns."""
+    pointing at the place), and the turns. ``path`` holds the node indices the answer
+    describes (the pointed one first), ``start`` where its first leg starts (the robot, or the
+    intersection it stands at) and ``first_options`` the nodes that first leg could have gone
+    to (the street ends reachable from ``start``, the right one included)."""
 
     target: tuple[float, float]
     target_id: str | None
     route: tuple[str, ...]
+    path: tuple[int, ...] = ()
+    start: tuple[float, float] | None = None
+    first_options: tuple[int, ...] = ()
+
+    def truncated(self, legs: int) -> GeneratedAnswer:
+        """The answer of someone who knows only the next ``legs`` legs: the pointed one and
+        ``legs - 1`` turns (``knows: {legs: N}``)."""
+        n = max(legs - 1, 0)
+        return replace(self, route=self.route[:n], path=self.path[: n + 1])
 
 
 class StreetGraph:
@@ -108,10 +120,12 @@ class StreetGraph:
         here = int(np.argmin(d_robot))
         if d_robot[here] <= AT_INTERSECTION:
             first, prev_xy = here, r
+            options = tuple(v for v, _ in self.adj[here])
         else:
             cands = self._street_ends_near(r) or [here]
             first = min(cands, key=lambda k: d_robot[k] + dist[k])
             prev_xy = r
+            options = tuple(cands)
         if first == goal:
             return GeneratedAnswer((float(place_xy[0]), float(place_xy[1])), None, ())
         path = [first]
@@ -127,7 +141,56 @@ class StreetGraph:
                 break
             turns.append(turn_between(pts[k] - pts[k - 1], pts[k + 1] - pts[k]))
         t = self.xy[path[0]]
-        return GeneratedAnswer((float(t[0]), float(t[1])), self.ids[path[0]], tuple(turns))
+        return GeneratedAnswer(
+            (float(t[0]), float(t[1])),
+            self.ids[path[0]],
+            tuple(turns),
+            tuple(path),
+            (float(prev_xy[0]), float(prev_xy[1])),
+            options,
+        )
+
+    def mislead(self, ans: GeneratedAnswer, rng: np.random.Generator) -> GeneratedAnswer:
+        """The same answer with exactly one leg or turn wrong (``misleads: true``), drawn from
+        ``rng``: either the first leg points at another street end reachable from the start,
+        or one turn becomes another (one that a street there takes, when there is one).
+        Unchanged when the answer has nothing to get wrong (pointing straight at the place)."""
+        wrong: list[tuple[int, tuple]] = []  # (element, alternatives); element 0: first leg
+        legs = tuple(k for k in ans.first_options if ans.path and k != ans.path[0])
+        if legs:
+            wrong.append((0, legs))
+        for k, turn in enumerate(ans.route):
+            wrong.append((k + 1, self._other_turns(ans, k, turn)))
+        if not wrong:
+            return ans
+        element, alts = wrong[int(rng.integers(len(wrong)))]
+        pick = alts[int(rng.integers(len(alts)))]
+        if element == 0:
+            t = self.xy[pick]
+            return replace(
+                ans, target=(float(t[0]), float(t[1])), target_id=self.ids[pick], path=(pick,)
+            )
+        route = list(ans.route)
+        route[element - 1] = pick
+        return replace(ans, route=tuple(route), path=ans.path[:element])
+
+    def _other_turns(self, ans: GeneratedAnswer, k: int, turn: str) -> tuple[str, ...]:
+        """Turns other than ``turn`` at the k-th node of the answer: those a street leaving
+        it takes (never back the way the route came), or else the other two buttons."""
+        others = tuple(t for t in ("left", "right", "straight") if t != turn)
+        if k >= len(ans.path) or ans.start is None:
+            return others
+        node = ans.path[k]
+        prev = np.asarray(ans.start) if k == 0 else self.xy[ans.path[k - 1]]
+        inc = self.xy[node] - prev
+        real = []
+        for v, _ in self.adj[node]:
+            out = self.xy[v] - self.xy[node]
+            back = float(wrap_angle(math.atan2(out[1], out[0]) - math.atan2(inc[1], inc[0])))
+            if abs(back) < math.radians(135.0):
+                real.append(turn_between(inc, out))
+        found = tuple(t for t in others if t in real)
+        return found or others
 
     def _street_ends_near(self, r: np.ndarray) -> list[int]:
         if not self.edges:
