@@ -190,10 +190,18 @@ BLACKBOARD_KEYS: dict[str, BlackboardKey] = {
         ),
         _key("/place", "PlaceRecognition | None", "runner", "Newest goal-place recognition."),
         _key(
+            "/hri/replies",
+            "tuple[HriReply, ...]",
+            "runner",
+            "This tick's HRI replies, oldest first (empty when none arrived); each names the "
+            "utterance it answers in in_reply_to.",
+        ),
+        _key(
             "/hri/reply",
             "HriReply | None",
             "runner",
-            "Newest HRI reply not yet consumed; a behaviour sets it to None when read.",
+            "The newest HRI reply so far; it stays until a newer one arrives (match it with "
+            "in_reply_to, or read /hri/replies, which no later reply overwrites).",
         ),
         _key("/nav/status", "NavStatus", "runner", "Navigation state for the current goal."),
         _key("/path", "Path | None", "runner", "The waypoints navigation is following."),

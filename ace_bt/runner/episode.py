@@ -228,8 +228,10 @@ class Episode:
             _STORAGE["/intersection"] = frame.intersection
         if frame.place is not None:
             _STORAGE["/place"] = frame.place
+        _STORAGE["/hri/replies"] = tuple(frame.replies)
         for reply in frame.replies:
             _STORAGE["/hri/reply"] = reply
+            asked = reply.in_reply_to
             self.log.emit(
                 t,
                 "dialogue",
@@ -239,6 +241,8 @@ class Episode:
                 coarse_bearing=reply.coarse_bearing,
                 fine_bearing=reply.fine_bearing,
                 route=list(reply.route),
+                in_reply_to=asked.question if asked is not None else None,
+                asked_t=asked.stamp if asked is not None else None,
             )
 
     # ------------------------------------------------------------------------ run --
@@ -371,7 +375,10 @@ class Episode:
         _STORAGE.pop("/hri/say", None)
         if isinstance(say, Utterance):
             self.sim.say(say)
-            self.log.emit(t, "dialogue", role="robot", question=say.question, goal=say.goal)
+            bearing = {} if say.bearing is None else {"bearing": say.bearing}
+            self.log.emit(
+                t, "dialogue", role="robot", question=say.question, goal=say.goal, **bearing
+            )
 
     def _log_status_changes(self, t: float) -> None:
         prev = self._status
