@@ -189,3 +189,273 @@ def test_asking_for_an_unknown_place_gets_dont_know():
     assert r.kind == ReplyKind.DONT_KNOW
     (r,) = ask(sim, Question.DIRECTION, goal="Museum")  # another place of the world: via C, W
     assert r.kind == ReplyKind.ANSWER and r.route[0] == Turn.LEFT
+
+
+# -- the dialogue protocol's steps (SPEC "Dialogue protocol") ---------------------------------
+
+
+def person(**keys):
+    """tiny.yaml with the robot facing one pedestrian, ``keys`` her world-file keys."""
+    doc = load_yaml(TINY)
+    doc["robot"]["start"] = [15.2, 13.7, 90.0]
+    doc["pedestrians"] = [{"id": "kim", "at": [15.2, 15.0], **keys}]
+    return load_world(doc, source=str(TINY))
+
+
+def step(sim, utterance, seconds=0.8):
+    """Say ``utterance`` and collect the replies of the next ``seconds``."""
+    sim.say(utterance)
+    return [r for _ in range(int(seconds / sim.dt)) for r in sim.step(STOP).replies]
+
+
+def bearing_to(xy, robot=(15.2, 13.7), yaw=math.pi / 2):
+    """Robot-frame bearing of a world point from the test pose."""
+    return math.remainder(math.atan2(xy[1] - robot[1], xy[0] - robot[0]) - yaw, 2 * math.pi)
+
+
+C_BEARING = bearing_to((20, 20))
+W_BEARING = bearing_to((2, 20))
+
+
+def test_each_step_replies_with_what_it_asks_and_names_the_utterance_it_answers():
+    sim = Simulator(person(), 1)
+    said = {}
+    help_ = Utterance(sim.time, Question.HELP, "Cafe")
+    (r,) = step(sim, help_)
+    assert (r.kind, r.in_reply_to, r.question) == (ReplyKind.YES, help_, Question.HELP)
+    assert r.answers(help_) and r.coarse_bearing is None and r.route == ()
+    for q in (Question.DIRECTION, Question.PICK, Question.ROUTE):
+        said[q] = Utterance(sim.time, q, "Cafe")
+        (r,) = step(sim, said[q])
+        assert r.in_reply_to == said[q] and r.kind == ReplyKind.ANSWER
+        said[q] = r
+    point, pick, buttons = said[Question.DIRECTION], said[Question.PICK], said[Question.ROUTE]
+    # pointing: both bearings (and the route, for trees that ask once), at C
+    assert abs(point.coarse_bearing - C_BEARING) < math.radians(50)
+    assert abs(point.fine_bearing - C_BEARING) < math.radians(10)
+    assert point.route == (Turn.STRAIGHT, Turn.RIGHT)
+    # picking: the fine bearing alone, the same intersection; the buttons: the route alone
+    assert pick.coarse_bearing is None and pick.route == ()
+    assert abs(pick.fine_bearing - C_BEARING) < math.radians(10)
+    assert buttons.route == point.route
+    assert buttons.coarse_bearing is None and buttons.fine_bearing is None
+    # thanks: no reply, the conversation is over and kim goes on
+    assert step(sim, Utterance(sim.time, Question.THANKS)) == []
+    assert sim.crowd.peds[0].state == "idle"
+    events = sim.drain_events()
+    assert [e["event"] for e in events][-1] == "pedestrian_thanked"
+    assert sim.stats()["interactions"] == 1
+
+
+def test_pointing_noise_is_coarse_15_and_fine_3_degrees():
+    sim = Simulator(person(), 5)
+    coarse, fine, pick = [], [], []
+    for _ in range(60):
+        (r,) = step(sim, Utterance(sim.time, Question.DIRECTION, "Cafe"), 0.6)
+        coarse.append(r.coarse_bearing - C_BEARING)
+        fine.append(r.fine_bearing - C_BEARING)
+        (r,) = step(sim, Utterance(sim.time, Question.PICK, "Cafe"), 0.6)
+        pick.append(r.fine_bearing - C_BEARING)
+    assert 10 < math.degrees(np.std(coarse)) < 20
+    assert 2 < math.degrees(np.std(fine)) < 4
+    assert 2 < math.degrees(np.std(pick)) < 4
+
+
+def test_a_direction_entry_answers_pointing_picking_and_the_buttons():
+    script = {
+        "answers": [
+            {"ask": "help", "reply": "yes"},
+            {"ask": "direction", "point_to": "W", "route": ["left", "straight"]},
+            {"ask": "route", "route": ["right"]},
+        ]
+    }
+    sim = Simulator(person(dialogue=script), 2)
+    (r,) = step(sim, Utterance(sim.time, Question.HELP, "Cafe"))
+    assert r.kind == ReplyKind.YES
+    (r,) = step(sim, Utterance(sim.time, Question.DIRECTION, "Cafe"))
+    assert abs(r.fine_bearing - W_BEARING) < math.radians(10)
+    (r,) = step(sim, Utterance(sim.time, Question.PICK, "Cafe"))
+    assert abs(r.fine_bearing - W_BEARING) < math.radians(10)  # the same entry, not knowledge
+    (r,) = step(sim, Utterance(sim.time, Question.ROUTE, "Cafe"))
+    assert r.route == (Turn.LEFT, Turn.STRAIGHT)  # the direction entry's, not the route entry's
+    assert sim.stats()["wrong_answers"] == 1  # W is the wrong way, counted once
+    # asked again, kim has no direction entry left: knowledge points at C; now the unused
+    # route entry answers the buttons
+    (r,) = step(sim, Utterance(sim.time, Question.DIRECTION, "Cafe"))
+    assert abs(r.fine_bearing - C_BEARING) < math.radians(10)
+    (r,) = step(sim, Utterance(sim.time, Question.ROUTE, "Cafe"))
+    assert r.route == (Turn.RIGHT,)
+    heard = [e for e in sim.drain_events() if e["event"] == "pedestrian_heard"]
+    assert [(e["question"], e["scripted"]) for e in heard] == [
+        ("help", True),
+        ("direction", True),
+        ("pick", True),
+        ("route", True),
+        ("direction", False),
+        ("route", True),
+    ]
+    assert sim.stats()["wrong_answers"] == 2  # [right] is not the way from C either
+
+
+def test_a_route_entry_answers_only_the_buttons():
+    script = {"answers": [{"ask": "route", "route": ["left"]}, {"ask": "direction", "reply": "no"}]}
+    sim = Simulator(person(dialogue=script), 2)
+    (r,) = step(sim, Utterance(sim.time, Question.DIRECTION, "Cafe"))  # skips the route entry
+    assert r.kind == ReplyKind.NO
+    (r,) = step(sim, Utterance(sim.time, Question.PICK, "Cafe"))  # no answer yet: knowledge
+    assert abs(r.fine_bearing - C_BEARING) < math.radians(10)
+    (r,) = step(sim, Utterance(sim.time, Question.ROUTE, "Cafe"))
+    assert r.route == (Turn.LEFT,) and r.fine_bearing is None
+    # a direction entry without route leaves the buttons to knowledge when no route entry is left
+    script = {"answers": [{"ask": "direction", "point_to": "C"}]}
+    sim = Simulator(person(dialogue=script), 2)
+    (r,) = step(sim, Utterance(sim.time, Question.DIRECTION, "Cafe"))
+    assert r.route == () and abs(r.fine_bearing - C_BEARING) < math.radians(10)
+    (r,) = step(sim, Utterance(sim.time, Question.ROUTE, "Cafe"))
+    assert r.route == (Turn.STRAIGHT, Turn.RIGHT)
+    assert sim.stats()["wrong_answers"] == 0
+
+
+def test_ignore_gets_no_reply_and_the_robot_times_out():
+    from ace_bt.messages import HRI_REPLY_TIMEOUT_S
+
+    sim = Simulator(person(dialogue={"answers": [{"ask": "help", "reply": "ignore"}]}), 1)
+    help_ = Utterance(sim.time, Question.HELP, "Cafe")
+    sim.say(help_)
+    replies = [r for _ in range(int(11.0 / sim.dt)) for r in sim.step(STOP).replies]
+    assert replies == []
+    assert HRI_REPLY_TIMEOUT_S == 10.0
+    assert help_.unanswered(sim.time, tuple(replies))  # 11 s later, nothing: person_ignored
+    assert not help_.unanswered(help_.stamp + 9.9)
+    assert any(e["event"] == "pedestrian_ignored" for e in sim.drain_events())
+    where = Utterance(sim.time, Question.DIRECTION, "Cafe")
+    (r,) = step(sim, where)  # she still knows the way
+    assert r.kind == ReplyKind.ANSWER
+    assert help_.unanswered(sim.time, (r,))  # that reply answers the other utterance
+    assert not where.unanswered(where.stamp + 12.0, (r,))
+
+
+@pytest.mark.parametrize("refusal", ["refuse", "walk_away"])
+def test_help_refused_or_walked_away_from(refusal):
+    sim = Simulator(person(dialogue={"answers": [{"ask": "help", "reply": refusal}]}), 1)
+    (r,) = step(sim, Utterance(sim.time, Question.HELP, "Cafe"))
+    assert r.kind == ReplyKind(refusal)
+
+
+def test_walk_away_mid_dialogue():
+    sim = Simulator(person(dialogue={"answers": [{"ask": "route", "reply": "walk_away"}]}), 1)
+    kinds = []
+    for q in (Question.HELP, Question.DIRECTION, Question.PICK, Question.ROUTE):
+        (r,) = step(sim, Utterance(sim.time, q, "Cafe"))
+        kinds.append(r.kind)
+    assert kinds == [ReplyKind.YES, ReplyKind.ANSWER, ReplyKind.ANSWER, ReplyKind.WALK_AWAY]
+    for _ in range(160):
+        sim.step(STOP)
+    assert sim.person_distance() > 3.0
+    assert step(sim, Utterance(sim.time, Question.THANKS)) == []  # nobody left to thank
+    assert any(e["event"] == "utterance_unheard" for e in sim.drain_events())
+
+
+def test_cross_street_names_the_street_by_bearing():
+    # the tiny crossing runs north from kim's corner: bearing 0 in the robot frame (yaw 90°)
+    sim = Simulator(person(), 1)
+    (r,) = step(sim, Utterance(sim.time, Question.CROSS_STREET, bearing=math.pi / 2))
+    assert r.kind == ReplyKind.NO  # no crossing westwards near here
+    assert sim.crowd.peds[0].state == "talking"
+    ask_ = Utterance(sim.time, Question.CROSS_STREET, bearing=0.1)
+    (r,) = step(sim, ask_)
+    assert (r.kind, r.in_reply_to) == (ReplyKind.YES, ask_)
+    assert sim.crowd.peds[0].state == "leading"
+
+
+def test_thanks_ends_the_conversation():
+    sim = Simulator(person(), 1)
+    step(sim, Utterance(sim.time, Question.DIRECTION, "Cafe"))
+    assert step(sim, Utterance(sim.time, Question.THANKS)) == []
+    (r,) = step(sim, Utterance(sim.time, Question.PICK, "Cafe"))  # a new conversation
+    assert r.kind == ReplyKind.ANSWER
+    assert sim.stats()["interactions"] == 2
+
+
+# -- people's knowledge: knows {legs: N}, misleads ----------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("legs", "route"),
+    [(1, ()), (2, (Turn.STRAIGHT,)), (3, (Turn.STRAIGHT, Turn.RIGHT)), (9, None)],
+)
+def test_knows_legs_describes_only_the_next_legs(legs, route):
+    sim = Simulator(person(knows={"legs": legs}), 1)
+    (r,) = step(sim, Utterance(sim.time, Question.DIRECTION, "Cafe"))
+    full = (Turn.STRAIGHT, Turn.RIGHT)
+    assert r.route == (full if route is None else route)
+    assert abs(r.fine_bearing - C_BEARING) < math.radians(10)  # the first leg is always there
+    (r,) = step(sim, Utterance(sim.time, Question.ROUTE, "Cafe"))
+    assert r.route == (full if route is None else route)
+    assert sim.stats()["wrong_answers"] == 0  # partial is not wrong
+
+
+def _munich():
+    spec = load_world(default_file("worlds", "munich_mini.yaml"))
+    return spec, Simulator(spec, 1).graph
+
+
+MUNICH_POINTS = [(100.0, 53.0), (20.0, 120.0), (150.0, 70.0), (61.7, 16.3), (136.3, 60.3)]
+
+
+def test_truncated_answers_keep_the_first_legs_on_a_city_graph():
+    spec, g = _munich()
+    place = spec.places[spec.goal_name]
+    for xy in MUNICH_POINTS:
+        ans = g.answer(xy, place)
+        for n in range(1, 6):
+            cut = ans.truncated(n)
+            assert cut.target_id == ans.target_id and cut.route == ans.route[: n - 1]
+
+
+def _differences(ans, told):
+    leg = int(told.target_id != ans.target_id)
+    turns = sum(a != b for a, b in zip(ans.route, told.route, strict=True))
+    return leg, turns
+
+
+def test_misleads_changes_exactly_one_leg_or_turn_deterministically_per_seed():
+    spec, g = _munich()
+    place = spec.places[spec.goal_name]
+    kinds = set()
+    for xy in MUNICH_POINTS:
+        ans = g.answer(xy, place)
+        for seed in range(12):
+            told = g.mislead(ans, np.random.default_rng(seed))
+            again = g.mislead(ans, np.random.default_rng(seed))
+            assert told == again  # the same draw, the same wrong answer
+            leg, turns = _differences(ans, told)
+            assert leg + turns == 1, (xy, seed, ans, told)
+            assert len(told.route) == len(ans.route)
+            kinds.add("leg" if leg else "turn")
+            if leg:  # another street end the first leg could take
+                assert g.index[told.target_id] in ans.first_options
+    assert kinds == {"leg", "turn"}
+
+
+def test_a_misleading_person_is_counted_and_repeatable_per_seed():
+    answers = []
+    for _ in range(2):
+        sim = Simulator(person(misleads=True), 7)
+        (r,) = step(sim, Utterance(sim.time, Question.DIRECTION, "Cafe"))
+        (b,) = step(sim, Utterance(sim.time, Question.ROUTE, "Cafe"))
+        assert b.route == r.route  # the buttons repeat the same (wrong) answer
+        assert sim.stats()["wrong_answers"] == 1
+        answers.append((r.route, round(r.fine_bearing, 9)))
+    assert answers[0] == answers[1]
+    route, fine = answers[0]
+    wrong_leg = abs(fine - C_BEARING) > math.radians(15)
+    wrong_turns = sum(a != b for a, b in zip(route, (Turn.STRAIGHT, Turn.RIGHT), strict=True))
+    assert wrong_leg + wrong_turns == 1
+    # over seeds, both kinds of mistake happen in tiny too
+    kinds = set()
+    for seed in range(20):
+        sim = Simulator(person(misleads=True), seed)
+        (r,) = step(sim, Utterance(sim.time, Question.DIRECTION, "Cafe"))
+        kinds.add(abs(r.fine_bearing - C_BEARING) > math.radians(15))
+    assert kinds == {True, False}
