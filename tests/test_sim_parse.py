@@ -228,3 +228,171 @@ def test_parser_accepts_exactly_the_valid_prisms(pts, z):
     else:
         spec = load_world(doc)
         assert spec.obstacles[-1].bottom == z[0]
+
+
+# -- people's knowledge (knows: true | false | {legs: N}, misleads) and the protocol's asks --
+
+
+def _eve(tmp_path, *lines):
+    """base.yaml with extra lines in eve's mapping (after `at`); returns the file."""
+    text = (DATA / "base.yaml").read_text().splitlines()
+    at = text.index("    at: [12, 5]")
+    f = tmp_path / "w.yaml"
+    f.write_text("\n".join([*text[: at + 1], *lines, *text[at + 1 :]]) + "\n")
+    return f, at + 2  # the first extra line's number
+
+
+@pytest.mark.parametrize(
+    ("lines", "legs", "misleads"),
+    [
+        (["    knows: {legs: 2}"], 2, False),
+        (["    knows: {legs: 1}", "    misleads: true"], 1, True),
+        (["    knows: true", "    misleads: false"], None, False),
+    ],
+)
+def test_knows_legs_and_misleads_load(tmp_path, lines, legs, misleads):
+    f, _ = _eve(tmp_path, *lines)
+    eve = load_world(f).pedestrians[0]
+    assert (eve.knows, eve.legs, eve.misleads) == (True, legs, misleads)
+
+
+@pytest.mark.parametrize(
+    ("lines", "message", "offset", "where", "hint"),
+    [
+        (
+            ["    knows: {legs: 0}"],
+            "legs is how many legs of the route the person describes, an integer >= 1, got 0",
+            0,
+            "pedestrians[0].knows.legs",
+            None,
+        ),
+        (
+            ["    knows:", "      legs: two"],
+            "legs is how many legs of the route the person describes, an integer >= 1, got 'two'",
+            1,
+            "pedestrians[0].knows.legs",
+            None,
+        ),
+        (
+            ["    knows: {leg: 2}"],
+            "unknown key 'leg'",
+            0,
+            "pedestrians[0].knows.leg",
+            "legs",
+        ),
+        (["    knows: {}"], "missing key 'legs'", 0, "pedestrians[0].knows", None),
+        (
+            ["    misleads: often"],
+            "expected true or false, got 'often'",
+            0,
+            "pedestrians[0].misleads",
+            None,
+        ),
+        (
+            ["    knows: false", "    misleads: true"],
+            "misleads needs a person who knows (knows: true or {legs: N})",
+            1,
+            "pedestrians[0].misleads",
+            None,
+        ),
+        (["    mislead: true"], "unknown key 'mislead'", 0, "pedestrians[0].mislead", "misleads"),
+    ],
+)
+def test_bad_knowledge_gets_its_exact_error(tmp_path, lines, message, offset, where, hint):
+    f, line = _eve(tmp_path, *lines)
+    with pytest.raises(InputError) as info:
+        load_world(f)
+    err = info.value
+    assert (err.message, err.line, err.where, err.hint, err.file) == (
+        message,
+        line + offset,
+        where,
+        hint,
+        str(f),
+    )
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    knows=st.one_of(
+        st.booleans(),
+        st.integers(-2, 5),
+        st.text(max_size=4),
+        st.fixed_dictionaries({"legs": st.one_of(st.integers(-3, 8), st.floats(0, 4))}),
+    ),
+    misleads=st.booleans(),
+)
+def test_parser_accepts_exactly_the_valid_knowledge(knows, misleads):
+    doc = load_yaml(DATA / "base.yaml")
+    doc["pedestrians"][0].update(knows=knows, misleads=misleads)
+    legs = knows.get("legs") if isinstance(knows, dict) else None
+    valid_legs = isinstance(legs, int) and not isinstance(legs, bool) and legs >= 1
+    valid = isinstance(knows, bool) or valid_legs
+    knowing = valid and knows is not False
+    if not valid or (misleads and not knowing):
+        with pytest.raises(InputError):
+            load_world(doc)
+        return
+    eve = load_world(doc).pedestrians[0]
+    assert eve.knows is knowing and eve.misleads is misleads
+    assert eve.legs == (legs if valid_legs else None)
+
+
+def test_dialogue_help_and_route_entries(tmp_path):
+    f = tmp_path / "d.yaml"
+    f.write_text(
+        "answers:\n"
+        "  - {ask: help, reply: yes}\n"
+        "  - {ask: direction, point_to: A}\n"
+        "  - {ask: route, route: [left, straight]}\n"
+        "  - {ask: route, route: []}\n"
+        "  - {ask: route, reply: walk_away}\n"
+        "  - {ask: help, reply: ignore}\n"
+    )
+    a = load_dialogue(f).answers
+    assert [(x.ask, x.reply) for x in a] == [
+        ("help", "yes"),
+        ("direction", "answer"),
+        ("route", "answer"),
+        ("route", "answer"),
+        ("route", "walk_away"),
+        ("help", "ignore"),
+    ]
+    assert a[1].route is None  # no route key: the buttons are left to later entries
+    assert a[2].route == ("left", "straight") and a[3].route == ()
+
+
+@pytest.mark.parametrize(
+    ("text", "message", "where"),
+    [
+        (
+            "answers: [{ask: route, point_to: A, route: [left]}]",
+            "a route entry answers only the buttons: point_to belongs to a direction entry",
+            "answers[0].point_to",
+        ),
+        ("answers: [{ask: route}]", "a route entry needs route or reply", "answers[0]"),
+        (
+            "answers: [{ask: route, route: [left], reply: refuse}]",
+            "route goes with reply 'answer', not 'refuse'",
+            "answers[0].reply",
+        ),
+        (
+            "answers: [{ask: help, route: [left]}]",
+            "route answers a direction or route question, not 'help'",
+            "answers[0].ask",
+        ),
+        ("answers: [{ask: helpp, reply: yes}]", "unknown question 'helpp'", "answers[0].ask"),
+        ("answers: [{ask: route, route: [lef]}]", "unknown turn 'lef'", "answers[0].route[0]"),
+    ],
+)
+def test_malformed_protocol_entries(tmp_path, text, message, where):
+    f = tmp_path / "d.yaml"
+    f.write_text(text + "\n")
+    with pytest.raises(InputError) as info:
+        load_dialogue(f)
+    assert (info.value.message, info.value.where, info.value.file, info.value.line) == (
+        message,
+        where,
+        str(f),
+        1,
+    )

@@ -54,16 +54,17 @@ class KnowledgeRates:
 def draw_knowledge(rng: np.random.Generator, rates: KnowledgeRates | None = None) -> dict[str, Any]:
     """One pedestrian's ``knows`` / ``misleads`` / ``dialogue`` keys, drawn from ``rng``.
 
-    Always five draws, whatever comes out, so one person's answer does not shift the next
-    person's. ``misleads`` and ``dialogue`` appear only when they apply; the dialogue is a
-    one-entry script (``{ask: help, reply: refuse | ignore}``, or ``walk_away`` at a drawn
-    step of :data:`WALK_AWAY_STEPS`), so everything else the person says comes from ``knows``.
+    Always five uniform draws, whatever comes out and whatever the rates, so one person's
+    answer does not shift the next person's. ``misleads`` and ``dialogue`` appear only when
+    they apply; the dialogue is a one-entry script (``{ask: help, reply: refuse | ignore}``,
+    or ``walk_away`` at a drawn step of :data:`WALK_AWAY_STEPS`), so everything else the
+    person says comes from ``knows``.
     """
     r = rates or KnowledgeRates()
-    u_knows, u_misleads, u_manner = (float(x) for x in rng.random(3))
+    u_knows, u_misleads, u_manner, u_legs, u_step = (float(x) for x in rng.random(5))
     lo, hi = r.legs if r.legs is not None else (1, 1)
-    legs = int(rng.integers(lo, hi + 1))
-    step = WALK_AWAY_STEPS[int(rng.integers(len(WALK_AWAY_STEPS)))]
+    legs = min(lo + int(u_legs * (hi - lo + 1)), hi)
+    step = WALK_AWAY_STEPS[min(int(u_step * len(WALK_AWAY_STEPS)), len(WALK_AWAY_STEPS) - 1)]
     knows = u_knows < r.knows
     out: dict[str, Any] = {
         "knows": ({"legs": legs} if r.legs is not None else True) if knows else False
