@@ -49,10 +49,48 @@ class AskOnce(AceBehaviour):
         return Status.RUNNING
 
 
+class AskStepByStep(AceBehaviour):
+    """The dialogue protocol's steps one at a time: say one, wait for the reply that names it
+    in ``in_reply_to`` on ``/hri/replies``, then the next; "thank you" needs no reply. FAILURE
+    on a silence of HRI_REPLY_TIMEOUT_S (person_ignored)."""
+
+    NAME = "ask_step_by_step"
+    Params = AskOnceParams
+    STEPS = (Question.HELP, Question.DIRECTION, Question.PICK, Question.ROUTE, Question.THANKS)
+    INPUT_PORTS: ClassVar = {
+        "replies": PortInformation(tuple, required=False),
+        "time": PortInformation(float),
+    }
+    OUTPUT_PORTS: ClassVar = {"say": PortInformation(Utterance)}
+    DEFAULT_KEYS: ClassVar = {"replies": "/hri/replies", "time": "/time", "say": "/hri/say"}
+    heard: ClassVar[list] = []  # (utterance, reply) pairs, for the test to look at
+
+    def initialise(self) -> None:
+        self.step = 0
+        self.asked: Utterance | None = None
+
+    def update(self) -> Status:
+        t = self.get_input("time")
+        if self.asked is not None:
+            replies = self.read("replies", ())
+            mine = [r for r in replies if r.answers(self.asked)]
+            if not mine:
+                return Status.FAILURE if self.asked.unanswered(t) else Status.RUNNING
+            AskStepByStep.heard.append((self.asked, mine[0]))
+            self.asked = None
+            self.step += 1
+        question = self.STEPS[self.step]
+        self.asked = Utterance(t, question, self.params.goal)
+        self._set_output("say", self.asked)
+        if question == Question.THANKS:
+            return Status.SUCCESS
+        return Status.RUNNING
+
+
 class MyBehaviours:
     @hookimpl
     def ace_behaviours(self):
-        return [AskOnce]
+        return [AskOnce, AskStepByStep]
 
 
 @pytest.fixture
@@ -97,6 +135,50 @@ def test_scripted_pedestrian_answers_in_order(
     assert heard[0]["t"] > said[0]["t"]  # replies arrive on a later tick
 
 
+def test_each_protocol_step_gets_its_reply_on_hri_replies(
+    tmp_path, registry, ace_world, ace_dialogue, ace_episode
+):
+    base = dict(load_yaml(data_dir("worlds") / "tiny.yaml"))
+    base["pedestrians"] = [{"id": "anna", "at": [5.5, 14.0], "knows": True}]
+    script = [
+        {"ask": "help", "reply": "yes"},
+        {"ask": "direction", "point_to": "C", "route": ["straight", "right"]},
+    ]
+    world = ace_world(ace_dialogue(base, "anna", script))
+    tree = tmp_path / "steps.yaml"
+    tree.write_text("tree: steps\nroot: {type: ask_step_by_step, params: {goal: Cafe}}\n")
+    AskStepByStep.heard.clear()
+    result = ace_episode(world, tree=tree, stages=STAGES, registry=registry, time_limit_s=20)
+    assert result.summary["success"], result.summary
+    assert result.summary["interactions"] == 1
+    heard = AskStepByStep.heard
+    assert [u.question for u, _ in heard] == ["help", "direction", "pick", "route"]
+    assert all(r.in_reply_to == u and r.question == u.question for u, r in heard)
+    kinds = [r.kind for _, r in heard]
+    assert kinds == ["yes", "answer", "answer", "answer"]
+    (_, point), (_, pick), (_, buttons) = heard[1:]
+    assert point.coarse_bearing is not None and point.fine_bearing is not None
+    assert pick.coarse_bearing is None and abs(pick.fine_bearing - point.fine_bearing) < 0.3
+    assert buttons.route == ("straight", "right")  # the direction entry answers the buttons
+    # the event log pairs each reply with the utterance it answers
+    said = result.events.of("dialogue", role="robot")
+    replied = result.events.of("dialogue", role="person")
+    assert [e["question"] for e in said] == ["help", "direction", "pick", "route", "thanks"]
+    assert [(e["in_reply_to"], e["asked_t"]) for e in replied] == [
+        (e["question"], e["t"]) for e in said[:4]
+    ]
+    result.events.assert_order(
+        *(
+            lambda e, q=q, role=role: (
+                e["type"] == "dialogue" and e["role"] == role and e["question"] == q
+            )
+            for q in ("help", "direction", "pick", "route")
+            for role in ("robot", "person")
+        ),
+        lambda e: e["type"] == "dialogue" and e["question"] == "thanks",
+    )
+
+
 def test_pedestrian_out_of_earshot_gives_no_reply(
     tmp_path, registry, ace_world, ace_dialogue, ace_episode
 ):
@@ -112,7 +194,7 @@ def test_pedestrian_out_of_earshot_gives_no_reply(
 
 
 def test_check_plugin_accepts_my_behaviours():
-    assert check_plugin(MyBehaviours()) == ["behaviour ask_once"]
+    assert check_plugin(MyBehaviours()) == ["behaviour ask_once", "behaviour ask_step_by_step"]
 
 
 def test_check_plugin_reports_a_nondeterministic_stage():
