@@ -314,6 +314,13 @@ def test_a_route_entry_answers_only_the_buttons():
     (r,) = step(sim, Utterance(sim.time, Question.ROUTE, "Cafe"))
     assert r.route == (Turn.STRAIGHT, Turn.RIGHT)
     assert sim.stats()["wrong_answers"] == 0
+    # a route that stops short is partial, not wrong; one that turns elsewhere is wrong
+    for turns, wrong in ((["straight"], 0), (["left"], 1)):
+        sim = Simulator(person(dialogue={"answers": [{"ask": "route", "route": turns}]}), 2)
+        step(sim, Utterance(sim.time, Question.DIRECTION, "Cafe"))
+        (r,) = step(sim, Utterance(sim.time, Question.ROUTE, "Cafe"))
+        assert [t.value for t in r.route] == turns
+        assert sim.stats()["wrong_answers"] == wrong
 
 
 def test_ignore_gets_no_reply_and_the_robot_times_out():

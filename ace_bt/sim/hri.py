@@ -89,6 +89,11 @@ class _Pending:
         return self.utterance.question
 
 
+def _prefix(told: tuple[str, ...], truth: tuple[str, ...]) -> bool:
+    """True when ``told`` is the start of ``truth`` (a partial route is not a wrong one)."""
+    return tuple(told) == tuple(truth[: len(told)])
+
+
 class Hri:
     """The conversations of one episode (see the module docstring)."""
 
@@ -229,6 +234,7 @@ class Hri:
                 d = self._knowledge(ped, pose)
             else:
                 d = self._scripted_pointing(a, pose)
+            self._count(d, None)
             self._talks[ped.id] = d
             return _Pending(due, ped, utt, ReplyKind.ANSWER, d)
         if reply == "answer":
@@ -243,7 +249,7 @@ class Hri:
         knowing person would say (another first intersection, a bearing off by more than
         45°, or other turns)."""
         gen = self.graph.answer(pose[:2], self.place_xy)
-        route_wrong = a.route is not None and tuple(gen.route) != tuple(a.route)
+        route_wrong = a.route is not None and not _prefix(a.route, gen.route)
         if isinstance(a.point_to, str):
             target = tuple(self.graph.xy[self.graph.index[a.point_to]])
             d = _Directions(target=target, route=a.route, scripted=True)
@@ -253,34 +259,31 @@ class Hri:
             off = abs(float(wrap_angle(gb - a.point_to))) > math.radians(45.0)
             d = _Directions(bearing_world=float(a.point_to), route=a.route, scripted=True)
             d.wrong = off or route_wrong
-        self.wrong_answers += int(d.wrong)
         return d
 
     def _scripted_route(self, ped: Pedestrian, a: Answer, pose) -> _Directions:
-        """A ``route`` (or ``any``) entry answering the buttons; counted wrong when its turns
-        differ from a knowing person's and this conversation's answer was not wrong already."""
+        """A ``route`` (or ``any``) entry answering the buttons; wrong when its turns are not
+        the start of a knowing person's (counted once per conversation's answer)."""
         talk = self._talks.get(ped.id)
         if a.route is None:  # reply: answer without turns: the person's knowledge
-            route = self._knowledge(ped, pose).route if ped.spec.knows else ()
+            d = self._knowledge(ped, pose) if ped.spec.knows else _Directions(route=())
         else:
-            route = a.route
             gen = self.graph.answer(pose[:2], self.place_xy)
-            if tuple(route) != tuple(gen.route) and not (talk is not None and talk.wrong):
-                self.wrong_answers += 1
-                if talk is not None:
-                    talk.wrong = True
+            d = _Directions(route=a.route, wrong=not _prefix(a.route, gen.route))
+        self._count(d, talk)
         if talk is not None:
-            talk.route = route
-        return _Directions(route=route, scripted=True)
+            talk.route = d.route
+        return _Directions(route=d.route, scripted=True)
 
     def _from_knowledge(self, due: float, ped: Pedestrian, utt: Utterance, pose) -> _Pending:
         q = Question(utt.question)
         if q in _DIRECTIONS:
             if not ped.spec.knows or self.place_xy is None:
                 return _Pending(due, ped, utt, ReplyKind.DONT_KNOW)
-            talk = self._talks.get(ped.id)
+            talk = self._talks.get(ped.id) if q == Question.ROUTE else None
             d = self._knowledge(ped, pose)
-            if q == Question.ROUTE and talk is not None:  # buttons for a scripted pointing
+            self._count(d, talk)
+            if talk is not None:  # the buttons for a scripted pointing without route
                 talk.route = d.route
             else:
                 self._talks[ped.id] = d
@@ -298,7 +301,7 @@ class Hri:
     def _knowledge(self, ped: Pedestrian, pose) -> _Directions:
         """What this person knows of the way from here: the street graph's answer, only its
         next ``legs`` legs (``knows: {legs: N}``), with one leg or turn wrong when they
-        mislead (drawn from the channel's seeded generator; counted in wrong_answers)."""
+        mislead (drawn from the channel's seeded generator; ``wrong`` then)."""
         gen: GeneratedAnswer = self.graph.answer(pose[:2], self.place_xy)
         if ped.spec.legs is not None:
             gen = gen.truncated(ped.spec.legs)
@@ -307,8 +310,15 @@ class Hri:
             told = self.graph.mislead(gen, self.rng)
             wrong = told != gen
             gen = told
-        self.wrong_answers += int(wrong)
         return _Directions(target=gen.target, route=gen.route, wrong=wrong)
+
+    def _count(self, d: _Directions, talk: _Directions | None) -> None:
+        """Count a wrong answer in ``wrong_answers``, once per conversation's answer: not when
+        it only completes ``talk``, an answer already counted."""
+        if d.wrong and not (talk is not None and talk.wrong):
+            self.wrong_answers += 1
+            if talk is not None:
+                talk.wrong = True
 
     def _thank(self, t: float, ped: Pedestrian) -> None:
         """ "Thank you": no reply; the conversation ends and the person goes on (a person who
