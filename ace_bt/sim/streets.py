@@ -2,9 +2,10 @@
 
 What it is: :class:`StreetGraph` (intersections and streets, Dijkstra towards the goal's
 nearest intersection, the pointed target and the left/right/straight turns of a generated
-answer) and :func:`find_crossings` (pairs of ramps facing each other across a carriageway).
-What it is not: anything the robot sees; these are the people's knowledge and the world's
-layout, used only on the simulator's side of the wall.
+answer; :meth:`GeneratedAnswer.truncated` and :meth:`StreetGraph.mislead` for people who know
+only the next legs or get one leg or turn wrong) and :func:`find_crossings` (pairs of ramps
+facing each other across a carriageway). What it is not: anything the robot sees; these are
+the people's knowledge and the world's layout, used only on the simulator's side of the wall.
 """
 
 from __future__ import annotations
@@ -186,8 +187,8 @@ class StreetGraph:
         real = []
         for v, _ in self.adj[node]:
             out = self.xy[v] - self.xy[node]
-            back = float(wrap_angle(math.atan2(out[1], out[0]) - math.atan2(inc[1], inc[0])))
-            if abs(back) < math.radians(135.0):
+            change = float(wrap_angle(math.atan2(out[1], out[0]) - math.atan2(inc[1], inc[0])))
+            if abs(change) < math.radians(135.0):  # not back the way it came
                 real.append(turn_between(inc, out))
         found = tuple(t for t in others if t in real)
         return found or others
