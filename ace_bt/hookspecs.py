@@ -200,8 +200,8 @@ BLACKBOARD_KEYS: dict[str, BlackboardKey] = {
             "/hri/reply",
             "HriReply | None",
             "runner",
-            "The newest HRI reply so far; it stays until a newer one arrives (match it with "
-            "in_reply_to, or read /hri/replies, which no later reply overwrites).",
+            "The newest HRI reply so far; it stays until a newer one arrives (match it by "
+            "in_reply_to; /hri/replies has every reply of the tick, none hidden by another).",
         ),
         _key("/nav/status", "NavStatus", "runner", "Navigation state for the current goal."),
         _key("/path", "Path | None", "runner", "The waypoints navigation is following."),
