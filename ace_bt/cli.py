@@ -368,8 +368,10 @@ def build_parser() -> argparse.ArgumentParser:
 
     world = sub.add_parser("world", help="world tools")
     wsub = world.add_subparsers(dest="world_command", metavar="generate|show", required=True)
-    gen = wsub.add_parser("generate", help="generate a grid city")
-    gen.add_argument("--blocks", type=_blocks, required=True, metavar="NxM")
+    gen = wsub.add_parser("generate", help="generate a city (varied, checked reachable)")
+    gen.add_argument(
+        "--blocks", type=_blocks, default=None, metavar="NxM", help="blocks (default 3x3)"
+    )
     gen.add_argument("--seed", type=int, default=0)
     gen.add_argument("-o", "--output", required=True, metavar="FILE")
     gen.set_defaults(fn=cmd_world_generate)

@@ -260,8 +260,10 @@ def _worlds(doc: Any, file: str | None) -> tuple[WorldSource, ...]:
             out.append(WorldSource(path=path))
         elif isinstance(item, dict) and set(item) == {"generate"}:
             gen = item["generate"]
-            expect_keys(gen, required=("blocks", "seed"), file=file, where=f"{where}.generate")
-            blocks, seed = gen["blocks"], gen["seed"]
+            expect_keys(
+                gen, required=("seed",), optional=("blocks",), file=file, where=f"{where}.generate"
+            )
+            blocks, seed = gen.get("blocks", [3, 3]), gen["seed"]
             if not (
                 isinstance(blocks, list)
                 and len(blocks) == 2

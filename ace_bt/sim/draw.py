@@ -23,7 +23,17 @@ AREA_COLOURS = {
     "ramp": "#f2b84b",
     "crosswalk": "#ffffff",
 }
-OBSTACLE_COLOURS = {"building": "#8d6e63", "car": "#1e88e5", "bench": "#43a047", "pole": "#212121"}
+OBSTACLE_COLOURS = {
+    "building": "#8d6e63",
+    "car": "#1e88e5",
+    "bench": "#43a047",
+    "pole": "#212121",
+    "fence": "#e53935",
+    "tree": "#2e7d32",
+    "bin": "#546e7a",
+    "bike_stand": "#8e24aa",
+    "kiosk": "#00897b",
+}
 
 
 @inside
