@@ -93,12 +93,13 @@ def test_generated_worlds_load_with_a_course(nx, ny, seed):
     length = sum(
         np.hypot(*np.subtract(b, a)) for a, b in zip(spec.course, spec.course[1:], strict=False)
     )
-    assert length >= (300 if nx > 1 else 150)
+    assert 150 <= length <= 450  # GenParams.course_length (200, 400), cut at a leg's end
     assert generate_world((nx, ny), seed) == doc  # deterministic
 
 
 def test_generator_options_and_errors():
-    doc = generate_world((2, 1), 1, params=GenParams(ramps=False, cars=False, benches=False))
+    params = GenParams(ramps=False, cars=False, furniture=("pole",), fences=(0, 0))
+    doc = generate_world((2, 1), 1, params=params)
     kinds = {a["kind"] for a in doc["areas"]}
     assert "ramp" not in kinds and "crosswalk" not in kinds
     assert {o["kind"] for o in doc["obstacles"]} == {"building", "pole", "wall"}

@@ -42,8 +42,9 @@ __all__ = [
 ]
 
 
-def generate_world(blocks: tuple[int, int], seed: int, **kwargs: Any) -> dict:
-    """A grid city as a YAML-ready mapping in the SPEC world format (see :mod:`.generate`)."""
+def generate_world(blocks: tuple[int, int] | None = None, seed: int = 0, **kwargs: Any) -> dict:
+    """A generated city (default 3 x 3 blocks) as a YAML-ready mapping in the SPEC world
+    format, checked reachable (see :mod:`.generate`)."""
     from ace_bt.sim.generate import generate_world as _gen
 
     return _gen(blocks, seed, **kwargs)

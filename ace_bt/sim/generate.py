@@ -416,7 +416,7 @@ class _City:
             cuts = [lo]
             while True:
                 nxt = cuts[-1] + float(rng.uniform(9.0, 22.0))
-                if nxt > hi - 8.0:
+                if nxt + 6.0 > hi - 8.0:  # the last building keeps >= 8 m
                     break
                 cuts += [nxt, nxt + float(rng.uniform(2.0, 6.0))]
             cuts.append(hi)
@@ -653,7 +653,7 @@ class _City:
         targets += [s_node, targets[0]]
         if p.ramps:
             nbrs = [self.ring_across(a_key, s) for s in range(4)]
-            nbrs = [k for k in nbrs if k != ("outer",)]
+            nbrs = [k for k in nbrs if k != ("outer",)] or [("outer",)]
             if nbrs:
                 b_key = nbrs[int(rng.integers(0, len(nbrs)))]
                 here = self.node_xy[targets[-1]]
@@ -697,16 +697,20 @@ class _City:
         start, u = self._side_frame(key, side)[:2]
         return key, side, float((mid - start) @ u)
 
-    def goal(self, a_far_from: np.ndarray) -> tuple[str, list[float]]:
-        """A named place on the course line of a sidewalk far from the start."""
+    def goal(self, a_far_from: np.ndarray, keys: list[tuple]) -> tuple[str, list[float]]:
+        """A named place on the course line of a sidewalk of ``keys``, far from the start."""
         rng = self.rng
         name = PLACE_NAMES[int(rng.integers(0, len(PLACE_NAMES)))]
         cands = []
-        for ring in self.rings.values():
+        for key in keys:
+            ring = self.rings[key]
             for _ in range(3):
-                pt = ring.point(float(rng.uniform(0.0, ring.perimeter())))
-                if self._clear_of_crossings(pt, 1.0):
+                t = float(rng.uniform(0.0, ring.perimeter()))
+                pt = ring.point(t)
+                if self._clear_of_crossings(pt, 1.0) and all(abs(t - c) > 4.0 for c in ring.cuts):
                     cands.append(pt)
+        if not cands:
+            cands = [self.rings[keys[0]].point(0.0)]
         far = sorted(cands, key=lambda q: -float(np.hypot(*(q - a_far_from))))
         pick = far[int(rng.integers(0, max(1, len(far) // 4)))]
         return name, [_r(pick[0]), _r(pick[1])]
@@ -782,7 +786,8 @@ def _draw(nx: int, ny: int, p: GenParams, rng: np.random.Generator, name: str) -
     city.standing_people(city.walkway_spot(pts, rings))
     if p.walkers:
         city.walkers()
-    goal, goal_xy = city.goal(start)
+    # without ramps no street can be crossed: the goal lies on the start's block
+    goal, goal_xy = city.goal(start, list(city.rings) if p.ramps else [a_key])
     yaw = math.degrees(math.atan2(pts[1][1] - start[1], pts[1][0] - start[0]))
     inters = {
         city.iid(i, j): [_r(city.X[i]), _r(city.Y[j])] for i in range(nx + 1) for j in range(ny + 1)
