@@ -176,3 +176,45 @@ def test_a_world_reused_after_another_episode_gives_the_same_clouds():
     for cmd in commands(60):
         fa, fb = fresh.step(cmd), again.step(cmd)
         assert np.array_equal(fa.cloud.points, fb.cloud.points, equal_nan=True)
+
+
+def wide_cross(width=16.0):
+    """A cross of two carriageways ``width`` wide meeting at (40, 40), four sidewalk blocks."""
+    h = width / 2
+    lo, hi = 40 - h, 40 + h
+    blocks = [(0, 0, lo, lo), (hi, 0, 80, lo), (hi, hi, 80, 80), (0, hi, lo, 80)]
+    rect = lambda x0, y0, x1, y1: [[x0, y0], [x1, y0], [x1, y1], [x0, y1]]  # noqa: E731
+    return {
+        "world": "wide-cross",
+        "bounds": [0, 0, 80, 80],
+        "areas": [{"kind": "street", "height": 0.0, "polygon": rect(0, 0, 80, 80)}]
+        + [{"kind": "sidewalk", "height": 0.12, "polygon": rect(*b)} for b in blocks],
+        "intersections": {"C": [40, 40]},
+        "places": {"P": [70, 70]},
+        "robot": {"start": [lo - 1.5, lo - 1.5, 45], "goal": "P"},
+    }
+
+
+@pytest.mark.parametrize(("back", "seen"), [(0.0, True), (5.0, True), (8.5, False)])
+def test_a_wide_junction_is_seen_from_its_corner(back, seen):
+    """SPEC: the range counts from the junction's carriageway square, not its centre (here
+    the corner is 11.3 m from the centre, the robot 2.1 m from the corner, and more)."""
+    from ace_bt.sim import SimParams
+    from ace_bt.sim.detectors import VisionParams
+
+    doc = wide_cross()
+    x = 32.0 - 1.5 - back / math.sqrt(2)
+    doc["robot"]["start"] = [x, x, 45]
+    params = SimParams(vision=VisionParams(miss=0.0))
+    sim = Simulator(load_world(doc), 0, params=params)
+    assert len(sim.vision.squares[0]) >= 1
+    corners = np.concatenate(sim.vision.squares[0])
+    assert corners.min(axis=0) == pytest.approx([32, 32], abs=0.1)
+    assert corners.max(axis=0) == pytest.approx([48, 48], abs=0.1)
+    dets = [sim.step(VelocityCommand(0.0, 0.0)).intersection for _ in range(16)]
+    dets = [d for d in dets if d is not None]
+    assert bool(dets) is seen
+    if seen:
+        assert math.hypot(40 - x, 40 - x) > 8.0  # out of range of the centre point
+        b = np.sort(np.degrees([d.bearings for d in dets]), axis=1).mean(axis=0)
+        assert b == pytest.approx([-135, -45, 45, 135], abs=6)  # 8 looks at sigma 5 deg

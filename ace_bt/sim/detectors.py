@@ -2,14 +2,18 @@
 
 What it is: three small sensors that turn world truth into anonymous, noisy detections in the
 robot frame, as the real vision would. The intersection detector computes the carriageway
-bearings from the ground's carriageway geometry (sampling a circle round the junction), never
-from ``streets``; it misses a whole pass with probability ``miss``. The person detector sees
+bearings from the ground's carriageway geometry (sampling a circle round the junction, widened
+until the circle leaves the junction), never from ``streets``, and counts its range from the
+junction's carriageway square (:func:`junction_squares`: where the strips of the carriageways
+that leave it overlap; the centre point when fewer than two cross), so that wide streets are
+seen from their corners; it misses a whole pass with probability ``miss``. The person detector sees
 pedestrians within range inside the panned camera's field of view, unless a tall prism hides
 them. What it is not: tracking or matching (the robot's stages do that).
 """
 
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass
 
@@ -17,7 +21,7 @@ import numpy as np
 
 from ace_bt.geometry import wrap_angle
 from ace_bt.messages import IntersectionDetection, PersonDetections, PlaceRecognition
-from ace_bt.sim.geom import ray_segments
+from ace_bt.sim.geom import polygon_distance, ray_segments
 from ace_bt.sim.ground import Ground
 from ace_bt.sim.lasers import LaserScene
 
@@ -36,8 +40,9 @@ class VisionParams:
     place_range: float = 10.0
     place_sigma: float = 0.2
     occluder_min_top: float = 1.0  # prisms whose top is above ground + this hide people
-    bearing_probe_radius: float = 8.0
+    bearing_probe_radius: float = 8.0  # the first of the widening probe circles
     bearing_probe_count: int = 72
+    near_junction: float = 3.0  # this close to its square, a junction is seen outside the FOV
 
 
 def carriageway_bearings(
@@ -68,6 +73,65 @@ def carriageway_bearings(
     return tuple(out)
 
 
+PROBE_RADII = (1.0, 1.5, 2.0, 3.0)
+"""Probe circle radii, as multiples of ``bearing_probe_radius``, tried until one is not all
+carriageway (a wide junction swallows the first)."""
+
+
+def junction_bearings(
+    ground: Ground, xy: tuple[float, float], radius: float, n: int
+) -> tuple[tuple[float, ...], float]:
+    """(bearings, probe radius used): :func:`carriageway_bearings` on the first probe circle
+    round the junction that is not all carriageway."""
+    for k in PROBE_RADII:
+        a = (np.arange(n) + 0.5) * (2.0 * math.pi / n)
+        pts = np.stack([xy[0] + k * radius * np.cos(a), xy[1] + k * radius * np.sin(a)], axis=1)
+        if not ground.is_carriageway(pts).all():
+            return carriageway_bearings(ground, xy, k * radius, n), k * radius
+    return (), radius
+
+
+def _strip(ground: Ground, xy: np.ndarray, bearing: float, r: float, step: float = 0.05):
+    """(point on its centre line, unit direction, width) of the carriageway leaving along
+    ``bearing``, measured across it at 1.5 ``r`` from the junction; None if not found."""
+    u = np.array([math.cos(bearing), math.sin(bearing)])
+    n = np.array([-u[1], u[0]])
+    c = np.asarray(xy, dtype=float) + u * 1.5 * r  # past the probe circle: off the square
+    s = np.arange(-4.0 * r, 4.0 * r + step, step)
+    on = ground.is_carriageway(c + s[:, None] * n)
+    mid = int(np.argmin(np.abs(s)))
+    if not on[mid]:
+        return None
+    lo = mid
+    while lo > 0 and on[lo - 1]:
+        lo -= 1
+    hi = mid
+    while hi + 1 < s.size and on[hi + 1]:
+        hi += 1
+    s0, s1 = s[lo] - step / 2, s[hi] + step / 2
+    return c + n * (s0 + s1) / 2, u, float(s1 - s0)
+
+
+def junction_squares(
+    ground: Ground, xy: tuple[float, float], bearings: tuple[float, ...], r: float
+) -> list[np.ndarray]:
+    """The junction's carriageway square: for each pair of non-parallel carriageways that
+    leave it, the parallelogram where their strips overlap ((4, 2) corners each). Empty
+    when fewer than two non-parallel carriageways leave (a dead end, a bend-free road)."""
+    strips = [s for s in (_strip(ground, np.asarray(xy), b, r) for b in bearings) if s]
+    out = []
+    for (ci, ui, wi), (cj, uj, wj) in itertools.combinations(strips, 2):
+        sin = float(ui[0] * uj[1] - ui[1] * uj[0])
+        if abs(sin) < 0.5:  # parallel (or within 30 degrees of it)
+            continue
+        # where the centre lines cross: ci + a ui = cj + b uj
+        a = float(((cj - ci)[0] * uj[1] - (cj - ci)[1] * uj[0]) / sin)
+        c = ci + a * ui
+        ea, eb = ui * (wj / 2 / abs(sin)), uj * (wi / 2 / abs(sin))
+        out.append(np.array([c - ea - eb, c + ea - eb, c + ea + eb, c - ea + eb]))
+    return out
+
+
 def to_robot(pose: tuple[float, float, float], xy: np.ndarray) -> np.ndarray:
     """World (N, 2) points into the robot frame."""
     x, y, th = pose
@@ -93,11 +157,16 @@ class Vision:
         self.scene = scene
         self.goal = goal
         self.junctions = np.array(list(intersections.values()), dtype=float).reshape(-1, 2)
-        self.bearings = [
-            carriageway_bearings(
+        probed = [
+            junction_bearings(
                 ground, tuple(xy), params.bearing_probe_radius, params.bearing_probe_count
             )
             for xy in self.junctions
+        ]
+        self.bearings = [b for b, _ in probed]
+        self.squares = [
+            junction_squares(ground, tuple(xy), b, r)
+            for xy, (b, r) in zip(self.junctions, probed, strict=True)
         ]
         self._in_range = np.zeros(len(self.junctions), dtype=bool)
         self._missed = np.zeros(len(self.junctions), dtype=bool)
@@ -114,14 +183,15 @@ class Vision:
         """The nearest visible junction within range, or None (one miss draw per pass)."""
         if self.junctions.shape[0] == 0:
             return None
-        d = np.hypot(self.junctions[:, 0] - pose[0], self.junctions[:, 1] - pose[1])
+        d = self.square_distances(pose[:2])
         inr = d <= self.p.intersection_range
         entering = inr & ~self._in_range
         for i in np.nonzero(entering)[0]:
             self._missed[i] = self.rng.random() < self.p.miss
         self._in_range = inr
         local = to_robot(pose, self.junctions)
-        ok = inr & ~self._missed & (self._in_fov(pose, head_pan, local) | (d < 3.0))
+        near = d < self.p.near_junction
+        ok = inr & ~self._missed & (self._in_fov(pose, head_pan, local) | near)
         if not ok.any():
             return None
         i = int(np.argmin(np.where(ok, d, np.inf)))
@@ -134,6 +204,16 @@ class Vision:
         return IntersectionDetection(
             stamp, (float(pos[0]), float(pos[1])), tuple(float(v) for v in noisy)
         )
+
+    def square_distances(self, xy) -> np.ndarray:
+        """(J,) distance from a point to each junction's carriageway square (0 on it; to the
+        centre point for a junction without a square)."""
+        p = np.array([[float(xy[0]), float(xy[1])]])
+        d = np.hypot(self.junctions[:, 0] - p[0, 0], self.junctions[:, 1] - p[0, 1])
+        for i, squares in enumerate(self.squares):
+            if squares:
+                d[i] = min(float(polygon_distance(q, p)[0]) for q in squares)
+        return d
 
     def _occluded(
         self, pose: tuple[float, float, float], targets: np.ndarray, ground_z: float
