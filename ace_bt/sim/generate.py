@@ -30,6 +30,8 @@ import numpy as np
 
 from ace_bt.errors import InputError
 from ace_bt.robot import RobotSpec
+from ace_bt.sim.geom import polygon_distance, segment_distance
+from ace_bt.sim.spec import box_polygon, circle_polygon
 
 DEFAULT_BLOCKS = (3, 3)
 PLACE_NAMES = (
@@ -604,7 +606,10 @@ class _City:
         (anywhere along a side, anywhere across it)."""
         rng = self.rng
         key, side, s = course_side
-        self._stand(self.person_at(key, side, s, float(rng.uniform(0.35, 0.65))))
+        for _ in range(10):  # somewhere across the walkway with room for a body
+            if self._stand(self.person_at(key, side, s, float(rng.uniform(0.35, 0.65)))):
+                break
+            s += float(rng.uniform(-2.0, 2.0))
         keys = list(self.rings)
         for _ in range(int(rng.integers(self.p.standing[0], self.p.standing[1] + 1))):
             key = keys[int(rng.integers(0, len(keys)))]
@@ -616,20 +621,34 @@ class _City:
                 )
             )
 
-    def _stand(self, xy: np.ndarray) -> None:
+    def _stand(self, xy: np.ndarray) -> bool:
+        """Someone stands at ``xy`` unless the robot is put down there or a prism is in the
+        way of their body; True when they do."""
         if self.no_stand is not None and np.hypot(*(xy - self.no_stand)) < 1.5:
-            return  # nobody stands where the robot is put down
+            return False
+        if self._prism_distance(xy[None]) < 0.25 + 0.05:
+            return False
         self.people.append({"at": [_r(xy[0]), _r(xy[1])], "knows": bool(self.rng.random() < 0.8)})
+        return True
 
     def walkers(self) -> None:
+        """People walking up and down the walkway of a side (beyond the curb-side furniture,
+        short of the facade-side furniture), where no one stands and nothing is in the way
+        (walkers are kinematic: they would pass through a prism)."""
         rng = self.rng
         for key in self.rings:
             if key == ("outer",) or rng.random() >= 0.5:
                 continue
-            side = int(rng.integers(0, 4))
-            start, u, n, length, w = self._side_frame(key, side)
-            off = w * float(rng.uniform(0.4, 0.6))
-            pa, pb = start + u * 6.0 + n * off, start + u * (length - 6.0) + n * off
+            for _try in range(3):
+                side = int(rng.integers(0, 4))
+                start, u, n, length, w = self._side_frame(key, side)
+                lo, hi = 0.85 + 0.3, w - (1.3 if w - 1.3 >= WALKWAY else 0.6) - 0.3
+                off = (lo + hi) / 2
+                pa, pb = start + u * 6.0 + n * off, start + u * (length - 6.0) + n * off
+                if self._lane_clear(pa, pb):
+                    break
+            else:
+                continue
             self.people.append(
                 {
                     "at": [_r(pa[0]), _r(pa[1])],
@@ -641,6 +660,36 @@ class _City:
                     "knows": bool(rng.random() < 0.8),
                 }
             )
+
+    def _prism_distance(self, pts: np.ndarray) -> float:
+        """Least distance from the points to any prism's footprint (near ones only)."""
+        lo, hi = pts.min(axis=0) - 3.0, pts.max(axis=0) + 3.0
+        best = math.inf
+        for ob in self.obstacles:
+            if "circle" in ob:
+                cx, cy, r = ob["circle"]
+                poly = circle_polygon(cx, cy, r)
+            elif "box" in ob:
+                cx, cy, ln, wd, yaw = ob["box"]
+                poly = box_polygon(cx, cy, ln, wd, math.radians(yaw))
+            else:
+                poly = np.array(ob["polygon"], dtype=float)
+            if (poly.max(axis=0) < lo).any() or (poly.min(axis=0) > hi).any():
+                continue
+            best = min(best, float(polygon_distance(poly, pts).min()))
+        return best
+
+    def _lane_clear(self, pa: np.ndarray, pb: np.ndarray) -> bool:
+        """No prism within 0.3 m of a walker's body along pa-pb, no one standing within 1 m."""
+        pts = pa + np.linspace(0.0, 1.0, int(np.hypot(*(pb - pa)) / 0.25) + 2)[:, None] * (pb - pa)
+        if self._prism_distance(pts) < 0.25 + 0.3:
+            return False
+        standing = [q["at"] for q in self.people if "walk" not in q]
+        if standing:
+            d = segment_distance(np.array(standing, dtype=float), pa[None], pb[None])
+            if d.min() < 0.25 + 0.25 + 1.0:
+                return False
+        return True
 
     # -- the course ---------------------------------------------------------------------
     def course(self, a_key: tuple, k0: int, s_node: int):
