@@ -637,9 +637,9 @@ class _City:
         (walkers are kinematic: they would pass through a prism)."""
         rng = self.rng
         for key in self.rings:
-            if key == ("outer",) or rng.random() >= 0.5:
+            if key == ("outer",) or rng.random() >= 0.6:
                 continue
-            for _try in range(3):
+            for _try in range(4):
                 side = int(rng.integers(0, 4))
                 start, u, n, length, w = self._side_frame(key, side)
                 lo, hi = 0.85 + 0.3, w - (1.3 if w - 1.3 >= WALKWAY else 0.6) - 0.3
@@ -680,14 +680,15 @@ class _City:
         return best
 
     def _lane_clear(self, pa: np.ndarray, pb: np.ndarray) -> bool:
-        """No prism within 0.3 m of a walker's body along pa-pb, no one standing within 1 m."""
+        """No prism within 0.05 m of a walker's body along pa-pb, nobody standing within
+        0.6 m of it (they would stop there)."""
         pts = pa + np.linspace(0.0, 1.0, int(np.hypot(*(pb - pa)) / 0.25) + 2)[:, None] * (pb - pa)
-        if self._prism_distance(pts) < 0.25 + 0.3:
+        if self._prism_distance(pts) < 0.25 + 0.05:
             return False
         standing = [q["at"] for q in self.people if "walk" not in q]
         if standing:
             d = segment_distance(np.array(standing, dtype=float), pa[None], pb[None])
-            if d.min() < 0.25 + 0.25 + 1.0:
+            if d.min() < 0.25 + 0.25 + 0.6:
                 return False
         return True
 
