@@ -64,7 +64,7 @@ SKIP = (None, "none")
 
 @dataclass(frozen=True)
 class WorldSource:
-    """Where a world comes from: a file, or a generated grid city."""
+    """Where a world comes from: a file, or a generated city (``blocks`` default 3 x 3)."""
 
     path: Path | None = None
     blocks: tuple[int, int] | None = None

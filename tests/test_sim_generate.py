@@ -238,3 +238,15 @@ def test_impossible_options_name_the_option(params, option):
 def test_bad_blocks_are_an_error():
     with pytest.raises(ValueError, match="blocks"):
         generate_world((0, 2), 1)
+
+
+def test_blocks_default_on_the_command_line_and_in_experiments(tmp_path):
+    from ace_bt import cli
+    from ace_bt.experiment import load_experiment
+
+    out = tmp_path / "city.yaml"
+    assert cli.main(["world", "generate", "--seed", "4", "-o", str(out)]) == 0
+    assert "3x3" in load_world(out).name
+    exp = tmp_path / "e.yaml"
+    exp.write_text("experiment: e\nworld: {generate: {seed: 4}}\n")
+    assert load_experiment(exp).worlds[0].blocks == (3, 3)

@@ -9,8 +9,9 @@ What it is: world and dialogue loading (:mod:`.parse`), the composed ground and 
 (:mod:`.ground`), physics (:mod:`.physics`), sensors (:mod:`.odometry`, :mod:`.lasers`,
 :mod:`.detectors`), pedestrians and HRI (:mod:`.pedestrians`, :mod:`.hri`, :mod:`.streets`),
 the :class:`Simulator` itself, ground truth (:mod:`.oracle`), the information wall
-(:mod:`.wall`), world generation (:mod:`.generate`) and drawing (:mod:`.draw`, matplotlib
-imported on use). What it is not: the episode runner or any robot-side algorithm.
+(:mod:`.wall`), world generation (:mod:`.generate`, checked by :mod:`.reach`) and drawing
+(:mod:`.draw`, matplotlib imported on use). What it is not: the episode runner or any
+robot-side algorithm.
 """
 
 from __future__ import annotations
