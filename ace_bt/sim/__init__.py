@@ -9,8 +9,9 @@ What it is: world and dialogue loading (:mod:`.parse`), the composed ground and 
 (:mod:`.ground`), physics (:mod:`.physics`), sensors (:mod:`.odometry`, :mod:`.lasers`,
 :mod:`.detectors`), pedestrians and HRI (:mod:`.pedestrians`, :mod:`.hri`, :mod:`.streets`),
 the :class:`Simulator` itself, ground truth (:mod:`.oracle`), the information wall
-(:mod:`.wall`), world generation (:mod:`.generate`) and drawing (:mod:`.draw`, matplotlib
-imported on use). What it is not: the episode runner or any robot-side algorithm.
+(:mod:`.wall`), world generation (:mod:`.generate`, checked by :mod:`.reach`) and drawing
+(:mod:`.draw`, matplotlib imported on use). What it is not: the episode runner or any
+robot-side algorithm.
 """
 
 from __future__ import annotations
@@ -42,8 +43,9 @@ __all__ = [
 ]
 
 
-def generate_world(blocks: tuple[int, int], seed: int, **kwargs: Any) -> dict:
-    """A grid city as a YAML-ready mapping in the SPEC world format (see :mod:`.generate`)."""
+def generate_world(blocks: tuple[int, int] | None = None, seed: int = 0, **kwargs: Any) -> dict:
+    """A generated city (default 3 x 3 blocks) as a YAML-ready mapping in the SPEC world
+    format, checked reachable (see :mod:`.generate`)."""
     from ace_bt.sim.generate import generate_world as _gen
 
     return _gen(blocks, seed, **kwargs)
