@@ -8,26 +8,26 @@ description: >
   (goal_distance_m <= 1 m). Run with bench/bench_unseen.py (prints every city), or
   `ace-bt sweep experiments/unseen.yaml --workers 2`.
 world:
-  - {generate: {blocks: [3, 3], seed: 100000}}
-  - {generate: {blocks: [3, 3], seed: 100001}}
-  - {generate: {blocks: [3, 3], seed: 100002}}
-  - {generate: {blocks: [3, 3], seed: 100003}}
-  - {generate: {blocks: [3, 3], seed: 100004}}
-  - {generate: {blocks: [3, 3], seed: 100005}}
-  - {generate: {blocks: [3, 3], seed: 100006}}
-  - {generate: {blocks: [3, 3], seed: 100007}}
-  - {generate: {blocks: [3, 3], seed: 100008}}
-  - {generate: {blocks: [3, 3], seed: 100009}}
-  - {generate: {blocks: [3, 3], seed: 100010}}
-  - {generate: {blocks: [3, 3], seed: 100011}}
-  - {generate: {blocks: [3, 3], seed: 100012}}
-  - {generate: {blocks: [3, 3], seed: 100013}}
-  - {generate: {blocks: [3, 3], seed: 100014}}
-  - {generate: {blocks: [3, 3], seed: 100015}}
-  - {generate: {blocks: [3, 3], seed: 100016}}
-  - {generate: {blocks: [3, 3], seed: 100017}}
-  - {generate: {blocks: [3, 3], seed: 100018}}
-  - {generate: {blocks: [3, 3], seed: 100019}}
+  - {generate: {seed: 100000}}
+  - {generate: {seed: 100001}}
+  - {generate: {seed: 100002}}
+  - {generate: {seed: 100003}}
+  - {generate: {seed: 100004}}
+  - {generate: {seed: 100005}}
+  - {generate: {seed: 100006}}
+  - {generate: {seed: 100007}}
+  - {generate: {seed: 100008}}
+  - {generate: {seed: 100009}}
+  - {generate: {seed: 100010}}
+  - {generate: {seed: 100011}}
+  - {generate: {seed: 100012}}
+  - {generate: {seed: 100013}}
+  - {generate: {seed: 100014}}
+  - {generate: {seed: 100015}}
+  - {generate: {seed: 100016}}
+  - {generate: {seed: 100017}}
+  - {generate: {seed: 100018}}
+  - {generate: {seed: 100019}}
 seeds: [1]
 course: true
 time_limit_s: 900
