@@ -114,7 +114,14 @@ class ExtendedVoronoiGraph:
         self.cand, self.d2 = candidates(occupied, observed, resolution, self.params)
         whole = (0, occupied.shape[0], 0, occupied.shape[1])
         skel, _ = self._skeletonize(whole)
-        self.graph = SkeletonGraph(occupied.shape, self.origin, self.resolution)
+        self.graph = SkeletonGraph(
+            occupied.shape,
+            self.origin,
+            self.resolution,
+            chord_tolerance_m=self.params.chord_tolerance_m,
+            chord_keep_m=self.params.min_clearance_m - 0.5 * self.resolution,
+        )
+        self.graph.set_known(whole, observed)
         self.graph.replace(whole, skel, self._clear_at(skel, whole))
         self.full_builds += 1
 
@@ -137,6 +144,9 @@ class ExtendedVoronoiGraph:
             return len(windows)
         self.occupied = occupied.copy()
         self.observed = observed.copy()
+        assert self.graph is not None
+        for w in windows:
+            self.graph.set_known(w, observed[_sl(w)])
         for a in inner:  # all candidates first, so that every skeleton window sees them
             e = self._grow(a, reach + 2)
             cand, d2 = candidates(occupied[_sl(e)], observed[_sl(e)], self.resolution, self.params)

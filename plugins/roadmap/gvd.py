@@ -58,6 +58,9 @@ class ExtendedVoronoiParams:
     passes through, e.g. a ramp between two curb ends), whatever the angle."""
     min_clearance_m: float = 0.4
     """No graph cell closer than this to an obstacle (the robot radius)."""
+    chord_tolerance_m: float = 0.3
+    """The roadmap's edges are the chain's pieces whose straight chord passes within this of
+    every pixel (and keeps about ``min_clearance_m``; see :mod:`skeleton_graph`)."""
     prune_length_m: float = 1.5
     """End branches up to this long are removed (unless they end at a frontier)."""
     max_hole_cells: int = 16

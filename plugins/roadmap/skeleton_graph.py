@@ -14,6 +14,20 @@ removes the loop node and all its edges (they are re-derived together).
 
 A node's position is its pixel with the largest clearance (ties: smallest linear index); an
 edge's clearance is the least clearance over its chain and its two node pixels.
+
+Chords: a consumer that draws or plans on the graph as nodes joined by straight segments sees
+only the chord between an edge's two nodes, and a chain can be any curve (an L of 190 m along
+the two outer walls of a block, whose chord crosses the buildings). So each chain is cut at
+pixels chosen by :func:`chord_cuts` until every piece's chord stays near its pixels and over
+observed cells, and the roadmap lists the pieces as edges, the cut pixels as nodes of degree 2
+(never junctions). A piece's chord passes within ``allow(k) = min(tolerance, clearance(k) -
+keep)`` of each of its pixels k; the clearance is 1-Lipschitz and the chain's steps are at most
+``s`` long (√2 cells; more only across a junction cluster), so every chord point keeps a
+clearance of at least ``keep - s`` — with ``keep`` the graph's minimum clearance less half a
+cell, the chord lies in free cells with about the robot radius less two cells to spare. The
+cuts depend on the chain's pixels, their clearances and the observed cells within ``tolerance``
+of the chain only, computed in integer cell geometry with ties broken by linear index (the
+chain reversed gives the same cuts), so windowed updates still equal a rebuild.
 """
 
 from __future__ import annotations
@@ -39,7 +53,81 @@ class _Edge:
     b: int
     chain: np.ndarray
     clearance: float
-    polyline: np.ndarray
+    polyline: np.ndarray  # node pixel, chain pixels, node pixel (metric)
+    cuts: np.ndarray  # indices into polyline where its pieces meet, first 0 and last -1
+    piece_clearance: np.ndarray  # (len(cuts) - 1,) least clearance over each piece
+
+
+def chord_cuts(
+    rc: np.ndarray, allow: np.ndarray, key: np.ndarray, known: np.ndarray | None = None
+) -> np.ndarray:
+    """Where to cut a pixel chain so that each piece's chord passes near all its pixels.
+
+    Recursive subdivision (Douglas-Peucker with a per-pixel tolerance): a piece whose chord
+    passes farther than ``allow[k]`` from one of its pixels k, or crosses a cell that is not
+    ``known``, is cut at its pixel farthest from the chord (ties: the smallest ``key``). All
+    tests are exact on integer cell coordinates, so the chain reversed gives the same cuts.
+
+    Args:
+        rc: (K, 2) integer cell coordinates along the chain, ends included.
+        allow: (K,) the largest distance (cells) the chord may keep from each pixel.
+        key: (K,) distinct integers that order ties.
+        known: cells a chord may cross (indexed like ``rc``); None: any.
+
+    Returns:
+        The sorted cut indices, 0 and K - 1 included.
+    """
+    k_all = len(rc)
+    if k_all <= 2:
+        return np.arange(k_all, dtype=np.int64)
+    rc = rc.astype(np.int64)
+    allow2 = np.square(np.maximum(allow.astype(np.float64), 0.0))
+    cuts = [0, k_all - 1]
+    stack = [(0, k_all - 1)]
+    while stack:
+        i, j = stack.pop()
+        if j - i < 2:
+            continue
+        d = rc[j] - rc[i]
+        p = rc[i + 1 : j] - rc[i]
+        length2 = int(d @ d)
+        if length2 == 0:  # a closed piece: the distance to its end
+            num, den = (p * p).sum(axis=1), 1
+        else:  # squared distance to the chord times its squared length
+            num, den = np.square(d[0] * p[:, 1] - d[1] * p[:, 0]), length2
+        near = not (num > allow2[i + 1 : j] * den).any()
+        if near and (known is None or _chord_known(known, rc[i], d)):
+            continue
+        far = np.flatnonzero(num == num.max())
+        k = i + 1 + int(far[np.argmin(key[i + 1 : j][far])])
+        cuts.append(k)
+        stack += [(i, k), (k, j)]
+    return np.array(sorted(cuts), dtype=np.int64)
+
+
+def _chord_known(known: np.ndarray, a: np.ndarray, d: np.ndarray) -> bool:
+    """Whether every cell whose interior the segment a -> a + d crosses is known (cell
+    centres at integer coordinates; a segment through a cell corner does not cross the two
+    cells that only touch it). Exact in integers, so the segment reversed gives the same."""
+    if abs(d[0]) > abs(d[1]):  # walk along the major axis: columns here
+        return _chord_known(known.T, a[::-1], d[::-1])
+    m = int(abs(d[1]))
+    if m == 0:
+        return bool(known[a[0], a[1]])
+    sign = 1 if d[1] > 0 else -1
+    c = a[1] + sign * np.arange(m + 1, dtype=np.int64)
+    # twice the column offset from a at the near and far edge of each column, clipped to the
+    # segment; the row there, times 2m, is 2m a_r + sign d_r (2x - 2a_c)
+    x2 = 2 * (c - a[1]) * sign
+    lo = np.clip(x2 - 1, 0, 2 * m)
+    hi = np.clip(x2 + 1, 0, 2 * m)
+    r_a = 2 * m * a[0] + d[0] * lo
+    r_b = 2 * m * a[0] + d[0] * hi
+    r_lo, r_hi = np.minimum(r_a, r_b), np.maximum(r_a, r_b)
+    # rows q with q - 1/2 < r_hi and q + 1/2 > r_lo (at most two per column: slope <= 1)
+    q_min = (r_lo - m) // (2 * m) + 1
+    q_max = -((-(r_hi + m)) // (2 * m)) - 1
+    return bool(known[q_min, c].all() and known[q_max, c].all())
 
 
 class SkeletonGraph:
@@ -49,18 +137,29 @@ class SkeletonGraph:
         shape: (rows, cols) of the grid.
         origin: metric position of cell (0, 0)'s lower left corner.
         resolution: cell size (m).
+        chord_tolerance_m: the farthest a piece's chord may pass from its pixels.
+        chord_keep_m: the clearance a chord keeps from its pixels' clearance (see the module
+            docstring; 0 cuts only where the chord would leave the pixels' free discs).
     """
 
     def __init__(
-        self, shape: tuple[int, int], origin: tuple[float, float], resolution: float
+        self,
+        shape: tuple[int, int],
+        origin: tuple[float, float],
+        resolution: float,
+        chord_tolerance_m: float = float("inf"),
+        chord_keep_m: float = 0.0,
     ) -> None:
         self.shape = shape
         self.origin = origin
         self.resolution = resolution
+        self.chord_tolerance_m = chord_tolerance_m
+        self.chord_keep_m = chord_keep_m
         self.width = shape[1] + 2
         size = (shape[0] + 2) * self.width
         self.skel = np.zeros(size, dtype=bool)
         self.clear = np.zeros(size, dtype=np.float32)
+        self.known = np.zeros(size, dtype=bool)  # observed cells, for the chords
         self.node_of = np.full(size, -1, dtype=np.int64)
         self.edge_of = np.full(size, -1, dtype=np.int64)
         w = self.width
@@ -75,7 +174,9 @@ class SkeletonGraph:
         self, shape: tuple[int, int], shift: tuple[int, int], origin: tuple[float, float]
     ) -> SkeletonGraph:
         """The same graph on a grown grid whose old cells moved by ``shift`` (rows, cols)."""
-        new = SkeletonGraph(shape, origin, self.resolution)
+        new = SkeletonGraph(
+            shape, origin, self.resolution, self.chord_tolerance_m, self.chord_keep_m
+        )
         old_w = self.width
 
         def move(lin: np.ndarray) -> np.ndarray:
@@ -86,13 +187,24 @@ class SkeletonGraph:
         to = move(lin)
         new.skel[to] = True
         new.clear[to] = self.clear[lin]
+        ny, nx = self.shape
+        r0, c0 = 1 + shift[0], 1 + shift[1]
+        new._2d(new.known)[r0 : r0 + ny, c0 : c0 + nx] = self._2d(self.known)[1:-1, 1:-1]
         new.node_of[to] = self.node_of[lin]
         new.edge_of[to] = self.edge_of[lin]
         for n, node in self.nodes.items():
             new.nodes[n] = _Node(move(node.pixels), int(move(np.array([node.rep]))[0]), node.loop)
             new.nodes[n].edges = set(node.edges)
         for e, edge in self.edges.items():
-            new.edges[e] = _Edge(edge.a, edge.b, move(edge.chain), edge.clearance, edge.polyline)
+            new.edges[e] = _Edge(
+                edge.a,
+                edge.b,
+                move(edge.chain),
+                edge.clearance,
+                edge.polyline,
+                edge.cuts,
+                edge.piece_clearance,
+            )
         new._next_node, new._next_edge = self._next_node, self._next_edge
         return new
 
@@ -105,6 +217,12 @@ class SkeletonGraph:
             max(0, c0 - m),
             min(self.shape[1], c1 + m),
         )
+
+    def set_known(self, window: tuple[int, int, int, int], observed: np.ndarray) -> None:
+        """Put the observed cells of a window (the cells chords may cross). Call it for every
+        window where they changed before :meth:`replace`: a chord stays within the extension
+        distance plus two cells of its chain, well inside the windows ``replace`` re-derives."""
+        self._2d(self.known)[self._view(window)] = observed
 
     def replace(
         self, window: tuple[int, int, int, int], skel: np.ndarray, clear: np.ndarray
@@ -256,11 +374,25 @@ class SkeletonGraph:
     def _new_edge(self, a: int, b: int, chain: list[int]) -> None:
         arr = np.array(chain, dtype=np.int64)
         ends = np.array([self.nodes[a].rep, self.nodes[b].rep], dtype=np.int64)
-        clearance = float(self.clear[np.concatenate([arr, ends])].min())
-        poly = self._xy(np.concatenate([ends[:1], arr, ends[1:]]))
+        lin = np.concatenate([ends[:1], arr, ends[1:]])
+        clear = self.clear[lin].astype(np.float64)
+        res = self.resolution
+        allow = np.minimum(self.chord_tolerance_m, clear - self.chord_keep_m) / res
+        rc = np.stack([lin // self.width, lin % self.width], axis=1)
+        cuts = chord_cuts(rc, allow, lin, self._2d(self.known))
+        # reduceat takes each piece from its cut up to the next one: add the shared end pixel
+        pieces = np.minimum(np.minimum.reduceat(clear, cuts[:-1]), clear[cuts[1:]])
         e = self._next_edge
         self._next_edge += 1
-        self.edges[e] = _Edge(a=a, b=b, chain=arr, clearance=clearance, polyline=poly)
+        self.edges[e] = _Edge(
+            a=a,
+            b=b,
+            chain=arr,
+            clearance=float(clear.min()),
+            polyline=self._xy(lin),
+            cuts=cuts,
+            piece_clearance=pieces,
+        )
         self.edge_of[arr] = e
         self.nodes[a].edges.add(e)
         self.nodes[b].edges.add(e)
@@ -279,7 +411,9 @@ class SkeletonGraph:
         return self.skel.reshape(self.shape[0] + 2, self.width)[1:-1, 1:-1].copy()
 
     def roadmap(self, stamp: float) -> Roadmap:
-        """The graph as a :class:`Roadmap` (nodes without edges are left out)."""
+        """The graph as a :class:`Roadmap`: each edge's chain cut into pieces whose chords stay
+        near it (see the module docstring), the cut pixels as extra nodes after the graph's
+        own; nodes without edges are left out."""
         if self._cache is not None:
             return Roadmap(
                 stamp=stamp,
@@ -292,19 +426,30 @@ class SkeletonGraph:
         ids = sorted(n for n, node in self.nodes.items() if node.edges)
         index = {n: i for i, n in enumerate(ids)}
         reps = np.array([self.nodes[n].rep for n in ids], dtype=np.int64)
-        nodes = self._xy(reps) if ids else np.zeros((0, 2))
-        eids = sorted(self.edges)
-        edges = np.array(
-            [(index[self.edges[e].a], index[self.edges[e].b]) for e in eids], dtype=np.int64
-        ).reshape(-1, 2)
-        degree = np.zeros(len(ids), dtype=np.int64)
-        np.add.at(degree, edges.ravel(), 1)
+        nodes = [self._xy(reps) if ids else np.zeros((0, 2))]
+        n_nodes = len(ids)
+        edges, clearance, polylines = [], [], []
+        for e in sorted(self.edges):
+            edge = self.edges[e]
+            cuts = edge.cuts
+            inner = edge.polyline[cuts[1:-1]]
+            via = list(range(n_nodes, n_nodes + len(inner)))
+            nodes.append(inner)
+            n_nodes += len(inner)
+            ends = [index[edge.a], *via, index[edge.b]]
+            for k in range(len(cuts) - 1):
+                edges.append((ends[k], ends[k + 1]))
+                polylines.append(edge.polyline[cuts[k] : cuts[k + 1] + 1])
+            clearance.extend(edge.piece_clearance.tolist())
+        edge_arr = np.array(edges, dtype=np.int64).reshape(-1, 2)
+        degree = np.zeros(n_nodes, dtype=np.int64)
+        np.add.at(degree, edge_arr.ravel(), 1)
         self._cache = Roadmap(
             stamp=stamp,
-            nodes=nodes,
-            edges=edges,
-            clearance=np.array([self.edges[e].clearance for e in eids], dtype=float),
-            polylines=tuple(self.edges[e].polyline for e in eids),
+            nodes=np.concatenate(nodes).reshape(-1, 2),
+            edges=edge_arr,
+            clearance=np.array(clearance, dtype=float),
+            polylines=tuple(polylines),
             junction=degree >= 3,
         )
         return self._cache
