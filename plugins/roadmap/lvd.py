@@ -23,6 +23,11 @@ Choices where the paper is open, or differs from our setting:
   (the diagram's own connectivity, carried over to the merged model). An edge's clearance is
   the smaller of its two centres' mean clearances; a centre is a junction when at least
   ``node_fraction`` of its points were Voronoi nodes. Centres without edges are left out.
+- **Edges in free space**: a centre of mass is a mean, and the straight segment between two
+  linked centres can cut a corner or run over an obstacle seen since (on a noisy fused grid it
+  does). The roadmap keeps a link only where every cell its segment crosses is free in the
+  grid of the call (observed, below ``p_occ``); the model keeps all its links, so a link
+  returns when its segment is free again.
 """
 
 from __future__ import annotations
@@ -50,6 +55,8 @@ class Lvd:
         self.last: LocalLvd | None = None
         self._last_key: tuple | None = None
         self._roadmap: Roadmap | None = None
+        self._free: np.ndarray | None = None
+        self._geometry: tuple[tuple[float, float], float] = ((0.0, 0.0), 1.0)
 
     def update(self, fused: FusedGrid) -> Roadmap:
         """Build a local diagram where the grid changed, merge it, return the model."""
@@ -61,6 +68,9 @@ class Lvd:
             self.centre = _observed_centre(grid)
         if self.centre is not None:
             self._local(grid)
+        self._free = grid.observed & ~grid.occupied(self.params.p_occ)
+        self._geometry = (grid.origin, grid.resolution)
+        self._roadmap = None  # the grid changed (the runner calls only then): check again
         return self.roadmap(fused.stamp)
 
     def _local(self, grid: OccupancyGrid) -> None:
@@ -96,14 +106,36 @@ class Lvd:
         """The centre-of-mass model as a roadmap."""
         if self._roadmap is None:
             model = self.model or CentreOfMassModel(self.params.r_max_m)
-            self._roadmap = model_roadmap(model, self.params.node_fraction)
+            origin, res = self._geometry
+            self._roadmap = model_roadmap(
+                model, self.params.node_fraction, free=self._free, origin=origin, resolution=res
+            )
         r = self._roadmap
         return Roadmap(stamp, r.nodes, r.edges, r.clearance, r.polylines, r.junction)
 
 
-def model_roadmap(model: CentreOfMassModel, node_fraction: float, stamp: float = 0.0) -> Roadmap:
-    """The centres of mass joined by their links (see the module docstring)."""
+def model_roadmap(
+    model: CentreOfMassModel,
+    node_fraction: float,
+    stamp: float = 0.0,
+    *,
+    free: np.ndarray | None = None,
+    origin: tuple[float, float] = (0.0, 0.0),
+    resolution: float = 1.0,
+) -> Roadmap:
+    """The centres of mass joined by their links (see the module docstring).
+
+    Args:
+        model: the centre-of-mass model.
+        node_fraction: the junction threshold.
+        stamp: the roadmap's stamp.
+        free: if given, the free cells of a grid (with its ``origin`` and ``resolution``):
+            links whose segment crosses a cell that is not free (or lies outside) are left out.
+    """
     pairs = sorted(model.links)
+    if free is not None and pairs:
+        c = model.centres
+        pairs = [p for p in pairs if segment_free(free, c[p[0]], c[p[1]], origin, resolution)]
     used = sorted({n for p in pairs for n in p})
     index = {n: i for i, n in enumerate(used)}
     centres = model.centres[used] if used else np.zeros((0, 2))
@@ -118,6 +150,38 @@ def model_roadmap(model: CentreOfMassModel, node_fraction: float, stamp: float =
         polylines=tuple(centres[[a, b]] for a, b in edges),
         junction=model.nodes[used] >= node_fraction * np.maximum(count, 1),
     )
+
+
+def segment_free(
+    free: np.ndarray,
+    a: np.ndarray,
+    b: np.ndarray,
+    origin: tuple[float, float],
+    resolution: float,
+) -> bool:
+    """Whether every cell whose interior the segment a -> b (map frame) crosses is free.
+
+    The segment is split where it crosses the grid lines; the midpoint of each piece lies
+    inside one crossed cell, and every crossed cell holds such a piece.
+    """
+    ua = (np.asarray(a, float) - origin) / resolution
+    ub = (np.asarray(b, float) - origin) / resolution
+    ts = [np.array([0.0, 1.0])]
+    for k in range(2):
+        lo, hi = sorted((ua[k], ub[k]))
+        lines = np.arange(np.floor(lo) + 1, np.ceil(hi))
+        if lines.size:
+            ts.append((lines - ua[k]) / (ub[k] - ua[k]))
+    t = np.unique(np.concatenate(ts))
+    mid = (t[:-1] + t[1:]) / 2 if len(t) > 1 else t
+    pts = ua + mid[:, None] * (ub - ua)
+    col = np.floor(pts[:, 0]).astype(np.int64)
+    row = np.floor(pts[:, 1]).astype(np.int64)
+    if (row < 0).any() or (col < 0).any() or (row >= free.shape[0]).any():
+        return False
+    if (col >= free.shape[1]).any():
+        return False
+    return bool(free[row, col].all())
 
 
 def _same(a: np.ndarray, b: np.ndarray) -> bool:
