@@ -129,16 +129,18 @@ def _seen(grid: OccupancyGrid, rng: np.random.Generator, n: int = 3, radius_m: f
 
 
 # ---------------------------------------------------------------- regressions --
-def test_an_l_shaped_chain_is_not_one_chord_across_the_corner():
-    """One corridor turning a corner: its centre line is one chain, the chord between its
-    ends cuts through the inner block (the diagonal edge of issue 14, in small)."""
-    occ = np.ones((200, 200), dtype=bool)
-    occ[20:50, 20:190] = False  # along x
-    occ[20:190, 20:50] = False  # along y
+def test_a_curved_chain_is_not_one_chord_across_the_bend():
+    """A corridor bending round a quarter circle (free between 5 and 8 m from the grid's
+    corner): its centre line is one chain, and the chord between its ends cuts through the
+    inner obstacle (the diagonal edge of issue 14, in small)."""
+    rows, cols = np.indices((100, 100))
+    r = np.hypot(rows + 0.5, cols + 0.5) * 0.1
+    occ = (r < 5.0) | (r > 8.0)
     rm = _check_evg(to_grid(occ, 0.1))
-    assert len(rm.edges) >= 2  # at least one cut, at the corner
+    assert not rm.junction.any()
+    assert len(rm.edges) >= 4  # cut where the arc leaves its chord by 0.3 m
     pts = np.concatenate(rm.polylines)
-    assert np.hypot(pts[:, 0] - 3.55, pts[:, 1] - 3.55).min() < 0.5  # still turns the corner
+    assert np.abs(np.hypot(*pts.T) - 6.5).max() < 0.2  # the pieces still follow the arc
 
 
 def _run_grid() -> OccupancyGrid:
