@@ -32,6 +32,7 @@ chain reversed gives the same cuts), so windowed updates still equal a rebuild.
 
 from __future__ import annotations
 
+import itertools
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -54,8 +55,9 @@ class _Edge:
     chain: np.ndarray
     clearance: float
     polyline: np.ndarray  # node pixel, chain pixels, node pixel (metric)
-    cuts: np.ndarray  # indices into polyline where its pieces meet, first 0 and last -1
-    piece_clearance: np.ndarray  # (len(cuts) - 1,) least clearance over each piece
+    pieces: tuple[np.ndarray, ...]  # the polyline cut by chord_cuts (each shares its ends)
+    via: np.ndarray  # (len(pieces) - 1, 2) where the pieces meet (metric)
+    piece_clearance: np.ndarray  # (len(pieces),) least clearance over each piece
 
 
 def chord_cuts(
@@ -109,6 +111,10 @@ def _chord_known(known: np.ndarray, a: np.ndarray, d: np.ndarray) -> bool:
     """Whether every cell whose interior the segment a -> a + d crosses is known (cell
     centres at integer coordinates; a segment through a cell corner does not cross the two
     cells that only touch it). Exact in integers, so the segment reversed gives the same."""
+    r0, r1 = sorted((int(a[0]), int(a[0] + d[0])))
+    c0, c1 = sorted((int(a[1]), int(a[1] + d[1])))
+    if known[r0 : r1 + 1, c0 : c1 + 1].all():  # the common case: all known around
+        return True
     if abs(d[0]) > abs(d[1]):  # walk along the major axis: columns here
         return _chord_known(known.T, a[::-1], d[::-1])
     m = int(abs(d[1]))
@@ -202,7 +208,8 @@ class SkeletonGraph:
                 move(edge.chain),
                 edge.clearance,
                 edge.polyline,
-                edge.cuts,
+                edge.pieces,
+                edge.via,
                 edge.piece_clearance,
             )
         new._next_node, new._next_edge = self._next_node, self._next_edge
@@ -382,6 +389,7 @@ class SkeletonGraph:
         cuts = chord_cuts(rc, allow, lin, self._2d(self.known))
         # reduceat takes each piece from its cut up to the next one: add the shared end pixel
         pieces = np.minimum(np.minimum.reduceat(clear, cuts[:-1]), clear[cuts[1:]])
+        poly = self._xy(lin)
         e = self._next_edge
         self._next_edge += 1
         self.edges[e] = _Edge(
@@ -389,8 +397,9 @@ class SkeletonGraph:
             b=b,
             chain=arr,
             clearance=float(clear.min()),
-            polyline=self._xy(lin),
-            cuts=cuts,
+            polyline=poly,
+            pieces=tuple(poly[i : j + 1] for i, j in itertools.pairwise(cuts.tolist())),
+            via=poly[cuts[1:-1]],
             piece_clearance=pieces,
         )
         self.edge_of[arr] = e
@@ -426,30 +435,30 @@ class SkeletonGraph:
         ids = sorted(n for n, node in self.nodes.items() if node.edges)
         index = {n: i for i, n in enumerate(ids)}
         reps = np.array([self.nodes[n].rep for n in ids], dtype=np.int64)
-        nodes = [self._xy(reps) if ids else np.zeros((0, 2))]
-        n_nodes = len(ids)
-        edges, clearance, polylines = [], [], []
-        for e in sorted(self.edges):
-            edge = self.edges[e]
-            cuts = edge.cuts
-            inner = edge.polyline[cuts[1:-1]]
-            via = list(range(n_nodes, n_nodes + len(inner)))
-            nodes.append(inner)
-            n_nodes += len(inner)
-            ends = [index[edge.a], *via, index[edge.b]]
-            for k in range(len(cuts) - 1):
-                edges.append((ends[k], ends[k + 1]))
-                polylines.append(edge.polyline[cuts[k] : cuts[k + 1] + 1])
-            clearance.extend(edge.piece_clearance.tolist())
-        edge_arr = np.array(edges, dtype=np.int64).reshape(-1, 2)
+        graph_edges = [self.edges[e] for e in sorted(self.edges)]
+        # piece p of edge i runs from node (a_i, or its cut p - 1) to node (its cut p, or b_i);
+        # the cuts are numbered after the graph's nodes, edge by edge
+        meta = [(index[g.a], index[g.b], len(g.pieces)) for g in graph_edges]
+        meta_arr = np.array(meta, dtype=np.int64).reshape(-1, 3)
+        ab, k = meta_arr[:, :2], meta_arr[:, 2]
+        first_cut = len(ids) + np.cumsum(k - 1) - (k - 1)
+        of = np.repeat(np.arange(len(k)), k)
+        p = np.arange(int(k.sum())) - np.repeat(np.cumsum(k) - k, k)
+        start = np.where(p == 0, ab[of, 0], first_cut[of] + p - 1)
+        end = np.where(p == k[of] - 1, ab[of, 1], first_cut[of] + p)
+        edge_arr = np.stack([start, end], axis=1).reshape(-1, 2)
+        nodes = [self._xy(reps) if ids else np.zeros((0, 2))] + [g.via for g in graph_edges]
+        polylines = tuple(itertools.chain.from_iterable(g.pieces for g in graph_edges))
+        clearance = [g.piece_clearance for g in graph_edges]
+        n_nodes = len(ids) + int((k - 1).sum())
         degree = np.zeros(n_nodes, dtype=np.int64)
         np.add.at(degree, edge_arr.ravel(), 1)
         self._cache = Roadmap(
             stamp=stamp,
             nodes=np.concatenate(nodes).reshape(-1, 2),
             edges=edge_arr,
-            clearance=np.array(clearance, dtype=float),
-            polylines=tuple(polylines),
+            clearance=np.concatenate(clearance) if clearance else np.zeros(0),
+            polylines=polylines,
             junction=degree >= 3,
         )
         return self._cache
