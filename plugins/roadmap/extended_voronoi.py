@@ -11,7 +11,10 @@ often than the fusion stage runs (``period_s``) and ``changed`` only covers the 
 step; an unchanged grid returns the cached roadmap.
 
 What it is not: a planner. Graph semantics (ridges, the extension along obstacles, frontier
-ends, clearance) are documented in :mod:`~.gvd`; pruning and thinning in :mod:`~.skeleton`.
+ends, clearance) are documented in :mod:`~.gvd`; pruning and thinning in :mod:`~.skeleton`;
+why a skeleton chain becomes several roadmap edges (each edge's straight chord between its
+nodes stays within ``chord_tolerance_m`` of the chain, over observed cells, with about the
+robot radius of clearance) in :mod:`~.skeleton_graph`.
 """
 
 from __future__ import annotations
