@@ -3,12 +3,14 @@ both roadmap plugins, on generated cities, a synthetic city and a fused grid of 
 
 The criterion: every edge is checked twice, as its polyline and as the straight chord between
 its two nodes (what ``roadmap.png`` draws and what a graph consumer sees). Each is sampled at
-a quarter cell; a sample's cell must be *free*: observed and below the plugin's ``p_occ``. A
-sample on a cell boundary lies in every cell it touches and passes if one of them is free (a
-segment through a cell corner does not enter the cells that only touch it). extended_voronoi
-also promises clearance: its chords keep at least ``min_clearance_m`` less two cells (see
-:mod:`ace_bt_plugins.roadmap.skeleton_graph`), measured as elsewhere (centre distance to the
-nearest occupied cell less half a cell).
+a quarter cell; a sample's cell must be *free*: below the plugin's ``p_occ`` and observed,
+where an unobserved speck that extended_voronoi fills before thinning (a 4-connected hole of
+at most ``max_hole_cells`` in the observed cells, :func:`~ace_bt_plugins.roadmap.skeleton.
+fill_small_holes`) counts as observed. A sample on a cell boundary lies in every cell it
+touches and passes if one of them is free (a segment through a cell corner does not enter the
+cells that only touch it). extended_voronoi also promises clearance: its chords keep at least
+``min_clearance_m`` less two cells (see :mod:`ace_bt_plugins.roadmap.skeleton_graph`),
+measured as elsewhere (centre distance to the nearest occupied cell less half a cell).
 """
 
 from __future__ import annotations
@@ -21,6 +23,7 @@ import pytest
 from ace_bt_plugins.roadmap.extended_voronoi import ExtendedVoronoi, ExtendedVoronoiParams
 from ace_bt_plugins.roadmap.lvd import Lvd
 from ace_bt_plugins.roadmap.lvd_core import LvdParams
+from ace_bt_plugins.roadmap.skeleton import fill_small_holes
 from ace_bt_plugins.roadmap.skeleton_graph import chord_cuts
 from ace_bt_plugins.roadmap.synthetic import city, to_grid
 from hypothesis import given, settings
@@ -66,7 +69,8 @@ def off_free_space(
     grid: OccupancyGrid, rm: Roadmap, p_occ: float, min_chord_clearance: float | None = None
 ) -> list[str]:
     """The edges that leave free space, described (empty: every edge is in free space)."""
-    free = grid.observed & ~grid.occupied(p_occ)
+    observed = fill_small_holes(grid.observed, ExtendedVoronoiParams().max_hole_cells)
+    free = observed & ~grid.occupied(p_occ)
     clear = None
     if min_chord_clearance is not None:
         clear = (ndimage.distance_transform_edt(~grid.occupied(p_occ)) - 0.5) * grid.resolution

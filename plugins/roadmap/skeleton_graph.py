@@ -12,8 +12,12 @@ no node at all, gets *loop nodes* — a cycle's pixel with the smallest linear i
 chain's middle pixel — which depend on the whole loop, so removing any edge of a loop node
 removes the loop node and all its edges (they are re-derived together).
 
-A node's position is its pixel with the largest clearance (ties: smallest linear index); an
-edge's clearance is the least clearance over its chain and its two node pixels.
+A node's position is its pixel with the largest clearance (ties: smallest linear index). An
+edge's polyline runs from one node's position through that node's pixels, along the chain and
+through the other node's pixels to its position: 8-connected skeleton pixels all the way
+(a straight jump from a junction cluster's position to where the chain leaves the cluster
+could cross a cell off the skeleton, unobserved at a frontier). Its clearance is the least
+clearance over those pixels.
 
 Chords: a consumer that draws or plans on the graph as nodes joined by straight segments sees
 only the chord between an edge's two nodes, and a chain can be any curve (an L of 190 m along
@@ -21,12 +25,12 @@ the two outer walls of a block, whose chord crosses the buildings). So each chai
 pixels chosen by :func:`chord_cuts` until every piece's chord stays near its pixels and over
 observed cells, and the roadmap lists the pieces as edges, the cut pixels as nodes of degree 2
 (never junctions). A piece's chord passes within ``allow(k) = min(tolerance, clearance(k) -
-keep)`` of each of its pixels k; the clearance is 1-Lipschitz and the chain's steps are at most
-``s`` long (√2 cells; more only across a junction cluster), so every chord point keeps a
-clearance of at least ``keep - s`` — with ``keep`` the graph's minimum clearance less half a
-cell, the chord lies in free cells with about the robot radius less two cells to spare. The
-cuts depend on the chain's pixels, their clearances and the observed cells within ``tolerance``
-of the chain only, computed in integer cell geometry with ties broken by linear index (the
+keep)`` of each of its pixels k; the clearance is 1-Lipschitz and the polyline's steps are at
+most ``s = √2`` cells long, so every chord point keeps a clearance of at least ``keep - s`` —
+with ``keep`` the graph's minimum clearance less half a cell, the chord lies in free cells
+with about the robot radius less two cells to spare. The cuts depend on the chain's pixels,
+their clearances and the observed cells within ``tolerance`` of the chain only, computed in
+integer cell geometry with ties broken by linear index (the
 chain reversed gives the same cuts), so windowed updates still equal a rebuild.
 """
 
@@ -380,8 +384,12 @@ class SkeletonGraph:
 
     def _new_edge(self, a: int, b: int, chain: list[int]) -> None:
         arr = np.array(chain, dtype=np.int64)
-        ends = np.array([self.nodes[a].rep, self.nodes[b].rep], dtype=np.int64)
-        lin = np.concatenate([ends[:1], arr, ends[1:]])
+        if chain:  # from each node's position through its pixels to the chain
+            head = self._cluster_path(a, chain[0])
+            tail = self._cluster_path(b, chain[-1])[::-1]
+        else:
+            head, tail = [self.nodes[a].rep], [self.nodes[b].rep]
+        lin = np.array(head + chain + tail, dtype=np.int64)
         clear = self.clear[lin].astype(np.float64)
         res = self.resolution
         allow = np.minimum(self.chord_tolerance_m, clear - self.chord_keep_m) / res
@@ -405,6 +413,33 @@ class SkeletonGraph:
         self.edge_of[arr] = e
         self.nodes[a].edges.add(e)
         self.nodes[b].edges.add(e)
+
+    def _cluster_path(self, n: int, towards: int) -> list[int]:
+        """8-connected pixels of node ``n`` from its position to the (smallest) one next to
+        pixel ``towards``: breadth first from the position, neighbours in ring order, so the
+        same node and chain pixel give the same path whichever way the chain was walked."""
+        node = self.nodes[n]
+        if node.pixels.size == 1:
+            return [node.rep]
+        members = set(node.pixels.tolist())
+        near = [q for q in (towards + int(o) for o in self.offsets) if q in members]
+        goal = min(near) if near else node.rep
+        parent = {node.rep: node.rep}
+        queue = [node.rep]
+        for q in queue:  # the list grows while it is read: a FIFO queue
+            if q == goal:
+                break
+            for o in self.offsets.tolist():
+                r = q + o
+                if r in members and r not in parent:
+                    parent[r] = q
+                    queue.append(r)
+        if goal not in parent:  # not reachable (cannot happen for an 8-connected cluster)
+            return [node.rep]
+        path = [goal]
+        while path[-1] != node.rep:
+            path.append(parent[path[-1]])
+        return path[::-1]
 
     def _xy(self, lin: np.ndarray) -> np.ndarray:
         r = lin // self.width - 1
