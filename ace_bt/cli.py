@@ -3,7 +3,8 @@
 What it is: argparse sub-commands ``run``, ``sweep``, ``report``, ``validate``, ``tree show``,
 ``plugins`` and ``world generate|show``, and the one place that turns failures into exit
 statuses: 0 success, 1 the mission failed, 2 bad input (one line per error on stderr, never a
-traceback). What it is not: any of the machinery it calls (experiment, runner, sweep, tree,
+traceback; ``ace-bt`` alone prints the help and exits 2, as argparse does for a missing
+argument). What it is not: any of the machinery it calls (experiment, runner, sweep, tree,
 simulator).
 
 ``ACE_BT_DEBUG=1`` re-raises unexpected exceptions with their traceback (for developers).
@@ -12,6 +13,7 @@ simulator).
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import sys
 from pathlib import Path
@@ -55,13 +57,53 @@ def _pick_experiment(args: argparse.Namespace, registry: Any) -> tuple[Any, str 
     return load_experiment(baseline), note
 
 
+def _check_run_numbers(args: argparse.Namespace) -> None:
+    """Bad numbers are bad input (exit 2), caught before anything loads."""
+    from ace_bt.validation import SEED_RULE, is_seed
+
+    if args.seed is not None and not is_seed(args.seed):
+        raise InputError(f"--seed: {SEED_RULE}, got {args.seed}")
+    limit = args.time_limit
+    if limit is not None and not (math.isfinite(limit) and limit > 0):
+        raise InputError(f"--time-limit: simulated seconds, a number > 0, got {limit:g}")
+
+
+def _writable_dir(path: Path, flag: str, what: str = "this folder", shown: Any = None) -> Path:
+    """Create ``path`` (a folder the command writes into) or say why it cannot be (exit 2)."""
+    shown = path if shown is None else shown
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise InputError(f"{flag} {shown}: cannot create {what} ({exc.strerror or exc})") from None
+    if not os.access(path, os.W_OK | os.X_OK):
+        raise InputError(f"{flag} {shown}: {what} is not writable")
+    return path
+
+
+def _writable_file(path: Path, flag: str) -> Path:
+    """Make sure the folder of ``path`` (a file the command writes) exists and is writable."""
+    if path.is_dir():
+        raise InputError(f"{flag} {path}: is a folder, expected a file name")
+    _writable_dir(path.parent, flag, f"its folder {path.parent}", shown=path)
+    return path
+
+
+def _stage_list(selections: dict[str, Any], skipped: dict[str, str]) -> str:
+    """``slam=rbpf_grid, ..., exploration=frontiers (skipped: no behaviour reads ...)``."""
+    return ", ".join(
+        f"{s}={sel.plugin.name}" + (f" (skipped: {skipped[s]})" if s in skipped else "")
+        for s, sel in selections.items()
+    )
+
+
 def cmd_run(args: argparse.Namespace) -> int:
     """``ace-bt run``: one episode."""
-    from ace_bt.experiment import WorldSource
+    from ace_bt.experiment import WorldSource, no_course
     from ace_bt.paths import DEFAULT_TREE, data_dir, folder_name
-    from ace_bt.runner.episode import EpisodeConfig, run_episode
+    from ace_bt.runner.episode import Episode, EpisodeConfig
     from ace_bt.tree import load_tree
 
+    _check_run_numbers(args)
     pm, registry = _registry()
     exp, note = _pick_experiment(args, registry)
     if note:
@@ -85,6 +127,8 @@ def cmd_run(args: argparse.Namespace) -> int:
         raise InputError("no such tree file (give --tree, or --course)", str(tree_path))
     tree = load_tree(tree_path, registry.behaviours)
     world = source.load()
+    if course and not world.course:
+        raise InputError(no_course(source.name))
     oracles = [s for s, sel in selections.items() if sel.plugin.name == "ground_truth"]
     if oracles:
         print(
@@ -92,12 +136,14 @@ def cmd_run(args: argparse.Namespace) -> int:
             + ", ".join(oracles)
             + "; summary.json lists it under 'oracles'"
         )
-    limit = args.time_limit or exp.time_limit_s or 900.0
+    limit = args.time_limit if args.time_limit is not None else exp.time_limit_s or 900.0
     out = (
         Path(args.out)
         if args.out
         else Path("runs") / folder_name(f"{exp.name}-{source.label}-s{seed}")
     )
+    _writable_dir(out, "--out")
+    record = _writable_file(Path(args.record), "--record") if args.record else None
     meta = {
         "experiment": exp.name,
         "variant": args.variant or "base",
@@ -114,15 +160,16 @@ def cmd_run(args: argparse.Namespace) -> int:
         time_limit_s=float(limit),
         out_dir=out,
         gif=args.gif,
-        record=Path(args.record) if args.record else None,
+        record=record,
         pm=pm,
         meta=meta,
     )
+    episode = Episode(config)
     print(
         f"ace-bt: {'course' if course else tree.name} on {world.name}, seed {seed}, "
-        f"stages " + ", ".join(f"{s}={sel.plugin.name}" for s, sel in selections.items())
+        f"stages {_stage_list(selections, episode.skip_reasons())}"
     )
-    result = run_episode(config)
+    result = episode.run()
     _print_summary(result.summary, out)
     for err in result.summary.get("plugin_errors", []):
         print(f"ace-bt: plugin error: {err['message']}", file=sys.stderr)
@@ -172,29 +219,16 @@ def cmd_report(args: argparse.Namespace) -> int:
 # ========================================================================= validate ==
 
 
-def _kind_of(doc: Any) -> str | None:
-    if not isinstance(doc, dict):
-        return None
-    for key, kind in (
-        ("experiment", "experiment"),  # first: an experiment also names a world and a tree
-        ("tree", "tree"),
-        ("world", "world"),
-        ("answers", "dialogue"),
-    ):
-        if key in doc:
-            return kind
-    return None
-
-
 def validate_file(path: str, registry: Any) -> tuple[str | None, list[InputError]]:
     """(kind, errors) of one file; runs nothing."""
+    from ace_bt.validation import FILE_KINDS, kind_of
     from ace_bt.yamlio import load_yaml
 
     try:
         doc = load_yaml(path)
     except InputError as exc:
         return None, [exc]
-    kind = _kind_of(doc)
+    kind = kind_of(doc)
     try:
         if kind == "tree":
             from ace_bt.tree import validate_tree_file
@@ -216,7 +250,8 @@ def validate_file(path: str, registry: Any) -> tuple[str | None, list[InputError
             return None, [
                 InputError(
                     "cannot tell what this file is: expected a top-level key "
-                    "'tree', 'world', 'experiment' or 'answers'",
+                    + ", ".join(repr(key) for key, _ in FILE_KINDS[:-1])
+                    + f" or {FILE_KINDS[-1][0]!r}",
                     path,
                     1,
                 )
@@ -301,11 +336,13 @@ def cmd_world_generate(args: argparse.Namespace) -> int:
     import yaml
 
     from ace_bt.sim import generate_world, load_world
+    from ace_bt.validation import SEED_RULE, is_seed
 
+    if not is_seed(args.seed):
+        raise InputError(f"--seed: {SEED_RULE}, got {args.seed}")
+    out = _writable_file(Path(args.output), "--output")
     doc = generate_world(args.blocks, args.seed)
     load_world(doc, source="generated world")
-    out = Path(args.output)
-    out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(yaml.safe_dump(doc, sort_keys=False, default_flow_style=None))
     print(f"ace-bt: wrote {out}")
     return EXIT_OK
@@ -317,7 +354,8 @@ def cmd_world_show(args: argparse.Namespace) -> int:
 
     if not Path(args.file).is_file():
         raise InputError("no such file", args.file)
-    draw_world(load_world(args.file), args.output)
+    world = load_world(args.file)
+    draw_world(world, _writable_file(Path(args.output), "--output"))
     print(f"ace-bt: wrote {args.output}")
     return EXIT_OK
 
@@ -327,7 +365,12 @@ def cmd_world_show(args: argparse.Namespace) -> int:
 
 def build_parser() -> argparse.ArgumentParser:
     """The argparse parser of every sub-command."""
-    p = argparse.ArgumentParser(prog="ace-bt", description=__doc__.splitlines()[0])
+    p = argparse.ArgumentParser(
+        prog="ace-bt",
+        description="Behaviour-tree missions for the Autonomous City Explorer robot.",
+        epilog="`ace-bt run` runs the default mission; `ace-bt COMMAND --help` shows a "
+        "command's options.",
+    )
     sub = p.add_subparsers(dest="command", metavar="COMMAND")
 
     run = sub.add_parser("run", help="run one episode (default: the default mission)")
@@ -394,8 +437,9 @@ def main(argv: list[str] | None = None) -> int:
 
     parser = build_parser()
     args = parser.parse_args(argv)
-    if args.command is None:
-        args = parser.parse_args(["run", *(argv or [])])
+    if args.command is None:  # like a missing required argument: usage on stderr, exit 2
+        parser.print_help(sys.stderr)
+        return EXIT_BAD_INPUT
     try:
         return int(args.fn(args))
     except InputErrors as exc:

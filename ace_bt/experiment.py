@@ -40,7 +40,14 @@ from ace_bt.errors import InputError, InputErrors
 from ace_bt.paths import DEFAULT_TREE, DEFAULT_WORLD, data_dir
 from ace_bt.plugins import Registry, Selection
 from ace_bt.stages import DEFAULT_PLUGINS, STAGE_NAMES
-from ace_bt.validation import build_dataclass, did_you_mean, expect_keys
+from ace_bt.validation import (
+    SEED_RULE,
+    build_dataclass,
+    did_you_mean,
+    expect_keys,
+    expect_kind,
+    is_seed,
+)
 from ace_bt.yamlio import line_of, load_yaml, resolve_path
 
 log = logging.getLogger(__name__)
@@ -69,6 +76,11 @@ class WorldSource:
     path: Path | None = None
     blocks: tuple[int, int] | None = None
     seed: int = 0
+
+    @property
+    def name(self) -> str:
+        """How messages name it: the file, or the generator's label."""
+        return str(self.path) if self.path is not None else self.label
 
     @property
     def label(self) -> str:
@@ -274,8 +286,10 @@ def _worlds(doc: Any, file: str | None) -> tuple[WorldSource, ...]:
                     "blocks",
                     f"{where}.generate.blocks",
                 )
-            if not isinstance(seed, int) or isinstance(seed, bool):
-                raise _err("seed must be an integer", file, gen, "seed", f"{where}.generate.seed")
+            if not is_seed(seed):
+                raise _err(
+                    f"{SEED_RULE}, got {seed!r}", file, gen, "seed", f"{where}.generate.seed"
+                )
             out.append(WorldSource(blocks=(blocks[0], blocks[1]), seed=seed))
         else:
             raise _err(
@@ -347,6 +361,7 @@ def load_experiment(path: str | Path) -> Experiment:
     file = str(path)
     if not isinstance(doc, dict):
         raise InputError("an experiment file is a mapping with `experiment: NAME`", file, 1)
+    expect_kind(doc, "experiment", file)
     expect_keys(doc, required=TOP_REQUIRED, optional=TOP_OPTIONAL, file=file)
     name = doc["experiment"]
     if not isinstance(name, str) or not name:
@@ -369,6 +384,13 @@ def load_experiment(path: str | Path) -> Experiment:
         or not all(isinstance(s, int) and not isinstance(s, bool) for s in seeds)
     ):
         raise _err("seeds must be a list of integers", file, doc, "seeds", "seeds")
+    for i, s in enumerate(seeds):
+        if not is_seed(s):
+            listed = isinstance(doc["seeds"], list)
+            holder, key = (doc["seeds"], i) if listed else (doc, "seeds")
+            raise _err(
+                f"{SEED_RULE}, got {s}", file, holder, key, f"seeds[{i}]" if listed else "seeds"
+            )
     course = doc.get("course", False)
     if not isinstance(course, bool):
         raise _err("course must be true or false", file, doc, "course", "course")
@@ -391,6 +413,11 @@ def load_experiment(path: str | Path) -> Experiment:
         course=course,
         time_limit_s=float(limit) if limit is not None else None,
     )
+
+
+def no_course(world: str) -> str:
+    """What a course run on a world without a course says (the CLI and validate)."""
+    return f"{world} has no course: give a world with a `course:` list, or run its mission"
 
 
 def default_experiment(world: str | Path | None = None) -> Experiment:
@@ -423,11 +450,16 @@ def validate_experiment(path: str | Path, registry: Registry) -> list[InputError
                 errors.append(exc)
     for source in exp.worlds:
         try:
-            source.load()
+            world = source.load()
         except InputError as exc:
             errors.append(exc)
+            continue
         except InputErrors as exc:
             errors.extend(exc.errors)
+            continue
+        if exp.course and not world.course:
+            line = line_of(load_yaml(path), "course")
+            errors.append(InputError(no_course(source.name), exp.file, line, "course"))
     if exp.tree is not None:
         from ace_bt.tree import validate_tree_file
 

@@ -4,7 +4,9 @@ What it is: :func:`build_dataclass` turns a YAML mapping (plugin ``params``, beh
 ``params``, any typed section of a file) into a frozen dataclass instance, reporting unknown
 keys with a "did you mean", missing required keys, and wrong types, each as an
 :class:`InputError` with file, line and key path; :func:`did_you_mean`; and
-:func:`describe_params` for ``ace-bt plugins``. What it is not: the formats themselves (the
+:func:`describe_params` for ``ace-bt plugins``; :func:`kind_of` / :func:`expect_kind` (which of
+the four formats a document is, by its top-level key: the one place for that fact) and
+:func:`is_seed`. What it is not: the formats themselves (the
 world, tree, dialogue and experiment loaders say which keys exist and call these helpers).
 """
 
@@ -196,3 +198,64 @@ def expect_keys(
     for key in required:
         if key not in mapping:
             raise InputError(f"missing key {key!r}", file, line_of(mapping), where or None)
+
+
+# ============================================================================= kinds ==
+
+FILE_KINDS = (
+    ("experiment", "experiment"),  # first: an experiment also names a world and a tree
+    ("tree", "tree"),
+    ("world", "world"),
+    ("answers", "dialogue"),
+)
+"""(top-level key, kind): how a YAML document says which of the four formats it is."""
+
+
+def kind_of(doc: Any) -> str | None:
+    """Which format a parsed YAML document is (``tree``, ``world``, ``dialogue``,
+    ``experiment``) by its top-level key; None when it names none of them."""
+    if not isinstance(doc, dict):
+        return None
+    return next((kind for key, kind in FILE_KINDS if key in doc), None)
+
+
+def _a(kind: str) -> str:
+    return f"an {kind}" if kind[0] in "aeiou" else f"a {kind}"
+
+
+class WrongKindError(InputError):
+    """A file of another of the four formats than the one expected: printed as
+    ``W is a world file, expected a tree`` (after the referring node's path, if any)."""
+
+    def __str__(self) -> str:
+        at = f"{self.where}: " if self.where else ""
+        return f"{at}{self.file} {self.message}"
+
+
+def kind_error(
+    doc: Any, expected: str, file: str | None, where: str | None = None
+) -> InputError | None:
+    """The :class:`WrongKindError` when ``doc`` (read from ``file``) is another of the four
+    formats than ``expected``; None when it is that format or none of them (its loader then
+    reports the missing keys)."""
+    kind = kind_of(doc)
+    if kind is None or kind == expected:
+        return None
+    message = f"is {_a(kind)} file, expected {_a(expected)}"
+    return WrongKindError(message, file or "this", line_of(doc) or 1, where)
+
+
+def expect_kind(doc: Any, expected: str, file: str | None) -> None:
+    """Raise :func:`kind_error`'s error, if any."""
+    err = kind_error(doc, expected, file)
+    if err is not None:
+        raise err
+
+
+SEED_RULE = "a seed is an integer >= 0"
+"""Seeds feed numpy's SeedSequence, which takes non-negative integers only."""
+
+
+def is_seed(value: Any) -> bool:
+    """Whether ``value`` can seed an episode or a generated world."""
+    return isinstance(value, int) and not isinstance(value, bool) and value >= 0

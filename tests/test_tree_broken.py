@@ -14,6 +14,7 @@ from test_tree_support import BEHAVIOURS, DATA, clean_blackboard  # noqa: F401
 
 from ace_bt.errors import InputError, InputErrors
 from ace_bt.tree import load_tree, validate_tree_file
+from ace_bt.validation import WrongKindError
 
 BROKEN_DIR = DATA / "broken"
 
@@ -353,7 +354,14 @@ BROKEN = [
         "input port 'inp' is not connected: remap it",
         None,
     ),
-    ("world_file.yaml", "world_file.yaml", 1, None, "not a tree file", None),
+    (
+        "world_file.yaml",
+        "world_file.yaml",
+        1,
+        None,
+        "is a world file, expected a tree",
+        None,
+    ),
     (
         "wrong_param_type.yaml",
         "wrong_param_type.yaml",
@@ -431,7 +439,9 @@ def test_load_tree_raises_input_errors(name) -> None:
     assert info.value.errors
     assert all(isinstance(e, InputError) for e in info.value.errors)
     text = str(info.value)
-    assert str(info.value.errors[0].line) in text
+    first = info.value.errors[0]
+    # a file of the wrong kind is named by its path alone ("W is a world file, expected a tree")
+    assert (first.file if isinstance(first, WrongKindError) else str(first.line)) in text
 
 
 def test_all_errors_of_a_file_are_reported(tmp_path) -> None:

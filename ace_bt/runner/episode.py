@@ -204,6 +204,10 @@ class Episode:
                 skipped.append(stage)
         return skipped
 
+    def skip_reasons(self) -> dict[str, str]:
+        """stage → why it will not run (the CLI's header prints it before the run)."""
+        return {s: f"no behaviour reads {OPTIONAL_TREE_STAGES[s]}" for s in self.skipped}
+
     # ------------------------------------------------------------------ blackboard --
     def _register_runner_keys(self) -> None:
         client = py_trees.blackboard.Client(name="runner")

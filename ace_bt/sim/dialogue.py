@@ -15,7 +15,7 @@ from typing import Any
 
 from ace_bt.sim.reader import Reader, source_of
 from ace_bt.sim.spec import ASK_VALUES, REPLY_VALUES, TURN_VALUES, Answer, Dialogue
-from ace_bt.validation import did_you_mean
+from ace_bt.validation import did_you_mean, expect_kind
 from ace_bt.yamlio import line_of
 
 
@@ -29,6 +29,7 @@ def load_dialogue(path_or_mapping: str | Path | dict, source: str | None = None)
         InputError: naming file, line and key path (``answers[1].reply``).
     """
     doc, source = source_of(path_or_mapping, source)
+    expect_kind(doc, "dialogue", source)
     return parse_dialogue(Reader(source), doc, "")
 
 

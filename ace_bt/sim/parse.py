@@ -31,7 +31,7 @@ from ace_bt.sim.spec import (
     circle_polygon,
 )
 from ace_bt.sim.wall import inside
-from ace_bt.validation import did_you_mean
+from ace_bt.validation import did_you_mean, expect_kind
 from ace_bt.yamlio import resolve_path
 
 WORLD_KEYS_REQUIRED = ("world", "bounds", "areas", "places", "robot")
@@ -55,6 +55,7 @@ def load_world(path_or_mapping: str | Path | dict, source: str | None = None) ->
         InputError: naming file, line and key path of the first mistake.
     """
     doc, source = source_of(path_or_mapping, source)
+    expect_kind(doc, "world", source)
     c = Reader(source)
     c.keys(doc, "", WORLD_KEYS_REQUIRED, WORLD_KEYS_OPTIONAL)
     name = c.string(doc, "world", "world")

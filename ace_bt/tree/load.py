@@ -38,11 +38,10 @@ import yaml
 from ace_bt.errors import InputError, InputErrors
 from ace_bt.tree.nodes import NODE_KEYS, Ctx, NodeParser, describe
 from ace_bt.tree.spec import KEY_RE, NAMESPACE_RE, NodeSpec, TreeSpec, ns_join
-from ace_bt.validation import did_you_mean
+from ace_bt.validation import did_you_mean, kind_error
 from ace_bt.yamlio import YamlMap, line_of, load_yaml, resolve_path
 
 TOP_KEYS = ("tree", "root", "params", "description")
-OTHER_FORMATS = {"world": "a world", "experiment": "an experiment", "answers": "a dialogue"}
 
 
 class _Loader(NodeParser):
@@ -70,10 +69,12 @@ class _Loader(NodeParser):
                 where,
             )
             return None
+        wrong_kind = kind_error(doc, "tree", file, where)
+        if wrong_kind is not None:
+            self.errors.append(wrong_kind)
+            return None
         if "tree" not in doc:
-            kind = next((OTHER_FORMATS[k] for k in OTHER_FORMATS if k in doc), None)
-            msg = f"not a tree file (it looks like {kind} file)" if kind else "missing key 'tree'"
-            self.err(msg, file, line_of(doc) or 1, where)
+            self.err("missing key 'tree'", file, line_of(doc) or 1, where)
             return None
         for key in doc:
             if key not in TOP_KEYS:
