@@ -181,3 +181,12 @@ def test_unknown_variant_exit_2(tmp_path, capsys, with_test_plugins):
     code = cli.main(["run", "--experiment", experiment(tmp_path, FAKE), "--variant", "nope"])
     assert code == 2
     assert "unknown variant 'nope'" in one_line_error(capsys.readouterr().err)
+
+
+def test_license_file_is_the_mit_licence_pyproject_names():
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    text = (root / "LICENSE").read_text()
+    assert text.startswith("MIT License") and "Copyright (c) 2026 the ace-bt authors" in text
+    assert 'license = { text = "MIT" }' in (root / "pyproject.toml").read_text()
