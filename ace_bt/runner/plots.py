@@ -3,9 +3,11 @@ world with the driven path, and an optional GIF.
 
 What it is: :func:`write_episode_pngs` (called by the runner after an episode: ``map.png``,
 ``roadmap.png`` when a roadmap stage ran, ``world.png``), :func:`save_map_png` and
-:class:`GifFrames` (snapshots of the fused grid every few simulated seconds, written with
-pillow — the optional ``gif`` extra). What it is not: anything that runs during a step's
-decisions (drawing happens after the episode; GIF snapshots only copy a thinned grid).
+:class:`GifFrames` (snapshots of the fused grid every few simulated seconds, drawn like
+map.png and written with pillow — the optional ``gif`` extra). Every picture has a title,
+axes in metres and a legend; map-frame pictures spell the frame out (:data:`MAP_FRAME`).
+What it is not: anything that runs during a step's decisions (drawing happens after the
+episode; GIF snapshots only copy a thinned grid).
 """
 
 from __future__ import annotations
@@ -31,6 +33,74 @@ def _pyplot() -> Any:
     return plt
 
 
+MAP_FRAME = "map frame: origin at the robot's start pose, x along its start heading, y to its left"
+"""What every map-frame picture says about its axes (SPEC: estimates live in the map frame)."""
+
+
+def _grid_legend(patch: Any) -> list[Any]:
+    """Legend entries for the grey shades of a fused grid."""
+    return [
+        patch(fc="black", ec="#888888", lw=0.3, label="occupied"),
+        patch(fc="white", ec="#888888", lw=0.3, label="free"),
+        patch(fc=(0.75, 0.75, 0.75), ec="#888888", lw=0.3, label="unobserved"),
+    ]
+
+
+def map_figure(
+    grid: OccupancyGrid | None,
+    trajectory: list[tuple[float, float, float, float, float]],
+    roadmap: Any = None,
+    title: str = "",
+) -> Any:
+    """The figure of the fused grid (unknown grey), the estimated (blue, dashed) and true
+    (red) trajectories and the roadmap when given: map frame, metres, a legend, ``title``
+    and the frame spelled out under the axes. The caller closes it."""
+    plt = _pyplot()
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import Patch
+
+    fig, ax = plt.subplots(figsize=(8, 6.4), dpi=100)
+    handles: list[Any] = []
+    if grid is not None:
+        img = np.where(grid.observed, 1.0 - grid.prob, 0.75)
+        x0, y0, x1, y1 = grid.extent
+        ax.imshow(
+            img,
+            origin="lower",
+            extent=(x0, x1, y0, y1),
+            cmap="gray",
+            vmin=0,
+            vmax=1,
+            interpolation="nearest",
+        )
+        handles += _grid_legend(Patch)
+    if roadmap is not None and len(getattr(roadmap, "edges", ())):
+        nodes = np.asarray(roadmap.nodes)
+        for a, b in np.asarray(roadmap.edges):
+            ax.plot(nodes[[a, b], 0], nodes[[a, b], 1], color="tab:green", lw=0.8)
+        ax.plot(nodes[:, 0], nodes[:, 1], ".", color="tab:green", ms=2)
+        handles.append(Line2D([], [], color="tab:green", lw=0.8, marker=".", ms=4, label="roadmap"))
+    if trajectory:
+        tr = np.asarray(trajectory)
+        (true,) = ax.plot(tr[:, 3], tr[:, 4], color="tab:red", lw=1.2, label="true path")
+        (est,) = ax.plot(
+            tr[:, 1], tr[:, 2], color="tab:blue", lw=1.0, ls="--", label="estimated path"
+        )
+        handles += [true, est]
+        if grid is None:
+            ax.set_aspect("equal")
+    _crop(ax, grid, trajectory)
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    if title:
+        ax.set_title(title, fontsize=9)
+    if handles:
+        ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8)
+    fig.text(0.5, 0.01, MAP_FRAME, ha="center", va="bottom", fontsize=8, color="#333333")
+    fig.tight_layout(rect=(0, 0.04, 1, 1))
+    return fig
+
+
 def save_map_png(
     path: str | Path,
     grid: OccupancyGrid | None,
@@ -38,41 +108,10 @@ def save_map_png(
     roadmap: Any = None,
     title: str = "",
 ) -> None:
-    """Draw the fused grid (unknown grey), the estimated (blue) and true (red) trajectories
-    (map frame), and the roadmap's edges when given."""
+    """:func:`map_figure` saved to ``path``."""
     plt = _pyplot()
-    fig, ax = plt.subplots(figsize=(8, 6), dpi=100)
+    fig = map_figure(grid, trajectory, roadmap, title)
     try:
-        if grid is not None:
-            img = np.where(grid.observed, 1.0 - grid.prob, 0.75)
-            x0, y0, x1, y1 = grid.extent
-            ax.imshow(
-                img,
-                origin="lower",
-                extent=(x0, x1, y0, y1),
-                cmap="gray",
-                vmin=0,
-                vmax=1,
-                interpolation="nearest",
-            )
-        if roadmap is not None and len(getattr(roadmap, "edges", ())):
-            nodes = np.asarray(roadmap.nodes)
-            for a, b in np.asarray(roadmap.edges):
-                ax.plot(nodes[[a, b], 0], nodes[[a, b], 1], color="tab:green", lw=0.8)
-            ax.plot(nodes[:, 0], nodes[:, 1], ".", color="tab:green", ms=2)
-        if trajectory:
-            tr = np.asarray(trajectory)
-            ax.plot(tr[:, 3], tr[:, 4], color="tab:red", lw=1.2, label="true")
-            ax.plot(tr[:, 1], tr[:, 2], color="tab:blue", lw=1.0, ls="--", label="estimate")
-            ax.legend(loc="upper right", fontsize=8)
-            if grid is None:
-                ax.set_aspect("equal")
-        _crop(ax, grid, trajectory)
-        ax.set_xlabel("x (m, map frame)")
-        ax.set_ylabel("y (m)")
-        if title:
-            ax.set_title(title, fontsize=9)
-        fig.tight_layout()
         fig.savefig(path)
     finally:
         plt.close(fig)
@@ -104,11 +143,18 @@ def write_episode_pngs(episode: Any) -> list[Path]:
     written = []
     fused = episode.perception.fused
     grid = fused.grid if fused is not None else None
-    title = f"{episode.reason}  t={episode.t:.0f}s"
+    world = getattr(episode.config.world, "name", "world")
+    end = f"{episode.reason} at t = {episode.t:.0f} s"
+    names = episode.names
+    fusion = names.get("fusion", "?")
+    title = f"fused map ({fusion}) of {world}, seed {episode.config.seed}: {end}"
     save_map_png(out / "map.png", grid, episode.trajectory, title=title)
     written.append(out / "map.png")
-    if episode.perception.roadmap is not None:
-        save_map_png(out / "roadmap.png", grid, episode.trajectory, episode.perception.roadmap)
+    roadmap = episode.perception.roadmap
+    if roadmap is not None:
+        size = f"{len(getattr(roadmap, 'nodes', ()))} nodes, {len(getattr(roadmap, 'edges', ()))}"
+        title = f"roadmap ({names.get('roadmap', '?')}, {size} edges) of {world}: {end}"
+        save_map_png(out / "roadmap.png", grid, episode.trajectory, roadmap, title=title)
         written.append(out / "roadmap.png")
     try:
         from ace_bt.sim import draw_world
@@ -121,20 +167,30 @@ def write_episode_pngs(episode: Any) -> list[Path]:
 
 
 class GifFrames:
-    """Thinned snapshots of the fused grid and the trajectory, saved as an animated GIF.
+    """Thinned snapshots of the fused grid and the trajectory, saved as an animated GIF of
+    ``size_px`` pixels drawn like map.png (axes in metres, map frame, legend, the time in the
+    title). A long episode keeps at most ``max_frames`` frames, evenly spread.
 
     Raises:
         InputError: pillow is not installed (``pip install "ace-bt[gif]"``).
     """
 
-    def __init__(self, every_s: float = 2.0, max_px: int = 320) -> None:
+    def __init__(
+        self,
+        every_s: float = 2.0,
+        max_px: int = 320,
+        size_px: tuple[int, int] = (640, 560),
+        max_frames: int = 120,
+    ) -> None:
         try:
             import PIL.Image  # noqa: F401
         except ImportError:
             raise InputError('--gif needs pillow: pip install "ace-bt[gif]"') from None
         self.every_s, self.max_px = every_s, max_px
+        self.size_px, self.max_frames = size_px, max_frames
         self._next = 0.0
-        self.frames: list[tuple[np.ndarray, tuple[float, float, float, float], int]] = []
+        self.frames: list[tuple[np.ndarray, tuple[float, float, float, float], int, float]] = []
+        self._trajectory: list = []
 
     def maybe_add(self, t: float, fused: Any, trajectory: list) -> None:
         """Take a snapshot if one is due."""
@@ -144,7 +200,7 @@ class GifFrames:
         g = fused.grid
         k = max(1, int(np.ceil(max(g.shape) / self.max_px)))
         img = np.where(g.observed[::k, ::k], 1.0 - g.prob[::k, ::k], 0.75)
-        self.frames.append(((img * 255).astype(np.uint8), g.extent, len(trajectory)))
+        self.frames.append(((img * 255).astype(np.uint8), g.extent, len(trajectory), t))
         self._trajectory = trajectory
 
     def save(self, path: str | Path) -> Path | None:
@@ -153,47 +209,74 @@ class GifFrames:
 
         if not self.frames:
             return None
-        x0 = min(f[1][0] for f in self.frames)
-        y0 = min(f[1][1] for f in self.frames)
-        x1 = max(f[1][2] for f in self.frames)
-        y1 = max(f[1][3] for f in self.frames)
-        scale = self.max_px / max(x1 - x0, y1 - y0)
-        w, h = max(1, int((x1 - x0) * scale)), max(1, int((y1 - y0) * scale))
+        frames = self.frames
+        if len(frames) > self.max_frames:
+            keep = np.unique(np.linspace(0, len(frames) - 1, self.max_frames).round().astype(int))
+            frames = [frames[i] for i in keep]
         traj = np.asarray(self._trajectory) if self._trajectory else np.zeros((0, 5))
+        plt = _pyplot()
+        from matplotlib.lines import Line2D
+        from matplotlib.patches import Patch
+
+        w, h = self.size_px
+        fig, ax = plt.subplots(figsize=(w / 100, h / 100), dpi=100)
         images = []
-        for img, (gx0, gy0, gx1, gy1), n in self.frames:
-            canvas = np.full((h, w, 3), 190, dtype=np.uint8)
-            sub = Image.fromarray(img[::-1]).resize(
-                (max(1, int((gx1 - gx0) * scale)), max(1, int((gy1 - gy0) * scale)))
+        try:
+            img, (gx0, gy0, gx1, gy1), _, _ = frames[0]
+            im = ax.imshow(
+                img,
+                origin="lower",
+                extent=(gx0, gx1, gy0, gy1),
+                cmap="gray",
+                vmin=0,
+                vmax=255,
+                interpolation="nearest",
             )
-            cx, cy = int((gx0 - x0) * scale), int((y1 - gy1) * scale)
-            arr = np.asarray(sub)[: h - cy, : w - cx]
-            canvas[cy : cy + arr.shape[0], cx : cx + arr.shape[1]] = arr[..., None]
-            pts = traj[:n]
-            if len(pts):
-                px = np.clip(((pts[:, 3] - x0) * scale).astype(int), 0, w - 1)
-                py = np.clip(((y1 - pts[:, 4]) * scale).astype(int), 0, h - 1)
-                canvas[py, px] = (220, 30, 30)
-            images.append(canvas)
-        images = _crop_frames(images)
-        frames = [Image.fromarray(a) for a in images]
-        frames[0].save(path, save_all=True, append_images=frames[1:], duration=100, loop=0)
+            (line,) = ax.plot([], [], color="tab:red", lw=1.2)
+            (dot,) = ax.plot([], [], "o", color="tab:red", ms=4)
+            _gif_limits(ax, frames[-1], traj)
+            ax.set_xlabel("x (m)")
+            ax.set_ylabel("y (m)")
+            handles = [
+                *_grid_legend(Patch),
+                Line2D([], [], color="tab:red", lw=1.2, marker="o", ms=4, label="robot (true)"),
+            ]
+            ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=7)
+            fig.text(0.5, 0.01, MAP_FRAME, ha="center", va="bottom", fontsize=6.5)
+            title = ax.set_title(_gif_title(frames[-1][3]), fontsize=9)  # sized for layout
+            fig.tight_layout(rect=(0, 0.04, 1, 1))
+            for img, (gx0, gy0, gx1, gy1), n, t in frames:
+                im.set_data(img)
+                im.set_extent((gx0, gx1, gy0, gy1))
+                pts = traj[:n]
+                line.set_data(pts[:, 3], pts[:, 4])
+                dot.set_data(pts[-1:, 3], pts[-1:, 4])
+                title.set_text(_gif_title(t))
+                fig.canvas.draw()
+                rgb = np.asarray(fig.canvas.buffer_rgba())[..., :3]
+                images.append(Image.fromarray(rgb).convert("P", palette=Image.Palette.ADAPTIVE))
+        finally:
+            plt.close(fig)
+        images[0].save(path, save_all=True, append_images=images[1:], duration=100, loop=0)
         return Path(path)
 
 
-def _crop_frames(images: list[np.ndarray], margin: int = 8, size: int = 320) -> list[np.ndarray]:
-    """Crop every frame to what the last one shows (plus a margin), scaled to ``size`` px."""
-    from PIL import Image
+def _gif_title(t: float) -> str:
+    return f"fused map and true path, t = {t:.0f} s"
 
-    last = images[-1]
-    seen = np.any(np.abs(last.astype(int) - 190) > 3, axis=2)
-    if not seen.any():
-        return images
-    rows, cols = np.flatnonzero(seen.any(axis=1)), np.flatnonzero(seen.any(axis=0))
-    r0, r1 = max(rows[0] - margin, 0), min(rows[-1] + margin + 1, last.shape[0])
-    c0, c1 = max(cols[0] - margin, 0), min(cols[-1] + margin + 1, last.shape[1])
-    scale = size / max(r1 - r0, c1 - c0)
-    shape = (max(1, int((c1 - c0) * scale)), max(1, int((r1 - r0) * scale)))
-    return [
-        np.asarray(Image.fromarray(a[r0:r1, c0:c1]).resize(shape, Image.NEAREST)) for a in images
-    ]
+
+def _gif_limits(ax: Any, last: tuple, traj: np.ndarray, margin: float = 3.0) -> None:
+    """Fix the axes to what the last frame observed and the whole true path (plus a margin)."""
+    img, (gx0, gy0, gx1, gy1), _, _ = last
+    seen = np.abs(img.astype(int) - 191) > 3  # 191: an unobserved cell (0.75)
+    xs: list[float] = [float(v) for v in traj[:, 3]] if len(traj) else []
+    ys: list[float] = [float(v) for v in traj[:, 4]] if len(traj) else []
+    if seen.any():
+        rows, cols = np.flatnonzero(seen.any(axis=1)), np.flatnonzero(seen.any(axis=0))
+        dx, dy = (gx1 - gx0) / img.shape[1], (gy1 - gy0) / img.shape[0]
+        xs += [gx0 + cols[0] * dx, gx0 + (cols[-1] + 1) * dx]
+        ys += [gy0 + rows[0] * dy, gy0 + (rows[-1] + 1) * dy]
+    if xs:
+        ax.set_xlim(min(xs) - margin, max(xs) + margin)
+        ax.set_ylim(min(ys) - margin, max(ys) + margin)
+    ax.set_aspect("equal")
