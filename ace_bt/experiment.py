@@ -47,6 +47,7 @@ from ace_bt.validation import (
     expect_keys,
     expect_kind,
     is_seed,
+    referred,
 )
 from ace_bt.yamlio import line_of, load_yaml, resolve_path
 
@@ -448,20 +449,24 @@ def validate_experiment(path: str | Path, registry: Registry) -> list[InputError
         except InputError as exc:
             if not any(str(exc) == str(e) for e in errors):
                 errors.append(exc)
-    for source in exp.worlds:
+    doc = load_yaml(path)  # again, for the lines that name the worlds and the tree
+    for i, source in enumerate(exp.worlds):
+        listed = isinstance(doc.get("world"), list)
+        line = line_of(doc["world"], i) if listed else line_of(doc, "world")
         try:
             world = source.load()
         except InputError as exc:
-            errors.append(exc)
+            errors.append(referred(exc, exp.file, line, f"world[{i}]" if listed else "world"))
             continue
         except InputErrors as exc:
             errors.extend(exc.errors)
             continue
         if exp.course and not world.course:
-            line = line_of(load_yaml(path), "course")
+            line = line_of(doc, "course")
             errors.append(InputError(no_course(source.name), exp.file, line, "course"))
     if exp.tree is not None:
         from ace_bt.tree import validate_tree_file
 
-        errors.extend(validate_tree_file(exp.tree, registry.behaviours))
+        for exc in validate_tree_file(exp.tree, registry.behaviours):
+            errors.append(referred(exc, exp.file, line_of(doc, "tree"), "tree"))
     return errors

@@ -245,6 +245,14 @@ def kind_error(
     return WrongKindError(message, file or "this", line_of(doc) or 1, where)
 
 
+def referred(error: InputError, file: str | None, line: int | None, where: str) -> InputError:
+    """A :class:`WrongKindError` restated where the file is named (``exp.yaml:3: world:
+    trees/course.yaml is a tree file, expected a world``); any other error unchanged."""
+    if not isinstance(error, WrongKindError):
+        return error
+    return InputError(f"{error.file} {error.message}", file, line, where)
+
+
 def expect_kind(doc: Any, expected: str, file: str | None) -> None:
     """Raise :func:`kind_error`'s error, if any."""
     err = kind_error(doc, expected, file)

@@ -134,7 +134,21 @@ def test_world_show_and_dialogue_references_use_the_same_shape(tmp_path, capsys)
     world = tmp_path / "w.yaml"
     world.write_text(yaml.safe_dump(doc))
     assert cli.main(["validate", str(world)]) == 2
-    assert f"{TINY} is a world file, expected a dialogue" in capsys.readouterr().err
+    line = one_line_error(capsys.readouterr().err)
+    assert line.startswith(f"{world}:") and "pedestrians[0].dialogue: " in line
+    assert line.endswith(f"{TINY} is a world file, expected a dialogue")
+
+
+@pytest.mark.usefixtures("with_test_plugins")
+def test_validate_names_where_an_experiment_refers_to_a_file_of_the_wrong_kind(tmp_path, capsys):
+    tree = KIND_FILES["tree"]
+    exp = tmp_path / "refs.yaml"
+    exp.write_text(f"experiment: refs\nworld: [{TINY}, {tree}]\ntree: {TINY}\n")
+    assert cli.main(["validate", str(exp)]) == 2
+    assert capsys.readouterr().err.splitlines() == [
+        f"{exp}:2: world[1]: {tree} is a tree file, expected a world",
+        f"{exp}:3: tree: {TINY} is a world file, expected a tree",
+    ]
 
 
 def test_no_command_prints_help_and_exits_2(capsys):

@@ -31,8 +31,8 @@ from ace_bt.sim.spec import (
     circle_polygon,
 )
 from ace_bt.sim.wall import inside
-from ace_bt.validation import did_you_mean, expect_kind
-from ace_bt.yamlio import resolve_path
+from ace_bt.validation import did_you_mean, expect_kind, referred
+from ace_bt.yamlio import line_of, resolve_path
 
 WORLD_KEYS_REQUIRED = ("world", "bounds", "areas", "places", "robot")
 WORLD_KEYS_OPTIONAL = ("obstacles", "intersections", "streets", "course", "pedestrians")
@@ -300,7 +300,10 @@ def _pedestrians(
                     raise c.error(
                         f"dialogue file not found: {path}", p, "dialogue", f"{w}.dialogue"
                     )
-                dialogue = load_dialogue(path)
+                try:
+                    dialogue = load_dialogue(path)
+                except InputError as exc:  # a file of another kind: say where it is named
+                    raise referred(exc, c.file, line_of(p, "dialogue"), f"{w}.dialogue") from None
                 dfile = str(path)
             elif isinstance(d, dict):
                 dialogue = parse_dialogue(Reader(c.file), d, f"{w}.dialogue")
