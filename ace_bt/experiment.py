@@ -13,7 +13,7 @@ Format::
     experiment: planner-comparison
     world: ../worlds/munich_mini.yaml   # or a list, or {generate: {blocks: [3, 3], seed: 5}}
     tree: ../trees/ace_mission.yaml     # optional (default: the mission tree); unused with --course
-    seeds: [1, 2, 3]                    # optional (default [0])
+    seeds: [1, 2, 3]                    # optional (default [0]); integers >= 0
     stages: {slam: rbpf_grid, planner: visibility_voronoi}    # one plugin per stage; null skips
     params: {rbpf_grid: {particles: 30}}                      # by plugin name, or by stage name
     variants:                                                 # optional; the sweep runs
