@@ -13,7 +13,7 @@ Format::
     experiment: planner-comparison
     world: ../worlds/munich_mini.yaml   # or a list, or {generate: {blocks: [3, 3], seed: 5}}
     tree: ../trees/ace_mission.yaml     # optional (default: the mission tree); unused with --course
-    seeds: [1, 2, 3]                    # optional (default [0])
+    seeds: [1, 2, 3]                    # optional (default [0]); integers >= 0
     stages: {slam: rbpf_grid, planner: visibility_voronoi}    # one plugin per stage; null skips
     params: {rbpf_grid: {particles: 30}}                      # by plugin name, or by stage name
     variants:                                                 # optional; the sweep runs
@@ -40,7 +40,15 @@ from ace_bt.errors import InputError, InputErrors
 from ace_bt.paths import DEFAULT_TREE, DEFAULT_WORLD, data_dir
 from ace_bt.plugins import Registry, Selection
 from ace_bt.stages import DEFAULT_PLUGINS, STAGE_NAMES
-from ace_bt.validation import build_dataclass, did_you_mean, expect_keys
+from ace_bt.validation import (
+    SEED_RULE,
+    build_dataclass,
+    did_you_mean,
+    expect_keys,
+    expect_kind,
+    is_seed,
+    referred,
+)
 from ace_bt.yamlio import line_of, load_yaml, resolve_path
 
 log = logging.getLogger(__name__)
@@ -69,6 +77,11 @@ class WorldSource:
     path: Path | None = None
     blocks: tuple[int, int] | None = None
     seed: int = 0
+
+    @property
+    def name(self) -> str:
+        """How messages name it: the file, or the generator's label."""
+        return str(self.path) if self.path is not None else self.label
 
     @property
     def label(self) -> str:
@@ -276,8 +289,10 @@ def _worlds(doc: Any, file: str | None) -> tuple[WorldSource, ...]:
                     "blocks",
                     f"{where}.generate.blocks",
                 )
-            if not isinstance(seed, int) or isinstance(seed, bool):
-                raise _err("seed must be an integer", file, gen, "seed", f"{where}.generate.seed")
+            if not is_seed(seed):
+                raise _err(
+                    f"{SEED_RULE}, got {seed!r}", file, gen, "seed", f"{where}.generate.seed"
+                )
             out.append(WorldSource(blocks=(blocks[0], blocks[1]), seed=seed))
         else:
             raise _err(
@@ -349,6 +364,7 @@ def load_experiment(path: str | Path) -> Experiment:
     file = str(path)
     if not isinstance(doc, dict):
         raise InputError("an experiment file is a mapping with `experiment: NAME`", file, 1)
+    expect_kind(doc, "experiment", file)
     expect_keys(doc, required=TOP_REQUIRED, optional=TOP_OPTIONAL, file=file)
     name = doc["experiment"]
     if not isinstance(name, str) or not name:
@@ -371,6 +387,13 @@ def load_experiment(path: str | Path) -> Experiment:
         or not all(isinstance(s, int) and not isinstance(s, bool) for s in seeds)
     ):
         raise _err("seeds must be a list of integers", file, doc, "seeds", "seeds")
+    for i, s in enumerate(seeds):
+        if not is_seed(s):
+            listed = isinstance(doc["seeds"], list)
+            holder, key = (doc["seeds"], i) if listed else (doc, "seeds")
+            raise _err(
+                f"{SEED_RULE}, got {s}", file, holder, key, f"seeds[{i}]" if listed else "seeds"
+            )
     course = doc.get("course", False)
     if not isinstance(course, bool):
         raise _err("course must be true or false", file, doc, "course", "course")
@@ -393,6 +416,11 @@ def load_experiment(path: str | Path) -> Experiment:
         course=course,
         time_limit_s=float(limit) if limit is not None else None,
     )
+
+
+def no_course(world: str) -> str:
+    """What a course run on a world without a course says (the CLI and validate)."""
+    return f"{world} has no course: give a world with a `course:` list, or run its mission"
 
 
 def default_experiment(world: str | Path | None = None) -> Experiment:
@@ -423,15 +451,24 @@ def validate_experiment(path: str | Path, registry: Registry) -> list[InputError
         except InputError as exc:
             if not any(str(exc) == str(e) for e in errors):
                 errors.append(exc)
-    for source in exp.worlds:
+    doc = load_yaml(path)  # again, for the lines that name the worlds and the tree
+    for i, source in enumerate(exp.worlds):
+        listed = isinstance(doc.get("world"), list)
+        line = line_of(doc["world"], i) if listed else line_of(doc, "world")
         try:
-            source.load()
+            world = source.load()
         except InputError as exc:
-            errors.append(exc)
+            errors.append(referred(exc, exp.file, line, f"world[{i}]" if listed else "world"))
+            continue
         except InputErrors as exc:
             errors.extend(exc.errors)
+            continue
+        if exp.course and not world.course:
+            line = line_of(doc, "course")
+            errors.append(InputError(no_course(source.name), exp.file, line, "course"))
     if exp.tree is not None:
         from ace_bt.tree import validate_tree_file
 
-        errors.extend(validate_tree_file(exp.tree, registry.behaviours))
+        for exc in validate_tree_file(exp.tree, registry.behaviours):
+            errors.append(referred(exc, exp.file, line_of(doc, "tree"), "tree"))
     return errors

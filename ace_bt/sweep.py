@@ -272,6 +272,8 @@ def run_sweep(
 
     if workers is not None and workers < 1:
         raise InputError(f"--workers must be at least 1, got {workers}")
+    if time_limit_s is not None and not 0 < time_limit_s < float("inf"):
+        raise InputError(f"--time-limit must be a positive number of seconds, got {time_limit_s}")
     if episode_timeout_s is not None and not episode_timeout_s > 0:
         raise InputError(f"--episode-timeout must be positive, got {episode_timeout_s}")
     unknown = set(retry) - set(RETRYABLE)

@@ -169,8 +169,15 @@ def test_resume_with_retry_runs_only_errors_and_timeouts_again(tmp_path, monkeyp
                                    not in redo for r in final)  # fmt: skip
 
 
-@pytest.mark.parametrize("argv", [["--workers", "0"], ["--episode-timeout", "0"],
-                                  ["--resume", "--retry", "everything"]])  # fmt: skip
+BAD_OPTIONS = [
+    ["--workers", "0"],
+    ["--episode-timeout", "0"],
+    ["--time-limit", "0"],
+    ["--resume", "--retry", "everything"],
+]
+
+
+@pytest.mark.parametrize("argv", BAD_OPTIONS)
 def test_bad_sweep_options_are_bad_input(tmp_path, capsys, argv):
     code = cli.main(["sweep", str(experiment(tmp_path)), "--out", str(tmp_path / "o"), *argv])
     assert code == 2
