@@ -251,6 +251,21 @@ BLACKBOARD_KEYS: dict[str, BlackboardKey] = {
         _key("/head_pan", "float", "behaviours", "Camera pan command (rad, robot frame)."),
         _key("/stop", "bool", "behaviours", "True holds the robot still (safety guard)."),
         _key(
+            "/mission/engaged_track",
+            "int | None",
+            "behaviours",
+            "Track id of the person being approached, addressed or leading, None when nobody "
+            "is; the mission behaviours set it, and safety_guard lets that person come close.",
+        ),
+        _key(
+            "/mission/error",
+            "str | None",
+            "behaviours",
+            "The mission's newest error code (ErrorCode value: person_*, route_*, dead_end, "
+            "lost_person, no_person_found; stuck when safety_guard gives up a hold) for "
+            "recovery branches.",
+        ),
+        _key(
             "/done",
             "str | None",
             "behaviours",

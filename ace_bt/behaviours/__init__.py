@@ -2,17 +2,17 @@
 
 What it is: the ``ace_behaviours`` hook implementation collecting the classes listed by the
 modules of this package (``generic``: blackboard and timing utilities; ``navigation``: course
-following and navigation conditions). What it is not: the tree machinery
-(:mod:`ace_bt.tree`) or the runner.
+following and navigation conditions; ``safety``: the mission's safety guard). What it is not:
+the tree machinery (:mod:`ace_bt.tree`) or the runner.
 """
 
 from __future__ import annotations
 
 from ace_bt import hookimpl
-from ace_bt.behaviours import generic, navigation
+from ace_bt.behaviours import generic, navigation, safety
 
 
 @hookimpl
 def ace_behaviours() -> list[type]:
     """Every built-in behaviour class."""
-    return [*generic.BEHAVIOURS, *navigation.BEHAVIOURS]
+    return [*generic.BEHAVIOURS, *navigation.BEHAVIOURS, *safety.BEHAVIOURS]
