@@ -31,7 +31,8 @@ d(τ_k+1) + ``margin``; a point (a person's predicted centre at τ_k, a cell cen
 way when it lies within the clearance (robot radius, plus the person's radius for a person)
 of that stretch of arc — except in the robot's rear half-disc at τ_k: what lies behind the
 robot's axle it drives away from (a person walking up behind it, its own mapping
-artefacts), and counting it would hold the robot with the obstacle at its back. For a point
+artefacts), and counting it would hold the robot with the obstacle at its back; a walker
+predicted to reach that rear half is not followed further (it would walk round). For a point
 that stands still the union over τ is the disc swept over the stopping distance
 v²/(2a) + margin, minus the current rear half-disc: the SPEC rule as geometry. Reversing
 (v < 0) sweeps backwards. Cells count by their centre.
@@ -233,7 +234,10 @@ def in_footprint(
     dx, dy = pred[..., 0] - poses[..., 0], pred[..., 1] - poses[..., 1]
     behind = np.cos(poses[..., 2]) * dx + np.sin(poses[..., 2]) * dy < 0.0
     rear_half = behind & (np.hypot(dx, dy) <= clearance)
-    return np.any(near & ~rear_half, axis=0)
+    # once a point reaches the rear half (a walker catching up) the prediction of it is void:
+    # it would have to walk round the robot, which is its business
+    reached_from_behind = np.logical_or.accumulate(rear_half, axis=0)
+    return np.any(near & ~reached_from_behind, axis=0)
 
 
 # ================================================================ the behaviour ==
