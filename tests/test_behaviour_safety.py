@@ -9,6 +9,7 @@ called) when the guard fires, and restarts when it clears.
 
 from __future__ import annotations
 
+import itertools
 import math
 import textwrap
 
@@ -18,6 +19,7 @@ import pytest
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 from py_trees.common import Status
+from py_trees.parsers.behaviour_tree_xml import parse_behaviour_tree_xml
 from test_tree_support import BEHAVIOURS as SUPPORT
 
 from ace_bt.behaviours.safety import (
@@ -30,8 +32,9 @@ from ace_bt.errors import InputErrors
 from ace_bt.geometry import IDENTITY, Pose2D
 from ace_bt.grid import P_OCC, OccupancyGrid
 from ace_bt.messages import FusedGrid, Track
+from ace_bt.paths import data_dir
 from ace_bt.plugins import Registry, make_plugin_manager
-from ace_bt.tree import build_tree, load_tree
+from ace_bt.tree import build_tree, load_tree, to_xml, xml_registry
 
 BB = py_trees.blackboard.Blackboard
 BEHAVIOURS = {**SUPPORT, SafetyGuard.NAME: SafetyGuard}
@@ -300,14 +303,13 @@ def test_an_occupied_cell_in_the_way_holds(v, cell, holds):
 
 
 def test_cells_below_p_occ_do_not_hold_and_the_map_frame_counts():
-    g = guard()
     scene(v=0.8, grid=grid_with((0.7, 0.0), p=P_OCC - 0.05))
-    assert tick(g) is Status.FAILURE
+    assert tick(guard()) is Status.FAILURE
     pose = Pose2D(3.0, 2.0, math.pi / 2)  # facing +y: (3, 2.7) is ahead
     scene(v=0.8, pose=pose, grid=grid_with((3.0, 2.7)))
-    assert tick(g) is Status.RUNNING
+    assert tick(guard()) is Status.RUNNING
     scene(v=0.8, pose=pose, grid=grid_with((3.7, 2.0)))
-    assert tick(g) is Status.FAILURE
+    assert tick(guard()) is Status.FAILURE
 
 
 # ================================================================ holding, release ==
@@ -356,6 +358,19 @@ def test_a_short_gap_does_not_restart_the_8_s_but_a_clear_way_does():
     assert hold_until(g, 14.0, 14.05, blocked=True) == [Status.FAILURE]
 
 
+def test_a_hold_once_begun_lasts_until_the_robot_stands():
+    g = guard()
+    ahead = (person(CLEAR + 1.0, 0.0),)
+    scene(v=1.0, tracks=ahead)
+    assert tick(g) is Status.RUNNING
+    scene(v=0.6, t=0.05, tracks=ahead)  # braked harder than 0.5 m/s²: 0.46 m < 1.0 m
+    assert tick(g) is Status.RUNNING and BB.get("/stop") is True
+    scene(v=0.04, t=0.5, tracks=ahead)  # standing (below standstill_speed)
+    assert tick(g) is Status.FAILURE and BB.get("/stop") is False
+    scene(v=0.6, t=0.55, tracks=ahead)  # moving again, the way clear at this speed
+    assert tick(g) is Status.FAILURE
+
+
 def test_interrupting_the_guard_lets_the_robot_go():
     g = guard()
     scene(tracks=(person(CLEAR + 0.05, 0.0),))
@@ -372,7 +387,14 @@ def test_no_pose_yet_lets_the_tree_run():
 
 @pytest.mark.parametrize(
     "params",
-    ["{decel: 0.0}", "{hold_s: -1}", "{p_occ: 1.5}", "{error_code: stuk}", "{radius: 1}"],
+    [
+        "{decel: 0.0}",
+        "{hold_s: -1}",
+        "{p_occ: 1.5}",
+        "{error_code: stuk}",
+        "{radius: 1}",
+        "{standstill_speed: -0.1}",
+    ],
 )
 def test_bad_parameters_are_input_errors(tmp_path, params):
     path = tmp_path / "t.yaml"
@@ -438,3 +460,59 @@ def test_the_guard_preempts_each_branch(tmp_path, branch, work, parent):
     tree.tick()
     assert nodes[work].status is Status.RUNNING and nodes[work].initialised == 2
     assert BB.get("/stop") is False
+
+
+def test_the_guard_survives_the_xml_round_trip(tmp_path):
+    path = tmp_path / "guarded.yaml"
+    path.write_text(
+        textwrap.dedent(TREE).replace("name: Safety}", "name: Safety, params: {hold_s: 5.0}}")
+    )
+    spec = load_tree(path, BEHAVIOURS, provided=["/branch"])
+    xml = tmp_path / "guarded.xml"
+    xml.write_text(to_xml(spec))
+    root = parse_behaviour_tree_xml(str(xml), node_registry=xml_registry(BEHAVIOURS))
+    parsed = next(n for n in root.iterate() if isinstance(n, SafetyGuard))
+    assert parsed.params == SafetyGuardParams(hold_s=5.0)
+    assert parsed._get_blackboard_key("engaged_track") == "/mission/engaged_track"
+    assert parsed._get_blackboard_key("error") == "/mission/error"
+
+
+# ================================================================= closed loop ==
+
+GUARDED_COURSE = """
+tree: guarded_course
+root:
+  type: parallel
+  name: Course
+  policy: success_on_one
+  children:
+    - type: failure_is_running
+      name: Guarding
+      child: {type: safety_guard, name: Safety}
+    - {type: follow_course, name: FollowCourse}
+"""
+
+
+@pytest.mark.slow
+def test_closed_loop_the_robot_holds_for_a_walker_crossing_its_course(
+    tmp_path, ace_world, ace_episode
+):
+    """tiny's course with someone pacing across the sidewalk at x = 10 m: with the default
+    plugins the guard holds the robot (``/stop``) while the walker crosses its way, for less
+    than 8 s, and the course still succeeds without contact."""
+    cleo = {
+        "id": "cleo",
+        "at": [10.0, 12.4],
+        "walk": {"path": [[10.0, 12.4], [10.0, 15.6], [10.0, 12.4]], "speed": 0.6, "loop": True},
+        "knows": False,
+    }
+    world = ace_world(data_dir("worlds") / "tiny.yaml", pedestrians=[cleo])
+    tree = tmp_path / "guarded_course.yaml"
+    tree.write_text(textwrap.dedent(GUARDED_COURSE))
+    res = ace_episode(world, tree=tree, course=True, time_limit_s=60.0, seed=0)
+    s = res.summary
+    assert s["success"] and s["collisions"] == 0 and s["min_person_distance_m"] > 0.1
+    changes = [(e["t"], e["status"]) for e in res.events.of("behaviour", name="Safety")]
+    holds = [(t, nxt[0]) for (t, st), nxt in itertools.pairwise(changes) if st == "RUNNING"]
+    assert holds, f"the guard never held: {changes}"
+    assert all(t1 - t0 < 8.0 for t0, t1 in holds)

@@ -9,7 +9,8 @@ selector (``memory: false``). Each tick it sweeps the robot's footprint — the 
   velocity while the robot brakes) or an occupied cell of the fused grid g^f (``/grid``,
   p ≥ P_OCC) lies in that footprint: the selector then pre-empts whatever branch was running
   (py_trees stops it: its status becomes INVALID and its ``terminate`` is called);
-- FAILURE, with ``/stop`` False, otherwise, so the selector moves on to the next branch.
+- FAILURE, with ``/stop`` False, otherwise, so the selector moves on to the next branch
+  (a hold that has begun lasts until the robot stands, ``standstill_speed``).
 
 The person whose track id is on ``/mission/engaged_track`` — the one being approached,
 addressed or leading, which the mission behaviours set — is excepted, together with the grid
@@ -80,6 +81,10 @@ class SafetyGuardParams:
     """Hold the robot at most this long per encounter (SPEC "holding at most 8 s"), s."""
     rearm_s: float = 0.5
     """The footprint must stay clear this long to end an encounter or re-arm after one, s."""
+    standstill_speed: float = 0.05
+    """A hold, once begun, lasts until the robot is this slow, m/s (the footprint shrinks as
+    the robot slows: without this it would clear before the robot stands whenever the
+    robot brakes harder than ``decel``, and the tree would restart its branch mid-stop)."""
     robot_radius: float = _ROBOT.radius
     """The robot disc (RobotSpec: 0.4 m)."""
     person_radius: float = 0.25
@@ -104,6 +109,7 @@ class SafetyGuardParams:
             "margin",
             "hold_s",
             "rearm_s",
+            "standstill_speed",
             "robot_radius",
             "person_radius",
             "track_fresh_s",
@@ -295,9 +301,13 @@ class SafetyGuard(AceBehaviour):
             self.feedback_message = "no pose yet"
             self._set_stop(False)
             return Status.FAILURE
-        blocker = self.blocker(pose, now)
+        velocity = self._velocity()
+        blocker = self.blocker(pose, velocity, now)
         if blocker is None:
             self._clear_t = now if self._clear_t is None else self._clear_t
+            if self._stopped and abs(velocity[0]) > self.params.standstill_speed:
+                self.feedback_message = "stopping"
+                return Status.RUNNING
             if now - self._clear_t >= self.params.rearm_s - 1e-9:
                 self._encounter_t, self._released = None, False
             self.feedback_message = (
@@ -328,10 +338,11 @@ class SafetyGuard(AceBehaviour):
             self._encounter_t = self._clear_t = None
             self._released = False
 
-    def blocker(self, pose: Pose2D, now: float) -> str | None:
-        """What lies in the footprint (a short description), or None when it is clear."""
+    def blocker(self, pose: Pose2D, velocity: tuple[float, float], now: float) -> str | None:
+        """What lies in the footprint of the robot at ``pose`` moving at ``velocity`` (v, ω)
+        at time ``now`` (a short description), or None when it is clear."""
         p = self.params
-        v, omega = self._velocity()
+        v, omega = velocity
         sweep = braking_sweep(pose, v, omega, p.decel, p.margin, p.step_s)
         engaged = self.read("engaged_track")
         tracks = [
