@@ -494,25 +494,33 @@ root:
 
 
 @pytest.mark.slow
-def test_closed_loop_the_robot_holds_for_a_walker_crossing_its_course(
+def test_closed_loop_the_guard_keeps_a_blind_follower_off_an_oncoming_walker(
     tmp_path, ace_world, ace_episode
 ):
-    """tiny's course with someone pacing across the sidewalk at x = 10 m: with the default
-    plugins the guard holds the robot (``/stop``) while the walker crosses its way, for less
-    than 8 s, and the course still succeeds without contact."""
-    cleo = {
-        "id": "cleo",
-        "at": [10.0, 12.4],
-        "walk": {"path": [[10.0, 12.4], [10.0, 15.6], [10.0, 12.4]], "speed": 0.6, "loop": True},
+    """tiny's course with pure_pursuit (which ignores people) and someone walking straight
+    at the robot along the sidewalk: the guard holds the robot (``/stop``), for less than
+    8 s, and the walker passes without contact. (Run to its end, the course succeeds with 0
+    collisions; without the guard the robot touches the walker: min_person_distance_m 0.0.)"""
+    dora = {
+        "id": "dora",
+        "at": [12.0, 14.0],
+        "walk": {"path": [[12.0, 14.0], [2.0, 14.0]], "speed": 1.0, "loop": False},
         "knows": False,
     }
-    world = ace_world(data_dir("worlds") / "tiny.yaml", pedestrians=[cleo])
+    world = ace_world(data_dir("worlds") / "tiny.yaml", pedestrians=[dora])
     tree = tmp_path / "guarded_course.yaml"
     tree.write_text(textwrap.dedent(GUARDED_COURSE))
-    res = ace_episode(world, tree=tree, course=True, time_limit_s=60.0, seed=0)
+    res = ace_episode(
+        world,
+        tree=tree,
+        course=True,
+        stages={"local": "pure_pursuit"},
+        time_limit_s=60.0,
+        until=lambda episode: episode.t >= 12.0,  # dora has passed by then
+    )
     s = res.summary
-    assert s["success"] and s["collisions"] == 0 and s["min_person_distance_m"] > 0.1
+    assert s["collisions"] == 0 and s["min_person_distance_m"] > 0.2
     changes = [(e["t"], e["status"]) for e in res.events.of("behaviour", name="Safety")]
-    holds = [(t, nxt[0]) for (t, st), nxt in itertools.pairwise(changes) if st == "RUNNING"]
+    holds = [(t0, t1) for (t0, st), (t1, _) in itertools.pairwise(changes) if st == "RUNNING"]
     assert holds, f"the guard never held: {changes}"
     assert all(t1 - t0 < 8.0 for t0, t1 in holds)
