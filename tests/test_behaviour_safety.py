@@ -369,6 +369,13 @@ def test_a_hold_once_begun_lasts_until_the_robot_stands():
     assert tick(g) is Status.FAILURE and BB.get("/stop") is False
     scene(v=0.6, t=0.55, tracks=ahead)  # moving again, the way clear at this speed
     assert tick(g) is Status.FAILURE
+    g = guard()  # odometry that never reports the stop: still at most 8 s
+    scene(v=1.0, tracks=ahead)
+    assert tick(g) is Status.RUNNING
+    scene(v=0.6, t=7.95, tracks=ahead)
+    assert tick(g) is Status.RUNNING
+    scene(v=0.6, t=8.0, tracks=ahead)
+    assert tick(g) is Status.FAILURE and BB.get("/mission/error") == "stuck"
 
 
 def test_interrupting_the_guard_lets_the_robot_go():

@@ -21,7 +21,9 @@ A hold lasts at most ``hold_s`` (8 s) per encounter: then the guard writes ``/mi
 = ``stuck`` (SPEC "Error codes": the robot cannot make progress; not ``dead_end``, which
 would delete a route connection for what may be a person standing still), stops pre-empting
 and lets the rest of the tree run, so a recovery keyed on ``stuck`` takes over. It re-arms
-once the footprint has been clear for ``rearm_s``. An encounter ends only after that clear
+once the footprint has been clear for ``rearm_s``; until then it does not hold the robot, so
+the recovery must take it away from what blocked it (backing off or turning away does: the
+footprint lies only in the direction of motion). An encounter ends only after that clear
 time too, so a robot that creeps towards an obstacle (stop, clear, start, stop, ...) is held
 for 8 s in all, not 8 s after every stop.
 
@@ -303,21 +305,22 @@ class SafetyGuard(AceBehaviour):
             return Status.FAILURE
         velocity = self._velocity()
         blocker = self.blocker(pose, velocity, now)
-        if blocker is None:
-            self._clear_t = now if self._clear_t is None else self._clear_t
-            if self._stopped and abs(velocity[0]) > self.params.standstill_speed:
-                self.feedback_message = "stopping"
-                return Status.RUNNING
-            if now - self._clear_t >= self.params.rearm_s - 1e-9:
-                self._encounter_t, self._released = None, False
-            self.feedback_message = (
-                "released, waiting for a clear way" if self._released else "clear"
-            )
-            self._set_stop(False)
-            return Status.FAILURE
-        self._clear_t = None
+        if blocker is not None:
+            self._clear_t = None
+        elif self._clear_t is None:
+            self._clear_t = now
+        clear_long = self._clear_t is not None and now - self._clear_t >= self.params.rearm_s - 1e-9
         if self._released:
-            self.feedback_message = f"released (stuck): {blocker}"
+            if clear_long:  # re-armed: the next blocker is a new encounter
+                self._encounter_t, self._released = None, False
+            self.feedback_message = f"released (stuck): {blocker or 'waiting for a clear way'}"
+            return Status.FAILURE
+        stopping = bool(self._stopped) and abs(velocity[0]) > self.params.standstill_speed
+        if blocker is None and not stopping:
+            if clear_long:
+                self._encounter_t = None
+            self.feedback_message = "clear"
+            self._set_stop(False)
             return Status.FAILURE
         if self._encounter_t is None:
             self._encounter_t = now
@@ -328,7 +331,7 @@ class SafetyGuard(AceBehaviour):
             self.feedback_message = f"held {self.params.hold_s:g} s, releasing: {blocker}"
             return Status.FAILURE
         self._set_stop(True)
-        self.feedback_message = f"holding: {blocker}"
+        self.feedback_message = f"holding: {blocker}" if blocker else "stopping"
         return Status.RUNNING
 
     def terminate(self, new_status: Status) -> None:
