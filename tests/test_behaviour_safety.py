@@ -386,6 +386,14 @@ def test_interrupting_the_guard_lets_the_robot_go():
     assert BB.get("/stop") is False
 
 
+def test_setting_the_tree_up_again_forgets_the_encounter():
+    g = guard()
+    hold_until(g, 0.0, 8.05, blocked=True)
+    assert g.status is Status.FAILURE  # released
+    g.setup()
+    assert hold_until(g, 8.05, 8.1, blocked=True) == [Status.RUNNING]
+
+
 def test_no_pose_yet_lets_the_tree_run():
     g = guard()
     BB.set("/time", 0.0)

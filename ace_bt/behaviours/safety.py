@@ -287,6 +287,14 @@ class SafetyGuard(AceBehaviour):
 
     def __init__(self, *args: object, **kwargs: object) -> None:
         super().__init__(*args, **kwargs)  # type: ignore[arg-type]
+        self._forget()
+
+    def setup(self, **kwargs: object) -> None:
+        """A new episode (the runner sets the tree up again): no encounter yet."""
+        super().setup(**kwargs)
+        self._forget()
+
+    def _forget(self) -> None:
         # The encounter outlives the behaviour's own status: a FAILURE tick (clear for a
         # moment) must not restart the 8 s, so this state is not reset in initialise().
         self._encounter_t: float | None = None
@@ -337,7 +345,8 @@ class SafetyGuard(AceBehaviour):
     def terminate(self, new_status: Status) -> None:
         """Interrupted from above: let the robot go and forget the encounter."""
         if new_status is Status.INVALID:
-            self._set_stop(False)
+            if self._stopped:
+                self._set_stop(False)
             self._encounter_t = self._clear_t = None
             self._released = False
 
