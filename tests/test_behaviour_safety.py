@@ -2,9 +2,10 @@
 the engaged person excepted, at most 8 s of holding, and pre-emption of every branch.
 
 The behaviour is ticked standalone on the blackboard (its ports set up with its default
-keys, as the tree builder does); the last test builds a priority selector from YAML and
-checks py_trees' own semantics: the running branch is stopped (INVALID, ``terminate``
-called) when the guard fires, and restarts when it clears.
+keys, as the tree builder does); the pre-emption tests build a priority selector from YAML
+and check py_trees' own semantics: the running branch is stopped (INVALID, ``terminate``
+called) when the guard fires, and restarts when it clears; one slow test closes the loop on
+tiny's course with the simulator and the default perception.
 """
 
 from __future__ import annotations
