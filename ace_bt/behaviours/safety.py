@@ -232,6 +232,21 @@ def in_footprint(
     points = np.asarray(points, dtype=float).reshape(-1, 2)
     if points.shape[0] == 0:
         return np.zeros(0, dtype=bool)
+    if velocities is None and len(sweep.times) > 1:
+        # a static point must lie near the whole arc (the union of the stretches): one
+        # distance per point first, the per-stretch test only for the few that do
+        whole = np.asarray(sweep.reach[-1] - sweep.start[0])
+        out = arc_distance(points, sweep.poses[0], sweep.kappa, whole) <= clearance + 1e-9
+        if out.any():
+            out[out] = _per_stretch(sweep, points[out], clearance, None)
+        return out
+    return _per_stretch(sweep, points, clearance, velocities)
+
+
+def _per_stretch(
+    sweep: Sweep, points: np.ndarray, clearance: float, velocities: np.ndarray | None
+) -> np.ndarray:
+    """:func:`in_footprint`, stretch by stretch."""
     pred = np.broadcast_to(points[None, :, :], (len(sweep.times), *points.shape))
     if velocities is not None:
         vel = np.asarray(velocities, dtype=float).reshape(-1, 2)
