@@ -125,9 +125,9 @@ def read_rows(csv_path: Path) -> list[dict]:
         return list(csv.DictReader(fh))
 
 
-def report(out: Path, sets: list[str], variants: list[str]) -> str:
-    """The whole printout from the CSVs under ``out``."""
-    rows = {s: read_rows(out / s / "results.csv") for s in sets}
+def report(outs: list[Path], sets: list[str], variants: list[str]) -> str:
+    """The whole printout from the CSVs under every folder of ``outs``."""
+    rows = {s: [r for out in outs for r in read_rows(out / s / "results.csv")] for s in sets}
     lines: list[str] = []
     for v in variants:
         for s in sets:
@@ -164,6 +164,19 @@ def main(argv: list[str] | None = None) -> int:
         "--variants", default=",".join(VARIANTS), help="comma-separated subset of " + str(VARIANTS)
     )
     ap.add_argument("--report-only", action="store_true", help="print from existing CSVs")
+    ap.add_argument(
+        "--worlds",
+        metavar="I:J",
+        help="run only the experiment's worlds I..J-1 (a Python slice), e.g. to split one set "
+        "over two machines or folders; the report reads every --also folder too",
+    )
+    ap.add_argument(
+        "--also",
+        action="append",
+        default=[],
+        metavar="DIR",
+        help="another --out folder whose results.csv rows join the report",
+    )
     args = ap.parse_args(argv)
     from ace_bt.sweep import run_sweep
 
@@ -175,17 +188,20 @@ def main(argv: list[str] | None = None) -> int:
         ap.error(f"unknown variants {sorted(unknown)}; choose from {VARIANTS}")
     if not args.report_only:
         for s in sets:
-            exp = _subset(data_dir("experiments") / SETS[s], variants, out / s)
+            exp = _subset(data_dir("experiments") / SETS[s], variants, out / s, args.worlds)
             print(f"bench_unseen: {s} -> {out / s}/results.csv", file=sys.stderr)
             run_sweep(exp, out=out / s, workers=args.workers, resume=args.resume)
-    text = report(out, sets, variants)
+    text = report([out, *map(Path, args.also)], sets, variants)
     print(text)
     (out / "report.md").write_text(text + "\n", encoding="utf-8")
     return 0
 
 
-def _subset(experiment: Path, variants: list[str], folder: Path) -> Path:
-    """The experiment with only ``variants`` (a copy beside the results; paths made absolute)."""
+def _subset(
+    experiment: Path, variants: list[str], folder: Path, world_slice: str | None = None
+) -> Path:
+    """The experiment with only ``variants`` and the ``worlds`` slice (a copy beside the
+    results; paths made absolute)."""
     import yaml
 
     doc = yaml.safe_load(experiment.read_text(encoding="utf-8"))
@@ -194,6 +210,9 @@ def _subset(experiment: Path, variants: list[str], folder: Path) -> Path:
     doc["world"] = [
         w if isinstance(w, dict) else str((experiment.parent / w).resolve()) for w in worlds
     ]
+    if world_slice:
+        i, _, j = world_slice.partition(":")
+        doc["world"] = doc["world"][int(i) if i else None : int(j) if j else None]
     folder.mkdir(parents=True, exist_ok=True)
     path = folder / experiment.name
     path.write_text(yaml.safe_dump(doc, sort_keys=False), encoding="utf-8")
