@@ -1,11 +1,11 @@
 """The ``ace-bt`` command line (SPEC "CLI").
 
 What it is: argparse sub-commands ``run``, ``sweep``, ``report``, ``validate``, ``tree show``,
-``plugins`` and ``world generate|show``, and the one place that turns failures into exit
-statuses: 0 success, 1 the mission failed, 2 bad input (one line per error on stderr, never a
-traceback; ``ace-bt`` alone prints the help and exits 2, as argparse does for a missing
-argument). What it is not: any of the machinery it calls (experiment, runner, sweep, tree,
-simulator).
+``plugins``, ``world generate|show`` and ``docs`` (the generated pages of docs/), and the one
+place that turns failures into exit statuses: 0 success, 1 the mission failed, 2 bad input
+(one line per error on stderr, never a traceback; ``ace-bt`` alone prints the help and exits
+2, as argparse does for a missing argument). What it is not: any of the machinery it calls
+(experiment, runner, sweep, tree, simulator).
 
 ``ACE_BT_DEBUG=1`` re-raises unexpected exceptions with their traceback (for developers).
 """
@@ -333,6 +333,13 @@ def cmd_plugins(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def cmd_docs(args: argparse.Namespace) -> int:
+    """``ace-bt docs``: regenerate docs/behaviours.md and docs/plugins.md (or --check them)."""
+    from ace_bt import docgen
+
+    return docgen.run(args)
+
+
 def _blocks(text: str) -> tuple[int, int]:
     try:
         n, m = (int(v) for v in text.lower().split("x"))
@@ -383,7 +390,8 @@ def build_parser() -> argparse.ArgumentParser:
         prog="ace-bt",
         description="Behaviour-tree missions for the Autonomous City Explorer robot.",
         epilog="`ace-bt run` runs the default mission; `ace-bt COMMAND --help` shows a "
-        "command's options.",
+        "command's options. The user documentation is docs/README.md in the source checkout "
+        "(file formats, node types, plugins, outputs).",
     )
     sub = p.add_subparsers(dest="command", metavar="COMMAND")
 
@@ -443,6 +451,17 @@ def build_parser() -> argparse.ArgumentParser:
 
     plugins = sub.add_parser("plugins", help="every stage, its plugins and parameters")
     plugins.set_defaults(fn=cmd_plugins)
+
+    docs = sub.add_parser(
+        "docs",
+        help="regenerate docs/behaviours.md and docs/plugins.md from the registry",
+        description="Render the generated reference pages (node types, stage plugins) from "
+        "the plugin registry of the ace-bt distribution.",
+    )
+    from ace_bt.docgen import add_arguments
+
+    add_arguments(docs)
+    docs.set_defaults(fn=cmd_docs)
 
     world = sub.add_parser("world", help="world tools")
     wsub = world.add_subparsers(dest="world_command", metavar="generate|show", required=True)
