@@ -20,6 +20,7 @@ from pathlib import Path
 import pytest
 
 from ace_bt import docgen
+from ace_bt.plugins import Registry
 
 ROOT = Path(__file__).resolve().parents[1]
 DOCS = ROOT / "docs"
@@ -28,8 +29,13 @@ DOCS = ROOT / "docs"
 
 
 @pytest.fixture(scope="module")
-def rendered() -> dict[str, str]:
-    return docgen.render_all()
+def registry() -> Registry:
+    return docgen.builtin_registry()
+
+
+@pytest.fixture(scope="module")
+def rendered(registry: Registry) -> dict[str, str]:
+    return docgen.render_all(registry)
 
 
 @pytest.mark.parametrize("page", sorted(docgen.PAGES))
@@ -42,8 +48,9 @@ def test_generated_page_matches_the_registry(rendered: dict[str, str], page: str
     )
 
 
-def test_generated_pages_list_every_registered_name(rendered: dict[str, str]) -> None:
-    registry = docgen.builtin_registry()
+def test_generated_pages_list_every_registered_name(
+    registry: Registry, rendered: dict[str, str]
+) -> None:
     for name in registry.behaviours:
         assert f"### `{name}`" in rendered["behaviours.md"], name
     for stage, plugins in registry.stages.items():
@@ -52,7 +59,7 @@ def test_generated_pages_list_every_registered_name(rendered: dict[str, str]) ->
             assert f"### `{name}`" in rendered["plugins.md"], (stage, name)
 
 
-def test_a_new_behaviour_changes_the_page() -> None:
+def test_a_new_behaviour_changes_the_page(registry: Registry) -> None:
     """A behaviour registered later shows up, with its parameters, ports and docstrings."""
     from dataclasses import dataclass
     from typing import ClassVar
@@ -77,10 +84,9 @@ def test_a_new_behaviour_changes_the_page() -> None:
         }
         DEFAULT_KEYS: ClassVar[dict[str, str]] = {"tracks": "/tracks"}
 
-    registry = docgen.builtin_registry()
     before = docgen.render_behaviours(registry)
-    registry.behaviours[Wave.NAME] = Wave
-    after = docgen.render_behaviours(registry)
+    grown = Registry(dict(registry.stages), {**registry.behaviours, Wave.NAME: Wave})
+    after = docgen.render_behaviours(grown)
     assert before != after
     section = after.split("### `wave_for_docs_test`", 1)[1].split("\n### ", 1)[0]
     assert "Wave at a person." in section and "More text" not in section
@@ -107,8 +113,15 @@ def test_field_docs_and_defaults() -> None:
     assert rows[3][2] == "`[]`"
 
 
-def test_docs_command_check_and_write(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+def test_docs_command_check_and_write(
+    tmp_path: Path,
+    capsys: pytest.CaptureFixture,
+    monkeypatch: pytest.MonkeyPatch,
+    registry: Registry,
+) -> None:
     from ace_bt.cli import main
+
+    monkeypatch.setattr(docgen, "builtin_registry", lambda: registry)  # build it once
 
     assert main(["docs", "--check", "-o", str(tmp_path)]) == 1
     assert docgen.REGENERATE in capsys.readouterr().err
