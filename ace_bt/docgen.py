@@ -39,9 +39,9 @@ REGENERATE = "ace-bt docs -o docs/"
 """The command that rewrites the generated pages (also ``python -m ace_bt.docgen``)."""
 
 GENERATED_NOTE = (
-    "<!-- Generated from the plugin registry by `{cmd}`; do not edit by hand. -->\n"
+    f"<!-- Generated from the plugin registry by `{REGENERATE}`; do not edit by hand. -->\n"
     "<!-- `ace-bt docs --check` (and tests/test_docs.py) fail when this page is stale. -->"
-).format(cmd=REGENERATE)
+)
 
 
 # ========================================================================== registry ==
@@ -214,11 +214,11 @@ def params_rows(cls: type) -> list[list[str]]:
 
     if not dataclasses.is_dataclass(cls):
         return []
+    missing = dataclasses.MISSING
     required = {
         f.name
         for f in dataclasses.fields(cls)
-        if f.default is dataclasses.MISSING
-        and f.default_factory is dataclasses.MISSING  # type: ignore[misc]
+        if f.default is missing and f.default_factory is missing  # type: ignore[misc]
     }
     docs = field_docs(cls)
     rows = []
@@ -360,7 +360,7 @@ def _node_section(name: str, cls: type, kind: str) -> list[str]:
     ports = _ports_rows(cls)
     if ports:
         out += [
-            "Ports (remap with `remap: {port: \"{key}\"}`):",
+            'Ports (remap with `remap: {port: "{key}"}`):',
             "",
             *table(("port", "in/out", "type", "default key", "meaning"), ports),
             "",
@@ -455,8 +455,7 @@ def render_behaviours(registry: Registry) -> str:
 
             what = summary_of(getattr(py_trees.decorators, info.xml_tag, None))
         out += [
-            (what + " " if what else "")
-            + f"py_trees' `{info.xml_tag}` in the XML export.",
+            (what + " " if what else "") + f"py_trees' `{info.xml_tag}` in the XML export.",
             "",
         ]
         params = info.Params
