@@ -29,6 +29,7 @@ import re
 import sys
 import textwrap
 from collections.abc import Callable, Sequence
+from enum import Enum
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -200,6 +201,8 @@ def show_default(value: Any) -> str:
         return "null"
     if isinstance(value, bool):
         return "true" if value else "false"
+    if isinstance(value, Enum):
+        value = value.value
     if isinstance(value, tuple):
         value = list(value)
     text = repr(value)
