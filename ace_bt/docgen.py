@@ -139,11 +139,12 @@ def _own_field_docs(cls: type) -> dict[str, str]:
             and isinstance(after.value, ast.Constant)
             and isinstance(after.value.value, str)
         ):
-            docs[stmt.target.id] = " ".join(inspect.cleandoc(after.value.value).split())
+            text = " ".join(inspect.cleandoc(after.value.value).split())
+            docs[stmt.target.id] = markdown_inline(text)
         else:
             text = _comment_after(lines, (stmt.end_lineno or stmt.lineno) - 1)
             if text:
-                docs[stmt.target.id] = text
+                docs[stmt.target.id] = markdown_inline(text)
     return docs
 
 

@@ -239,6 +239,14 @@ def test_every_vocabulary_value_is_documented() -> None:
     assert not missing, f"docs/formats.md does not name the values {missing}"
 
 
+def test_every_error_code_is_explained() -> None:
+    from ace_bt.errors import ErrorCode
+
+    text = (DOCS / "frames-and-outputs.md").read_text(encoding="utf-8")
+    missing = sorted(c.value for c in ErrorCode if f"| `{c.value}` |" not in text)
+    assert not missing, f"docs/frames-and-outputs.md does not explain the error codes {missing}"
+
+
 # ========================================================================= (c) links ==
 
 LINK = re.compile(r"(?<!\!)\[[^\]]*\]\(([^)\s]+)(?:\s+\"[^\"]*\")?\)|!\[[^\]]*\]\(([^)\s]+)\)")
