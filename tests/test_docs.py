@@ -268,19 +268,42 @@ def test_docs_folder_exists_with_an_index() -> None:
         assert f"]({page}" in index, f"docs/README.md does not link {page}"
 
 
+def anchors(md: Path) -> set[str]:
+    """The fragments a code host makes for a Markdown file: GitHub's heading slugs
+    (duplicates numbered -1, -2, ...) and explicit ``<a id="...">`` anchors."""
+    text = _strip_code(md.read_text(encoding="utf-8"))
+    found = set(re.findall(r'<a id="([^"]+)"', text))
+    counts: dict[str, int] = {}
+    for heading in re.findall(r"^#{1,6} +(.+?) *$", text, flags=re.M):
+        slug = re.sub(r"[^\w\- ]", "", heading.strip().lower()).replace(" ", "-")
+        n = counts.get(slug, 0)
+        counts[slug] = n + 1
+        found.add(slug if n == 0 else f"{slug}-{n}")
+    return found
+
+
 @pytest.mark.parametrize("md", _markdown_files(), ids=lambda p: str(p.relative_to(ROOT)))
 def test_every_relative_link_resolves(md: Path) -> None:
     bad = []
     for match in LINK.finditer(_strip_code(md.read_text(encoding="utf-8"))):
         target = match.group(1) or match.group(2)
-        if re.match(r"^[a-z][a-z0-9+.-]*:", target) or target.startswith("#"):
-            continue  # a URL (https:, mailto:) or an anchor in the same page
-        path = (md.parent / target.split("#", 1)[0]).resolve()
+        if re.match(r"^[a-z][a-z0-9+.-]*:", target):
+            continue  # a URL (https:, mailto:)
+        file, _, fragment = target.partition("#")
+        path = (md.parent / file).resolve() if file else md
         if not path.exists():
             bad.append(f"{target} (no such file)")
         elif ROOT not in path.parents and path != ROOT:
             bad.append(f"{target} (outside the checkout)")
+        elif fragment and path.suffix == ".md" and fragment not in anchors(path):
+            bad.append(f"{target} (no such heading in {path.name})")
     assert not bad, f"{md.relative_to(ROOT)}: broken links: {bad}"
+
+
+def test_anchors_follow_the_code_host() -> None:
+    page = DOCS / "writing-a-plugin.md"
+    assert {"checking-a-plugin-check_plugin", "observers"} <= anchors(page)
+    assert "eventsjsonl" in anchors(DOCS / "frames-and-outputs.md")
 
 
 def test_readme_and_help_point_inside_the_checkout() -> None:
