@@ -338,7 +338,7 @@ def _ports_rows(cls: type) -> list[list[str]]:
             else:
                 key = "*private* (remap it)"
             tp = getattr(info, "data_type", None)
-            tp_name = tp.__name__ if isinstance(tp, type) else str(tp or "")
+            tp_name = _type_text(tp) if tp is not None else ""
             required = getattr(info, "required", True)
             meaning = getattr(info, "description", "") or ""
             if direction == "in" and not required:
@@ -514,7 +514,9 @@ def _is_condition(cls: type) -> bool:
 
 
 def _type_text(tp: Any) -> str:
-    return tp.__name__ if isinstance(tp, type) else str(tp)
+    from ace_bt.validation import type_name
+
+    return tp if isinstance(tp, str) else type_name(tp)
 
 
 def _finish(lines: list[str]) -> str:

@@ -30,8 +30,9 @@ def did_you_mean(word: str, options: Iterable[str]) -> str | None:
 
 
 def type_name(tp: Any) -> str:
-    """A short readable name for a type annotation."""
-    if isinstance(tp, type):
+    """A short readable name for a type annotation (``tuple[str, ...]`` keeps its arguments:
+    on Python 3.10 a parametrised builtin also passes ``isinstance(tp, type)``)."""
+    if isinstance(tp, type) and typing.get_origin(tp) is None:
         return tp.__name__
     return str(tp).replace("typing.", "")
 
