@@ -82,7 +82,10 @@ def _ep_name(ep: Any) -> str:
 
 
 def summary_of(obj: Any) -> str:
-    """The first paragraph of ``obj``'s own docstring, on one line ("" when it has none)."""
+    """The first paragraph of ``obj``'s own docstring, on one line ("" when it has none; a
+    class never borrows its base's docstring)."""
+    if obj is None:
+        return ""
     doc = obj.__doc__ if isinstance(obj, type) and "__doc__" in vars(obj) else None
     if doc is None and not isinstance(obj, type):
         doc = getattr(obj, "__doc__", None)
