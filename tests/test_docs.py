@@ -247,6 +247,16 @@ def test_every_error_code_is_explained() -> None:
     assert not missing, f"docs/frames-and-outputs.md does not explain the error codes {missing}"
 
 
+def test_every_summary_field_is_explained() -> None:
+    from ace_bt.runner.summary import SUMMARY_FIELDS
+
+    text = (DOCS / "frames-and-outputs.md").read_text(encoding="utf-8")
+    missing = sorted(f for f in SUMMARY_FIELDS if f"| `{f}` |" not in text)
+    assert not missing, (
+        f"docs/frames-and-outputs.md (summary.json) does not explain the fields {missing}"
+    )
+
+
 # ========================================================================= (c) links ==
 
 LINK = re.compile(r"(?<!\!)\[[^\]]*\]\(([^)\s]+)(?:\s+\"[^\"]*\")?\)|!\[[^\]]*\]\(([^)\s]+)\)")
