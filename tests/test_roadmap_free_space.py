@@ -25,7 +25,6 @@ from ace_bt_plugins.roadmap.lvd import Lvd
 from ace_bt_plugins.roadmap.lvd_core import LvdParams
 from ace_bt_plugins.roadmap.skeleton import fill_small_holes
 from ace_bt_plugins.roadmap.skeleton_graph import chord_cuts
-from ace_bt_plugins.roadmap.synthetic import city, to_grid
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy import ndimage
@@ -33,6 +32,7 @@ from scipy import ndimage
 from ace_bt.grid import OccupancyGrid
 from ace_bt.messages import FusedGrid, Roadmap
 from ace_bt.stages import StageContext
+from ace_bt.testing.roadmap_grids import city, to_grid
 
 DATA = Path(__file__).parent / "data" / "roadmap"
 
