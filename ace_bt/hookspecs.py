@@ -192,6 +192,14 @@ BLACKBOARD_KEYS: dict[str, BlackboardKey] = {
         _key("/velocity", "tuple[float, float]", "runner", "Measured (v, ω) from odometry."),
         _key("/grid", "FusedGrid", "runner", "Fused grid g^f (with its changed window)."),
         _key("/roadmap", "Roadmap | None", "runner", "Current roadmap, if a roadmap stage runs."),
+        _key(
+            "/carriageway",
+            "CarriagewayMap | None",
+            "runner",
+            "The carriageway as the robot perceives it (ground a curb step below the sidewalk, "
+            "ramps excluded; ace_bt.runner.carriageway), a layer of its own: navigation keeps "
+            "out of it unless NavGoal.allow_carriageway.",
+        ),
         _key("/tracks", "tuple[Track, ...]", "runner", "Tracked people, map frame."),
         _key(
             "/intersection",

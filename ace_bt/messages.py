@@ -248,6 +248,54 @@ class TraversabilityEstimate:
 
 
 @dataclass(frozen=True)
+class CarriagewayMap:
+    """The carriageway as the robot perceives it (:mod:`ace_bt.runner.carriageway`): a layer
+    of its own, not occupied cells of g^f. ``mask[row, col]`` is True where ground a curb step
+    below the sidewalk level was seen (rows along +y from ``origin``, like
+    :class:`~ace_bt.grid.OccupancyGrid`). ``drive_level`` and ``sidewalk_level`` are the
+    robot's estimates (m) relative to the level it started on."""
+
+    stamp: float
+    origin: tuple[float, float]
+    resolution: float
+    mask: np.ndarray
+    drive_level: float = 0.0
+    sidewalk_level: float = 0.0
+
+    def at(self, xy: np.ndarray) -> np.ndarray:
+        """(N,) bool: which map-frame points lie on carriageway cells (False outside)."""
+        xy = np.atleast_2d(np.asarray(xy, dtype=float))
+        col = np.floor((xy[:, 0] - self.origin[0]) / self.resolution).astype(np.int64)
+        row = np.floor((xy[:, 1] - self.origin[1]) / self.resolution).astype(np.int64)
+        ny, nx = self.mask.shape
+        ok = (row >= 0) & (row < ny) & (col >= 0) & (col < nx)
+        out = np.zeros(len(xy), dtype=bool)
+        out[ok] = self.mask[row[ok], col[ok]]
+        return out
+
+    def on_grid(self, grid: OccupancyGrid) -> np.ndarray:
+        """The layer resampled onto ``grid``'s cells (by cell centre): a bool raster of its
+        shape."""
+        out = np.zeros(grid.shape, dtype=bool)
+        rows, cols = np.nonzero(self.mask)
+        if len(rows) == 0:
+            return out
+        res = self.resolution
+        lo = (self.origin[0] + cols.min() * res, self.origin[1] + rows.min() * res)
+        hi = (self.origin[0] + (cols.max() + 1) * res, self.origin[1] + (rows.max() + 1) * res)
+        r0, c0 = grid.world_to_cell(np.array([lo]))[0]
+        r1, c1 = grid.world_to_cell(np.array([hi]))[0] + 1
+        r0, c0 = max(int(r0), 0), max(int(c0), 0)
+        r1, c1 = min(int(r1), grid.shape[0]), min(int(c1), grid.shape[1])
+        if r0 >= r1 or c0 >= c1:
+            return out
+        rr, cc = np.mgrid[r0:r1, c0:c1]
+        centres = grid.cell_to_world(np.stack([rr.ravel(), cc.ravel()], axis=1))
+        out[r0:r1, c0:c1] = self.at(centres).reshape(rr.shape)
+        return out
+
+
+@dataclass(frozen=True)
 class FusedGrid:
     """Fusion output: g^f, and the cell window that changed since the last output as
     (row0, row1, col0, col1) half-open, or None when unchanged. ``shift`` is how far old

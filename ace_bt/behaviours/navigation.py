@@ -99,7 +99,8 @@ class FollowCourse(AceBehaviour):
             return Status.SUCCESS
         x, y = course[self.index]
         tol = self.params.tolerance if self.index == last else min(self.params.lookahead, 1.0)
-        goal = NavGoal(float(x), float(y), tolerance=tol)
+        # a course is an instruction: it may cross the carriageway (SPEC "The mission tree")
+        goal = NavGoal(float(x), float(y), tolerance=tol, allow_carriageway=True)
         if goal != self._goal:
             self._set_output("goal", goal)
             self._goal = goal

@@ -243,6 +243,7 @@ class Episode:
         _STORAGE["/velocity"] = (odom.v, odom.omega)
         _set("/grid", p.fused)
         _set("/roadmap", p.roadmap)
+        _set("/carriageway", p.carriageway)
         _STORAGE["/tracks"] = p.tracks
         _STORAGE["/exploration/goals"] = p.goals
         _STORAGE["/nav/status"] = nav
@@ -360,8 +361,9 @@ class Episode:
         scan = self._frame.scan if self._frame.scan is not None else getattr(self, "_scan", None)
         self._scan = scan
         res = self.navigator.step(
-            t, p.pose, (odom.v, odom.omega), goal, p.fused, p.roadmap, scan, p.tracks
-        )
+            t, p.pose, (odom.v, odom.omega), goal, p.fused, p.roadmap, scan, p.tracks,
+            carriageway=p.carriageway,
+        )  # fmt: skip
         for ev in res.events:
             self.log.emit(t, "nav", **ev)
         self._pending_error = res.status.error if res.error is not None else None

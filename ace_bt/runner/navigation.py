@@ -18,6 +18,15 @@ person standing at a corner, whose legs the map shows only as a few cells, left 
 path within the local stage's margin of them, and the robot turned on the spot until the
 stuck detector ended the run (munich_mini, seed 1, diffusion). Walking people are the local
 stage's alone: their stamp would be stale by the time the path gets there.
+The carriageway (SPEC "The mission tree") is kept out of unless the goal allows it: without
+``NavGoal.allow_carriageway`` the planner's grid also gets the perceived carriageway
+(:class:`ace_bt.messages.CarriagewayMap`, a layer of its own, not cells of g^f) stamped as
+occupied; a goal on it is refused (``goal_occupied``), and so is planning from it (the robot
+standing on the carriageway: ``start_occupied``; leaving it needs a goal that allows it, e.g.
+the crossing behaviour's own way back to a sidewalk); a path whose part ahead comes within
+``body_m`` of carriageway that appeared since it was planned is replaced ("carriageway").
+With ``allow_carriageway`` (follow_course's goals: a course is an instruction; the crossing
+behaviour's ramp-to-ramp goals) the layer is ignored.
 What it is not: a behaviour (behaviours choose goals; this only pursues the current one) or a
 planner (that is the planner stage).
 
@@ -37,10 +46,19 @@ from typing import Any
 
 import numpy as np
 
-from ace_bt.errors import ErrorCode, StageError
+from ace_bt.errors import ErrorCode, GoalOccupied, StageError, StartOccupied
 from ace_bt.geometry import Pose2D
 from ace_bt.grid import P_OCC
-from ace_bt.messages import FusedGrid, LaserScan, NavGoal, NavState, NavStatus, Path, Track
+from ace_bt.messages import (
+    CarriagewayMap,
+    FusedGrid,
+    LaserScan,
+    NavGoal,
+    NavState,
+    NavStatus,
+    Path,
+    Track,
+)
 from ace_bt.plugins import PluginFailure, Stages
 from ace_bt.robot import RobotSpec
 
@@ -112,8 +130,10 @@ class Navigator:
         roadmap: Any,
         scan: LaserScan | None,
         tracks: Sequence[Track],
+        carriageway: CarriagewayMap | None = None,
     ) -> NavResult:
-        """One control step: maybe plan, then command. Errors never escape."""
+        """One control step: maybe plan, then command. Errors never escape. ``carriageway``:
+        the perceived carriageway, kept out of unless ``goal.allow_carriageway``."""
         events: list[dict[str, Any]] = []
         raised: StageError | None = None
         if self.broken is not None:
@@ -135,7 +155,11 @@ class Navigator:
         standing = self._standing(t, tracks)
         if self.path is not None and t >= self._next_check:
             self._next_check = t + self.params.check_period_s
-            why = self._invalid(pose, fused) or self._person_on_path(pose, standing)
+            why = (
+                self._invalid(pose, fused)
+                or self._person_on_path(pose, standing)
+                or self._on_carriageway(pose, goal, carriageway)
+            )
             if why:
                 events.append({"event": "path_invalid", "why": why})
                 self.path = None
@@ -143,6 +167,7 @@ class Navigator:
         if self.path is None and fused is not None and t >= self._retry_at:
             try:
                 seen = self._with_people(fused, pose, goal, standing)
+                seen = self._keep_off_carriageway(seen, pose, goal, carriageway)
                 self.path = self.stages.plan(seen, roadmap, (pose.x, pose.y), (goal.x, goal.y))
                 self._progress = 0
                 self.state, self.error = NavState.ACTIVE, None
@@ -221,6 +246,57 @@ class Navigator:
             grid.prob[rc[:, 0], rc[:, 1]] = 1.0
             grid.observed[rc[:, 0], rc[:, 1]] = True
         return FusedGrid(fused.stamp, grid, None, fused.shift)
+
+    def _keep_off_carriageway(
+        self, seen: FusedGrid, pose: Pose2D, goal: NavGoal, carriageway: CarriagewayMap | None
+    ) -> FusedGrid:
+        """The planner's grid with the carriageway stamped occupied, unless the goal allows
+        it (module docstring).
+
+        Raises:
+            GoalOccupied: the goal lies on the carriageway.
+            StartOccupied: the robot stands on it.
+        """
+        if carriageway is None or goal.allow_carriageway or not carriageway.mask.any():
+            return seen
+        if carriageway.at(np.array([[goal.x, goal.y]]))[0]:
+            raise GoalOccupied(
+                f"goal ({goal.x:.2f}, {goal.y:.2f}) lies on the carriageway "
+                "(NavGoal.allow_carriageway is not set)"
+            )
+        if carriageway.at(np.array([[pose.x, pose.y]]))[0]:
+            raise StartOccupied(
+                "the robot stands on the carriageway; leaving it needs a goal with "
+                "allow_carriageway"
+            )
+        stamp = carriageway.on_grid(seen.grid)
+        if not stamp.any():
+            return seen
+        grid = seen.grid.copy()  # g^f itself is the fusion stage's
+        grid.prob[stamp] = 1.0
+        grid.observed[stamp] = True
+        return FusedGrid(seen.stamp, grid, None, seen.shift)
+
+    def _on_carriageway(
+        self, pose: Pose2D, goal: NavGoal | None, carriageway: CarriagewayMap | None
+    ) -> str | None:
+        """ "carriageway" when the path ahead (beyond ``near_m``) comes within ``body_m`` of
+        the carriageway and the goal does not allow it."""
+        if carriageway is None or goal is None or goal.allow_carriageway or self.path is None:
+            return None
+        wp = self.path.waypoints
+        if len(wp) < 2 or not carriageway.mask.any():
+            return None
+        seg, _, foot = _nearest_segment(wp, self._progress, (pose.x, pose.y))
+        ahead = self._ahead(seg, foot, carriageway.resolution)
+        ahead = ahead[np.hypot(ahead[:, 0] - pose.x, ahead[:, 1] - pose.y) > self.params.near_m]
+        if len(ahead) == 0:
+            return None
+        res = carriageway.resolution
+        pts = (ahead[:, None, :] + _disc(self.params.body_m, res)[None, :, ::-1] * res).reshape(
+            -1, 2
+        )
+        return "carriageway" if carriageway.at(pts).any() else None
 
     def _person_on_path(self, pose: Pose2D, standing: Sequence[Track]) -> str | None:
         """ "person" when the path ahead passes within the keep-out of a standing person it

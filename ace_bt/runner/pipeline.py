@@ -1,5 +1,6 @@
 """The perception half of one control step: slam → traversability → fusion → tracking → roadmap
-→ exploration, each stage at its own rate, with failures contained.
+→ exploration, each stage at its own rate, with failures contained; and the perceived
+carriageway (:mod:`ace_bt.runner.carriageway`), from each traversability output.
 
 What it is: :func:`build_stages` (one stage object per selection, each with its own generator
 derived from the episode seed and the stage name, and an oracle only for plugins named
@@ -29,6 +30,7 @@ import numpy as np
 from ace_bt.errors import StageError
 from ace_bt.geometry import IDENTITY, Pose2D
 from ace_bt.messages import (
+    CarriagewayMap,
     ExplorationGoal,
     FusedGrid,
     PoseEstimate,
@@ -39,6 +41,7 @@ from ace_bt.messages import (
 )
 from ace_bt.plugins import PluginFailure, Selection, Stages, build_stage
 from ace_bt.robot import RobotSpec
+from ace_bt.runner.carriageway import CarriagewayLayer
 from ace_bt.stages import STAGE_NAMES, Oracle, StageContext
 
 NAV_STAGES = frozenset({"slam", "traversability", "fusion", "roadmap", "planner", "local"})
@@ -100,6 +103,10 @@ class Perception:
         self.tracks: tuple[Track, ...] = ()
         self.roadmap: Roadmap | None = None
         self.goals: tuple[ExplorationGoal, ...] = ()
+        # the carriageway is a layer of its own, built here on whichever traversability
+        # plugin runs (its map-frame points), never from the world
+        self.carriageway_layer = CarriagewayLayer()
+        self.carriageway: CarriagewayMap | None = None
         self._gb_dirty = False
         self._gt_dirty = False
         self._fused_dirty = False
@@ -142,6 +149,7 @@ class Perception:
             trav = self._run("traversability", report, st.traversability, frame.cloud, self.pose)
             if trav is not None:
                 self.trav, self._gt_dirty = trav, True
+                self.carriageway = self.carriageway_layer.update(trav, self.pose)
         if (
             self.estimate is not None
             and (self._gb_dirty or self._gt_dirty)
