@@ -177,7 +177,8 @@ def test_dialogue_utterances_and_replies_are_logged_in_order(registry):
             return Status.SUCCESS if reply is not None else Status.RUNNING
 
     res = run_episode(course_config(registry, tree=Ask("ask"), course=False))
-    assert res.summary["success"] and res.summary["interactions"] == 1
+    assert res.summary["success"] and res.summary["interactions"] == 1  # the fake's count
+    assert res.summary["carriageway_unled_s"] == 0.0
     res.events.assert_order(
         lambda e: e["type"] == "dialogue" and e["role"] == "robot" and e["goal"] == "Marienplatz",
         lambda e: e["type"] == "dialogue" and e["role"] == "person" and e["kind"] == "dont_know",

@@ -40,6 +40,9 @@ def test_heard_when_stopped_close_and_facing():
     replies = ask(sim, Question.DIRECTION)
     assert len(replies) == 1
     assert replies[0].stamp >= 0.5  # on a later tick
+    # interactions count the people who heard a request for help, not other questions
+    assert sim.stats()["interactions"] == 0
+    assert len(ask(sim, Question.HELP)) == 1
     assert sim.stats()["interactions"] == 1
 
 
@@ -377,11 +380,13 @@ def test_cross_street_names_the_street_by_bearing():
 
 def test_thanks_ends_the_conversation():
     sim = Simulator(person(), 1)
+    step(sim, Utterance(sim.time, Question.HELP, "Cafe"))
     step(sim, Utterance(sim.time, Question.DIRECTION, "Cafe"))
     assert step(sim, Utterance(sim.time, Question.THANKS)) == []
-    (r,) = step(sim, Utterance(sim.time, Question.PICK, "Cafe"))  # a new conversation
+    step(sim, Utterance(sim.time, Question.HELP, "Cafe"))  # a new conversation ...
+    (r,) = step(sim, Utterance(sim.time, Question.PICK, "Cafe"))
     assert r.kind == ReplyKind.ANSWER
-    assert sim.stats()["interactions"] == 2
+    assert sim.stats()["interactions"] == 1  # ... with the same person: one interaction
 
 
 # -- people's knowledge: knows {legs: N}, misleads ----------------------------------------

@@ -125,7 +125,7 @@ def test_scripted_pedestrian_answers_in_order(
     # the Cafe: judged on the truth (SPEC "Outcome") that is wrong_place, not a success
     assert result.summary["reason"] == "wrong_place", result.summary
     assert result.summary["goal_distance_m"] > 3.0
-    assert result.summary["interactions"] == 1
+    assert result.summary["interactions"] == 0  # asked for directions, not for help
     said = result.events.of("dialogue", role="robot")
     heard = result.events.of("dialogue", role="person")
     assert [e["question"] for e in said] == ["direction"] and said[0]["goal"] == "Cafe"

@@ -32,6 +32,7 @@ SUMMARY_FIELDS = (
     "map_iou",
     "oracles",
     "goal_distance_m",
+    "carriageway_unled_s",
 )
 """The fields SPEC requires in summary.json (more follow them)."""
 
@@ -64,6 +65,7 @@ def build_summary(ep: Any, wall_time_s: float) -> dict[str, Any]:
         "map_iou": iou,
         "oracles": [f"{s}:{n}" for s, n in ep.names.items() if n == "ground_truth"],
         "goal_distance_m": rounded(ep.goal_distance_m),
+        "carriageway_unled_s": round(float(stats.get("carriageway_unled_s", 0.0)), 3),
         "seed": ep.config.seed,
         "course": ep.config.course,
         "stages": dict(ep.names),

@@ -14,9 +14,12 @@ a ``direction`` entry without ``route``). Pointing becomes a coarse and a fine n
 the robot frame at the time of the reply, which arrives ``reply_delay`` later carrying the
 utterance it answers (``in_reply_to``). An ignored question gets no reply at all (the robot
 times out, :data:`~ace_bt.messages.HRI_REPLY_TIMEOUT_S`); "thank you" needs none and ends the
-conversation. What it is not: the pedestrians' motion (it only tells
-:mod:`ace_bt.sim.pedestrians` to stop, walk away or lead), nor the robot's side of the
-protocol (the mission's behaviours).
+conversation. A person leads the robot across at most once per episode: a second
+``cross_street`` request to someone who led already is refused. ``interactions`` counts the
+distinct people who heard a request for help (:attr:`~ace_bt.messages.Question.HELP`; other
+questions, or hearing the same person again, add nothing). What it is not: the pedestrians'
+motion (it only tells :mod:`ace_bt.sim.pedestrians` to stop, walk away or lead), nor the
+robot's side of the protocol (the mission's behaviours).
 """
 
 from __future__ import annotations
@@ -61,6 +64,10 @@ LEAD_RANGE = 15.0
 when the robot names the street by bearing."""
 
 _DIRECTIONS = (Question.DIRECTION, Question.PICK, Question.ROUTE)
+
+LED_GAP_M = 3.0
+"""A crossing is led while its leader is within this (m, edge to edge) ahead of the robot
+(SPEC "The mission tree"; the leader waits for the robot beyond the same gap)."""
 
 
 @dataclass
@@ -121,9 +128,15 @@ class Hri:
         self.rng = rng
         self.pending: list[_Pending] = []
         self.events: list[dict] = []
-        self.interactions = 0
+        self.helped: set[str] = set()  # who heard a request for help
+        self.led: set[str] = set()  # who led (or is leading) the robot across
         self.wrong_answers = 0
         self._talks: dict[str, _Directions] = {}  # pedestrian id -> this conversation's answer
+
+    @property
+    def interactions(self) -> int:
+        """Distinct people who heard a request for help (SPEC summary.json)."""
+        return len(self.helped)
 
     # -- hearing ----------------------------------------------------------------------
     def listener(
@@ -160,9 +173,10 @@ class Hri:
             self._thank(t, ped)
             return
         if not ped.speaking:  # a new conversation: nothing said before it counts
-            self.interactions += 1
             ped.speaking = True
             self._talks.pop(ped.id, None)
+        if q == Question.HELP:
+            self.helped.add(ped.id)
         if ped.state != WAITING:
             ped.set_state(TALKING, t)
         ped.last_heard = t
@@ -197,6 +211,8 @@ class Hri:
         entry, else the buttons of this conversation's answer, else the person's knowledge."""
         q = Question(utt.question)
         due = t + self.p.reply_delay
+        if q == Question.CROSS_STREET and ped.id in self.led:  # leads at most once, script or not
+            return _Pending(due, ped, utt, ReplyKind.REFUSE), False
         talk = self._talks.get(ped.id)
         if q == Question.PICK and talk is not None:
             return _Pending(due, ped, utt, ReplyKind.ANSWER, talk), talk.scripted
@@ -441,9 +457,31 @@ class Hri:
         )
         ped.targets = [tuple(map(float, q)) for q in pts] + [tuple(map(float, beyond))]
         ped.set_state(LEADING, t)
+        ped.crossing = crossing
+        self.led.add(ped.id)
         self._talks.pop(ped.id, None)
         self.events.append({"t": t, "event": "crossing_started", "pedestrian": ped.id})
 
     def leading(self) -> bool:
         """True while some pedestrian leads the robot."""
         return any(p.state == LEADING for p in self.crowd.peds)
+
+    def leader_ahead(
+        self, robot_xy: np.ndarray, crossing: Crossing, max_gap: float = LED_GAP_M
+    ) -> Pedestrian | None:
+        """The person leading the robot over ``crossing`` (still leading, or waiting on its far
+        side) within ``max_gap`` (edge to edge) ahead of the robot in the direction they lead
+        across, or None."""
+        for ped in self.crowd.peds:
+            if ped.state not in (LEADING, WAITING) or ped.crossing is None:
+                continue
+            c, flip = ped.crossing
+            if c != crossing:
+                continue
+            near, far = (np.array(c.b_low), np.array(c.a_low)) if flip else (
+                np.array(c.a_low), np.array(c.b_low))  # fmt: skip
+            d = ped.xy - robot_xy
+            gap = float(np.hypot(*d)) - self.robot_radius - self.crowd.p.radius
+            if gap <= max_gap and float(d @ (far - near)) > 0.0:
+                return ped
+        return None

@@ -53,6 +53,7 @@ class Pedestrian:
         self.targets: list[tuple[float, float]] = []  # leading / leaving waypoints
         self.used = [False] * (len(spec.dialogue.answers) if spec.dialogue else 0)
         self.speaking = False  # in a conversation right now
+        self.crossing = None  # (Crossing, from side B) while leading across, and after
 
     @property
     def xy(self) -> np.ndarray:

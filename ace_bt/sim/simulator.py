@@ -31,7 +31,7 @@ from ace_bt.sim.odometry import OdometryParams, OdometrySensor
 from ace_bt.sim.pedestrians import Crowd, CrowdParams, Pedestrian
 from ace_bt.sim.physics import Physics
 from ace_bt.sim.spec import WorldSpec
-from ace_bt.sim.streets import StreetGraph, find_crossings
+from ace_bt.sim.streets import Crossing, StreetGraph, find_crossings
 from ace_bt.sim.wall import inside, truth
 
 _ROBOT = RobotSpec()
@@ -125,7 +125,9 @@ class Simulator:
         self._crossings_led = 0
         self._last_sidewalk = self._sidewalk_here()
         self._in_street = False
-        self._led_in_street = False
+        self._unled_s = 0.0  # on the carriageway without a leader ahead, whole episode
+        self._unled_here = 0.0  # ... since the robot last left a sidewalk
+        self._was_unled = False
         self._oracle = None
 
     # -- stepping -------------------------------------------------------------------
@@ -195,18 +197,39 @@ class Simulator:
         return i if i >= 0 and self.ground.areas[i].kind == "sidewalk" else None
 
     def _track_crossings(self, t: float, i: int) -> None:
+        """SPEC "The mission tree": every step on the carriageway (street or crosswalk under
+        the robot's centre; ramps are not) is led only while a person leading the robot over
+        the crossing it is on stands within :data:`~ace_bt.sim.hri.LED_GAP_M` ahead of it;
+        other steps add to ``carriageway_unled_s``. A crossing (from one sidewalk to another
+        over the carriageway) is led when none of its steps was unled."""
         kind = self.ground.areas[i].kind if i >= 0 else "street"
         if kind in ("street", "crosswalk"):
             if not self._in_street:
                 self._in_street = True
-                self._led_in_street = False
-            self._led_in_street |= self.hri.leading()
-        elif kind == "sidewalk":
+                self._unled_here = 0.0
+            xy = np.array(self.physics.pose[:2])
+            crossing = _crossing_at(self.crossings_geom, xy)
+            led = crossing is not None and self.hri.leader_ahead(xy, crossing) is not None
+            if not led:
+                self._unled_s += self.dt
+                self._unled_here += self.dt
+                if not self._was_unled:
+                    self._events.append({"t": t, "event": "carriageway_unled"})
+            self._was_unled = not led
+            return
+        self._was_unled = False
+        if kind == "sidewalk":
             if self._in_street and self._last_sidewalk is not None and i != self._last_sidewalk:
+                led = self._unled_here == 0.0
                 self._crossings += 1
-                self._crossings_led += int(self._led_in_street)
+                self._crossings_led += int(led)
                 self._events.append(
-                    {"t": t, "event": "crossing_completed", "led": self._led_in_street}
+                    {
+                        "t": t,
+                        "event": "crossing_completed",
+                        "led": led,
+                        "unled_s": round(self._unled_here, 3),
+                    }
                 )
             self._in_street = False
             self._last_sidewalk = i
@@ -234,6 +257,7 @@ class Simulator:
             "wrong_answers": self.hri.wrong_answers,
             "crossings": self._crossings,
             "crossings_led": self._crossings_led,
+            "carriageway_unled_s": self._unled_s,
         }
 
     # -- truth (metrics and the oracle; guarded by the wall) ----------------------------
@@ -318,6 +342,29 @@ class Simulator:
     def pedestrian_poses_world(self) -> dict[str, tuple[float, float, float]]:
         """Every pedestrian's (x, y, heading), world frame (for drawing and tests)."""
         return {p.id: (float(p.xy[0]), float(p.xy[1]), p.heading) for p in self.crowd.peds}
+
+
+CROSSING_HALF_WIDTH_M = 2.0
+"""The robot is on a crossing within this of the line joining its ramps' low ends (a ramp is
+2.4 m wide: the robot's body beside its edge still counts), between those ends (plus this)."""
+
+
+def _crossing_at(crossings: list[Crossing], xy: np.ndarray) -> Crossing | None:
+    """The crossing whose corridor (ramp foot to ramp foot) contains ``xy``, or None."""
+    for c in crossings:
+        a, b = np.array(c.a_low), np.array(c.b_low)
+        u = b - a
+        length = float(np.hypot(*u))
+        if length < 1e-9:
+            continue
+        u /= length
+        d = xy - a
+        along = float(d @ u)
+        lateral = abs(float(u[0] * d[1] - u[1] * d[0]))
+        slack = CROSSING_HALF_WIDTH_M
+        if -slack <= along <= length + slack and lateral <= CROSSING_HALF_WIDTH_M:
+            return c
+    return None
 
 
 REUSE = 1.0  # m: clearance queries reuse their candidate edges within this distance
