@@ -32,7 +32,10 @@ The rule, in four parts:
    curb, which does not make the cell beside it a ramp), and at least ``min_level_neighbours``
    ground cells there agree with it within ``slope_dz``. So ramps, the traversable slopes
    joining the levels, stay out of it, down to their foot (their lower half lies in the
-   height band; their slope, 0.1 on a 1.2 m ramp, gives 0.03 over ``slope_radius``).
+   height band; their slope, 0.1 on a 1.2 m ramp, gives 0.04 over ``slope_radius``; slopes
+   under ``slope_dz / slope_radius`` = 5% count as level). ``slope_dz`` stays above the
+   drive level's dead band plus its lag: cells seen from a ramp's side carry up to ~2 cm of
+   error (0.015 broke the street beside a ramp into stripes of "sloped" cells).
 
 Each update re-classifies only the cells the new points touched, plus ``slope_radius``.
 
@@ -94,7 +97,7 @@ class CarriagewayParams:
     ground_std: float = 0.015
     step_min: float = 0.06
     step_max: float = 0.25
-    slope_radius: float = 0.3
+    slope_radius: float = 0.4
     slope_dz: float = 0.02
     min_level_neighbours: int = 6
     footprint_m: float = 0.3
