@@ -16,7 +16,15 @@ from hypothesis import strategies as st
 from ace_bt.errors import ErrorCode
 from ace_bt.geometry import Pose2D
 from ace_bt.grid import OccupancyGrid
-from ace_bt.messages import CarriagewayMap, FusedGrid, NavGoal, NavState, Path, VelocityCommand
+from ace_bt.messages import (
+    CarriagewayMap,
+    FusedGrid,
+    NavGoal,
+    NavState,
+    Path,
+    TraversabilityEstimate,
+    VelocityCommand,
+)
 from ace_bt.paths import default_file
 from ace_bt.robot import RobotSpec
 from ace_bt.runner.carriageway import CarriagewayLayer, CarriagewayParams
@@ -136,6 +144,21 @@ def test_a_short_drive_in_tiny_world_sees_the_street_and_the_crosswalk_but_not_t
         assert on[kinds == kind].sum() >= share * (kinds == kind).sum() > 50, kind
     assert not on[kinds == "sidewalk"].any() and not on[kinds == "ramp"].any()
     assert (kinds == "ramp").sum() > 100
+
+
+def test_a_pose_jump_over_the_street_does_not_drag_the_drive_level_down_a_curb():
+    scene = sidewalk_scene()
+    layer, cw = perceive(scene, Pose2D(0.0, 0.0, 0.0), 5.0)
+    assert abs(cw.drive_level) < 0.01
+    nothing = TraversabilityEstimate(
+        10.0, np.zeros((0, 3)), np.zeros(0, dtype=bool), OccupancyGrid.empty(0, 0, 1, 1)
+    )
+    for _ in range(3):  # three updates with the pose (wrongly) over the street beside
+        cw = layer.update(nothing, Pose2D(3.0, -1.6, 0.0))
+    assert -0.035 < cw.drive_level < -0.005  # it moves, but by a ramp's pace only
+    for _ in range(5):
+        cw = layer.update(nothing, Pose2D(5.0, 0.0, 0.0))
+    assert abs(cw.drive_level) < 0.01 and cw.sidewalk_level == pytest.approx(0.0, abs=0.01)
 
 
 def test_params_are_checked():

@@ -20,7 +20,8 @@ The rule, in four parts:
    so by the time the robot stands somewhere it has seen the ground under it: the drive level
    is the median height of the ground cells within ``footprint_m`` of the pose, adopted when
    it differs from the current level by more than ``level_tol`` (a dead band: on level ground
-   the level does not random-walk with the range noise; down a ramp it follows in ~1 cm steps).
+   the level does not random-walk with the range noise; down a ramp it follows in ~5 mm
+   steps), by at most ``max_level_step`` per update.
 3. **Sidewalk level.** The level the robot drives on when it stands on level ground (its
    footprint's heights within ``slope_dz``) that is not a curb step below the sidewalk level
    so far — at the start, the start level. A robot starting on the street takes the street
@@ -83,6 +84,10 @@ class CarriagewayParams:
         footprint_m: the drive level is the median ground height within this of the pose.
         min_footprint_cells: ... over at least this many ground cells (else it stays).
         level_tol: the drive level's dead band (m).
+        max_level_step: the drive level changes by at most this per update (m): a 20% ramp
+            at 1 m/s and 20 scans a second; the robot cannot step down a curb, so a sudden
+            change is a pose error putting the footprint over the street, which this
+            outlasts for ~12 scans per curb height.
         classify_period_s: the touched cells are re-classified at most this often (s; the
             union of the boxes touched since, so nothing is skipped: 20 scans a second, one
             box each, cost ~3 ms a scan, the union every 0.25 s under 1 ms).
@@ -103,6 +108,7 @@ class CarriagewayParams:
     footprint_m: float = 0.3
     min_footprint_cells: int = 5
     level_tol: float = 0.005
+    max_level_step: float = 0.01
     classify_period_s: float = 0.25
 
     def __post_init__(self) -> None:
@@ -192,7 +198,8 @@ class CarriagewayLayer:
             return
         m = float(np.median(h))
         if abs(m - self.drive_level) > p.level_tol:
-            self.drive_level = m
+            step = float(np.clip(m - self.drive_level, -p.max_level_step, p.max_level_step))
+            self.drive_level += step
         level_here = float(np.ptp(h)) <= p.slope_dz
         if not level_here or self.drive_level < self.sidewalk_level - p.step_min:
             return  # on a slope, or on the low level: the sidewalk level stays
