@@ -376,7 +376,9 @@ class VelocityCommand:
 @dataclass(frozen=True)
 class NavGoal:
     """What a behaviour asks navigation for: reach (x, y) in the map frame within
-    ``tolerance``. ``allow_carriageway`` is set only by follow_person_across_street."""
+    ``tolerance``. Navigation keeps out of the perceived carriageway (``/carriageway``) unless
+    ``allow_carriageway``: set only by follow_person_across_street (its ramp-to-ramp goals and
+    its way back to a sidewalk) and by follow_course (a course is an instruction)."""
 
     x: float
     y: float

@@ -7,11 +7,13 @@ import itertools
 import math
 
 import numpy as np
+import py_trees
 import pytest
 from ace_bt_plugins.planner.grid_astar import GridAstar, GridAstarParams
 from ace_bt_plugins.traversability.ace_neighbours import AceNeighbours, AceNeighboursParams
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from py_trees.blackboard import Blackboard
 
 from ace_bt.errors import ErrorCode
 from ace_bt.geometry import Pose2D
@@ -26,11 +28,13 @@ from ace_bt.messages import (
     VelocityCommand,
 )
 from ace_bt.paths import default_file
+from ace_bt.plugins import Registry, Selection, make_plugin_manager
 from ace_bt.robot import RobotSpec
 from ace_bt.runner.carriageway import CarriagewayLayer, CarriagewayParams
+from ace_bt.runner.episode import Episode, EpisodeConfig
 from ace_bt.runner.navigation import Navigator
 from ace_bt.sim import Simulator, load_world
-from ace_bt.stages import StageContext
+from ace_bt.stages import DEFAULT_PLUGINS, StageContext
 from ace_bt.testing.synthetic_scans import (
     Area,
     Scanner,
@@ -296,3 +300,61 @@ def test_on_grid_resamples_the_layer_by_cell_centre():
     centres = coarse.cell_to_world(np.argwhere(on))
     assert on.sum() == 2 and np.all(cw.at(centres))
     assert math.isclose(float(centres[:, 1].min()), 0.3)
+
+
+# ------------------------------------------------------------- the whole loop, in tiny.yaml --
+
+
+class GoTo(py_trees.behaviour.Behaviour):
+    """Asks navigation for one goal until it is reached."""
+
+    def __init__(self, goal: NavGoal) -> None:
+        super().__init__("go_to")
+        self.goal = goal
+
+    def update(self):
+        Blackboard.storage["/nav/goal"] = self.goal
+        nav = Blackboard.storage.get("/nav/status")
+        reached = nav is not None and nav.state is NavState.REACHED
+        return py_trees.common.Status.SUCCESS if reached else py_trees.common.Status.RUNNING
+
+
+def across_episode(tmp_path, allow: bool, limit: float) -> Episode:
+    registry = Registry.collect(make_plugin_manager())
+    sels = {
+        stage: Selection.build(registry, stage, name)
+        for stage, name in DEFAULT_PLUGINS.items()
+        if stage != "exploration"
+    }
+    doc = load_yaml(default_file("worlds", "tiny.yaml"))
+    doc["robot"]["start"] = [11.0, 12.8, 90.0]  # south of the crossing's near ramp
+    doc["pedestrians"] = []
+    world = load_world(doc)
+    # the far sidewalk beyond the crossing, world (13.5, 27.5), in the map frame (the start
+    # pose's: world +y is map +x)
+    goal = NavGoal(27.5 - 12.8, -(13.5 - 11.0), allow_carriageway=allow)
+    config = EpisodeConfig(
+        world=world,
+        selections=sels,
+        tree=GoTo(goal),
+        seed=1,
+        time_limit_s=limit,
+        out_dir=tmp_path,
+        progress=False,
+    )
+    ep = Episode(config)
+    ep.run()
+    return ep
+
+
+@pytest.mark.slow
+def test_the_robot_keeps_off_the_carriageway_unless_its_goal_allows_it(tmp_path):
+    ep = across_episode(tmp_path / "kept", allow=False, limit=25.0)
+    stats = ep.sim.stats()
+    assert stats["carriageway_unled_s"] == 0.0 and stats["crossings"] == 0, ep.reason
+    cw = ep.perception.carriageway
+    assert cw is not None and cw.mask.sum() > 50  # it saw the street, and kept off it
+    ep = across_episode(tmp_path / "allowed", allow=True, limit=40.0)
+    stats = ep.sim.stats()
+    assert stats["crossings"] == 1 and stats["crossings_led"] == 0  # crossed, unled
+    assert stats["carriageway_unled_s"] > 5.0
