@@ -321,18 +321,21 @@ class GoTo(py_trees.behaviour.Behaviour):
 
 def across_episode(tmp_path, allow: bool, limit: float) -> Episode:
     registry = Registry.collect(make_plugin_manager())
+    # the oracles for SLAM and the classes (this test is about navigation: the layer is built
+    # from the LMS400 points all the same, never from the world)
+    names = {**DEFAULT_PLUGINS, "slam": "ground_truth", "traversability": "ground_truth"}
     sels = {
         stage: Selection.build(registry, stage, name)
-        for stage, name in DEFAULT_PLUGINS.items()
+        for stage, name in names.items()
         if stage != "exploration"
     }
     doc = load_yaml(default_file("worlds", "tiny.yaml"))
-    doc["robot"]["start"] = [11.0, 12.8, 90.0]  # south of the crossing's near ramp
+    doc["robot"]["start"] = [13.5, 12.5, 90.0]  # facing the crossing's near ramp, 2.3 m off
     doc["pedestrians"] = []
     world = load_world(doc)
     # the far sidewalk beyond the crossing, world (13.5, 27.5), in the map frame (the start
     # pose's: world +y is map +x)
-    goal = NavGoal(27.5 - 12.8, -(13.5 - 11.0), allow_carriageway=allow)
+    goal = NavGoal(27.5 - 12.5, 0.0, allow_carriageway=allow)
     config = EpisodeConfig(
         world=world,
         selections=sels,
@@ -349,7 +352,7 @@ def across_episode(tmp_path, allow: bool, limit: float) -> Episode:
 
 @pytest.mark.slow
 def test_the_robot_keeps_off_the_carriageway_unless_its_goal_allows_it(tmp_path):
-    ep = across_episode(tmp_path / "kept", allow=False, limit=25.0)
+    ep = across_episode(tmp_path / "kept", allow=False, limit=20.0)
     stats = ep.sim.stats()
     assert stats["carriageway_unled_s"] == 0.0 and stats["crossings"] == 0, ep.reason
     cw = ep.perception.carriageway
