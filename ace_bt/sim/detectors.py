@@ -154,6 +154,9 @@ class Vision:
     ) -> None:
         self.p = params
         self.rng = rng
+        # one stream per detector, so that one detector's draws (which depend on the junction
+        # geometry, the field of view, ...) never shift another's noise
+        self._person_rng, self._place_rng = rng.spawn(2)
         self.scene = scene
         self.goal = goal
         self.junctions = np.array(list(intersections.values()), dtype=float).reshape(-1, 2)
@@ -246,7 +249,7 @@ class Vision:
         ok = (d <= self.p.person_range) & self._in_fov(pose, head_pan, local)
         if ok.any():
             ok[ok] = ~self._occluded(pose, peds[ok, :2], ground_z)
-        noise = self.rng.standard_normal((peds.shape[0], 2)) * self.p.person_sigma
+        noise = self._person_rng.standard_normal((peds.shape[0], 2)) * self.p.person_sigma
         return PersonDetections(stamp, (local + noise)[ok], head_pan, fov)
 
     def place(self, stamp: float, pose: tuple[float, float, float]) -> PlaceRecognition | None:
@@ -255,5 +258,5 @@ class Vision:
         local = to_robot(pose, np.array([xy]))[0]
         if math.hypot(*local) > self.p.place_range:
             return None
-        local = local + self.rng.standard_normal(2) * self.p.place_sigma
+        local = local + self._place_rng.standard_normal(2) * self.p.place_sigma
         return PlaceRecognition(stamp, name, (float(local[0]), float(local[1])))
