@@ -154,12 +154,14 @@ def drive(
     tolerance: float = 0.3,
     max_steps: int = 100_000,
     faults: dict[int, str] | None = None,
+    v_max: float = 1.0,
 ) -> Iterator[Frame]:
     """Drive the TRUE pose through ``course`` (world frame) and yield sensor frames.
 
     Poses in the frames are in the map frame (relative to ``start``), as the plugins see
     them. ``faults`` maps a step index to "drop_scan", "max_range" (that step's scan is all
-    max-range) or "slip" (the odometry jumps by 0.5 m and 10°).
+    max-range) or "slip" (the odometry jumps by 0.5 m and 10°). ``v_max`` is the follower's
+    top speed (m/s).
     """
     faults = faults or {}
     odo = Odometer(rng)
@@ -173,7 +175,7 @@ def drive(
             wp += 1
             if wp >= len(course):
                 return
-        v_cmd, w_cmd = follow(true, course[wp])
+        v_cmd, w_cmd = follow(true, course[wp], v_max=v_max)
         v += max(-0.5 * dt, min(0.5 * dt, v_cmd - v))
         w += max(-1.0 * dt, min(1.0 * dt, w_cmd - w))
         delta = Pose2D(v * dt, 0.0, w * dt) if abs(w) < 1e-9 else _arc(v, w, dt)
@@ -217,6 +219,36 @@ def block_city(rng: np.random.Generator | None = None) -> tuple[World, list, Pos
     world = World(np.concatenate(segs), rng=rng)
     course = [(38, 5), (39.5, 29), (5, 29.5), (4.5, 5), (20, 4.5)]
     return world, course, Pose2D(8.0, 4.5, 0.0)
+
+
+def plain_block(
+    loops: int = 3, width: float = 45.0, height: float = 30.0, rng: np.random.Generator | None = None
+) -> tuple[World, list, Pose2D]:
+    """A block with plain facades and a loop street of ``width`` x ``height`` metres (the
+    defaults: a 150 m loop), driven ``loops`` times anticlockwise from its south-west corner.
+
+    The street is 8 m wide between the block's facades (3 m left of the path) and the outer
+    facades (5 m right of it); the only features are a kiosk beside the south street and a pole
+    and a parked car on the north street, so along each street the scan constrains the
+    cross-track position and the heading, and only the corners, the kiosk, the pole and the car
+    constrain the position along it.
+
+    Returns:
+        (world, course in world coordinates, start pose); the loop is closed ``loops`` times
+        at the start corner (the course ends there).
+    """
+    rng = rng or np.random.default_rng(2)
+    w, h = width, height
+    segs = [
+        polygon([(3.0, 3.0), (w - 3.0, 3.0), (w - 3.0, h - 3.0), (3.0, h - 3.0)]),  # the block
+        polygon([(-5.0, -5.0), (w + 5.0, -5.0), (w + 5.0, h + 5.0), (-5.0, h + 5.0)]),  # outer
+        box(0.6 * w, -3.5, 2.0, 1.5),  # kiosk on the south street's outer side
+        circle(0.3 * w, h + 3.5, 0.15),  # a pole and a parked car on the north street
+        box(0.7 * w, h + 4.0, 4.0, 1.8),
+    ]
+    world = World(np.concatenate(segs), rng=rng)
+    corners = [(w, 0.0), (w, h), (0.0, h), (0.0, 0.0)]
+    return world, corners * loops, Pose2D(2.0, 0.0, 0.0)
 
 
 # ----------------------------------------------------------------- the real simulator --

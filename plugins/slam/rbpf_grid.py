@@ -122,7 +122,7 @@ from __future__ import annotations
 import logging
 import math
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -134,6 +134,7 @@ from ace_bt.stages import StageContext
 
 from .mapping import MapModel, integrate, map_correlation, place, scan_samples
 from .motion import Trigger, as_pose, sample_motion
+from .proposal import ProposalParams, improved_proposal, odometry_precision
 from .scanmatch import MatchParams, match, refine_poses
 from .tiles import TileStore
 
@@ -201,6 +202,16 @@ class RbpfGridParams:
     match_prior_theta: float = 0.01  # the same for heading (rad): the scan's heading is set by
     # the cells to about 0.2° an update, the odometry's over 0.3 m straight to about 0.5°
     # (0.005 diverged, 1.9 m); heading_margin releases it when the odometry turned
+    proposal: str = "refined"  # "refined": every particle moved by the best map's match and
+    # refined on that map, weighed by ρ (eq 3-5); "improved": every particle fitted to its own
+    # map and drawn from the fit's Gaussian, weighed by the per-beam likelihood (proposal.py)
+    proposal_temperature: float = 5.0  # improved: the summed per-beam log-likelihood / this
+    proposal_spread: float = 1.0  # improved: scale of the proposal's standard deviations
+    proposal_points: int = 80  # improved: returns per particle
+    proposal_iterations: int = 3  # improved: Fisher-scoring steps per particle
+    proposal_sigma: float = 0.1  # improved: likelihood-field width (m)
+    odom_var_xy: float = 2e-4  # improved: odometry variance along the motion (m² per m)
+    odom_var_theta: float = 2e-4  # improved: odometry heading variance (rad² per m)
     heading_margin: float = 0.03  # score gain by which a fit with the heading pull released
     # overrules the pulled fit (scanmatch.MatchParams.heading_margin); 0: off (an odometry
     # heading excursion of 1.65° over one update, kept by the firm pull, then turned every
@@ -213,6 +224,15 @@ class RbpfGridParams:
             self.max_range_free,
         )  # fmt: skip
 
+    def proposal_params(self) -> ProposalParams:
+        """The improved proposal's settings."""
+        return ProposalParams(
+            sigma=self.proposal_sigma, points=self.proposal_points,
+            match_range=self.match_range, iterations=self.proposal_iterations,
+            temperature=self.proposal_temperature, spread=self.proposal_spread,
+            odom_var_xy=self.odom_var_xy, odom_var_theta=self.odom_var_theta,
+        )  # fmt: skip
+
     def match_params(self) -> MatchParams:
         """The scan matcher's settings."""
         return MatchParams(
@@ -222,6 +242,42 @@ class RbpfGridParams:
             prior_theta=self.match_prior_theta, heading_margin=self.heading_margin,
             fault_margin=math.inf if self.fault_margin is None else self.fault_margin,
         )  # fmt: skip
+
+
+PROPOSALS = ("refined", "improved")
+
+
+@dataclass
+class FilterDiagnostics:
+    """Per filter update (diagnostics only, never read by the filter): the particles' spread
+    (RMS distance from their mean position, m; standard deviation of the heading, rad), the
+    effective sample size N_eff = 1/Σw² before resampling, and whether it resampled."""
+
+    spread_xy: list[float] = field(default_factory=list)
+    spread_theta: list[float] = field(default_factory=list)
+    n_eff: list[float] = field(default_factory=list)
+    resampled: list[bool] = field(default_factory=list)
+
+    def record(self, poses: np.ndarray, n_eff: float, resampled: bool) -> None:
+        """Append one update's figures (``poses`` before resampling)."""
+        xy = poses[:, :2] - poses[:, :2].mean(axis=0)
+        dth = np.asarray(wrap_angle(poses[:, 2] - poses[0, 2]), dtype=float)
+        self.spread_xy.append(float(np.sqrt(np.mean(np.sum(xy * xy, axis=1)))))
+        self.spread_theta.append(float(np.std(dth)))
+        self.n_eff.append(float(n_eff))
+        self.resampled.append(bool(resampled))
+
+    def summary(self) -> dict[str, float]:
+        """Median and max spread, median and least N_eff, and the number of resamplings."""
+        if not self.n_eff:
+            return {}
+        xy, th, ne = (np.asarray(a) for a in (self.spread_xy, self.spread_theta, self.n_eff))
+        return {
+            "spread_xy_median": float(np.median(xy)), "spread_xy_max": float(xy.max()),
+            "spread_theta_median": float(np.median(th)), "spread_theta_max": float(th.max()),
+            "n_eff_median": float(np.median(ne)), "n_eff_min": float(ne.min()),
+            "resamplings": float(sum(self.resampled)), "updates": float(len(ne)),
+        }  # fmt: skip
 
 
 def low_variance_resample(weights: np.ndarray, rng: np.random.Generator) -> np.ndarray:
@@ -239,10 +295,16 @@ class RbpfGrid:
     def __init__(self, params: RbpfGridParams, ctx: StageContext) -> None:
         if params.particles < 1:
             raise ValueError("rbpf_grid needs at least one particle")
+        if params.proposal not in PROPOSALS:
+            raise ValueError(
+                f"rbpf_grid: proposal must be one of {', '.join(PROPOSALS)}, not {params.proposal!r}"
+            )
         self.params = params
         self.rng = ctx.rng
         self.model = params.map_model()
         self.match_params = params.match_params()
+        self.proposal_params = params.proposal_params()
+        self.diagnostics = FilterDiagnostics()
         n = params.particles
         self.store = TileStore(n)
         self.poses = np.zeros((n, 3))
@@ -354,6 +416,8 @@ class RbpfGrid:
         motion = Pose2D(raw.x, raw.y, raw.theta + self.turn_bias * trans)
         best_prev = as_pose(self.poses[self.best])
         self.last_match = None
+        jumped = self._odom_jumped
+        odom_motion = motion
         if p.scan_matching:
             predicted = best_prev.compose(motion)
             may_override = p.fault_margin is not None and self.updates >= p.fault_after
@@ -367,21 +431,29 @@ class RbpfGrid:
                 self._learn_turn_bias(matched, motion, trans)
                 motion = matched
         t1 = time.perf_counter()
-        self.poses = sample_motion(
-            self.poses, motion, (p.alpha1, p.alpha2, p.alpha3, p.alpha4), self.rng
-        )
+        log_eta = None
+        if p.proposal == "improved":
+            log_eta = self._improved(samples, motion, odom_motion, jumped, trans)
         t_sampled = time.perf_counter()
-        m = self.last_match
-        if p.particle_refine > 0 and m is not None and m.field is not None:
-            self.poses = refine_poses(
-                m.field, m.points, self.poses, self.match_params, p.particle_refine
+        if log_eta is None:
+            self.poses = sample_motion(
+                self.poses, motion, (p.alpha1, p.alpha2, p.alpha3, p.alpha4), self.rng
             )
+            t_sampled = time.perf_counter()
+            m = self.last_match
+            if p.particle_refine > 0 and m is not None and m.field is not None:
+                self.poses = refine_poses(
+                    m.field, m.points, self.poses, self.match_params, p.particle_refine
+                )
         t2 = time.perf_counter()
         flat = place(self.store, samples, self.poses, p.resolution)
         t3 = time.perf_counter()
-        self._weigh(
-            map_correlation(self.store, flat, samples, p.min_overlap, p.weigh_unseen_returns)
-        )
+        if log_eta is None:
+            self._weigh(
+                map_correlation(self.store, flat, samples, p.min_overlap, p.weigh_unseen_returns)
+            )
+        else:
+            self._add_log_weights(log_eta)
         t4 = time.perf_counter()
         integrate(self.store, flat, samples, self.model)
         t5 = time.perf_counter()
@@ -395,6 +467,33 @@ class RbpfGrid:
         t.update(tracing=self._tracing, placing=t3 - t2)
         self.timings = t
         self.updates += 1
+
+    def _improved(
+        self, samples, matched: Pose2D, odom_motion: Pose2D, jumped: bool, trans: float
+    ) -> np.ndarray | None:
+        """The improved proposal (:mod:`proposal`): every particle starts at its pose moved by
+        the best map's matched motion, is fitted to its own map with the odometry's motion as
+        the prior (after a jump, the matched motion: the odometry is not trusted), and is drawn
+        from the fit's Gaussian. Returns log η per particle (None: too few returns; the caller
+        falls back to the motion model)."""
+        start = _compose(self.poses, matched)
+        predicted = start if jumped else _compose(self.poses, odom_motion)
+        prior = odometry_precision(self.poses, trans, abs(odom_motion.theta), self.proposal_params)
+        if jumped:
+            prior = prior * 1e-2  # a slipped odometry's prediction is only a hint
+        prop = improved_proposal(
+            self.store, self.params.resolution, samples.hits, start, predicted, prior,
+            self.proposal_params, self.rng,
+        )  # fmt: skip
+        if prop is None:
+            return None
+        self.poses = prop.sampled
+        return prop.log_eta
+
+    def _add_log_weights(self, loglik: np.ndarray) -> None:
+        self.logw = self.logw + loglik
+        self.logw -= self.logw.max()
+        self.best = int(np.argmax(self.logw))
 
     def _learn_turn_bias(self, matched: Pose2D, predicted: Pose2D, trans: float) -> None:
         """Track the odometry's systematic turn per metre (a wheel-radius error) from good
@@ -422,7 +521,10 @@ class RbpfGrid:
         w = np.exp(self.logw - self.logw.max())
         w /= w.sum()
         n = w.shape[0]
-        if 1.0 / float(np.sum(w * w)) >= self.params.resample_ratio * n:
+        n_eff = 1.0 / float(np.sum(w * w))
+        resample = n_eff < self.params.resample_ratio * n
+        self.diagnostics.record(self.poses, n_eff, resample)
+        if not resample:
             return
         idx = low_variance_resample(w, self.rng)
         self.poses = self.poses[idx]
@@ -441,6 +543,16 @@ class RbpfGrid:
         self.grid.stamp = stamp
 
 
+def _compose(poses: np.ndarray, delta: Pose2D) -> np.ndarray:
+    """Every pose (P, 3) moved by ``delta`` (in its own frame)."""
+    c, s = np.cos(poses[:, 2]), np.sin(poses[:, 2])
+    out = np.empty_like(poses)
+    out[:, 0] = poses[:, 0] + c * delta.x - s * delta.y
+    out[:, 1] = poses[:, 1] + s * delta.x + c * delta.y
+    out[:, 2] = wrap_angle(poses[:, 2] + delta.theta)
+    return out
+
+
 @hookimpl
 def ace_slam_plugins() -> list[StagePlugin]:
     return [
@@ -454,4 +566,4 @@ def ace_slam_plugins() -> list[StagePlugin]:
     ]
 
 
-__all__ = ["RbpfGrid", "RbpfGridParams", "low_variance_resample"]
+__all__ = ["FilterDiagnostics", "RbpfGrid", "RbpfGridParams", "low_variance_resample"]

@@ -197,6 +197,22 @@ class TileStore:
         self.recount()
 
     # -- reading ----------------------------------------------------------------------
+    def gather(self, rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
+        """Log-odds of global cells (P, M) of grids 0..P-1 (row i: grid i), read only; cells
+        outside the tables are unknown (0)."""
+        tr0, tc0 = self.tile_origin
+        _, nr, nc = self.table.shape
+        if not (nr and nc):
+            return np.zeros(rows.shape, dtype=self.pool.dtype)
+        tr, tc = (rows >> TILE_BITS) - tr0, (cols >> TILE_BITS) - tc0
+        inside = (tr >= 0) & (tr < nr) & (tc >= 0) & (tc < nc)
+        tr, tc = np.where(inside, tr, 0), np.where(inside, tc, 0)
+        grid = np.arange(rows.shape[0])[:, None]
+        slots = self.table[grid, tr, tc]
+        slots = np.where(inside, slots, 0)  # slot 0: the all-zero tile
+        flat = self.flat_index(slots, rows, cols)
+        return np.take(self.pool.reshape(-1), flat)
+
     def window(self, i: int, rmin: int, rmax: int, cmin: int, cmax: int) -> np.ndarray:
         """Log-odds of grid ``i`` over global cells [rmin, rmax] x [cmin, cmax] (inclusive)."""
         rr = np.arange(rmin, rmax + 1)
