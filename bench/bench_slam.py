@@ -51,10 +51,11 @@ PARTS = ("scan_matching", "sampling", "refining", "weighting", "integration", "r
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def timing(particles: int, frames) -> dict[str, float]:
+def timing(particles: int, frames, proposal: str = "refined") -> dict[str, float]:
     """Median milliseconds per part over the updates of a drive (first 5 skipped; the median
     resists the load of a shared machine better than the mean)."""
-    f = RbpfGrid(RbpfGridParams(particles=particles), StageContext(rng=np.random.default_rng(1)))
+    params = RbpfGridParams(particles=particles, proposal=proposal)
+    f = RbpfGrid(params, StageContext(rng=np.random.default_rng(1)))
     acc: dict[str, list[float]] = {}
     for fr in frames:
         if f.update(fr.odom, fr.scan).updated and f.timings and f.updates > 5:
@@ -65,18 +66,35 @@ def timing(particles: int, frames) -> dict[str, float]:
 
 def print_timing(frames) -> None:
     print("\n== one rbpf_grid update (ms, median over the updates of a 55 m drive; 181 beams)")
-    rows = {p: timing(p, frames) for p in (30, 100)}
-    print(f"{'part':<28}" + "".join(f"{p:>10} p" for p in rows))
+    print("   (improved: 'sampling' is the per-particle fit on its own map and the draw)")
+    cols = [("refined", 30), ("refined", 100), ("improved", 30), ("improved", 100),
+            ("improved", 200)]  # fmt: skip
+    rows = {c: timing(c[1], frames, c[0]) for c in cols}
+    print(f"{'part':<28}" + "".join(f"{pr[:4]:>7} {p:>3} p" for pr, p in rows))
     for part in (*PARTS, "tracing", "placing"):
         label = part if part in PARTS else f"  (of integration) {part}"
-        print(f"{label:<28}" + "".join(f"{rows[p][part]:>12.2f}" for p in rows))
-    totals = {p: sum(rows[p][k] for k in PARTS) for p in rows}
-    print(f"{'total':<28}" + "".join(f"{totals[p]:>12.2f}" for p in rows))
-    budget = {30: 15.0, 100: 40.0}
-    print(f"{'budget':<28}" + "".join(f"{budget[p]:>12.2f}" for p in rows))
+        print(f"{label:<28}" + "".join(f"{rows[c][part]:>12.2f}" for c in rows))
+    totals = {c: sum(rows[c][k] for k in PARTS) for c in rows}
+    print(f"{'total':<28}" + "".join(f"{totals[c]:>12.2f}" for c in rows))
+    budget = {30: 15.0, 100: 40.0, 200: 80.0}
+    print(f"{'budget':<28}" + "".join(f"{budget[c[1]]:>12.2f}" for c in rows))
     print(
         f"{'beams x particles / s':<28}"
-        + "".join(f"{181 * p / totals[p] * 1e3:>12.3g}" for p in rows)
+        + "".join(f"{181 * c[1] / totals[c] * 1e3:>12.3g}" for c in rows)
+    )
+
+
+def diagnostics_line(slam: RbpfGrid) -> str:
+    """The particles' spread, N_eff and resamplings of a run (rbpf_grid.FilterDiagnostics)."""
+    d = slam.diagnostics.summary()
+    if not d:
+        return "no updates"
+    th, th_max = np.degrees(d["spread_theta_median"]), np.degrees(d["spread_theta_max"])
+    return (
+        f"spread {1000 * d['spread_xy_median']:.1f} mm (max {1000 * d['spread_xy_max']:.1f}), "
+        f"{th:.3f}° (max {th_max:.3f}); N_eff median {d['n_eff_median']:.2f} min "
+        f"{d['n_eff_min']:.2f} of {slam.params.particles}; "
+        f"{int(d['resamplings'])} resamplings in {int(d['updates'])} updates"
     )
 
 
@@ -181,6 +199,7 @@ def print_ate(path: Path) -> None:
         "rbpf_grid": RbpfGrid(RbpfGridParams(), ctx()),
         "  (coarse)": RbpfGrid(coarse_params(), ctx()),
         "  (paper: no refine)": RbpfGrid(RbpfGridParams(particle_refine=0), ctx()),
+        "  (improved)": RbpfGrid(RbpfGridParams(proposal="improved"), ctx()),
         "odometry_only": OdometryOnly(MappingParams(), ctx()),
         "ground_truth": GroundTruthSlam(MappingParams(), ctx(oracle)),
     }
@@ -200,6 +219,9 @@ def print_ate(path: Path) -> None:
         final = est[-1].distance_to(rec.truth[-1])
         vals = (syn.ate(est, rec.truth), final, agree, iou)
         print(f"{name:<15}" + "".join(f"{v:>10.3f}" for v in vals) + f"{n:>10}{ms:>10.2f}")
+    for name, plugin in plugins.items():
+        if isinstance(plugin, RbpfGrid):
+            print(f"{name:<22} {diagnostics_line(plugin)}")
     print(
         "agree/IoU: g^b over its observed cells vs the truth raster (prisms in the robot's band"
         " and curbs): the LMS200 never sees curbs or car bodies above its plane"
@@ -207,6 +229,14 @@ def print_ate(path: Path) -> None:
 
 
 def replay_ate(path: Path, params: RbpfGridParams, seed: int | None = None) -> float:
+    """ATE of rbpf_grid with ``params`` replayed on the recording at ``path`` (see
+    :func:`replay`)."""
+    return replay(path, params, seed)[0]
+
+
+def replay(
+    path: Path, params: RbpfGridParams, seed: int | None = None
+) -> tuple[float, dict[str, float]]:
     """ATE of rbpf_grid with ``params`` replayed on the recording at ``path``, its generator
     ``default_rng(seed)``, or with ``seed`` None the one a live run gives the SLAM stage
     (``stage_rng(recording seed, "slam")``: it reproduces the live ATE of the code that
@@ -218,7 +248,7 @@ def replay_ate(path: Path, params: RbpfGridParams, seed: int | None = None) -> f
     rng = stage_rng(rec.seed, "slam") if seed is None else np.random.default_rng(seed)
     slam = RbpfGrid(params, StageContext(rng=rng))
     est = [slam.update(fr.odometry, fr.scan).pose for fr in rec.frames]
-    return syn.ate(est, rec.truth)
+    return syn.ate(est, rec.truth), slam.diagnostics.summary()
 
 
 def print_seed_spread(path: Path, seeds: range = range(10)) -> None:
@@ -230,11 +260,18 @@ def print_seed_spread(path: Path, seeds: range = range(10)) -> None:
     print(f"\n== rbpf_grid ATE (m) on the recorded course over filter seeds {seeds.start}-"
           f"{seeds.stop - 1}")  # fmt: skip
     with ProcessPoolExecutor(min(2, os.cpu_count() or 1)) as pool:
-        for label, params in (("defaults", RbpfGridParams()), ("coarse", coarse_params())):
-            runs = pool.map(replay_ate, itertools.repeat(path), itertools.repeat(params), seeds)
-            ate = np.array(list(runs))
+        settings = (("defaults", RbpfGridParams()), ("coarse", coarse_params()),
+                    ("improved", RbpfGridParams(proposal="improved")))  # fmt: skip
+        for label, params in settings:
+            runs = list(pool.map(replay, itertools.repeat(path), itertools.repeat(params), seeds))
+            ate = np.array([r[0] for r in runs])
             print(f"{label:<10} mean {ate.mean():.3f} median {np.median(ate):.3f} max "
                   f"{ate.max():.3f}  by seed: " + " ".join(f"{a:.3f}" for a in ate))  # fmt: skip
+            diag = {k: np.array([r[1][k] for r in runs]) for k in runs[0][1]}
+            print(f"{'':<10} spread median {1000 * np.median(diag['spread_xy_median']):.1f} mm "
+                  f"{np.degrees(np.median(diag['spread_theta_median'])):.3f}°, N_eff median "
+                  f"{np.median(diag['n_eff_median']):.2f} min {diag['n_eff_min'].min():.2f}, "
+                  f"resamplings {' '.join(str(int(r)) for r in diag['resamplings'])}")  # fmt: skip
 
 
 def print_fusion(path: Path, steps: int = 3000) -> None:

@@ -222,7 +222,10 @@ def block_city(rng: np.random.Generator | None = None) -> tuple[World, list, Pos
 
 
 def plain_block(
-    loops: int = 3, width: float = 45.0, height: float = 30.0, rng: np.random.Generator | None = None
+    loops: int = 3,
+    width: float = 45.0,
+    height: float = 30.0,
+    rng: np.random.Generator | None = None,
 ) -> tuple[World, list, Pose2D]:
     """A block with plain facades and a loop street of ``width`` x ``height`` metres (the
     defaults: a 150 m loop), driven ``loops`` times anticlockwise from its south-west corner.

@@ -257,9 +257,14 @@ class FilterDiagnostics:
     spread_theta: list[float] = field(default_factory=list)
     n_eff: list[float] = field(default_factory=list)
     resampled: list[bool] = field(default_factory=list)
+    last_poses: np.ndarray | None = None  # the particles' poses of the last update, before
+    # resampling
+    last_ancestors: np.ndarray | None = None  # the particles kept by its resampling (None: it
+    # did not resample)
 
     def record(self, poses: np.ndarray, n_eff: float, resampled: bool) -> None:
         """Append one update's figures (``poses`` before resampling)."""
+        self.last_poses, self.last_ancestors = poses.copy(), None
         xy = poses[:, :2] - poses[:, :2].mean(axis=0)
         dth = np.asarray(wrap_angle(poses[:, 2] - poses[0, 2]), dtype=float)
         self.spread_xy.append(float(np.sqrt(np.mean(np.sum(xy * xy, axis=1)))))
@@ -296,9 +301,8 @@ class RbpfGrid:
         if params.particles < 1:
             raise ValueError("rbpf_grid needs at least one particle")
         if params.proposal not in PROPOSALS:
-            raise ValueError(
-                f"rbpf_grid: proposal must be one of {', '.join(PROPOSALS)}, not {params.proposal!r}"
-            )
+            known = ", ".join(PROPOSALS)
+            raise ValueError(f"rbpf_grid: proposal must be one of {known}, not {params.proposal!r}")
         self.params = params
         self.rng = ctx.rng
         self.model = params.map_model()
@@ -527,6 +531,7 @@ class RbpfGrid:
         if not resample:
             return
         idx = low_variance_resample(w, self.rng)
+        self.diagnostics.last_ancestors = idx
         self.poses = self.poses[idx]
         self.store.resample(idx)
         self.logw = np.zeros(n)
