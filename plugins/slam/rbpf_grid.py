@@ -210,8 +210,15 @@ class RbpfGridParams:
     proposal_points: int = 80  # improved: returns per particle
     proposal_iterations: int = 3  # improved: Fisher-scoring steps per particle
     proposal_sigma: float = 0.1  # improved: likelihood-field width (m)
+    proposal_point_sigma: float = 0.1  # improved: a return's standard deviation in the fit's
+    # information matrix (m)
     odom_var_xy: float = 2e-4  # improved: odometry variance along the motion (m² per m)
     odom_var_theta: float = 2e-4  # improved: odometry heading variance (rad² per m)
+    prior_on_match: bool = True  # improved: the prior's mean is the particle moved by the best
+    # map's matched motion (False: by its own scaled odometry)
+    odom_scale_sd: float = 0.005  # improved: spread of the particles' odometry distance scales
+    # at the start (a wheel-radius error: SPEC's right wheel is 0.5% large, 0.25% of distance)
+    odom_scale_walk: float = 1e-4  # improved: random walk of those scales per update
     heading_margin: float = 0.03  # score gain by which a fit with the heading pull released
     # overrules the pulled fit (scanmatch.MatchParams.heading_margin); 0: off (an odometry
     # heading excursion of 1.65° over one update, kept by the firm pull, then turned every
@@ -230,6 +237,7 @@ class RbpfGridParams:
             sigma=self.proposal_sigma, points=self.proposal_points,
             match_range=self.match_range, iterations=self.proposal_iterations,
             temperature=self.proposal_temperature, spread=self.proposal_spread,
+            point_sigma=self.proposal_point_sigma,
             odom_var_xy=self.odom_var_xy, odom_var_theta=self.odom_var_theta,
         )  # fmt: skip
 
@@ -313,6 +321,11 @@ class RbpfGrid:
         self.store = TileStore(n)
         self.poses = np.zeros((n, 3))
         self.logw = np.zeros(n)
+        # improved: every particle's own odometry distance scale (a wheel-radius hypothesis,
+        # selected with its particle; 1 with the refined proposal, which does not use it)
+        self.scale = np.ones(n)
+        if params.proposal == "improved" and params.odom_scale_sd > 0.0:
+            self.scale = 1.0 + self.rng.normal(0.0, params.odom_scale_sd, n)
         self.best = 0
         self.trigger = Trigger(params.update_distance, params.update_angle)
         self.last_odom: Pose2D | None = None
@@ -481,7 +494,12 @@ class RbpfGrid:
         from the fit's Gaussian. Returns log η per particle (None: too few returns; the caller
         falls back to the motion model)."""
         start = _compose(self.poses, matched)
-        predicted = start if jumped else _compose(self.poses, odom_motion)
+        if jumped or self.params.prior_on_match:
+            predicted = start
+        else:
+            predicted = _compose(self.poses, odom_motion, self.scale)
+        walk = self.rng.normal(0.0, self.params.odom_scale_walk, self.scale.shape)
+        self.scale = self.scale + walk
         prior = odometry_precision(self.poses, trans, abs(odom_motion.theta), self.proposal_params)
         if jumped:
             prior = prior * 1e-2  # a slipped odometry's prediction is only a hint
@@ -533,6 +551,7 @@ class RbpfGrid:
         idx = low_variance_resample(w, self.rng)
         self.diagnostics.last_ancestors = idx
         self.poses = self.poses[idx]
+        self.scale = self.scale[idx]
         self.store.resample(idx)
         self.logw = np.zeros(n)
         self.best = int(np.flatnonzero(idx == self.best)[0])
@@ -548,12 +567,14 @@ class RbpfGrid:
         self.grid.stamp = stamp
 
 
-def _compose(poses: np.ndarray, delta: Pose2D) -> np.ndarray:
-    """Every pose (P, 3) moved by ``delta`` (in its own frame)."""
+def _compose(poses: np.ndarray, delta: Pose2D, scale: np.ndarray | float = 1.0) -> np.ndarray:
+    """Every pose (P, 3) moved by ``delta`` (in its own frame), its translation times
+    ``scale`` (per pose)."""
     c, s = np.cos(poses[:, 2]), np.sin(poses[:, 2])
     out = np.empty_like(poses)
-    out[:, 0] = poses[:, 0] + c * delta.x - s * delta.y
-    out[:, 1] = poses[:, 1] + s * delta.x + c * delta.y
+    dx, dy = delta.x * scale, delta.y * scale
+    out[:, 0] = poses[:, 0] + c * dx - s * dy
+    out[:, 1] = poses[:, 1] + s * dx + c * dy
     out[:, 2] = wrap_angle(poses[:, 2] + delta.theta)
     return out
 
