@@ -24,5 +24,11 @@ variants:
     params:
       rbpf_grid: {update_distance: 0.5, turn_bias_gain: 0.05, match_prior_theta: 0.05,
                   fault_margin: 0.05, weigh_unseen_returns: false, heading_margin: 0.0}
+  # every particle fitted to its own map and drawn from the fit's Gaussian, weighed by the
+  # tempered per-beam likelihood (issue 14; see rbpf_grid's docstring for its figures)
+  - name: rbpf-grid-improved
+    stages: {slam: rbpf_grid}
+    params:
+      rbpf_grid: {proposal: improved}
   - {name: odometry-only, stages: {slam: odometry_only}}
   - {name: ground-truth, stages: {slam: ground_truth}}

@@ -7,6 +7,7 @@ casting, SPEC's noise); the robot is driven on its TRUE pose by the harness's fo
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass, field
 
 import numpy as np
 import pytest
@@ -71,3 +72,74 @@ def test_the_proposal_spreads_along_a_plain_corridor_and_not_across_it():
 def test_an_unknown_proposal_is_refused():
     with pytest.raises(ValueError, match="proposal"):
         RbpfGrid(RbpfGridParams(proposal="magic"), StageContext(rng=np.random.default_rng(0)))
+
+
+@dataclass
+class _LoopRun:
+    """A filter driven three times round the plain block."""
+
+    loop_ends: list[float]  # the error (m) where each loop ends (closest to its start corner)
+    survivors: list[float] = field(default_factory=list)  # per resampling: the kept copies'
+    killed: list[float] = field(default_factory=list)  # and the dropped particles' mean error
+    n_eff: list[float] = field(default_factory=list)
+    resampled_in_revisits: int = 0
+
+
+def _three_loops(params: RbpfGridParams, seed: int) -> _LoopRun:
+    world, course, start = syn.plain_block(loops=3)
+    frames = list(syn.drive(world, course, start, np.random.default_rng(seed)))
+    f = RbpfGrid(params, StageContext(rng=np.random.default_rng(seed)))
+    corner = (-2.0, 0.0)  # the start corner (world (0, 0)) in the map frame
+    n = len(frames)
+    run = _LoopRun([])
+    errors, travelled = [], 0.0
+    for k, fr in enumerate(frames):
+        out = f.update(fr.odom, fr.scan)
+        errors.append(out.pose.distance_to(fr.true_pose))
+        if k:
+            travelled += fr.true_pose.distance_to(frames[k - 1].true_pose)
+        d = f.diagnostics
+        if not out.updated or d.last_poses is None:
+            continue
+        run.n_eff.append(d.n_eff[-1])
+        if d.last_ancestors is None:
+            continue
+        t = fr.true_pose
+        e = np.hypot(d.last_poses[:, 0] - t.x, d.last_poses[:, 1] - t.y)
+        dead = np.setdiff1d(np.arange(e.size), d.last_ancestors)
+        if dead.size:
+            run.survivors.append(float(e[d.last_ancestors].mean()))
+            run.killed.append(float(e[dead].mean()))
+        run.resampled_in_revisits += travelled > 150.0
+    dist = np.array([math.hypot(fr.true_pose.x - corner[0], fr.true_pose.y - corner[1])
+                     for fr in frames])  # fmt: skip
+    for loop in range(3):
+        a, b = int(n * (loop + 0.5) / 3), int(n * (loop + 1) / 3) if loop < 2 else n
+        run.loop_ends.append(errors[a + int(np.argmin(dist[a:b]))])
+    return run
+
+
+IMPROVED = RbpfGridParams(proposal="improved")
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("params", [RbpfGridParams(), IMPROVED], ids=["refined", "improved"])
+def test_three_loops_of_a_plain_block_end_where_they_started(params):
+    """Three 150 m loops of a block with plain facades: every loop ends within 0.2 m of the
+    truth, and the third within the first + 0.05 m (revisiting the mapped block does not add
+    the error of a loop). Measured (drive seed 0): refined 0.082 / 0.070 / 0.070 m, improved
+    0.154 / 0.190 / 0.187 m."""
+    run = _three_loops(params, seed=0)
+    assert max(run.loop_ends) < 0.2, run.loop_ends
+    assert run.loop_ends[2] <= run.loop_ends[0] + 0.05, run.loop_ends
+
+
+@pytest.mark.slow
+def test_the_improved_proposal_resamples_on_revisits():
+    """The improved proposal's weights select: N_eff falls below N/2 and the filter resamples,
+    also while the robot drives round the block it has already mapped (after the first
+    150 m), where the refined proposal's weights never do (N_eff ≈ 29.9 of 30, issue 14)."""
+    run = _three_loops(IMPROVED, seed=0)
+    assert min(run.n_eff) < 0.5 * IMPROVED.particles
+    assert run.resampled_in_revisits >= 5, run.resampled_in_revisits
+    assert len(run.survivors) == len(run.killed) > 0

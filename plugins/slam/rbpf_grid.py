@@ -205,8 +205,8 @@ class RbpfGridParams:
     proposal: str = "refined"  # "refined": every particle moved by the best map's match and
     # refined on that map, weighed by ρ (eq 3-5); "improved": every particle fitted to its own
     # map and drawn from the fit's Gaussian, weighed by the per-beam likelihood (proposal.py)
-    proposal_temperature: float = 5.0  # improved: the summed per-beam log-likelihood / this
-    proposal_spread: float = 1.0  # improved: scale of the proposal's standard deviations
+    proposal_temperature: float = 20.0  # improved: the summed per-beam log-likelihood / this
+    proposal_spread: float = 0.3  # improved: scale of the proposal's standard deviations
     proposal_points: int = 80  # improved: returns per particle
     proposal_iterations: int = 3  # improved: Fisher-scoring steps per particle
     proposal_sigma: float = 0.1  # improved: likelihood-field width (m)
