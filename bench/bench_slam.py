@@ -2,20 +2,26 @@
 
 1. One rbpf_grid update, part by part (scan matching, sampling, weighting, map integration
    with free-space ray tracing — tracing the scan once plus placing it at every particle with
-   copy on write plus writing — and resampling), for 30 and 100 particles, 181 beams, on the
-   synthetic city block; beams x particles per second.
+   copy on write plus writing — and resampling), for 30 and 100 particles with the refined
+   proposal (the default) and 30, 100 and 200 with the improved one (its "sampling" is every
+   particle's fit on its own map and the draw), 181 beams, on the synthetic city block; beams
+   x particles per second.
 2. Peak memory (tracemalloc) of 100 particles exploring a synthetic 200 m x 150 m grid city,
    beside what unshared float32 grids of the explored extent would take.
 3. The ATE table (RMS position error), map agreement and occupied IoU over observed cells of
-   rbpf_grid (and with the paper's proposal: no particle refinement) / odometry_only /
-   ground_truth, replayed from one recorded stream of the default
+   rbpf_grid (and with the paper's proposal: no particle refinement; and with the improved
+   proposal) / odometry_only / ground_truth, replayed from one recorded stream of the default
    world's course, recorded afresh with
    ``ace-bt run --experiment experiments/baseline.yaml --record FILE`` (about a minute);
    ``--recording FILE`` keeps it in FILE and reuses it when it exists. A stream recorded by
    older code is another stream: the planner and local stage decide the path (the defaults
    before 2026-12-14 gave 0.154 m on a recording of 12:23 on 2026-12-13, 0.324 m on one made
-   at 165bca6). Then rbpf_grid's ATE over filter seeds 0-9 on that stream, the defaults beside
-   rbpf-grid-coarse (the defaults before 2026-12-14): one seed is one draw.
+   at 165bca6). Beside the ATE, each rbpf_grid's particle diagnostics
+   (rbpf_grid.FilterDiagnostics): the particles' spread (RMS distance from their mean, and
+   the heading's standard deviation; median and max over the updates), N_eff (median and
+   least) and the number of resamplings. Then rbpf_grid's ATE over filter seeds 0-9 on that
+   stream, the defaults beside rbpf-grid-coarse (the defaults before 2026-12-14) and the
+   improved proposal, with the same diagnostics: one seed is one draw.
 4. ace_max fusion of g^b alone, per step, over the first 3000 steps of that stream: with the
    grid's own change log (``revision``/``changes_since``, what the SLAM plugins publish) and
    with the same raster handed over as a plain OccupancyGrid (fusion diffs it whole).

@@ -6,6 +6,7 @@ casting, SPEC's noise); the robot is driven on its TRUE pose by the harness's fo
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field
 
@@ -85,6 +86,7 @@ class _LoopRun:
     resampled_in_revisits: int = 0
 
 
+@functools.cache  # two tests read the improved proposal's run
 def _three_loops(params: RbpfGridParams, seed: int) -> _LoopRun:
     world, course, start = syn.plain_block(loops=3)
     frames = list(syn.drive(world, course, start, np.random.default_rng(seed)))

@@ -1,5 +1,14 @@
 """Plugin ``rbpf_grid``: grid-based Rao-Blackwellized particle-filter SLAM (ALGORITHMS §1).
 
+Two proposals (``proposal``). ``refined``, the default and what most of this docstring
+describes: one scan match on the best particle's map moves every particle, which is then
+refined on that same map and weighed by the map correlation ρ (eq 3-5). ``improved`` (issue
+14, after GMapping's improved proposal; section "The improved proposal" below): every
+particle is fitted to its OWN map, drawn from the fit's Gaussian and weighed by a tempered
+per-beam likelihood. Both resample (low-variance) when N_eff < N/2, and both expose
+:class:`FilterDiagnostics` (``diagnostics``: the particles' spread, N_eff and resamplings per
+update; bench/bench_slam.py prints them beside the ATE).
+
 What it is: each particle carries a pose and its own log-odds occupancy grid (0.1 m cells by
 default, growing with the explored area) in a copy-on-write tile pool shared by all
 particles (:mod:`tiles`), so descendants of one ancestor share memory until they write. One
@@ -113,8 +122,57 @@ like its turn (windows of 20-100 m: no stable estimate, as chaotic as without, a
 +0.25% fixed made one live stream 1.85 m). Without the particle refinement (the paper's
 proposal): 0.368 m with the defaults, 0.42 m with the coarse settings (0.17-0.62 m by seed).
 
-What it is not: per-particle scan matching (the paper found it not worth its cost), or a
-loop-closure back end. It never reads the world: only odometry and scans.
+The improved proposal (``proposal: improved``). Measured with the refined proposal on the
+synthetic block (issue 14): the particles' spread had a median of 1.2 mm and 0.004°, N_eff a
+median of 29.95 of 30, no resampling in 384 updates: every particle takes the best particle's
+match refined on the best particle's map, and ρ is too flat to select (0.9 against 0.8 is a
+factor of 1.125). With ``improved`` an update (:mod:`proposal`):
+
+1. the best particle's scan match (as above) gives every particle its initial guess, its pose
+   moved by the matched motion (the Gauss-Newton basin of a 0.1 m field is narrow);
+2. every particle is fitted to its own map by Fisher scoring, vectorised over particles x
+   returns (80 returns, a 7 x 7-cell patch of the particle's own grid around each, read once
+   per update), with the motion as a Gaussian prior: its mean the matched motion
+   (``prior_on_match``; False: the particle's own odometry, its distance scaled by the
+   particle's wheel-scale hypothesis ``odom_scale_sd``), its covariance the odometry's over
+   the update (``odom_var_xy`` along, ``odom_var_theta``);
+3. the particle is drawn from N(x*, (I + Q⁻¹)⁻¹), I the information of its returns (each
+   f·a aᵀ/σ_p², a the Jacobian of its distance along the field's gradient): wide along a
+   plain facade (the odometry's spread), narrow across it; standard deviations floored at
+   2 mm / 0.03°, capped at 5 cm / 0.6°, scaled by ``proposal_spread``;
+4. the weight factor is η^(1/T), log η ≈ L(x*) - ½ Δᵀ Q⁻¹ Δ - ½ log det(I + Q⁻¹) (Laplace),
+   L the per-beam likelihood-field log-likelihood Σ log(ε + (1-ε) f), T =
+   ``proposal_temperature`` (the returns of a wall share its error; without tempering the
+   weights resample on the jitter of the draws).
+
+Chosen: a tempered per-beam likelihood rather than a tempered ρ (ρ is a correlation over the
+scan's band: between particles centimetres apart it moves in the third decimal; a per-beam
+log-likelihood moves by a nat per return a decimetre off). Measured, filter seed 0 (numbers
+change with every seed; these are single draws): on the recorded default course
+(bench/bench_slam.py's recording made on 2026-12-21 at f3c8acd: its ground-truth stages
+make it independent of this plugin; 966 updates, the filter's generator the runner's) the
+refined defaults give 0.135 m (N_eff median 29.4, least 28.9, no resampling in 966
+updates); improved with T 5 and the
+full spread 0.355 m (prior on the odometry: 1.06 m; with a 0.03 m σ_p: 0.47 m), T 20 and
+spread 0.3 (the improved defaults) 0.176 m, and without draws or weights (every particle its
+own fit, no resampling) 0.133 m, all with 30 particles: on this course the draws' jitter
+costs more than the diversity buys. On three 150 m loops of slam_world.plain_block (drive seed 0,
+tests/test_slam_loops.py): refined ATE 0.124 m, loop ends 0.082 / 0.070 / 0.070 m, no
+resampling; improved defaults 0.203 m, 0.154 / 0.190 / 0.187 m, N_eff median 21 (least 13),
+26 resamplings in 1329 updates, spread median 14 mm and 0.05°. The loops' error is the first
+loop's map: along a plain facade the scan cannot see the along-track drift (0.1-0.15 m by a
+street's end), a corner turns it into the next street's cross-track offset, and a revisit
+follows that map. The weights did not yet pick the right lineage: at the resamplings the
+kept particles' mean error was that of the dropped ones (0.191 against 0.188 m; T 60: 0.176
+against 0.204, 72% of resamplings, but ATE 0.217 m: the best particle of a wide cloud is a
+noisy estimate). Per-particle wheel-scale hypotheses (``odom_scale_sd``) did not help either
+(block 0.204 m). So ``improved`` stays selectable, not the default. Timing: see
+bench/bench_slam.py's first table (the fit costs about what the ρ weighting and the
+refinement cost together; figures in the commit and the report).
+
+What it is not: a loop-closure back end (no graph optimisation: a map distorted on the first
+loop stays so), nor matching against older map parts over a wider window. It never reads the
+world: only odometry and scans.
 """
 
 from __future__ import annotations
