@@ -166,9 +166,16 @@ follows that map. The weights did not yet pick the right lineage: at the resampl
 kept particles' mean error was that of the dropped ones (0.191 against 0.188 m; T 60: 0.176
 against 0.204, 72% of resamplings, but ATE 0.217 m: the best particle of a wide cloud is a
 noisy estimate). Per-particle wheel-scale hypotheses (``odom_scale_sd``) did not help either
-(block 0.204 m). So ``improved`` stays selectable, not the default. Timing: see
-bench/bench_slam.py's first table (the fit costs about what the ρ weighting and the
-refinement cost together; figures in the commit and the report).
+(block 0.204 m). So ``improved`` stays selectable, not the default.
+
+Timing (bench/bench_slam.py's first table, measured on 2026-12-21 with the machine's 2 cores
+at a load of 10, so about 5 times the unloaded figures; the ratios hold): one update with 30
+particles 68.7 ms refined, 131.9 improved (the per-particle fit and draw 59.9 ms, against
+1.7 for the refinement and 0.3 for ρ); improved 100 particles 367 ms, 200 particles 695 ms.
+Scaled to the refined 12.6 ms unloaded, improved costs about 24 ms at 30 particles (over the
+15 ms budget), 67 at 100 and 128 at 200; the fit is (P, 80 returns, 49 cells) arrays four
+times an update, so fewer returns or a 5 x 5 patch would buy most of that back (not measured
+for accuracy).
 
 What it is not: a loop-closure back end (no graph optimisation: a map distorted on the first
 loop stays so), nor matching against older map parts over a wider window. It never reads the
