@@ -149,14 +149,16 @@ Chosen: a tempered per-beam likelihood rather than a tempered ρ (ρ is a correl
 scan's band: between particles centimetres apart it moves in the third decimal; a per-beam
 log-likelihood moves by a nat per return a decimetre off). Measured, filter seed 0 (numbers
 change with every seed; these are single draws): on the recorded default course
-(bench/bench_slam.py's recording made on 2026-12-21 at f3c8acd: its ground-truth stages
-make it independent of this plugin; 966 updates, the filter's generator the runner's) the
-refined defaults give 0.135 m (N_eff median 29.4, least 28.9, no resampling in 966
-updates); improved with T 5 and the
-full spread 0.355 m (prior on the odometry: 1.06 m; with a 0.03 m σ_p: 0.47 m), T 20 and
-spread 0.3 (the improved defaults) 0.176 m, and without draws or weights (every particle its
-own fit, no resampling) 0.133 m, all with 30 particles: on this course the draws' jitter
-costs more than the diversity buys. On three 150 m loops of slam_world.plain_block (drive seed 0,
+(bench/bench_slam.py's recording made on 2026-12-21 at f3c8acd: its ground-truth stages make
+it independent of this plugin; 966 updates, the filter's generator the runner's) the refined
+defaults give 0.135 m (N_eff median 29.4, least 28.9, no resampling in 966 updates);
+improved with T 5 and the full spread 0.355 m (prior on the odometry: 1.06 m; with a 0.03 m
+σ_p: 0.47 m), T 20 and spread 0.3 (the improved defaults) 0.176 m, and without draws or
+weights (every particle its own fit, no resampling) 0.133 m, all with 30 particles: on this
+course the draws' jitter costs more than the diversity buys. More particles did not buy
+accuracy there either: improved with 100 particles 0.288 m (N_eff median 78, least 33, 63
+resamplings; one draw), the refined proposal with 100 0.153 m (measured on an older
+recording, above). On three 150 m loops of slam_world.plain_block (drive seed 0,
 tests/test_slam_loops.py): refined ATE 0.124 m, loop ends 0.082 / 0.070 / 0.070 m, no
 resampling; improved defaults 0.203 m, 0.154 / 0.190 / 0.187 m, N_eff median 21 (least 13),
 26 resamplings in 1329 updates, spread median 14 mm and 0.05°. The loops' error is the first
