@@ -165,10 +165,11 @@ resampling; improved defaults 0.203 m, 0.154 / 0.190 / 0.187 m, N_eff median 21 
 loop's map: along a plain facade the scan cannot see the along-track drift (0.1-0.15 m by a
 street's end), a corner turns it into the next street's cross-track offset, and a revisit
 follows that map. The weights did not yet pick the right lineage: at the resamplings the
-kept particles' mean error was that of the dropped ones (0.191 against 0.188 m; T 60: 0.176
-against 0.204, 72% of resamplings, but ATE 0.217 m: the best particle of a wide cloud is a
-noisy estimate). Per-particle wheel-scale hypotheses (``odom_scale_sd``) did not help either
-(block 0.204 m). So ``improved`` stays selectable, not the default.
+kept particles' mean error was that of the dropped ones (0.191 against 0.188 m; T 60, the
+prior on the odometry at 1e-4 m²/m: 0.176 against 0.204, 72% of resamplings, but ATE 0.217
+m: the best particle of a wide cloud is a noisy estimate). Per-particle wheel-scale
+hypotheses (``odom_scale_sd``) did not help either (block 0.204 m, T 5, prior on the
+odometry). So ``improved`` stays selectable, not the default.
 
 Timing (bench/bench_slam.py's first table, measured on 2026-12-21 with the machine's 2 cores
 at a load of 10, so about 5 times the unloaded figures; the ratios hold): one update with 30
