@@ -157,19 +157,20 @@ improved with T 5 and the full spread 0.355 m (prior on the odometry: 1.06 m; wi
 weights (every particle its own fit, no resampling) 0.133 m, all with 30 particles: on this
 course the draws' jitter costs more than the diversity buys. More particles did not buy
 accuracy there either: improved with 100 particles 0.288 m (N_eff median 78, least 33, 63
-resamplings; one draw), the refined proposal with 100 0.153 m (measured on an older
-recording, above). On three 150 m loops of slam_world.plain_block (drive seed 0,
-tests/test_slam_loops.py): refined ATE 0.124 m, loop ends 0.082 / 0.070 / 0.070 m, no
-resampling; improved defaults 0.203 m, 0.154 / 0.190 / 0.187 m, N_eff median 21 (least 13),
-26 resamplings in 1329 updates, spread median 14 mm and 0.05°. The loops' error is the first
-loop's map: along a plain facade the scan cannot see the along-track drift (0.1-0.15 m by a
-street's end), a corner turns it into the next street's cross-track offset, and a revisit
-follows that map. The weights did not yet pick the right lineage: at the resamplings the
-kept particles' mean error was that of the dropped ones (0.191 against 0.188 m; T 60, the
-prior on the odometry at 1e-4 m²/m: 0.176 against 0.204, 72% of resamplings, but ATE 0.217
-m: the best particle of a wide cloud is a noisy estimate). Per-particle wheel-scale
-hypotheses (``odom_scale_sd``) did not help either (block 0.204 m, T 5, prior on the
-odometry). So ``improved`` stays selectable, not the default.
+resamplings; one draw), with 200 0.258 m (N_eff median 149, least 59, 50 resamplings), the
+refined proposal with 100 0.153 m (measured on an older recording, above). On three 150 m
+loops of slam_world.plain_block (drive seed 0, tests/test_slam_loops.py): refined ATE 0.124
+m, loop ends 0.082 / 0.070 / 0.070 m, no resampling; improved defaults 0.203 m, 0.154 /
+0.190 / 0.187 m, N_eff median 21 (least 13), 26 resamplings in 1329 updates, spread median
+14 mm and 0.05°. The loops' error is the first loop's map: along a plain facade the scan
+cannot see the along-track drift (0.1-0.15 m by a street's end), a corner turns it into the
+next street's cross-track offset, and a revisit follows that map. The weights did not yet
+pick the right lineage: at the resamplings the kept particles' mean error was that of the
+dropped ones (0.191 against 0.188 m; T 60, the prior on the odometry at 1e-4 m²/m: 0.176
+against 0.204, 72% of resamplings, but ATE 0.217 m: the best particle of a wide cloud is a
+noisy estimate). Per-particle wheel-scale hypotheses (``odom_scale_sd``) did not help either
+(block 0.204 m, T 5, prior on the odometry). So ``improved`` stays selectable, not the
+default.
 
 Timing (bench/bench_slam.py's first table, measured on 2026-12-21 with the machine's 2 cores
 at a load of 10, so about 5 times the unloaded figures; the ratios hold): one update with 30
