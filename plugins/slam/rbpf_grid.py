@@ -1,5 +1,14 @@
 """Plugin ``rbpf_grid``: grid-based Rao-Blackwellized particle-filter SLAM (ALGORITHMS §1).
 
+Two proposals (``proposal``). ``refined``, the default and what most of this docstring
+describes: one scan match on the best particle's map moves every particle, which is then
+refined on that same map and weighed by the map correlation ρ (eq 3-5). ``improved`` (issue
+14, after GMapping's improved proposal; section "The improved proposal" below): every
+particle is fitted to its OWN map, drawn from the fit's Gaussian and weighed by a tempered
+per-beam likelihood. Both resample (low-variance) when N_eff < N/2, and both expose
+:class:`FilterDiagnostics` (``diagnostics``: the particles' spread, N_eff and resamplings per
+update; bench/bench_slam.py prints them beside the ATE).
+
 What it is: each particle carries a pose and its own log-odds occupancy grid (0.1 m cells by
 default, growing with the explored area) in a copy-on-write tile pool shared by all
 particles (:mod:`tiles`), so descendants of one ancestor share memory until they write. One
@@ -113,8 +122,68 @@ like its turn (windows of 20-100 m: no stable estimate, as chaotic as without, a
 +0.25% fixed made one live stream 1.85 m). Without the particle refinement (the paper's
 proposal): 0.368 m with the defaults, 0.42 m with the coarse settings (0.17-0.62 m by seed).
 
-What it is not: per-particle scan matching (the paper found it not worth its cost), or a
-loop-closure back end. It never reads the world: only odometry and scans.
+The improved proposal (``proposal: improved``). Measured with the refined proposal on the
+synthetic block (issue 14): the particles' spread had a median of 1.2 mm and 0.004°, N_eff a
+median of 29.95 of 30, no resampling in 384 updates: every particle takes the best particle's
+match refined on the best particle's map, and ρ is too flat to select (0.9 against 0.8 is a
+factor of 1.125). With ``improved`` an update (:mod:`proposal`):
+
+1. the best particle's scan match (as above) gives every particle its initial guess, its pose
+   moved by the matched motion (the Gauss-Newton basin of a 0.1 m field is narrow);
+2. every particle is fitted to its own map by Fisher scoring, vectorised over particles x
+   returns (80 returns, a 7 x 7-cell patch of the particle's own grid around each, read once
+   per update), with the motion as a Gaussian prior: its mean the matched motion
+   (``prior_on_match``; False: the particle's own odometry, its distance scaled by the
+   particle's wheel-scale hypothesis ``odom_scale_sd``), its covariance the odometry's over
+   the update (``odom_var_xy`` along, ``odom_var_theta``);
+3. the particle is drawn from N(x*, (I + Q⁻¹)⁻¹), I the information of its returns (each
+   f·a aᵀ/σ_p², a the Jacobian of its distance along the field's gradient): wide along a
+   plain facade (the odometry's spread), narrow across it; standard deviations floored at
+   2 mm / 0.03°, capped at 5 cm / 0.6°, scaled by ``proposal_spread``;
+4. the weight factor is η^(1/T), log η ≈ L(x*) - ½ Δᵀ Q⁻¹ Δ - ½ log det(I + Q⁻¹) (Laplace),
+   L the per-beam likelihood-field log-likelihood Σ log(ε + (1-ε) f), T =
+   ``proposal_temperature`` (the returns of a wall share its error; without tempering the
+   weights resample on the jitter of the draws).
+
+Chosen: a tempered per-beam likelihood rather than a tempered ρ (ρ is a correlation over the
+scan's band: between particles centimetres apart it moves in the third decimal; a per-beam
+log-likelihood moves by a nat per return a decimetre off). Measured, filter seed 0 (numbers
+change with every seed; these are single draws): on the recorded default course
+(bench/bench_slam.py's recording made on 2026-12-21 at f3c8acd: its ground-truth stages make
+it independent of this plugin; 966 updates, the filter's generator the runner's) the refined
+defaults give 0.135 m (N_eff median 29.4, least 28.9, no resampling in 966 updates);
+improved with T 5 and the full spread 0.355 m (prior on the odometry: 1.06 m; with a 0.03 m
+σ_p: 0.47 m), T 20 and spread 0.3 (the improved defaults) 0.176 m, and without draws or
+weights (every particle its own fit, no resampling) 0.133 m, all with 30 particles: on this
+course the draws' jitter costs more than the diversity buys. More particles did not buy
+accuracy there either: improved with 100 particles 0.288 m (N_eff median 78, least 33, 63
+resamplings; one draw), with 200 0.258 m (N_eff median 149, least 59, 50 resamplings), the
+refined proposal with 100 0.153 m (measured on an older recording, above). On three 150 m
+loops of slam_world.plain_block (drive seed 0, tests/test_slam_loops.py): refined ATE 0.124
+m, loop ends 0.082 / 0.070 / 0.070 m, no resampling; improved defaults 0.203 m, 0.154 /
+0.190 / 0.187 m, N_eff median 21 (least 13), 26 resamplings in 1329 updates, spread median
+14 mm and 0.05°. The loops' error is the first loop's map: along a plain facade the scan
+cannot see the along-track drift (0.1-0.15 m by a street's end), a corner turns it into the
+next street's cross-track offset, and a revisit follows that map. The weights did not yet
+pick the right lineage: at the resamplings the kept particles' mean error was that of the
+dropped ones (0.191 against 0.188 m; T 60, the prior on the odometry at 1e-4 m²/m: 0.176
+against 0.204, 72% of resamplings, but ATE 0.217 m: the best particle of a wide cloud is a
+noisy estimate). Per-particle wheel-scale hypotheses (``odom_scale_sd``) did not help either
+(block 0.204 m, T 5, prior on the odometry). So ``improved`` stays selectable, not the
+default.
+
+Timing (bench/bench_slam.py's first table, measured on 2026-12-21 with the machine's 2 cores
+at a load of 10, so about 5 times the unloaded figures; the ratios hold): one update with 30
+particles 68.7 ms refined, 131.9 improved (the per-particle fit and draw 59.9 ms, against
+1.7 for the refinement and 0.3 for ρ); improved 100 particles 367 ms, 200 particles 695 ms.
+Scaled to the refined 12.6 ms unloaded, improved costs about 24 ms at 30 particles (over the
+15 ms budget), 67 at 100 and 128 at 200; the fit is (P, 80 returns, 49 cells) arrays four
+times an update, so fewer returns or a 5 x 5 patch would buy most of that back (not measured
+for accuracy).
+
+What it is not: a loop-closure back end (no graph optimisation: a map distorted on the first
+loop stays so), nor matching against older map parts over a wider window. It never reads the
+world: only odometry and scans.
 """
 
 from __future__ import annotations
@@ -122,7 +191,7 @@ from __future__ import annotations
 import logging
 import math
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -134,6 +203,7 @@ from ace_bt.stages import StageContext
 
 from .mapping import MapModel, integrate, map_correlation, place, scan_samples
 from .motion import Trigger, as_pose, sample_motion
+from .proposal import ProposalParams, improved_proposal, odometry_precision
 from .scanmatch import MatchParams, match, refine_poses
 from .tiles import TileStore
 
@@ -201,6 +271,23 @@ class RbpfGridParams:
     match_prior_theta: float = 0.01  # the same for heading (rad): the scan's heading is set by
     # the cells to about 0.2° an update, the odometry's over 0.3 m straight to about 0.5°
     # (0.005 diverged, 1.9 m); heading_margin releases it when the odometry turned
+    proposal: str = "refined"  # "refined": every particle moved by the best map's match and
+    # refined on that map, weighed by ρ (eq 3-5); "improved": every particle fitted to its own
+    # map and drawn from the fit's Gaussian, weighed by the per-beam likelihood (proposal.py)
+    proposal_temperature: float = 20.0  # improved: the summed per-beam log-likelihood / this
+    proposal_spread: float = 0.3  # improved: scale of the proposal's standard deviations
+    proposal_points: int = 80  # improved: returns per particle
+    proposal_iterations: int = 3  # improved: Fisher-scoring steps per particle
+    proposal_sigma: float = 0.1  # improved: likelihood-field width (m)
+    proposal_point_sigma: float = 0.1  # improved: a return's standard deviation in the fit's
+    # information matrix (m)
+    odom_var_xy: float = 2e-4  # improved: odometry variance along the motion (m² per m)
+    odom_var_theta: float = 2e-4  # improved: odometry heading variance (rad² per m)
+    prior_on_match: bool = True  # improved: the prior's mean is the particle moved by the best
+    # map's matched motion (False: by its own scaled odometry)
+    odom_scale_sd: float = 0.005  # improved: spread of the particles' odometry distance scales
+    # at the start (a wheel-radius error: SPEC's right wheel is 0.5% large, 0.25% of distance)
+    odom_scale_walk: float = 1e-4  # improved: random walk of those scales per update
     heading_margin: float = 0.03  # score gain by which a fit with the heading pull released
     # overrules the pulled fit (scanmatch.MatchParams.heading_margin); 0: off (an odometry
     # heading excursion of 1.65° over one update, kept by the firm pull, then turned every
@@ -213,6 +300,16 @@ class RbpfGridParams:
             self.max_range_free,
         )  # fmt: skip
 
+    def proposal_params(self) -> ProposalParams:
+        """The improved proposal's settings."""
+        return ProposalParams(
+            sigma=self.proposal_sigma, points=self.proposal_points,
+            match_range=self.match_range, iterations=self.proposal_iterations,
+            temperature=self.proposal_temperature, spread=self.proposal_spread,
+            point_sigma=self.proposal_point_sigma,
+            odom_var_xy=self.odom_var_xy, odom_var_theta=self.odom_var_theta,
+        )  # fmt: skip
+
     def match_params(self) -> MatchParams:
         """The scan matcher's settings."""
         return MatchParams(
@@ -222,6 +319,47 @@ class RbpfGridParams:
             prior_theta=self.match_prior_theta, heading_margin=self.heading_margin,
             fault_margin=math.inf if self.fault_margin is None else self.fault_margin,
         )  # fmt: skip
+
+
+PROPOSALS = ("refined", "improved")
+
+
+@dataclass
+class FilterDiagnostics:
+    """Per filter update (diagnostics only, never read by the filter): the particles' spread
+    (RMS distance from their mean position, m; standard deviation of the heading, rad), the
+    effective sample size N_eff = 1/Σw² before resampling, and whether it resampled."""
+
+    spread_xy: list[float] = field(default_factory=list)
+    spread_theta: list[float] = field(default_factory=list)
+    n_eff: list[float] = field(default_factory=list)
+    resampled: list[bool] = field(default_factory=list)
+    last_poses: np.ndarray | None = None  # the particles' poses of the last update, before
+    # resampling
+    last_ancestors: np.ndarray | None = None  # the particles kept by its resampling (None: it
+    # did not resample)
+
+    def record(self, poses: np.ndarray, n_eff: float, resampled: bool) -> None:
+        """Append one update's figures (``poses`` before resampling)."""
+        self.last_poses, self.last_ancestors = poses.copy(), None
+        xy = poses[:, :2] - poses[:, :2].mean(axis=0)
+        dth = np.asarray(wrap_angle(poses[:, 2] - poses[0, 2]), dtype=float)
+        self.spread_xy.append(float(np.sqrt(np.mean(np.sum(xy * xy, axis=1)))))
+        self.spread_theta.append(float(np.std(dth)))
+        self.n_eff.append(float(n_eff))
+        self.resampled.append(bool(resampled))
+
+    def summary(self) -> dict[str, float]:
+        """Median and max spread, median and least N_eff, and the number of resamplings."""
+        if not self.n_eff:
+            return {}
+        xy, th, ne = (np.asarray(a) for a in (self.spread_xy, self.spread_theta, self.n_eff))
+        return {
+            "spread_xy_median": float(np.median(xy)), "spread_xy_max": float(xy.max()),
+            "spread_theta_median": float(np.median(th)), "spread_theta_max": float(th.max()),
+            "n_eff_median": float(np.median(ne)), "n_eff_min": float(ne.min()),
+            "resamplings": float(sum(self.resampled)), "updates": float(len(ne)),
+        }  # fmt: skip
 
 
 def low_variance_resample(weights: np.ndarray, rng: np.random.Generator) -> np.ndarray:
@@ -239,14 +377,24 @@ class RbpfGrid:
     def __init__(self, params: RbpfGridParams, ctx: StageContext) -> None:
         if params.particles < 1:
             raise ValueError("rbpf_grid needs at least one particle")
+        if params.proposal not in PROPOSALS:
+            known = ", ".join(PROPOSALS)
+            raise ValueError(f"rbpf_grid: proposal must be one of {known}, not {params.proposal!r}")
         self.params = params
         self.rng = ctx.rng
         self.model = params.map_model()
         self.match_params = params.match_params()
+        self.proposal_params = params.proposal_params()
+        self.diagnostics = FilterDiagnostics()
         n = params.particles
         self.store = TileStore(n)
         self.poses = np.zeros((n, 3))
         self.logw = np.zeros(n)
+        # improved: every particle's own odometry distance scale (a wheel-radius hypothesis,
+        # selected with its particle; 1 with the refined proposal, which does not use it)
+        self.scale = np.ones(n)
+        if params.proposal == "improved" and params.odom_scale_sd > 0.0:
+            self.scale = 1.0 + self.rng.normal(0.0, params.odom_scale_sd, n)
         self.best = 0
         self.trigger = Trigger(params.update_distance, params.update_angle)
         self.last_odom: Pose2D | None = None
@@ -354,6 +502,8 @@ class RbpfGrid:
         motion = Pose2D(raw.x, raw.y, raw.theta + self.turn_bias * trans)
         best_prev = as_pose(self.poses[self.best])
         self.last_match = None
+        jumped = self._odom_jumped
+        odom_motion = motion
         if p.scan_matching:
             predicted = best_prev.compose(motion)
             may_override = p.fault_margin is not None and self.updates >= p.fault_after
@@ -367,21 +517,29 @@ class RbpfGrid:
                 self._learn_turn_bias(matched, motion, trans)
                 motion = matched
         t1 = time.perf_counter()
-        self.poses = sample_motion(
-            self.poses, motion, (p.alpha1, p.alpha2, p.alpha3, p.alpha4), self.rng
-        )
+        log_eta = None
+        if p.proposal == "improved":
+            log_eta = self._improved(samples, motion, odom_motion, jumped, trans)
         t_sampled = time.perf_counter()
-        m = self.last_match
-        if p.particle_refine > 0 and m is not None and m.field is not None:
-            self.poses = refine_poses(
-                m.field, m.points, self.poses, self.match_params, p.particle_refine
+        if log_eta is None:
+            self.poses = sample_motion(
+                self.poses, motion, (p.alpha1, p.alpha2, p.alpha3, p.alpha4), self.rng
             )
+            t_sampled = time.perf_counter()
+            m = self.last_match
+            if p.particle_refine > 0 and m is not None and m.field is not None:
+                self.poses = refine_poses(
+                    m.field, m.points, self.poses, self.match_params, p.particle_refine
+                )
         t2 = time.perf_counter()
         flat = place(self.store, samples, self.poses, p.resolution)
         t3 = time.perf_counter()
-        self._weigh(
-            map_correlation(self.store, flat, samples, p.min_overlap, p.weigh_unseen_returns)
-        )
+        if log_eta is None:
+            self._weigh(
+                map_correlation(self.store, flat, samples, p.min_overlap, p.weigh_unseen_returns)
+            )
+        else:
+            self._add_log_weights(log_eta)
         t4 = time.perf_counter()
         integrate(self.store, flat, samples, self.model)
         t5 = time.perf_counter()
@@ -395,6 +553,38 @@ class RbpfGrid:
         t.update(tracing=self._tracing, placing=t3 - t2)
         self.timings = t
         self.updates += 1
+
+    def _improved(
+        self, samples, matched: Pose2D, odom_motion: Pose2D, jumped: bool, trans: float
+    ) -> np.ndarray | None:
+        """The improved proposal (:mod:`proposal`): every particle starts at its pose moved by
+        the best map's matched motion, is fitted to its own map with the odometry's motion as
+        the prior (after a jump, the matched motion: the odometry is not trusted), and is drawn
+        from the fit's Gaussian. Returns log η per particle (None: too few returns; the caller
+        falls back to the motion model)."""
+        start = _compose(self.poses, matched)
+        if jumped or self.params.prior_on_match:
+            predicted = start
+        else:
+            predicted = _compose(self.poses, odom_motion, self.scale)
+        walk = self.rng.normal(0.0, self.params.odom_scale_walk, self.scale.shape)
+        self.scale = self.scale + walk
+        prior = odometry_precision(self.poses, trans, abs(odom_motion.theta), self.proposal_params)
+        if jumped:
+            prior = prior * 1e-2  # a slipped odometry's prediction is only a hint
+        prop = improved_proposal(
+            self.store, self.params.resolution, samples.hits, start, predicted, prior,
+            self.proposal_params, self.rng,
+        )  # fmt: skip
+        if prop is None:
+            return None
+        self.poses = prop.sampled
+        return prop.log_eta
+
+    def _add_log_weights(self, loglik: np.ndarray) -> None:
+        self.logw = self.logw + loglik
+        self.logw -= self.logw.max()
+        self.best = int(np.argmax(self.logw))
 
     def _learn_turn_bias(self, matched: Pose2D, predicted: Pose2D, trans: float) -> None:
         """Track the odometry's systematic turn per metre (a wheel-radius error) from good
@@ -422,10 +612,15 @@ class RbpfGrid:
         w = np.exp(self.logw - self.logw.max())
         w /= w.sum()
         n = w.shape[0]
-        if 1.0 / float(np.sum(w * w)) >= self.params.resample_ratio * n:
+        n_eff = 1.0 / float(np.sum(w * w))
+        resample = n_eff < self.params.resample_ratio * n
+        self.diagnostics.record(self.poses, n_eff, resample)
+        if not resample:
             return
         idx = low_variance_resample(w, self.rng)
+        self.diagnostics.last_ancestors = idx
         self.poses = self.poses[idx]
+        self.scale = self.scale[idx]
         self.store.resample(idx)
         self.logw = np.zeros(n)
         self.best = int(np.flatnonzero(idx == self.best)[0])
@@ -441,6 +636,18 @@ class RbpfGrid:
         self.grid.stamp = stamp
 
 
+def _compose(poses: np.ndarray, delta: Pose2D, scale: np.ndarray | float = 1.0) -> np.ndarray:
+    """Every pose (P, 3) moved by ``delta`` (in its own frame), its translation times
+    ``scale`` (per pose)."""
+    c, s = np.cos(poses[:, 2]), np.sin(poses[:, 2])
+    out = np.empty_like(poses)
+    dx, dy = delta.x * scale, delta.y * scale
+    out[:, 0] = poses[:, 0] + c * dx - s * dy
+    out[:, 1] = poses[:, 1] + s * dx + c * dy
+    out[:, 2] = wrap_angle(poses[:, 2] + delta.theta)
+    return out
+
+
 @hookimpl
 def ace_slam_plugins() -> list[StagePlugin]:
     return [
@@ -454,4 +661,4 @@ def ace_slam_plugins() -> list[StagePlugin]:
     ]
 
 
-__all__ = ["RbpfGrid", "RbpfGridParams", "low_variance_resample"]
+__all__ = ["FilterDiagnostics", "RbpfGrid", "RbpfGridParams", "low_variance_resample"]
