@@ -36,11 +36,19 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from ace_bt_plugins.local.path_follow import lookahead, resample
+from ace_bt_plugins.local.cost_to_go import (
+    CostField,
+    FieldSpec,
+    cost_to_go,
+    graded,
+    obstacle_gaps,
+)
+from ace_bt_plugins.local.path_follow import Lookahead, lookahead, resample
 from ace_bt_plugins.local.velocity import planned_from
 from scipy.spatial import cKDTree
 
 from ace_bt import StagePlugin, hookimpl
+from ace_bt.errors import InputError
 from ace_bt.geometry import Pose2D, wrap_angle
 from ace_bt.grid import P_OCC, OccupancyGrid
 from ace_bt.messages import FusedGrid, LaserScan, Path, Track
@@ -93,6 +101,29 @@ class DynamicWindowParams:
     # window around the noisy value makes braking a random walk
     corner_angle: float = 0.5  # the path turning more than this ahead is a corner (rad)
     corner_speed: float = 0.3  # ... taken at most this fast, braking for it in time (m/s)
+    # -- design = "cost_to_go" (see the module docstring); the legacy parameters above from
+    # lookahead to map_margin are not used by it
+    design: str = "legacy"  # "legacy" (sampled scores and special cases) or "cost_to_go"
+    window_m: float = 12.0  # the cost-to-go window's side, centred on the robot (m)
+    window_resolution: float = 0.2  # ... its cells (m)
+    contact_m: float = 0.05  # an obstacle gap below this is contact: the only hard limit (m)
+    map_contact_m: float = 0.05  # map cells count this much nearer (a cell centre is not the
+    # edge it stands for; the map is drawn at estimated poses) (m)
+    clearance_m: float = 0.5  # obstacle gaps below this cost extra per metre, linearly ...
+    clearance_cost: float = 4.0  # ... up to this at contact (per metre travelled)
+    person_contact_m: float = 0.1  # a person gap below this is contact (edge to edge, m)
+    person_clearance_m: float = 1.0  # person gaps below this cost extra per metre ...
+    person_cost: float = 4.0  # ... up to this at contact
+    path_slack_m: float = 0.2  # distance from the path that costs nothing (m) ...
+    path_cost: float = 1.0  # ... beyond it, this per metre off the path per metre travelled
+    w_turn: float = 1.0  # cost (m) of ending the horizon facing away from the field's descent
+    w_align: float = 8.0  # cost per metre driven facing away from it (1 - cos of the error)/2:
+    # turning on the spot beats an arc while the error exceeds about 50 degrees
+    creep_speed: float = 0.3  # the speed allowed at contact; full speed at a gap of ...
+    slow_gap_m: float = 0.3  # ... this to obstacles (m) and ...
+    person_slow_gap_m: float = 1.0  # ... this to people (m)
+    w_fast: float = 3.0  # cost per metre driven faster than that allowance
+    w_smooth: float = 0.02  # cost per rad/s of turn rate (breaks ties towards straight)
 
 
 @dataclass(frozen=True)
@@ -172,6 +203,14 @@ class DynamicWindow:
         self._last: tuple[float, float] | None = None  # the last command sent
         self._stalled = False  # set by choose(): standing, obstacles leave no roomy progress
         self._stalled_since: float | None = None
+        if p.design not in ("legacy", "cost_to_go"):
+            raise InputError(f"dynamic_window.design: legacy or cost_to_go, not {p.design!r}")
+        self._spec = FieldSpec(
+            p.window_m, p.window_resolution, self.robot.radius, p.contact_m, p.clearance_m,
+            p.clearance_cost, p.person_radius, p.person_contact_m, p.person_clearance_m,
+            p.person_cost, p.path_slack_m, p.path_cost,
+        )  # fmt: skip
+        self.last_field: CostField | None = None  # the newest cost-to-go field (cost_to_go)
 
     # -- the stage ----------------------------------------------------------------------
     def command(
@@ -211,6 +250,8 @@ class DynamicWindow:
             self._rotating = False
             self._escape_to = None
             return self._step_towards(v0, w0, 0.0, 0.0)
+        if self.params.design == "cost_to_go":
+            return self._command_cost_to_go(pose, v0, w0, local, la, scan, tracks, stamp)
         if self._escape_to is not None:  # finish turning towards the clear direction
             err = float(wrap_angle(self._escape_to - pose.theta))
             if abs(err) > math.radians(2.0):
@@ -244,15 +285,108 @@ class DynamicWindow:
             self._escape_to = float(wrap_angle(pose.theta + self._escape))
         return cmd
 
+    def _command_cost_to_go(
+        self,
+        pose: Pose2D,
+        v0: float,
+        w0: float,
+        local: np.ndarray,
+        la: Lookahead,
+        scan: LaserScan | None,
+        tracks: Sequence[Track],
+        stamp: float,
+    ) -> tuple[float, float]:
+        """design = "cost_to_go": gather the robot-frame inputs of :meth:`plan`."""
+        p = self.params
+        points = self._remember(pose, scan, stamp)
+        reach = 0.75 * p.window_m + p.clearance_m + self.robot.radius
+        mapped = self._map_points(pose, reach) if self._grid is not None else np.zeros((0, 2))
+        ppos, pvel = people_in_robot_frame(tracks, pose)
+        ahead = resample(local, la.along, 1.5 * p.window_m, 0.1)
+        remaining = max(la.remaining, math.hypot(*la.goal))
+        v_limit = self.corner_limit(local, la.along)
+        return self.plan(v0, w0, ahead, remaining, points, mapped, ppos, pvel, v_limit)
+
+    def plan(
+        self,
+        v0: float,
+        w0: float,
+        ahead: np.ndarray,
+        remaining: float,
+        points: np.ndarray,
+        mapped: np.ndarray,
+        ppos: np.ndarray,
+        pvel: np.ndarray,
+        v_limit: float = math.inf,
+    ) -> tuple[float, float]:
+        """design = "cost_to_go": one argmin over the window (all inputs robot frame: ``ahead``
+        the path from the robot's projection on, 0.1 m apart; ``points`` laser points;
+        ``mapped`` occupied map cells; ``ppos``/``pvel`` people). See the module docstring."""
+        p, r = self.params, self.robot
+        field = cost_to_go(self._spec, points, mapped, p.map_contact_m, ppos, ahead)
+        self.last_field = field
+        vt, wt = self.window(v0, w0, remaining, v_limit)
+        ro = rollout(v0, w0, vt, wt, r, p.sim_dt, self._k_h, self._k_tail)
+        gap_o, gap_p = self._gaps_along(ro, points, mapped, ppos, pvel)
+        touch = np.maximum(0.0, p.contact_m - gap_o).max(axis=1)
+        touch += np.maximum(0.0, p.person_contact_m - gap_p).max(axis=1)
+        h = ro.k_h
+        x0 = np.concatenate([np.zeros((len(vt), 1)), ro.x[:, : h - 1]], axis=1)
+        y0 = np.concatenate([np.zeros((len(vt), 1)), ro.y[:, : h - 1]], axis=1)
+        ds = np.hypot(ro.x[:, :h] - x0, ro.y[:, :h] - y0)  # (S, k_h) step lengths
+        go, gp = gap_o[:, :h], gap_p[:, :h]
+        near = graded(go, p.clearance_m, p.clearance_cost)
+        near += graded(gp, p.person_clearance_m, p.person_cost)
+        allowed = p.creep_speed + (r.v_max - p.creep_speed) * np.clip(
+            np.minimum(go / p.slow_gap_m, gp / p.person_slow_gap_m), 0.0, 1.0
+        )
+        fast = np.maximum(0.0, ds - allowed * p.sim_dt).sum(axis=1)
+        f, gx, gy = field.lookup(ro.x[:, :h], ro.y[:, :h])
+        # 0 driving down the field's slope, 1 driving up it; free at the sub-goal (f ~ 0)
+        off = 0.5 * (1.0 - np.cos(np.arctan2(-gy, -gx) - ro.th[:, :h]))
+        off = np.where(np.hypot(gx, gy) > 1e-6, off, 0.0) * np.clip(f / 0.5, 0.0, 1.0)
+        score = f[:, -1] + ((near + p.w_align * off) * ds).sum(axis=1)
+        score += p.w_turn * off[:, -1] + p.w_fast * fast
+        score += p.w_smooth * np.abs(wt)
+        # contact: worse than any roll-out without it; among touching ones the shallowest
+        score = np.where(touch > 0.0, 1e6 * (1.0 + touch), score)
+        best = int(np.argmin(score))
+        return self._step_towards(v0, w0, float(vt[best]), float(wt[best]))
+
+    def _gaps_along(
+        self, ro: Rollouts, points: np.ndarray, mapped: np.ndarray, ppos: np.ndarray,
+        pvel: np.ndarray,
+    ) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+        """(S, K) obstacle gaps and person gaps (people predicted at constant velocity, held
+        after ``person_horizon_s``) of the robot disc along each roll-out, edge to edge."""
+        p, r = self.params, self.robot
+        s, k = ro.x.shape
+        xy = np.stack([ro.x.ravel(), ro.y.ravel()], axis=1)
+        reach = float(np.max(np.hypot(ro.x, ro.y))) + r.radius + 1.0
+        near = [q[np.hypot(q[:, 0], q[:, 1]) < reach] for q in (points, mapped)]
+        upper = max(p.clearance_m, p.slow_gap_m)
+        gap_o = obstacle_gaps(xy, near[0], near[1], p.map_contact_m, r.radius, upper)
+        gap_o = gap_o.reshape(s, k)
+        if len(ppos) == 0:
+            return gap_o, np.full((s, k), np.inf)
+        tp = np.minimum(ro.t, p.person_horizon_s)
+        pred = ppos[None, :, :] + tp[:, None, None] * pvel[None, :, :]  # (K, J, 2)
+        dx = ro.x[:, :, None] - pred[None, :, :, 0]
+        dy = ro.y[:, :, None] - pred[None, :, :, 1]
+        gap_p = np.sqrt(dx * dx + dy * dy).min(axis=2) - r.radius - p.person_radius
+        return gap_o, gap_p
+
     def observe_map(self, fused: FusedGrid | None) -> None:
         """Optional: the newest fused grid. Its occupied cells near the robot then count as
         obstacle points too, covering what the LMS200's plane misses (curbs, bench seats, car
         bodies). A runner that never calls this gets scan-only avoidance."""
         self._grid = None if fused is None else fused.grid
 
-    def _map_points(self, pose: Pose2D) -> np.ndarray:
-        """Centres of occupied cells within ``map_radius`` of the pose, robot frame."""
-        g, rad = self._grid, self.params.map_radius
+    def _map_points(self, pose: Pose2D, radius: float | None = None) -> np.ndarray:
+        """Centres of occupied cells within ``radius`` (default ``map_radius``) of the pose
+        (a square), robot frame."""
+        g = self._grid
+        rad = self.params.map_radius if radius is None else radius
         assert g is not None
         lo = g.world_to_cell(np.array([pose.x - rad, pose.y - rad]))
         hi = g.world_to_cell(np.array([pose.x + rad, pose.y + rad])) + 1

@@ -1,0 +1,201 @@
+"""A local cost-to-go window: the navigation function of Brock & Khatib's global dynamic window.
+
+What it is: :func:`cost_to_go` builds a square grid around the robot, in the robot frame, whose
+cells cost 1 per metre plus graded penalties (an obstacle gap below ``clearance_m``, a person
+gap below ``person_clearance_m``, a distance from the path beyond ``path_slack_m``) and are
+impassable only where the robot disc would touch; Dijkstra (scipy.sparse.csgraph, 8-connected,
+edge cost = mean of the two cells' costs × length) from the path's sub-goal (where the path
+leaves the window, or its end) gives every cell its cost to go. Because the cell costs are
+positive, the field has no local minimum but the sub-goal: a pocket, a facade or a narrow gap is
+an ordinary part of it, and the way out is downhill. :class:`CostField` looks up the field
+(bilinearly) and its descent direction at roll-out end points. Clearance is measured exactly
+from cell centres to the obstacle points (a k-d tree), not from a rasterised mask, so the
+0.2 m cells do not narrow a gap by quantisation.
+
+What it is not: a planner of its own (it refines the path it is given, inside the window); a
+time-dependent field (people are stamped where they are now; the roll-outs check their
+predicted motion); it knows nothing beyond the window (the sub-goal stands for it).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import lru_cache
+
+import numpy as np
+from scipy import ndimage
+from scipy.sparse import csr_matrix
+from scipy.sparse.csgraph import dijkstra
+from scipy.spatial import cKDTree
+
+
+@dataclass(frozen=True)
+class FieldSpec:
+    """What shapes the field (lengths in m; costs per metre travelled)."""
+
+    size_m: float  # the window's side, centred on the robot
+    resolution: float  # cell side
+    radius: float  # the robot disc
+    contact_m: float  # an obstacle gap below this is contact (impassable)
+    clearance_m: float  # obstacle gaps below this cost extra, linearly up to ...
+    clearance_cost: float  # ... this much per metre at contact
+    person_radius: float
+    person_contact_m: float  # a person gap below this is contact
+    person_clearance_m: float  # person gaps below this cost extra, up to ...
+    person_cost: float  # ... this much per metre at contact
+    path_slack_m: float  # distance from the path that costs nothing
+    path_cost: float  # per metre of distance beyond the slack, per metre travelled
+
+
+@lru_cache(maxsize=4)
+def _edges(n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The 8-connected grid's undirected edges (each once): cell a, cell b, length in cells."""
+    idx = np.arange(n * n).reshape(n, n)
+    a, b, length = [], [], []
+    for dr, dc in ((0, 1), (1, 0), (1, 1), (1, -1)):
+        ca, cb = (slice(0, n - dc), slice(dc, n)) if dc >= 0 else (slice(-dc, n), slice(0, n + dc))
+        a.append(idx[0 : n - dr, ca].ravel())
+        b.append(idx[dr:n, cb].ravel())
+        length.append(np.full(a[-1].size, np.hypot(dr, dc)))
+    return np.concatenate(a), np.concatenate(b), np.concatenate(length)
+
+
+def graded(gap: np.ndarray, scale: float, cost: float) -> np.ndarray:
+    """The graded penalty: ``cost`` at a gap of 0, falling linearly to 0 at ``scale``."""
+    return cost * np.clip((scale - gap) / scale, 0.0, 1.0)
+
+
+def obstacle_gaps(
+    xy: np.ndarray, points: np.ndarray, mapped: np.ndarray, map_margin: float, radius: float,
+    upper: float,
+) -> np.ndarray:  # fmt: skip
+    """Edge-to-obstacle gap of a robot disc at each of ``xy`` (N, 2); map cells count
+    ``map_margin`` nearer (a cell centre is not the edge it stands for). Capped at ``upper``."""
+    gap = np.full(len(xy), upper)
+    for pts, extra in ((points, 0.0), (mapped, map_margin)):
+        if len(pts):
+            d, _ = cKDTree(pts).query(xy, distance_upper_bound=upper + radius + extra)
+            gap = np.minimum(gap, d - radius - extra)
+    return gap
+
+
+def person_gaps(
+    xy: np.ndarray, people: np.ndarray, radius: float, person_radius: float
+) -> np.ndarray:
+    """Edge-to-edge gap of a robot disc at each of ``xy`` (N, 2) to the nearest of ``people``."""
+    if len(people) == 0:
+        return np.full(len(xy), np.inf)
+    d = np.hypot(xy[:, None, 0] - people[None, :, 0], xy[:, None, 1] - people[None, :, 1])
+    return d.min(axis=1) - radius - person_radius
+
+
+@dataclass(frozen=True)
+class CostField:
+    """A cost-to-go field over a robot-frame window; ``connected`` is False when the robot's
+    cell cannot reach the sub-goal (the field is then the straight-line distance to it)."""
+
+    field: np.ndarray  # (n, n), rows along y, columns along x; finite everywhere
+    half: float
+    resolution: float
+    goal: np.ndarray  # the sub-goal (robot frame)
+    connected: bool
+
+    def _uv(self, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        n = self.field.shape[0]
+        u = np.clip((x + self.half) / self.resolution - 0.5, 0.0, n - 1.000001)
+        v = np.clip((y + self.half) / self.resolution - 0.5, 0.0, n - 1.000001)
+        return u, v
+
+    def lookup(self, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Bilinear cost to go at (x, y), and the field's gradient (dF/dx, dF/dy) there."""
+        u, v = self._uv(x, y)
+        c0, r0 = np.floor(u).astype(int), np.floor(v).astype(int)
+        fu, fv = u - c0, v - r0
+        f = self.field
+        f00, f01 = f[r0, c0], f[r0, c0 + 1]
+        f10, f11 = f[r0 + 1, c0], f[r0 + 1, c0 + 1]
+        val = (f00 * (1 - fu) + f01 * fu) * (1 - fv) + (f10 * (1 - fu) + f11 * fu) * fv
+        gx = ((f01 - f00) * (1 - fv) + (f11 - f10) * fv) / self.resolution
+        gy = ((f10 - f00) * (1 - fu) + (f11 - f01) * fu) / self.resolution
+        return val, gx, gy
+
+
+def sub_goal(ahead: np.ndarray, half: float, cell: float) -> int:
+    """Index of the last of the path samples ``ahead`` (robot frame, in order) before the path
+    first leaves the window (shrunk by a cell)."""
+    inside = (np.abs(ahead) < half - cell).all(axis=1)
+    out = np.nonzero(~inside)[0]
+    last = (int(out[0]) - 1) if len(out) else len(ahead) - 1
+    return max(last, 0)
+
+
+def cost_to_go(
+    spec: FieldSpec,
+    points: np.ndarray,
+    mapped: np.ndarray,
+    map_margin: float,
+    people: np.ndarray,
+    ahead: np.ndarray,
+) -> CostField:
+    """The field for obstacle ``points`` and occupied map cells ``mapped`` (robot frame),
+    ``people`` (J, 2) where they stand now, and the path samples ``ahead`` (robot frame, from
+    the robot's projection on; 0.1 m apart)."""
+    res = spec.resolution
+    n = max(8, round(spec.size_m / res))
+    half = 0.5 * n * res
+    centres = -half + res * (np.arange(n) + 0.5)
+    cx, cy = np.meshgrid(centres, centres)  # rows along y
+    xy = np.stack([cx.ravel(), cy.ravel()], axis=1)
+    reach = half * 1.5 + spec.clearance_m + spec.radius
+    near = [p[np.abs(p).max(axis=1) < reach] if len(p) else p for p in (points, mapped)]
+    gap_o = obstacle_gaps(xy, near[0], near[1], map_margin, spec.radius, spec.clearance_m)
+    gap_p = person_gaps(xy, people, spec.radius, spec.person_radius)
+    cost = 1.0 + graded(gap_o, spec.clearance_m, spec.clearance_cost)
+    cost += graded(gap_p, spec.person_clearance_m, spec.person_cost)
+    if len(ahead) and spec.path_cost > 0.0:
+        d, _ = cKDTree(ahead).query(xy)
+        cost += spec.path_cost * np.maximum(0.0, d - spec.path_slack_m)
+    # half a cell of optimism: the grid only steers; the roll-outs check contact exactly
+    blocked = (gap_o < spec.contact_m - 0.5 * res) | (gap_p < spec.person_contact_m - 0.5 * res)
+    cost[blocked] = np.inf
+    k = sub_goal(ahead, half, res) if len(ahead) else -1
+    goal = ahead[k] if k >= 0 else np.zeros(2)
+
+    def cell_of(p: np.ndarray) -> int:
+        c = np.clip(np.floor((p + half) / res).astype(int), 0, n - 1)
+        return int(c[1] * n + c[0])
+
+    seed = cell_of(goal)
+    while k > 0 and not np.isfinite(cost[seed]):  # a blocked sub-goal: the last free one
+        k -= 1
+        goal, seed = ahead[k], cell_of(ahead[k])
+    field = np.full(n * n, np.inf)
+    if np.isfinite(cost[seed]):
+        a, b, length = _edges(n)
+        w = 0.5 * (cost[a] + cost[b]) * length * res
+        ok = np.isfinite(w)
+        graph = csr_matrix((w[ok], (a[ok], b[ok])), shape=(n * n, n * n))
+        field = dijkstra(graph, directed=False, indices=seed, min_only=True)
+    field = field.reshape(n, n)
+    field = _fill(field, res * (1.0 + spec.clearance_cost))
+    robot = cell_of(np.zeros(2))
+    connected = bool(np.isfinite(field.ravel()[robot]))
+    if not connected:  # no way inside the window: head for the sub-goal in a straight line
+        field = np.hypot(cx - goal[0], cy - goal[1])
+    else:
+        field = np.where(np.isfinite(field), field, np.nanmax(field[np.isfinite(field)]) + 1.0)
+    return CostField(field, half, res, goal, connected)
+
+
+def _fill(field: np.ndarray, step: float, rings: int = 3) -> np.ndarray:
+    """Give impassable cells next to reachable ones (up to ``rings`` cells deep) the least
+    neighbouring value plus ``step`` per ring: roll-outs end in them when the grid's contact
+    test is stricter than the exact one, and must still see a slope there."""
+    out = field.copy()
+    for _ in range(rings):
+        inf = ~np.isfinite(out)
+        if not inf.any():
+            break
+        low = ndimage.minimum_filter(np.where(inf, np.inf, out), size=3, mode="nearest")
+        out = np.where(inf & np.isfinite(low), low + step, out)
+    return out
