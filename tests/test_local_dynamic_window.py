@@ -268,3 +268,150 @@ def test_creeps_on_once_stalled_inside_a_margin_with_the_way_ahead() -> None:
     v, w = dw.choose(0.0, 0.0, *args, wriggle=True)
     assert dw._escape is None  # no turn on the spot: the way out lies ahead
     assert v > 0.0 and w <= 0.0  # forward, not into the facade on the left
+
+
+# -- design = "cost_to_go": one argmin over a cost-to-go field, hard only at contact -------------
+
+
+def ctg(**kw) -> DynamicWindow:
+    params = DynamicWindowParams(design="cost_to_go", **kw)
+    return DynamicWindow(params, StageContext(rng=np.random.default_rng(0)))
+
+
+def cells_grid(boxes, bounds=(-6.0, -6.0, 22.0, 8.0)):
+    """A fused grid, all observed and free but for the (x0, y0, x1, y1) boxes."""
+    from ace_bt.grid import OccupancyGrid
+    from ace_bt.messages import FusedGrid
+
+    grid = OccupancyGrid.empty(*bounds, 0.1)
+    grid.observed[:] = True
+    grid.prob[:] = 0.05
+    for x0, y0, x1, y1 in boxes:
+        lo = grid.world_to_cell(np.array([x0, y0]))
+        hi = grid.world_to_cell(np.array([x1, y1]))
+        grid.prob[lo[0] : hi[0] + 1, lo[1] : hi[1] + 1] = 0.95
+    return FusedGrid(0.0, grid, None)
+
+
+def box_segments(x0, y0, x1, y1) -> list[list[float]]:
+    return [[x0, y0, x1, y0], [x1, y0, x1, y1], [x1, y1, x0, y1], [x0, y1, x0, y0]]
+
+
+def run_scene(dw, segs, path_xy, start, peds=(), fused=None, steps=1200, goal_tol=0.3):
+    """Drive on truth pose with a scan of ``segs`` and the people; per-step records."""
+    segs = np.asarray(segs, dtype=float).reshape(-1, 4)
+    if fused is not None:
+        dw.observe_map(fused)
+    path = Path(0.0, np.asarray(path_xy, dtype=float))
+    goal = np.asarray(path_xy[-1], dtype=float)
+    pose, v, w = Pose2D(*start), 0.0, 0.0
+    rec = {"x": [], "y": [], "v": [], "obs": [], "per": [], "reached": None}
+    occ = None
+    if fused is not None:
+        g = fused.grid
+        rr, cc = np.nonzero(g.prob >= 0.65)
+        occ = g.cell_to_world(np.stack([rr, cc], axis=1))
+    for k in range(steps):
+        t = k * 0.05
+        circles = np.array([[p.pos[0], p.pos[1], p.radius] for p in peds]).reshape(-1, 3)
+        scan = tw.laser_scan(pose, segs, circles, t)
+        v, w = dw.command(pose, (v, w), path, scan, tw.true_tracks(list(peds), t), t)
+        pose = tw.unicycle_step(pose, v, w, 0.05)
+        for p in peds:
+            p.step(t, 0.05, pose, 0.4, v)
+        xy = np.array([pose.x, pose.y])
+        gaps = [tw.segment_distance(xy, segs) - 0.4] if len(segs) else [np.inf]
+        if occ is not None and len(occ):  # a 0.1 m cell: its edge lies 0.05 m from the centre
+            gaps.append(float(np.min(np.hypot(*(occ - xy).T))) - 0.4 - 0.05)
+        rec["x"].append(pose.x)
+        rec["y"].append(pose.y)
+        rec["v"].append(v)
+        rec["obs"].append(min(gaps))
+        rec["per"].append(
+            min((np.hypot(*(xy - p.pos)) - 0.4 - p.radius for p in peds), default=np.inf)
+        )
+        if math.hypot(*(xy - goal)) < goal_tol and abs(v) < 1e-9:
+            rec["reached"] = t
+            break
+    return {k: (np.array(v) if isinstance(v, list) else v) for k, v in rec.items()}
+
+
+def test_cost_to_go_leaves_a_pocket_whose_goal_lies_behind_it() -> None:
+    """A U open to the back with the goal 4 m behind its closed end, the path straight through
+    it (as a stale path would be): the field's way runs out of the opening and round a side,
+    so turning round, leaving and driving round come out of the one argmin."""
+    u = [(-1.0, 1.3, 2.2, 1.5), (2.0, -1.5, 2.2, 1.5), (-1.0, -1.5, 2.2, -1.3)]
+    segs = [s for b in u for s in box_segments(*b)]
+    rec = run_scene(ctg(), segs, [(0.0, 0.0), (6.0, 0.0)], (0.0, 0.0, 0.0), fused=cells_grid(u))
+    assert rec["reached"] is not None and rec["reached"] < 60.0
+    assert rec["obs"].min() > 0.0  # no contact
+
+
+def test_cost_to_go_passes_a_narrow_gap_along_a_facade() -> None:
+    """A facade on the left and a parked van on the right leave a 1.0 m passage for the 0.8 m
+    robot: 0.1 m a side, inside every comfort margin. It passes, slowly, with a gap."""
+    segs = [[-5.0, 0.5, 20.0, 0.5], *box_segments(4.0, -2.5, 7.0, -0.5)]
+    rec = run_scene(ctg(), segs, [(0.0, 0.0), (12.0, 0.0)], (0.0, 0.0, 0.0))
+    assert rec["reached"] is not None and rec["reached"] < 40.0
+    assert rec["obs"].min() >= 0.04
+    inside = (rec["x"] > 4.0) & (rec["x"] < 7.0)
+    assert rec["v"][inside].max() < 0.8  # slowed down in the gap
+
+
+def sidewalk(narrow: bool):
+    """A person standing in the middle of a 3 m sidewalk, facade (laser) at y = 3, curb (map
+    cells only, below the scan plane) at y = 0 -- or the same person in the open."""
+    person = [tw.Pedestrian([(8.0, 1.5)], speed=0.0)]
+    segs = [[-5.0, 3.0, 25.0, 3.0]] if narrow else []
+    fused = cells_grid([(-5.0, -0.1, 21.0, 0.0)] if narrow else [])
+    return ctg(), segs, [(0.0, 1.5), (16.0, 1.5)], (0.0, 1.5, 0.0), person, fused
+
+
+def test_cost_to_go_passes_a_person_standing_in_the_middle_of_a_narrow_sidewalk() -> None:
+    """Issue 14: 1.25 m either side of the person, 0.45 m more than the robot's width. It
+    passes without contact, slower and closer than the same person in the open."""
+    runs = {}
+    for narrow in (True, False):
+        dw, segs, path, start, peds, fused = sidewalk(narrow)
+        runs[narrow] = rec = run_scene(dw, segs, path, start, peds, fused)
+        assert rec["reached"] is not None and rec["reached"] < 60.0
+        assert rec["per"].min() >= 0.1  # no contact with the person
+        assert rec["obs"].min() >= 0.04  # nor with the facade or the curb
+    near = {k: np.abs(r["x"] - 8.0) < 1.0 for k, r in runs.items()}
+    assert runs[True]["per"].min() < runs[False]["per"].min() - 0.1
+    assert runs[True]["v"][near[True]].mean() < runs[False]["v"][near[False]].mean() - 0.1
+
+
+@pytest.mark.parametrize("name", ["pocket_narrow_seed1", "facade_creep_narrow_seed1"])
+def test_cost_to_go_drives_on_from_the_recorded_stalls(name) -> None:
+    """The two narrow-world scenes (seed 1) where the legacy design stood still until the stuck
+    detector ended the run (see the two tests above): replayed as static obstacles around a
+    driven robot, it gets 2 m along the path (or to its end) without touching anything."""
+    d = np.load(Path_(__file__).parent / "data" / "local" / f"{name}.npz")
+    path = d["near_path"][np.r_[True, np.hypot(*np.diff(d["near_path"], axis=0).T) > 1e-6]]
+    e = (path[-1] - path[-2]) / np.hypot(*(path[-1] - path[-2]))
+    ext = np.concatenate([path, path[-1] + np.arange(1, 30)[:, None] * 0.2 * e])
+    end = path[-1] if float(d["remaining"]) < 4.0 else ext[-1]
+    dw = ctg()
+    pose, v, w = Pose2D(0.0, 0.0, 0.0), 0.0, 0.0
+    from ace_bt_plugins.local.path_follow import lookahead, resample
+
+    s0 = lookahead(ext, np.zeros(2), 0.0).along
+    gap, done = np.inf, False
+    for _ in range(300):
+        local = pose.inverse_transform_points(ext)
+        la = lookahead(local, np.zeros(2), 0.0)
+        ahead = resample(local, la.along, 18.0, 0.1)
+        pts = pose.inverse_transform_points(d["points"])
+        mapped = pose.inverse_transform_points(d["mapped"])
+        none = np.zeros((0, 2))
+        v, w = dw.plan(v, w, ahead, la.remaining, pts, mapped, none, none)
+        pose = tw.unicycle_step(pose, v, w, 0.05)
+        xy = np.array([pose.x, pose.y])
+        gap = min(gap, np.hypot(*(d["points"] - xy).T).min() - 0.4)
+        gap = min(gap, np.hypot(*(d["mapped"] - xy).T).min() - 0.4 - 0.05)
+        if lookahead(ext, xy, 0.0).along - s0 > 2.0 or math.hypot(*(xy - end)) < 0.3:
+            done = True
+            break
+    assert done
+    assert gap > 0.0
