@@ -1,7 +1,8 @@
 """Timing of the local, tracking and exploration stages (prints figures; not a timed test).
 
 - dynamic_window: one command() with a 181-beam LMS200 scan of a corridor and 5 tracked
-  people nearby (and pure_pursuit, the obstacle-blind baseline, for the ratio);
+  people nearby (and pure_pursuit, the obstacle-blind baseline, for the ratio); the same with
+  design=cost_to_go and the corridor's walls as map cells, and its field alone;
 - nearest_neighbour: one update() with 5 detections against 5 tracks (10 Hz images);
 - frontiers: one goals() on a 60 m x 60 m grid at 0.1 m, half explored, with walls, for
   geodesic and straight-line cost; scikit-image's label beside scipy's for scale.
@@ -15,7 +16,13 @@ import time
 
 import numpy as np
 from ace_bt_plugins.exploration.frontiers import Frontiers, FrontiersParams, frontier_cells
-from ace_bt_plugins.local.dynamic_window import DynamicWindow, DynamicWindowParams
+from ace_bt_plugins.local.cost_to_go import cost_to_go
+from ace_bt_plugins.local.dynamic_window import (
+    DynamicWindow,
+    DynamicWindowParams,
+    people_in_robot_frame,
+)
+from ace_bt_plugins.local.path_follow import resample
 from ace_bt_plugins.local.pure_pursuit import PurePursuit, PurePursuitParams
 from ace_bt_plugins.tracking.nearest_neighbour import NearestNeighbour, NearestNeighbourParams
 from scipy import ndimage
@@ -68,6 +75,27 @@ def bench_local() -> None:
     samples = p.n_v * p.n_omega + 1
     steps = dw._k_h + dw._k_tail
     print(f"  dynamic_window / pure_pursuit: {a / b:.1f}x;  {samples} samples x {steps} steps")
+    # the cost-to-go design, with a fused grid of the corridor's walls (map cells) as well
+    grid = OccupancyGrid.empty(-6.0, -6.0, 30.0, 6.0, 0.1)
+    grid.observed[:] = True
+    grid.prob[:] = 0.05
+    for y in (-1.0, 1.0):
+        row = int(grid.world_to_cell(np.array([0.0, y]))[0])
+        grid.prob[row, :] = 0.95
+    ctg = DynamicWindow(DynamicWindowParams(design="cost_to_go"), ctx)
+    ctg.observe_map(FusedGrid(0.0, grid, None))
+    t_ctg = timeit(lambda i: ctg.command(pose, (0.6, 0.1), path, scan, tracks, 0.05 * i), 200)
+    c = show("dynamic_window.command (design=cost_to_go, + map)", t_ctg)
+    f = ctg.last_field
+    assert f is not None
+    n = f.field.shape[0]
+    print(f"  cost_to_go / legacy: {c / a:.1f}x;  field {n} x {n} cells at {f.resolution} m")
+    local = pose.inverse_transform_points(np.asarray(path.waypoints))
+    ahead = resample(local, 0.0, 1.5 * ctg.params.window_m, 0.1)
+    pts, mapped = scan.points(), ctg._map_points(pose, 0.75 * ctg.params.window_m + 1.0)
+    ppos, _ = people_in_robot_frame(tracks, pose)
+    t_f = timeit(lambda i: cost_to_go(ctg._spec, pts, mapped, 0.05, ppos, ahead), 100)
+    show("  cost_to_go field alone (k-d tree gaps + Dijkstra)", t_f)
 
 
 def bench_tracking() -> None:

@@ -47,17 +47,44 @@ class FieldSpec:
     path_cost: float  # per metre of distance beyond the slack, per metre travelled
 
 
+_BLOCKED = 1e9
+"""The weight of an edge into an impassable cell: finite, so that the graph's structure never
+changes (it is built once per window size), and far beyond any real cost to go."""
+
+
 @lru_cache(maxsize=4)
-def _edges(n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The 8-connected grid's undirected edges (each once): cell a, cell b, length in cells."""
-    idx = np.arange(n * n).reshape(n, n)
-    a, b, length = [], [], []
-    for dr, dc in ((0, 1), (1, 0), (1, 1), (1, -1)):
-        ca, cb = (slice(0, n - dc), slice(dc, n)) if dc >= 0 else (slice(-dc, n), slice(0, n + dc))
-        a.append(idx[0 : n - dr, ca].ravel())
-        b.append(idx[dr:n, cb].ravel())
-        length.append(np.full(a[-1].size, np.hypot(dr, dc)))
-    return np.concatenate(a), np.concatenate(b), np.concatenate(length)
+def _graph(n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The 8-connected n × n grid as a directed CSR structure: indptr, indices, and per entry
+    the two cells and the length in cells (the weights are filled in per field)."""
+    r, c = np.divmod(np.arange(n * n), n)
+    src, dst, length = [], [], []
+    for dr in (-1, 0, 1):
+        for dc in (-1, 0, 1):
+            if dr == dc == 0:
+                continue
+            ok = (r + dr >= 0) & (r + dr < n) & (c + dc >= 0) & (c + dc < n)
+            src.append(np.nonzero(ok)[0])
+            dst.append((r[ok] + dr) * n + c[ok] + dc)
+            length.append(np.full(int(ok.sum()), np.hypot(dr, dc)))
+    a, b, ln = np.concatenate(src), np.concatenate(dst), np.concatenate(length)
+    order = np.lexsort((b, a))
+    a, b, ln = a[order], b[order], ln[order]
+    indptr = np.concatenate([[0], np.cumsum(np.bincount(a, minlength=n * n))])
+    return indptr, b.astype(np.int32), a, b, ln
+
+
+def _distance(mask_points: np.ndarray, half: float, step: float, m: int) -> np.ndarray:
+    """Euclidean distance (m) from each centre of an m × m raster (centres at -half + step·j,
+    rows along y) to the nearest of ``mask_points`` (rasterised to it); inf if none."""
+    if len(mask_points) == 0:
+        return np.full((m, m), np.inf)
+    j = np.rint((mask_points + half) / step).astype(int)
+    ok = ((j >= 0) & (j < m)).all(axis=1)
+    if not ok.any():
+        return np.full((m, m), np.inf)
+    free = np.ones((m, m), dtype=bool)
+    free[j[ok, 1], j[ok, 0]] = False
+    return ndimage.distance_transform_edt(free) * step
 
 
 def graded(gap: np.ndarray, scale: float, cost: float) -> np.ndarray:
@@ -146,18 +173,22 @@ def cost_to_go(
     centres = -half + res * (np.arange(n) + 0.5)
     cx, cy = np.meshgrid(centres, centres)  # rows along y
     xy = np.stack([cx.ravel(), cy.ravel()], axis=1)
-    reach = half * 1.5 + spec.clearance_m + spec.radius
-    near = [p[np.abs(p).max(axis=1) < reach] if len(p) else p for p in (points, mapped)]
-    gap_o = obstacle_gaps(xy, near[0], near[1], map_margin, spec.radius, spec.clearance_m)
+    # distances on a raster of half the cell size whose odd centres are the cells' centres:
+    # an exact transform of rasterised points, within 0.25·√2 of a cell of the truth
+    fine, m = 0.5 * res, 2 * n + 1
+    pick = (slice(1, m, 2), slice(1, m, 2))
+    d_pts = _distance(points, half, fine, m)[pick]
+    d_map = _distance(mapped, half, fine, m)[pick] - map_margin
+    gap_o = (np.minimum(d_pts, d_map) - spec.radius).ravel()
     gap_p = person_gaps(xy, people, spec.radius, spec.person_radius)
     cost = 1.0 + graded(gap_o, spec.clearance_m, spec.clearance_cost)
     cost += graded(gap_p, spec.person_clearance_m, spec.person_cost)
     if len(ahead) and spec.path_cost > 0.0:
-        d, _ = cKDTree(ahead).query(xy)
-        cost += spec.path_cost * np.maximum(0.0, d - spec.path_slack_m)
+        d = _distance(ahead, half, fine, m)[pick].ravel()
+        cost += spec.path_cost * np.maximum(0.0, np.minimum(d, 2.0 * half) - spec.path_slack_m)
     # half a cell of optimism: the grid only steers; the roll-outs check contact exactly
     blocked = (gap_o < spec.contact_m - 0.5 * res) | (gap_p < spec.person_contact_m - 0.5 * res)
-    cost[blocked] = np.inf
+    cost[blocked] = _BLOCKED
     k = sub_goal(ahead, half, res) if len(ahead) else -1
     goal = ahead[k] if k >= 0 else np.zeros(2)
 
@@ -166,16 +197,20 @@ def cost_to_go(
         return int(c[1] * n + c[0])
 
     seed = cell_of(goal)
-    while k > 0 and not np.isfinite(cost[seed]):  # a blocked sub-goal: the last free one
+    while k > 0 and cost[seed] >= _BLOCKED:  # a blocked sub-goal: the last free one
         k -= 1
         goal, seed = ahead[k], cell_of(ahead[k])
     field = np.full(n * n, np.inf)
-    if np.isfinite(cost[seed]):
-        a, b, length = _edges(n)
-        w = 0.5 * (cost[a] + cost[b]) * length * res
-        ok = np.isfinite(w)
-        graph = csr_matrix((w[ok], (a[ok], b[ok])), shape=(n * n, n * n))
-        field = dijkstra(graph, directed=False, indices=seed, min_only=True)
+    if cost[seed] < _BLOCKED:
+        indptr, indices, a, b, length = _graph(n)
+        w = np.where(
+            (cost[a] >= _BLOCKED) | (cost[b] >= _BLOCKED),
+            _BLOCKED,
+            0.5 * (cost[a] + cost[b]) * length * res,
+        )
+        graph = csr_matrix((w, indices, indptr), shape=(n * n, n * n))
+        field = dijkstra(graph, directed=True, indices=seed, min_only=True)
+        field[field >= _BLOCKED] = np.inf
     field = field.reshape(n, n)
     field = _fill(field, res * (1.0 + spec.clearance_cost))
     robot = cell_of(np.zeros(2))
