@@ -16,6 +16,14 @@ from ace_bt.messages import LaserScan, Path, Track
 from ace_bt.stages import LocalStage, StageContext
 from ace_bt.testing import toy_world as tw
 
+DESIGNS = ["legacy", "cost_to_go"]
+
+
+def make(design: str = "legacy") -> DynamicWindow:
+    params = DynamicWindowParams(design=design)
+    return DynamicWindow(params, StageContext(rng=np.random.default_rng(0)))
+
+
 GAPS = [(4.0, 5.5), (8.0, 9.5), (12.0, 13.5), (16.0, 17.5)]
 """Openings in both walls of the corridor (shop doors, side passages) that people cross by."""
 
@@ -73,13 +81,15 @@ def drive(local: LocalStage, peds, goal=(20.0, 0.0), steps=900, seed=0):
     return rec
 
 
+@pytest.mark.parametrize("design", DESIGNS)
 @pytest.mark.parametrize("timing", [(2.0, 10.0, 10.0), (1.0, 9.0, 11.0), (1.5, 8.0, 10.0)])
-def test_crowded_sidewalk_keeps_margins_and_arrives(timing) -> None:
-    dw = DynamicWindow(DynamicWindowParams(), StageContext(rng=np.random.default_rng(0)))
-    rec = drive(dw, crowd(*timing))
+def test_crowded_sidewalk_keeps_margins_and_arrives(timing, design) -> None:
+    """legacy keeps a hard 0.5 m from people; cost_to_go grades the gap (hard only within
+    0.1 m), and in this 2 m corridor a walker leaves about 0.45 m beside them: 0.3 m."""
+    rec = drive(make(design), crowd(*timing))
     assert rec["reached"] is not None and rec["reached"] < 40.0
     assert min(rec["obs"]) >= 0.2
-    assert min(rec["per"]) >= 0.5
+    assert min(rec["per"]) >= (0.5 if design == "legacy" else 0.3)
     # it had to yield: people came within 1 m edge to edge, and it slowed below walking pace
     assert min(rec["per"]) < 1.0
     assert min(rec["v"][60:]) < 0.5
@@ -88,15 +98,16 @@ def test_crowded_sidewalk_keeps_margins_and_arrives(timing) -> None:
     assert np.max(np.abs(np.diff(rec["w"]))) <= 1.0 * 0.05 + 1e-9
 
 
-def test_empty_corridor_runs_at_full_speed() -> None:
-    dw = DynamicWindow(DynamicWindowParams(), StageContext(rng=np.random.default_rng(0)))
-    rec = drive(dw, [])
+@pytest.mark.parametrize("design", DESIGNS)
+def test_empty_corridor_runs_at_full_speed(design) -> None:
+    rec = drive(make(design), [])
     assert rec["reached"] is not None and rec["reached"] < 24.0
     assert max(rec["v"]) == pytest.approx(1.0)
 
 
-def test_stops_before_a_wall_across_the_path() -> None:
-    dw = DynamicWindow(DynamicWindowParams(), StageContext(rng=np.random.default_rng(0)))
+@pytest.mark.parametrize("design", DESIGNS)
+def test_stops_before_a_wall_across_the_path(design) -> None:
+    dw = make(design)
     wall = np.array([[3.0, -5.0, 3.0, 5.0]])
     path = Path(0.0, np.array([[0.0, 0.0], [10.0, 0.0]]))
     pose, v, w = Pose2D(0.0, 0.0, 0.0), 0.0, 0.0
@@ -108,8 +119,11 @@ def test_stops_before_a_wall_across_the_path() -> None:
     assert abs(v) < 0.05
 
 
-def test_stops_at_the_goal_and_turns_in_place_towards_a_path_behind() -> None:
-    dw = DynamicWindow(DynamicWindowParams(), StageContext(rng=np.random.default_rng(0)))
+@pytest.mark.parametrize("design", DESIGNS)
+def test_stops_at_the_goal_and_turns_in_place_towards_a_path_behind(design) -> None:
+    """legacy turns on the spot (a mode); cost_to_go turns on the spot until its roll-outs,
+    turning on, face down the field, and rolls off on a tight arc: it stays near the spot."""
+    dw = make(design)
     at_goal = Path(0.0, np.array([[0.0, 0.0], [0.1, 0.0]]))
     assert dw.command(Pose2D(0, 0, 0), (0.5, 0.2), at_goal, None, (), 0.0) == pytest.approx(
         (0.475, 0.15)
@@ -122,12 +136,15 @@ def test_stops_at_the_goal_and_turns_in_place_towards_a_path_behind() -> None:
         if abs(abs(pose.theta) - math.pi) < 0.4:
             break
     assert abs(abs(pose.theta) - math.pi) < 0.4
-    assert math.hypot(pose.x, pose.y) < 0.05  # turned on the spot
+    assert math.hypot(pose.x, pose.y) < (0.05 if design == "legacy" else 0.6)
 
 
-def test_person_walking_at_a_waiting_robot_is_given_room() -> None:
-    """A person straight ahead walking towards the robot: it never drives closer than 0.5 m."""
-    dw = DynamicWindow(DynamicWindowParams(), StageContext(rng=np.random.default_rng(0)))
+@pytest.mark.parametrize("design", DESIGNS)
+def test_person_walking_at_a_waiting_robot_is_given_room(design) -> None:
+    """A person straight ahead walking towards the robot: it never drives closer than 0.5 m
+    (legacy's hard margin; 0.4 m for cost_to_go's graded one)."""
+    dw = make(design)
+    least = 0.5 if design == "legacy" else 0.4
     path = Path(0.0, np.array([[0.0, 0.0], [10.0, 0.0]]))
     pose, v, w = Pose2D(0.0, 0.0, 0.0), 0.8, 0.0
     person = np.array([5.0, 0.0])
@@ -138,12 +155,13 @@ def test_person_walking_at_a_waiting_robot_is_given_room() -> None:
         pose = tw.unicycle_step(pose, v, w, 0.05)
         person = person + np.array([-0.5, 0.0]) * 0.05
         gap = math.hypot(pose.x - person[0], pose.y - person[1]) - 0.65
-        assert v <= 1e-9 or gap >= 0.5
+        assert v <= 1e-9 or gap >= least
 
 
 finite = st.floats(-1.0, 1.0, allow_nan=False)
 
 
+@pytest.mark.parametrize("design", DESIGNS)
 @settings(max_examples=60, deadline=None)
 @given(
     v0=st.floats(0.0, 1.0),
@@ -153,8 +171,8 @@ finite = st.floats(-1.0, 1.0, allow_nan=False)
     gx=st.floats(-10, 10),
     gy=st.floats(-10, 10),
 )
-def test_command_is_always_inside_the_dynamic_window(v0, w0, pts, people, gx, gy) -> None:
-    dw = DynamicWindow(DynamicWindowParams(), StageContext(rng=np.random.default_rng(0)))
+def test_command_is_always_inside_the_dynamic_window(v0, w0, pts, people, gx, gy, design) -> None:
+    dw = make(design)
     ranges = np.full(181, 30.0)
     inc = math.pi / 180
     for r, a in pts:
@@ -176,10 +194,13 @@ def test_registered_through_the_entry_points() -> None:
     assert {"dynamic_window", "pure_pursuit"} <= names
 
 
-def test_turns_out_of_a_corner_where_every_forward_arc_is_blocked() -> None:
+@pytest.mark.parametrize("design", DESIGNS)
+def test_turns_out_of_a_corner_where_every_forward_arc_is_blocked(design) -> None:
     """Standing in a doorway with a wall corner just ahead on the left: plain DWA would stay
-    put (only turning on the spot is admissible and turning scores no progress)."""
-    dw = DynamicWindow(DynamicWindowParams(), StageContext(rng=np.random.default_rng(0)))
+    put (only turning on the spot is admissible and turning scores no progress). legacy keeps
+    its hard 0.2 m; cost_to_go's gap is graded (hard at 0.05 m): 0.1 m."""
+    dw = make(design)
+    least = 0.2 if design == "legacy" else 0.1
     segs = corridor()
     path = Path(0.0, np.array([[0.0, 0.0], [20.0, 0.0]]))
     pose, v, w = Pose2D(12.83, 0.91, -0.34), 0.0, 0.0
@@ -187,23 +208,26 @@ def test_turns_out_of_a_corner_where_every_forward_arc_is_blocked() -> None:
         scan = tw.laser_scan(pose, segs, np.zeros((0, 3)), k * 0.05)
         v, w = dw.command(pose, (v, w), path, scan, (), k * 0.05)
         pose = tw.unicycle_step(pose, v, w, 0.05)
-        assert tw.segment_distance(np.array([pose.x, pose.y]), segs) - 0.4 >= 0.2
+        assert tw.segment_distance(np.array([pose.x, pose.y]), segs) - 0.4 >= least
     assert pose.x > 15.0
 
 
-def test_follows_a_curved_path() -> None:
+@pytest.mark.parametrize("design", DESIGNS)
+def test_follows_a_curved_path(design) -> None:
     from test_local_pure_pursuit import follow, s_curve
 
-    dw = DynamicWindow(DynamicWindowParams(), StageContext(rng=np.random.default_rng(0)))
+    dw = make(design)
     wp = s_curve()
     pose, _, _, xte = follow(dw, wp)
     assert math.hypot(pose.x - wp[-1, 0], pose.y - wp[-1, 1]) < 0.25
     assert xte.max() < 0.35
 
 
+@pytest.mark.parametrize("design", DESIGNS)
 @pytest.mark.parametrize("with_map", [False, True])
-def test_fused_grid_shows_what_the_scan_plane_misses(with_map) -> None:
-    """A bench seat across the path, above the LMS200's plane: only the map has it."""
+def test_fused_grid_shows_what_the_scan_plane_misses(with_map, design) -> None:
+    """A bench seat across the path, above the LMS200's plane: only the map has it. legacy
+    stops before it; cost_to_go, a local planner over the map's cells, goes round it."""
     from ace_bt.grid import OccupancyGrid
     from ace_bt.messages import FusedGrid
 
@@ -212,16 +236,22 @@ def test_fused_grid_shows_what_the_scan_plane_misses(with_map) -> None:
     grid.prob[:] = 0.05
     seat = grid.world_to_cell(np.array([[5.0, -0.9], [5.6, 0.9]]))
     grid.prob[seat[0, 0] : seat[1, 0], seat[0, 1] : seat[1, 1]] = 0.95
-    dw = DynamicWindow(DynamicWindowParams(), StageContext(rng=np.random.default_rng(0)))
+    dw = make(design)
     if with_map:
         dw.observe_map(FusedGrid(0.0, grid, None))
     path = Path(0.0, np.array([[0.0, 0.0], [10.0, 0.0]]))
     pose, v, w = Pose2D(0.0, 0.0, 0.0), 0.0, 0.0
+    gap = np.inf  # to the seat's cells' edges
+    rr, cc = np.nonzero(grid.prob > 0.9)
+    cells = grid.cell_to_world(np.stack([rr, cc], axis=1))
     for k in range(300):
         v, w = dw.command(pose, (v, w), path, None, (), k * 0.05)
         pose = tw.unicycle_step(pose, v, w, 0.05)
-    if with_map:
+        gap = min(gap, float(np.hypot(*(cells - [pose.x, pose.y]).T).min()) - 0.45)
+    if with_map and design == "legacy":
         assert 5.0 - pose.x - 0.4 >= 0.2 - 0.05  # cell centres: within half a cell
+    elif with_map:
+        assert pose.x > 8.0 and gap > 0.0  # round it, without touching
     else:
         assert pose.x > 8.0  # blind to it: drove through (why observe_map exists)
 
@@ -305,7 +335,7 @@ def run_scene(dw, segs, path_xy, start, peds=(), fused=None, steps=1200, goal_to
     path = Path(0.0, np.asarray(path_xy, dtype=float))
     goal = np.asarray(path_xy[-1], dtype=float)
     pose, v, w = Pose2D(*start), 0.0, 0.0
-    rec = {"x": [], "y": [], "v": [], "obs": [], "per": [], "reached": None}
+    rec = {"x": [], "y": [], "th": [], "v": [], "w": [], "obs": [], "per": [], "reached": None}
     occ = None
     if fused is not None:
         g = fused.grid
@@ -325,7 +355,9 @@ def run_scene(dw, segs, path_xy, start, peds=(), fused=None, steps=1200, goal_to
             gaps.append(float(np.min(np.hypot(*(occ - xy).T))) - 0.4 - 0.05)
         rec["x"].append(pose.x)
         rec["y"].append(pose.y)
+        rec["th"].append(pose.theta)
         rec["v"].append(v)
+        rec["w"].append(w)
         rec["obs"].append(min(gaps))
         rec["per"].append(
             min((np.hypot(*(xy - p.pos)) - 0.4 - p.radius for p in peds), default=np.inf)
@@ -405,7 +437,7 @@ def test_cost_to_go_drives_on_from_the_recorded_stalls(name) -> None:
         pts = pose.inverse_transform_points(d["points"])
         mapped = pose.inverse_transform_points(d["mapped"])
         none = np.zeros((0, 2))
-        v, w = dw.plan(v, w, ahead, la.remaining, pts, mapped, none, none)
+        v, w = dw.plan(v, w, ahead, la.remaining, pts, mapped, none, none, math.inf, pose)
         pose = tw.unicycle_step(pose, v, w, 0.05)
         xy = np.array([pose.x, pose.y])
         gap = min(gap, np.hypot(*(d["points"] - xy).T).min() - 0.4)

@@ -73,6 +73,23 @@ def _graph(n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.n
     return indptr, b.astype(np.int32), a, b, ln
 
 
+def _seed_cells(goal: np.ndarray, half: float, res: float, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """The (up to) four cells whose centres surround ``goal`` and their distances from it: the
+    field starts at the goal itself, not at a cell centre up to 0.7 of a cell away (or the
+    robot would stop short of, or creep on to, the wrong point)."""
+    u = (goal + half) / res - 0.5  # continuous cell coordinates (col, row)
+    c0 = np.floor(u).astype(int)
+    cells, dist = [], []
+    for dc in (0, 1):
+        for dr in (0, 1):
+            col, row = c0[0] + dc, c0[1] + dr
+            if 0 <= col < n and 0 <= row < n:
+                centre = -half + res * (np.array([col, row]) + 0.5)
+                cells.append(row * n + col)
+                dist.append(max(1e-6, float(np.hypot(*(centre - goal)))))
+    return np.array(cells, dtype=np.int32), np.array(dist)
+
+
 def _distance(mask_points: np.ndarray, half: float, step: float, m: int) -> np.ndarray:
     """Euclidean distance (m) from each centre of an m × m raster (centres at -half + step·j,
     rows along y) to the nearest of ``mask_points`` (rasterised to it); inf if none."""
@@ -118,14 +135,31 @@ def person_gaps(
 
 @dataclass(frozen=True)
 class CostField:
-    """A cost-to-go field over a robot-frame window; ``connected`` is False when the robot's
-    cell cannot reach the sub-goal (the field is then the straight-line distance to it)."""
+    """A cost-to-go field over a window; ``connected`` is False when the robot's cell cannot
+    reach the sub-goal (the field is then the straight-line distance to it). The window's axes
+    are the map's (``frame``: robot frame → window by a rotation θ and a shift (dx, dy)), so
+    that a robot turning on the spot sees the same field: a field drawn in the robot frame
+    re-rasterises as it turns, and on a ridge (a person straight ahead) its slope flips side
+    with every few millidegrees -- the robot dithers and never leaves."""
 
-    field: np.ndarray  # (n, n), rows along y, columns along x; finite everywhere
+    field: np.ndarray  # (n, n), rows along the window's y, columns along its x; finite
     half: float
     resolution: float
-    goal: np.ndarray  # the sub-goal (robot frame)
+    goal: np.ndarray  # the sub-goal (window frame)
     connected: bool
+    cost: np.ndarray  # (n, n) the cells' costs per metre (impassable ones capped)
+    frame: tuple[float, float, float] = (0.0, 0.0, 0.0)
+
+    def to_window(self, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Robot-frame coordinates → window coordinates."""
+        th, dx, dy = self.frame
+        c, s = np.cos(th), np.sin(th)
+        return c * x - s * y + dx, s * x + c * y + dy
+
+    def cell_cost(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """The cost per metre of the cell at robot-frame (x, y)."""
+        u, v = self._uv(*self.to_window(x, y))
+        return self.cost[np.rint(v).astype(int), np.rint(u).astype(int)]
 
     def _uv(self, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         n = self.field.shape[0]
@@ -134,8 +168,9 @@ class CostField:
         return u, v
 
     def lookup(self, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Bilinear cost to go at (x, y), and the field's gradient (dF/dx, dF/dy) there."""
-        u, v = self._uv(x, y)
+        """Bilinear cost to go at robot-frame (x, y), and the field's gradient there (robot
+        frame: dF/dx, dF/dy)."""
+        u, v = self._uv(*self.to_window(x, y))
         c0, r0 = np.floor(u).astype(int), np.floor(v).astype(int)
         fu, fv = u - c0, v - r0
         f = self.field
@@ -144,7 +179,8 @@ class CostField:
         val = (f00 * (1 - fu) + f01 * fu) * (1 - fv) + (f10 * (1 - fu) + f11 * fu) * fv
         gx = ((f01 - f00) * (1 - fv) + (f11 - f10) * fv) / self.resolution
         gy = ((f10 - f00) * (1 - fu) + (f11 - f01) * fu) / self.resolution
-        return val, gx, gy
+        c, s = np.cos(self.frame[0]), np.sin(self.frame[0])
+        return val, c * gx + s * gy, -s * gx + c * gy
 
 
 def sub_goal(ahead: np.ndarray, half: float, cell: float) -> int:
@@ -163,13 +199,23 @@ def cost_to_go(
     map_margin: float,
     people: np.ndarray,
     ahead: np.ndarray,
+    frame: tuple[float, float, float] = (0.0, 0.0, 0.0),
 ) -> CostField:
     """The field for obstacle ``points`` and occupied map cells ``mapped`` (robot frame),
     ``people`` (J, 2) where they stand now, and the path samples ``ahead`` (robot frame, from
-    the robot's projection on; 0.1 m apart)."""
+    the robot's projection on; 0.1 m apart), over a window ``frame`` (see :class:`CostField`;
+    the robot lies at (dx, dy) from its centre)."""
     res = spec.resolution
-    n = max(8, round(spec.size_m / res))
+    n = 2 * max(4, round(0.5 * spec.size_m / res))  # even: the centre lies on cell edges
     half = 0.5 * n * res
+    c, s = np.cos(frame[0]), np.sin(frame[0])
+    rot = np.array([[c, s], [-s, c]])  # row vectors: p @ rot = R(θ) p
+
+    def win(p: np.ndarray) -> np.ndarray:
+        p = np.asarray(p, dtype=float).reshape(-1, 2)
+        return p @ rot + np.array(frame[1:])
+
+    points, mapped, people, ahead = win(points), win(mapped), win(people), win(ahead)
     centres = -half + res * (np.arange(n) + 0.5)
     cx, cy = np.meshgrid(centres, centres)  # rows along y
     xy = np.stack([cx.ravel(), cy.ravel()], axis=1)
@@ -183,11 +229,18 @@ def cost_to_go(
     gap_p = person_gaps(xy, people, spec.radius, spec.person_radius)
     cost = 1.0 + graded(gap_o, spec.clearance_m, spec.clearance_cost)
     cost += graded(gap_p, spec.person_clearance_m, spec.person_cost)
-    if len(ahead) and spec.path_cost > 0.0:
-        d = _distance(ahead, half, fine, m)[pick].ravel()
-        cost += spec.path_cost * np.maximum(0.0, np.minimum(d, 2.0 * half) - spec.path_slack_m)
+    extra = np.zeros(n * n)
+    trusted = ahead
+    if len(people) and len(ahead):  # the path is no guide where a person now stands on it
+        reach = spec.radius + spec.person_radius + spec.person_clearance_m
+        trusted = ahead[person_gaps(ahead, people, 0.0, 0.0) > reach]
+    if len(trusted) and spec.path_cost > 0.0:
+        d = _distance(trusted, half, fine, m)[pick].ravel()
+        extra = spec.path_cost * np.maximum(0.0, np.minimum(d, 2.0 * half) - spec.path_slack_m)
+    cost += extra
     # half a cell of optimism: the grid only steers; the roll-outs check contact exactly
     blocked = (gap_o < spec.contact_m - 0.5 * res) | (gap_p < spec.person_contact_m - 0.5 * res)
+    capped = np.minimum(cost, 1.0 + spec.clearance_cost + spec.person_cost).reshape(n, n)
     cost[blocked] = _BLOCKED
     k = sub_goal(ahead, half, res) if len(ahead) else -1
     goal = ahead[k] if k >= 0 else np.zeros(2)
@@ -208,18 +261,25 @@ def cost_to_go(
             _BLOCKED,
             0.5 * (cost[a] + cost[b]) * length * res,
         )
-        graph = csr_matrix((w, indices, indptr), shape=(n * n, n * n))
-        field = dijkstra(graph, directed=True, indices=seed, min_only=True)
+        # a source node (the last) joined to the cells round the goal by their distances
+        cells, dist = _seed_cells(goal, half, res, n)
+        w_src = np.where(cost[cells] >= _BLOCKED, _BLOCKED, dist * cost[cells])
+        graph = csr_matrix(
+            (np.concatenate([w, w_src]), np.concatenate([indices, cells]),
+             np.concatenate([indptr, [indptr[-1] + len(cells)]])),
+            shape=(n * n + 1, n * n + 1),
+        )  # fmt: skip
+        field = dijkstra(graph, directed=True, indices=n * n, min_only=True)[: n * n]
         field[field >= _BLOCKED] = np.inf
     field = field.reshape(n, n)
     field = _fill(field, res * (1.0 + spec.clearance_cost))
-    robot = cell_of(np.zeros(2))
+    robot = cell_of(np.array(frame[1:]))
     connected = bool(np.isfinite(field.ravel()[robot]))
     if not connected:  # no way inside the window: head for the sub-goal in a straight line
         field = np.hypot(cx - goal[0], cy - goal[1])
     else:
         field = np.where(np.isfinite(field), field, np.nanmax(field[np.isfinite(field)]) + 1.0)
-    return CostField(field, half, res, goal, connected)
+    return CostField(field, half, res, goal, connected, capped, frame)
 
 
 def _fill(field: np.ndarray, step: float, rings: int = 3) -> np.ndarray:

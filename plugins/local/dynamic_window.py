@@ -113,9 +113,9 @@ class DynamicWindowParams:
     clearance_cost: float = 4.0  # ... up to this at contact (per metre travelled)
     person_contact_m: float = 0.1  # a person gap below this is contact (edge to edge, m)
     person_clearance_m: float = 1.0  # person gaps below this cost extra per metre ...
-    person_cost: float = 4.0  # ... up to this at contact
+    person_cost: float = 8.0  # ... up to this at contact
     path_slack_m: float = 0.2  # distance from the path that costs nothing (m) ...
-    path_cost: float = 1.0  # ... beyond it, this per metre off the path per metre travelled
+    path_cost: float = 4.0  # ... beyond it, this per metre off the path per metre travelled
     w_turn: float = 1.0  # cost (m) of ending the horizon facing away from the field's descent
     w_align: float = 8.0  # cost per metre driven facing away from it (1 - cos of the error)/2:
     # turning on the spot beats an arc while the error exceeds about 50 degrees
@@ -305,7 +305,7 @@ class DynamicWindow:
         ahead = resample(local, la.along, 1.5 * p.window_m, 0.1)
         remaining = max(la.remaining, math.hypot(*la.goal))
         v_limit = self.corner_limit(local, la.along)
-        return self.plan(v0, w0, ahead, remaining, points, mapped, ppos, pvel, v_limit)
+        return self.plan(v0, w0, ahead, remaining, points, mapped, ppos, pvel, v_limit, pose)
 
     def plan(
         self,
@@ -318,16 +318,24 @@ class DynamicWindow:
         ppos: np.ndarray,
         pvel: np.ndarray,
         v_limit: float = math.inf,
+        pose: Pose2D | None = None,
     ) -> tuple[float, float]:
         """design = "cost_to_go": one argmin over the window (all inputs robot frame: ``ahead``
         the path from the robot's projection on, 0.1 m apart; ``points`` laser points;
-        ``mapped`` occupied map cells; ``ppos``/``pvel`` people). See the module docstring."""
+        ``mapped`` occupied map cells; ``ppos``/``pvel`` people; ``pose`` the robot's, which
+        only aligns the field's window with the map's axes). See the module docstring."""
         p, r = self.params, self.robot
-        field = cost_to_go(self._spec, points, mapped, p.map_contact_m, ppos, ahead)
+        pose = pose or Pose2D(0.0, 0.0, 0.0)
+        res = p.window_resolution
+        centre = np.round(np.array([pose.x, pose.y]) / res) * res
+        frame = (pose.theta, pose.x - float(centre[0]), pose.y - float(centre[1]))
+        field = cost_to_go(self._spec, points, mapped, p.map_contact_m, ppos, ahead, frame)
         self.last_field = field
         vt, wt = self.window(v0, w0, remaining, v_limit)
         ro = rollout(v0, w0, vt, wt, r, p.sim_dt, self._k_h, self._k_tail)
-        gap_o, gap_p = self._gaps_along(ro, points, mapped, ppos, pvel)
+        gap_o = self._obstacle_gaps_along(ro, points, mapped)
+        gap_p = self._person_gaps_along(ro, ppos, pvel)
+        gap_now = self._person_gaps_along(ro, ppos, np.zeros_like(pvel))[:, : ro.k_h]
         touch = np.maximum(0.0, p.contact_m - gap_o).max(axis=1)
         touch += np.maximum(0.0, p.person_contact_m - gap_p).max(axis=1)
         h = ro.k_h
@@ -335,46 +343,52 @@ class DynamicWindow:
         y0 = np.concatenate([np.zeros((len(vt), 1)), ro.y[:, : h - 1]], axis=1)
         ds = np.hypot(ro.x[:, :h] - x0, ro.y[:, :h] - y0)  # (S, k_h) step lengths
         go, gp = gap_o[:, :h], gap_p[:, :h]
-        near = graded(go, p.clearance_m, p.clearance_cost)
-        near += graded(gp, p.person_clearance_m, p.person_cost)
+        # the field prices people where they stand; a roll-out pays what their motion adds
+        moved = graded(gp, p.person_clearance_m, p.person_cost)
+        moved -= graded(gap_now, p.person_clearance_m, p.person_cost)
         allowed = p.creep_speed + (r.v_max - p.creep_speed) * np.clip(
             np.minimum(go / p.slow_gap_m, gp / p.person_slow_gap_m), 0.0, 1.0
         )
-        fast = np.maximum(0.0, ds - allowed * p.sim_dt).sum(axis=1)
+        # in units of the field: faster than allowed gains cell cost per metre, pays more
+        cells = field.cell_cost(ro.x[:, :h], ro.y[:, :h])
+        fast = (np.maximum(0.0, ds - allowed * p.sim_dt) * cells).sum(axis=1)
         f, gx, gy = field.lookup(ro.x[:, :h], ro.y[:, :h])
         # 0 driving down the field's slope, 1 driving up it; free at the sub-goal (f ~ 0)
         off = 0.5 * (1.0 - np.cos(np.arctan2(-gy, -gx) - ro.th[:, :h]))
         off = np.where(np.hypot(gx, gy) > 1e-6, off, 0.0) * np.clip(f / 0.5, 0.0, 1.0)
-        score = f[:, -1] + ((near + p.w_align * off) * ds).sum(axis=1)
+        score = f[:, -1] + ((np.maximum(moved, 0.0) + p.w_align * off) * ds).sum(axis=1)
         score += p.w_turn * off[:, -1] + p.w_fast * fast
         score += p.w_smooth * np.abs(wt)
         # contact: worse than any roll-out without it; among touching ones the shallowest
         score = np.where(touch > 0.0, 1e6 * (1.0 + touch), score)
         best = int(np.argmin(score))
+        self.last_scores = (vt, wt, score, touch)
         return self._step_towards(v0, w0, float(vt[best]), float(wt[best]))
 
-    def _gaps_along(
-        self, ro: Rollouts, points: np.ndarray, mapped: np.ndarray, ppos: np.ndarray,
-        pvel: np.ndarray,
-    ) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
-        """(S, K) obstacle gaps and person gaps (people predicted at constant velocity, held
-        after ``person_horizon_s``) of the robot disc along each roll-out, edge to edge."""
+    def _obstacle_gaps_along(
+        self, ro: Rollouts, points: np.ndarray, mapped: np.ndarray
+    ) -> np.ndarray:
+        """(S, K) gaps of the robot disc to obstacle points and map cells along each roll-out,
+        edge to edge (capped at ``clearance_m`` or ``slow_gap_m``)."""
         p, r = self.params, self.robot
-        s, k = ro.x.shape
         xy = np.stack([ro.x.ravel(), ro.y.ravel()], axis=1)
         reach = float(np.max(np.hypot(ro.x, ro.y))) + r.radius + 1.0
         near = [q[np.hypot(q[:, 0], q[:, 1]) < reach] for q in (points, mapped)]
         upper = max(p.clearance_m, p.slow_gap_m)
         gap_o = obstacle_gaps(xy, near[0], near[1], p.map_contact_m, r.radius, upper)
-        gap_o = gap_o.reshape(s, k)
+        return gap_o.reshape(ro.x.shape)
+
+    def _person_gaps_along(self, ro: Rollouts, ppos: np.ndarray, pvel: np.ndarray) -> np.ndarray:
+        """(S, K) gaps of the robot disc to people predicted at constant velocity (held after
+        ``person_horizon_s``) along each roll-out, edge to edge."""
+        p, r = self.params, self.robot
         if len(ppos) == 0:
-            return gap_o, np.full((s, k), np.inf)
+            return np.full(ro.x.shape, np.inf)
         tp = np.minimum(ro.t, p.person_horizon_s)
         pred = ppos[None, :, :] + tp[:, None, None] * pvel[None, :, :]  # (K, J, 2)
         dx = ro.x[:, :, None] - pred[None, :, :, 0]
         dy = ro.y[:, :, None] - pred[None, :, :, 1]
-        gap_p = np.sqrt(dx * dx + dy * dy).min(axis=2) - r.radius - p.person_radius
-        return gap_o, gap_p
+        return np.sqrt(dx * dx + dy * dy).min(axis=2) - r.radius - p.person_radius
 
     def observe_map(self, fused: FusedGrid | None) -> None:
         """Optional: the newest fused grid. Its occupied cells near the robot then count as
