@@ -80,3 +80,26 @@ def test_sidewalk_course_in_the_simulator(seed: int) -> None:
     assert s["min_clearance_m"] >= 0.1
     assert s["min_person_distance_m"] >= 0.2
     assert s["min_person_distance_m"] < 3.0  # people did come near
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("seed", [0, 7])
+def test_sidewalk_course_in_the_simulator_cost_to_go(seed: int) -> None:
+    """The same course with dynamic_window's cost_to_go design (issue 14): arrives without
+    collisions, keeping a gap to people (graded there, hard only within 0.1 m)."""
+    from ace_bt.testing import run_test_episode
+
+    res = run_test_episode(
+        SIDEWALK,
+        course=True,
+        stages={"local": "dynamic_window"},
+        params={"dynamic_window": {"design": "cost_to_go"}},
+        time_limit_s=120.0,
+        seed=seed,
+    )
+    s = res.summary
+    assert s["success"] and s["reason"] == "goal_reached"
+    assert s["sim_time_s"] < 90.0
+    assert s["collisions"] == 0
+    assert s["min_clearance_m"] >= 0.1
+    assert s["min_person_distance_m"] >= 0.1

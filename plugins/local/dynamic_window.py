@@ -1,32 +1,60 @@
-"""Dynamic-window local avoidance (the default ``local`` plugin).
+"""Dynamic-window local avoidance (the default ``local`` plugin), in two designs.
 
-What it is: each control step samples target velocities (v, ω) in the window reachable from
-the current velocity within ``window_s`` at the robot's acceleration limits, rolls each out
-for ``horizon_s`` (ramping to the target at the limits, then braking to a stop at the limits
-along the same curvature), rejects roll-outs that come closer than ``radius +
-obstacle_margin`` to a laser point (this scan's, plus the last second's now behind the
-scanner) or closer than ``radius + person_radius + person_margin`` to a tracked person
-predicted at constant velocity, and scores the rest on progress and heading towards a
-lookahead point on the path, the largest distance from the path over the horizon (the path
-is what keeps clear of curbs, bench seats and car bodies, which the LMS200's plane misses),
-clearance and speed. The command is the first control step of the best roll-out, so it
-always lies within one step's acceleration of the current velocity. Rotates in place when
-the path lies far off the heading; stops at the goal; slows to ``corner_speed`` for a corner
-of the path ahead (braking for it in time). When obstacles block every forward
-arc it first turns on the spot towards a clear direction (within 90° of the target), else
-creeps through with ``squeeze_margin`` at ``squeeze_speed`` (a gap narrower than the margins
-allow; map cells then get no extra margin either); stalled for ``wriggle_after_s`` with no
-roomy progress, it turns on the spot towards a direction such a creep keeps (a pocket whose
-way out lies off the heading: every arc from standstill swings the body into what is beside
-it; narrow world, seed 1, at the bench gap), or, when that direction is straight ahead, creeps
-along an arc that narrows no gap (already inside a margin no arc is roomy, and standing would
-win on clearance for ever; narrow world, seed 1, beside a facade at the poles). A runner may
-also hand it the fused grid (:meth:`DynamicWindow.observe_map`), whose occupied cells then
-count as obstacle points, kept ``map_margin`` farther than laser points (a cell centre is not
-the edge, and the map is drawn at estimated poses). Vectorised over samples × time steps × points.
+Both sample target velocities (v, ω) in the window reachable from the current velocity within
+``window_s`` at the robot's acceleration limits, roll each out for ``horizon_s`` (ramping to
+the target at the limits, then braking to a stop at the limits along the same curvature), and
+send the first control step of the best roll-out, so that the command always lies within one
+step's acceleration of the current velocity. Both keep what is physics: that window, the
+braking tails, slowing to ``corner_speed`` for a corner of the path ahead (braking for it in
+time), capping the speed so as to stop at the goal, and stopping within ``goal_tolerance``.
+Obstacles are the scan's points (plus the last second's now behind the scanner) and, when a
+runner hands it the fused grid (:meth:`DynamicWindow.observe_map`), the grid's occupied cells,
+which cover what the LMS200's plane misses (curbs, bench seats, car bodies). Vectorised over
+samples × time steps × points.
 
-What it is not: a planner (it follows the path it is given and never searches around
-obstacles); it does not reverse (the LMS200 sees the front half-plane only).
+``design = "cost_to_go"`` (issue 14: one design; Brock & Khatib's global dynamic window). Its
+progress term is a navigation function over a 12 m × 12 m window at 0.2 m
+(:mod:`ace_bt_plugins.local.cost_to_go`, aligned with the map's axes): each cell costs 1 per
+metre, plus up to ``clearance_cost`` = 4 as the gap to an obstacle falls from ``clearance_m``
+= 0.5 m to contact, plus up to ``person_cost`` = 8 as the gap to a person (where they stand
+now) falls from ``person_clearance_m`` = 1 m, plus ``path_cost`` = 4 per metre beyond
+``path_slack_m`` = 0.2 m from the path (the path keeps clear of what the grid may not yet
+show; it is no guide within 1.65 m of a person standing on it); a cell is impassable only where
+the robot disc would touch (gap below ``contact_m`` = 0.05 m, map cells 0.05 m nearer as cell
+centres, people 0.1 m). Dijkstra from the path's sub-goal (where the path leaves the window,
+or its end) gives the cost to go, which has no local minimum but the sub-goal. Each roll-out
+scores: the cost to go at the horizon's end; ``w_turn`` = 1 × (1 − cos e)/2 for the heading
+error e there against the field's descent, and ``w_align`` = 8 × the same per metre driven
+(so that it turns on the spot while the way lies more than about 50° off, and rolls off as
+the turn completes); what people's predicted motion adds to the person cost along it; the
+distance driven faster than an allowance (``creep_speed`` = 0.3 m/s at contact, full speed
+at 0.3 m from obstacles and 1 m from people) at ``w_fast`` = 3 × the cells' cost; and
+``w_smooth`` = 0.02 per rad/s. A roll-out that touches anything (robot disc against points,
+cells and predicted people, over horizon and tail) scores worse than any that does not, and
+among touching ones the shallowest wins. So turning in place, leaving a pocket, creeping
+along a facade, passing a person slowly and close on a narrow sidewalk, and standing still
+when nothing is better all come out of the one argmin: no timers, no latched modes. Its
+parameters are ``window_m`` … ``w_smooth`` below, plus the shared ones (``horizon_s``,
+``sim_dt``, ``window_s``, ``n_v``, ``n_omega``, ``person_radius``, ``person_horizon_s``,
+``map_p_occ``, ``memory_s``, ``goal_tolerance``, ``velocity_trust``, ``corner_angle``,
+``corner_speed``). Cost: about twice the legacy design per step (bench/bench_local.py).
+
+``design = "legacy"`` (the default until the held-out check decides): rejects roll-outs that
+come closer than ``radius + obstacle_margin`` to a laser point (map cells ``map_margin``
+farther) or ``radius + person_radius + person_margin`` to a tracked person predicted at
+constant velocity, and scores the rest on progress and heading towards a lookahead point on
+the path, the largest distance from the path over the horizon, clearance and speed; with
+eight special cases grown round its local minima: rotate-in-place hysteresis
+(``rotate_threshold``), an escape turn on the spot when every forward arc is blocked (latched
+until done; also from standstill), a squeeze/creep through gaps narrower than the margins
+(``squeeze_margin``, ``squeeze_speed``), "safe progress beats standing", a stall timer
+(``wriggle_after_s``) followed by a wriggle turn towards a direction a creep keeps or a
+wriggle creep along an arc that narrows no gap (narrow world, seed 1), and a fallback that
+keeps as far as it can from a person closing in.
+
+What it is not: a planner of the whole route (cost_to_go refines the path it is given inside
+its window; legacy follows it); it does not reverse (the LMS200 sees the front half-plane
+only).
 """
 
 from __future__ import annotations
