@@ -149,6 +149,7 @@ class CostField:
     connected: bool
     cost: np.ndarray  # (n, n) the cells' costs per metre (impassable ones capped)
     frame: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    slope: tuple[np.ndarray, np.ndarray] | None = None  # smoothed (dF/dx, dF/dy) rasters
 
     def to_window(self, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Robot-frame coordinates → window coordinates."""
@@ -177,8 +178,15 @@ class CostField:
         f00, f01 = f[r0, c0], f[r0, c0 + 1]
         f10, f11 = f[r0 + 1, c0], f[r0 + 1, c0 + 1]
         val = (f00 * (1 - fu) + f01 * fu) * (1 - fv) + (f10 * (1 - fu) + f11 * fu) * fv
-        gx = ((f01 - f00) * (1 - fv) + (f11 - f10) * fv) / self.resolution
-        gy = ((f10 - f00) * (1 - fu) + (f11 - f01) * fu) / self.resolution
+        if self.slope is None:
+            gx = ((f01 - f00) * (1 - fv) + (f11 - f10) * fv) / self.resolution
+            gy = ((f10 - f00) * (1 - fu) + (f11 - f01) * fu) / self.resolution
+        else:  # the bilinear slope jumps at cell edges; the smoothed one does not
+            gx, gy = (
+                (g[r0, c0] * (1 - fu) + g[r0, c0 + 1] * fu) * (1 - fv)
+                + (g[r0 + 1, c0] * (1 - fu) + g[r0 + 1, c0 + 1] * fu) * fv
+                for g in self.slope
+            )
         c, s = np.cos(self.frame[0]), np.sin(self.frame[0])
         return val, c * gx + s * gy, -s * gx + c * gy
 
@@ -279,7 +287,11 @@ def cost_to_go(
         field = np.hypot(cx - goal[0], cy - goal[1])
     else:
         field = np.where(np.isfinite(field), field, np.nanmax(field[np.isfinite(field)]) + 1.0)
-    return CostField(field, half, res, goal, connected, capped, frame)
+    # the descent direction from a field smoothed over a cell: an 8-connected Dijkstra metric's
+    # slope turns by up to 22.5 degrees from cell to cell (a cell boundary beside the robot
+    # made its heading cost jump and stood it still; generated city, seed 11)
+    gy, gx = np.gradient(ndimage.gaussian_filter(field, 1.0, mode="nearest"), res)
+    return CostField(field, half, res, goal, connected, capped, frame, (gx, gy))
 
 
 def _fill(field: np.ndarray, step: float, rings: int = 3) -> np.ndarray:
