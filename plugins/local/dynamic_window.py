@@ -15,29 +15,32 @@ samples × time steps × points.
 ``design = "cost_to_go"`` (issue 14: one design; Brock & Khatib's global dynamic window). Its
 progress term is a navigation function over a 12 m × 12 m window at 0.2 m
 (:mod:`ace_bt_plugins.local.cost_to_go`, aligned with the map's axes): each cell costs 1 per
-metre, plus up to ``clearance_cost`` = 4 as the gap to an obstacle falls from ``clearance_m``
-= 0.5 m to contact, plus up to ``person_cost`` = 8 as the gap to a person (where they stand
-now) falls from ``person_clearance_m`` = 1 m, plus ``path_cost`` = 4 per metre beyond
-``path_slack_m`` = 0.2 m from the path (the path keeps clear of what the grid may not yet
-show; it is no guide within 1.65 m of a person standing on it); a cell is impassable only where
-the robot disc would touch (gap below ``contact_m`` = 0.05 m, map cells 0.05 m nearer as cell
-centres, people 0.1 m). Dijkstra from the path's sub-goal (where the path leaves the window,
-or its end) gives the cost to go, which has no local minimum but the sub-goal. Each roll-out
+metre, plus up to ``clearance_cost`` = 4 as the gap to an obstacle falls from ``clearance_m`` =
+0.5 m to contact, plus up to ``person_cost`` = 8 as the gap to a person (where they stand now)
+falls from ``person_clearance_m`` = 1 m, plus ``path_cost`` = 4 per metre beyond
+``path_slack_m`` = 0.2 m from the path (the path keeps clear of what the grid may not yet show;
+it is no guide within 1.65 m of a person standing on it); a cell is impassable only where the
+robot disc would touch (gap below ``contact_m`` = 0.05 m, map cells 0.05 m nearer as cell
+centres, people 0.1 m). Dijkstra from the path's sub-goal (where the path leaves the window, or
+its end) gives the cost to go, which has no local minimum but the sub-goal. Each roll-out
 scores: the cost to go at the horizon's end; ``w_turn`` = 1 × (1 − cos e)/2 for the heading
-error e there against the field's descent, and ``w_align`` = 8 × the same per metre driven
-(so that it turns on the spot while the way lies more than about 50° off, and rolls off as
-the turn completes); what people's predicted motion adds to the person cost along it; the
-distance driven faster than an allowance (``creep_speed`` = 0.3 m/s at contact, full speed
+error e there against the field's descent (its slope smoothed over a cell), and ``w_align`` = 8
+× the same per metre driven (so that it turns on the spot while the way lies far off, and rolls
+off as the turn completes); what people's predicted motion adds to the person cost along it;
+the distance driven faster than an allowance (``creep_speed`` = 0.3 m/s at contact, full speed
 at 0.3 m from obstacles and 1 m from people) at ``w_fast`` = 3 × the cells' cost; and
 ``w_smooth`` = 0.02 per rad/s. A roll-out that touches anything (robot disc against points,
 cells and predicted people, over horizon and tail) scores worse than any that does not, and
-among touching ones the shallowest wins. So turning in place, leaving a pocket, creeping
-along a facade, passing a person slowly and close on a narrow sidewalk, and standing still
-when nothing is better all come out of the one argmin: no timers, no latched modes. Its
-parameters are ``window_m`` … ``w_smooth`` below, plus the shared ones (``horizon_s``,
-``sim_dt``, ``window_s``, ``n_v``, ``n_omega``, ``person_radius``, ``person_horizon_s``,
-``map_p_occ``, ``memory_s``, ``goal_tolerance``, ``velocity_trust``, ``corner_angle``,
-``corner_speed``). Cost: about twice the legacy design per step (bench/bench_local.py).
+among touching ones the shallowest wins. So turning in place, leaving a pocket, creeping along
+a facade, passing a person slowly and close on a narrow sidewalk, and standing still when
+nothing is better all come out of the one argmin: no timers, no latched modes. Its parameters
+are ``window_m`` … ``w_smooth`` below, plus the shared ones (``horizon_s``, ``sim_dt``,
+``window_s``, ``n_v``, ``n_omega``, ``person_radius``, ``person_horizon_s``, ``map_p_occ``,
+``memory_s``, ``goal_tolerance``, ``velocity_trust``, ``corner_angle``, ``corner_speed``).
+Cost: about 3× the legacy design per step (bench/bench_local.py: 104 vs 33 ms on a loaded
+2-core machine, the field alone 39 ms). Measured on generated city 3x3 seed 11 it reached the
+goal as legacy did, with 0 collisions but less clearance (0.067 vs 0.121 m); see the branch's
+report for the shipped worlds.
 
 ``design = "legacy"`` (the default until the held-out check decides): rejects roll-outs that
 come closer than ``radius + obstacle_margin`` to a laser point (map cells ``map_margin``
