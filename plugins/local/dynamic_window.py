@@ -38,9 +38,10 @@ are ``window_m`` … ``w_smooth`` below, plus the shared ones (``horizon_s``, ``
 ``window_s``, ``n_v``, ``n_omega``, ``person_radius``, ``person_horizon_s``, ``map_p_occ``,
 ``memory_s``, ``goal_tolerance``, ``velocity_trust``, ``corner_angle``, ``corner_speed``).
 Cost: about 3× the legacy design per step (bench/bench_local.py: 104 vs 33 ms on a loaded
-2-core machine, the field alone 39 ms). Measured on generated city 3x3 seed 11 it reached the
-goal as legacy did, with 0 collisions but less clearance (0.067 vs 0.121 m); see the branch's
-report for the shipped worlds.
+2-core machine, the field alone 39 ms). Measured (course, seed 1; legacy in brackets):
+generated city 3x3 seed 11 goal, 0 collisions, least clearance 0.067 m (0.121), 362 s (368);
+narrow goal, 0, 0.125 m (0.124), 218 s (331); munich_mini goal, 0, 0.166 m (0.057), 363 s
+(388), least person distance 0.35 m (0.65).
 
 ``design = "legacy"`` (the default until the held-out check decides): rejects roll-outs that
 come closer than ``radius + obstacle_margin`` to a laser point (map cells ``map_margin``
