@@ -1,32 +1,64 @@
-"""Dynamic-window local avoidance (the default ``local`` plugin).
+"""Dynamic-window local avoidance (the default ``local`` plugin), in two designs.
 
-What it is: each control step samples target velocities (v, ω) in the window reachable from
-the current velocity within ``window_s`` at the robot's acceleration limits, rolls each out
-for ``horizon_s`` (ramping to the target at the limits, then braking to a stop at the limits
-along the same curvature), rejects roll-outs that come closer than ``radius +
-obstacle_margin`` to a laser point (this scan's, plus the last second's now behind the
-scanner) or closer than ``radius + person_radius + person_margin`` to a tracked person
-predicted at constant velocity, and scores the rest on progress and heading towards a
-lookahead point on the path, the largest distance from the path over the horizon (the path
-is what keeps clear of curbs, bench seats and car bodies, which the LMS200's plane misses),
-clearance and speed. The command is the first control step of the best roll-out, so it
-always lies within one step's acceleration of the current velocity. Rotates in place when
-the path lies far off the heading; stops at the goal; slows to ``corner_speed`` for a corner
-of the path ahead (braking for it in time). When obstacles block every forward
-arc it first turns on the spot towards a clear direction (within 90° of the target), else
-creeps through with ``squeeze_margin`` at ``squeeze_speed`` (a gap narrower than the margins
-allow; map cells then get no extra margin either); stalled for ``wriggle_after_s`` with no
-roomy progress, it turns on the spot towards a direction such a creep keeps (a pocket whose
-way out lies off the heading: every arc from standstill swings the body into what is beside
-it; narrow world, seed 1, at the bench gap), or, when that direction is straight ahead, creeps
-along an arc that narrows no gap (already inside a margin no arc is roomy, and standing would
-win on clearance for ever; narrow world, seed 1, beside a facade at the poles). A runner may
-also hand it the fused grid (:meth:`DynamicWindow.observe_map`), whose occupied cells then
-count as obstacle points, kept ``map_margin`` farther than laser points (a cell centre is not
-the edge, and the map is drawn at estimated poses). Vectorised over samples × time steps × points.
+Both sample target velocities (v, ω) in the window reachable from the current velocity within
+``window_s`` at the robot's acceleration limits, roll each out for ``horizon_s`` (ramping to
+the target at the limits, then braking to a stop at the limits along the same curvature), and
+send the first control step of the best roll-out, so that the command always lies within one
+step's acceleration of the current velocity. Both keep what is physics: that window, the
+braking tails, slowing to ``corner_speed`` for a corner of the path ahead (braking for it in
+time), capping the speed so as to stop at the goal, and stopping within ``goal_tolerance``.
+Obstacles are the scan's points (plus the last second's now behind the scanner) and, when a
+runner hands it the fused grid (:meth:`DynamicWindow.observe_map`), the grid's occupied cells,
+which cover what the LMS200's plane misses (curbs, bench seats, car bodies). Vectorised over
+samples × time steps × points.
 
-What it is not: a planner (it follows the path it is given and never searches around
-obstacles); it does not reverse (the LMS200 sees the front half-plane only).
+``design = "cost_to_go"`` (issue 14: one design; Brock & Khatib's global dynamic window). Its
+progress term is a navigation function over a 12 m × 12 m window at 0.2 m
+(:mod:`ace_bt_plugins.local.cost_to_go`, aligned with the map's axes): each cell costs 1 per
+metre, plus up to ``clearance_cost`` = 4 as the gap to an obstacle falls from ``clearance_m`` =
+0.5 m to contact, plus up to ``person_cost`` = 8 as the gap to a person (where they stand now)
+falls from ``person_clearance_m`` = 1 m, plus ``path_cost`` = 4 per metre beyond
+``path_slack_m`` = 0.2 m from the path (the path keeps clear of what the grid may not yet show;
+it is no guide within 1.65 m of a person standing on it); a cell is impassable only where the
+robot disc would touch (gap below ``contact_m`` = 0.05 m, map cells 0.05 m nearer as cell
+centres, people 0.1 m). Dijkstra from the path's sub-goal (where the path leaves the window, or
+its end) gives the cost to go, which has no local minimum but the sub-goal. Each roll-out
+scores: the cost to go at the horizon's end; ``w_turn`` = 1 × (1 − cos e)/2 for the heading
+error e there against the field's descent (its slope smoothed over a cell), and ``w_align`` = 8
+× the same per metre driven (so that it turns on the spot while the way lies far off, and rolls
+off as the turn completes); what people's predicted motion adds to the person cost along it;
+the distance driven faster than an allowance (``creep_speed`` = 0.3 m/s at contact, full speed
+at 0.3 m from obstacles and 1 m from people) at ``w_fast`` = 3 × the cells' cost; and
+``w_smooth`` = 0.02 per rad/s. A roll-out that touches anything (robot disc against points,
+cells and predicted people, over horizon and tail) scores worse than any that does not, and
+among touching ones the shallowest wins. So turning in place, leaving a pocket, creeping along
+a facade, passing a person slowly and close on a narrow sidewalk, and standing still when
+nothing is better all come out of the one argmin: no timers, no latched modes. Its parameters
+are ``window_m`` … ``w_smooth`` below, plus the shared ones (``horizon_s``, ``sim_dt``,
+``window_s``, ``n_v``, ``n_omega``, ``person_radius``, ``person_horizon_s``, ``map_p_occ``,
+``memory_s``, ``goal_tolerance``, ``velocity_trust``, ``corner_angle``, ``corner_speed``).
+Cost: about 3× the legacy design per step (bench/bench_local.py: 104 vs 33 ms on a loaded
+2-core machine, the field alone 39 ms). Measured (course, seed 1; legacy in brackets):
+generated city 3x3 seed 11 goal, 0 collisions, least clearance 0.067 m (0.121), 362 s (368);
+narrow goal, 0, 0.125 m (0.124), 218 s (331); munich_mini goal, 0, 0.166 m (0.057), 363 s
+(388), least person distance 0.35 m (0.65).
+
+``design = "legacy"`` (the default until the held-out check decides): rejects roll-outs that
+come closer than ``radius + obstacle_margin`` to a laser point (map cells ``map_margin``
+farther) or ``radius + person_radius + person_margin`` to a tracked person predicted at
+constant velocity, and scores the rest on progress and heading towards a lookahead point on
+the path, the largest distance from the path over the horizon, clearance and speed; with
+eight special cases grown round its local minima: rotate-in-place hysteresis
+(``rotate_threshold``), an escape turn on the spot when every forward arc is blocked (latched
+until done; also from standstill), a squeeze/creep through gaps narrower than the margins
+(``squeeze_margin``, ``squeeze_speed``), "safe progress beats standing", a stall timer
+(``wriggle_after_s``) followed by a wriggle turn towards a direction a creep keeps or a
+wriggle creep along an arc that narrows no gap (narrow world, seed 1), and a fallback that
+keeps as far as it can from a person closing in.
+
+What it is not: a planner of the whole route (cost_to_go refines the path it is given inside
+its window; legacy follows it); it does not reverse (the LMS200 sees the front half-plane
+only).
 """
 
 from __future__ import annotations
@@ -36,11 +68,19 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from ace_bt_plugins.local.path_follow import lookahead, resample
+from ace_bt_plugins.local.cost_to_go import (
+    CostField,
+    FieldSpec,
+    cost_to_go,
+    graded,
+    obstacle_gaps,
+)
+from ace_bt_plugins.local.path_follow import Lookahead, lookahead, resample
 from ace_bt_plugins.local.velocity import planned_from
 from scipy.spatial import cKDTree
 
 from ace_bt import StagePlugin, hookimpl
+from ace_bt.errors import InputError
 from ace_bt.geometry import Pose2D, wrap_angle
 from ace_bt.grid import P_OCC, OccupancyGrid
 from ace_bt.messages import FusedGrid, LaserScan, Path, Track
@@ -93,6 +133,29 @@ class DynamicWindowParams:
     # window around the noisy value makes braking a random walk
     corner_angle: float = 0.5  # the path turning more than this ahead is a corner (rad)
     corner_speed: float = 0.3  # ... taken at most this fast, braking for it in time (m/s)
+    # -- design = "cost_to_go" (see the module docstring); the legacy parameters above from
+    # lookahead to map_margin are not used by it
+    design: str = "legacy"  # "legacy" (sampled scores and special cases) or "cost_to_go"
+    window_m: float = 12.0  # the cost-to-go window's side, centred on the robot (m)
+    window_resolution: float = 0.2  # ... its cells (m)
+    contact_m: float = 0.05  # an obstacle gap below this is contact: the only hard limit (m)
+    map_contact_m: float = 0.05  # map cells count this much nearer (a cell centre is not the
+    # edge it stands for; the map is drawn at estimated poses) (m)
+    clearance_m: float = 0.5  # obstacle gaps below this cost extra per metre, linearly ...
+    clearance_cost: float = 4.0  # ... up to this at contact (per metre travelled)
+    person_contact_m: float = 0.1  # a person gap below this is contact (edge to edge, m)
+    person_clearance_m: float = 1.0  # person gaps below this cost extra per metre ...
+    person_cost: float = 8.0  # ... up to this at contact
+    path_slack_m: float = 0.2  # distance from the path that costs nothing (m) ...
+    path_cost: float = 4.0  # ... beyond it, this per metre off the path per metre travelled
+    w_turn: float = 1.0  # cost (m) of ending the horizon facing away from the field's descent
+    w_align: float = 8.0  # cost per metre driven facing away from it (1 - cos of the error)/2:
+    # turning on the spot beats an arc while the error exceeds about 50 degrees
+    creep_speed: float = 0.3  # the speed allowed at contact; full speed at a gap of ...
+    slow_gap_m: float = 0.3  # ... this to obstacles (m) and ...
+    person_slow_gap_m: float = 1.0  # ... this to people (m)
+    w_fast: float = 3.0  # cost per metre driven faster than that allowance
+    w_smooth: float = 0.02  # cost per rad/s of turn rate (breaks ties towards straight)
 
 
 @dataclass(frozen=True)
@@ -172,6 +235,14 @@ class DynamicWindow:
         self._last: tuple[float, float] | None = None  # the last command sent
         self._stalled = False  # set by choose(): standing, obstacles leave no roomy progress
         self._stalled_since: float | None = None
+        if p.design not in ("legacy", "cost_to_go"):
+            raise InputError(f"dynamic_window.design: legacy or cost_to_go, not {p.design!r}")
+        self._spec = FieldSpec(
+            p.window_m, p.window_resolution, self.robot.radius, p.contact_m, p.clearance_m,
+            p.clearance_cost, p.person_radius, p.person_contact_m, p.person_clearance_m,
+            p.person_cost, p.path_slack_m, p.path_cost,
+        )  # fmt: skip
+        self.last_field: CostField | None = None  # the newest cost-to-go field (cost_to_go)
 
     # -- the stage ----------------------------------------------------------------------
     def command(
@@ -211,6 +282,8 @@ class DynamicWindow:
             self._rotating = False
             self._escape_to = None
             return self._step_towards(v0, w0, 0.0, 0.0)
+        if self.params.design == "cost_to_go":
+            return self._command_cost_to_go(pose, v0, w0, local, la, scan, tracks, stamp)
         if self._escape_to is not None:  # finish turning towards the clear direction
             err = float(wrap_angle(self._escape_to - pose.theta))
             if abs(err) > math.radians(2.0):
@@ -244,15 +317,122 @@ class DynamicWindow:
             self._escape_to = float(wrap_angle(pose.theta + self._escape))
         return cmd
 
+    def _command_cost_to_go(
+        self,
+        pose: Pose2D,
+        v0: float,
+        w0: float,
+        local: np.ndarray,
+        la: Lookahead,
+        scan: LaserScan | None,
+        tracks: Sequence[Track],
+        stamp: float,
+    ) -> tuple[float, float]:
+        """design = "cost_to_go": gather the robot-frame inputs of :meth:`plan`."""
+        p = self.params
+        points = self._remember(pose, scan, stamp)
+        reach = 0.75 * p.window_m + p.clearance_m + self.robot.radius
+        mapped = self._map_points(pose, reach) if self._grid is not None else np.zeros((0, 2))
+        ppos, pvel = people_in_robot_frame(tracks, pose)
+        ahead = resample(local, la.along, 1.5 * p.window_m, 0.1)
+        remaining = max(la.remaining, math.hypot(*la.goal))
+        v_limit = self.corner_limit(local, la.along)
+        return self.plan(v0, w0, ahead, remaining, points, mapped, ppos, pvel, v_limit, pose)
+
+    def plan(
+        self,
+        v0: float,
+        w0: float,
+        ahead: np.ndarray,
+        remaining: float,
+        points: np.ndarray,
+        mapped: np.ndarray,
+        ppos: np.ndarray,
+        pvel: np.ndarray,
+        v_limit: float = math.inf,
+        pose: Pose2D | None = None,
+    ) -> tuple[float, float]:
+        """design = "cost_to_go": one argmin over the window (all inputs robot frame: ``ahead``
+        the path from the robot's projection on, 0.1 m apart; ``points`` laser points;
+        ``mapped`` occupied map cells; ``ppos``/``pvel`` people; ``pose`` the robot's, which
+        only aligns the field's window with the map's axes). See the module docstring."""
+        p, r = self.params, self.robot
+        pose = pose or Pose2D(0.0, 0.0, 0.0)
+        res = p.window_resolution
+        centre = np.round(np.array([pose.x, pose.y]) / res) * res
+        frame = (pose.theta, pose.x - float(centre[0]), pose.y - float(centre[1]))
+        field = cost_to_go(self._spec, points, mapped, p.map_contact_m, ppos, ahead, frame)
+        self.last_field = field
+        vt, wt = self.window(v0, w0, remaining, v_limit)
+        ro = rollout(v0, w0, vt, wt, r, p.sim_dt, self._k_h, self._k_tail)
+        gap_o = self._obstacle_gaps_along(ro, points, mapped)
+        gap_p = self._person_gaps_along(ro, ppos, pvel)
+        gap_now = self._person_gaps_along(ro, ppos, np.zeros_like(pvel))[:, : ro.k_h]
+        touch = np.maximum(0.0, p.contact_m - gap_o).max(axis=1)
+        touch += np.maximum(0.0, p.person_contact_m - gap_p).max(axis=1)
+        h = ro.k_h
+        x0 = np.concatenate([np.zeros((len(vt), 1)), ro.x[:, : h - 1]], axis=1)
+        y0 = np.concatenate([np.zeros((len(vt), 1)), ro.y[:, : h - 1]], axis=1)
+        ds = np.hypot(ro.x[:, :h] - x0, ro.y[:, :h] - y0)  # (S, k_h) step lengths
+        go, gp = gap_o[:, :h], gap_p[:, :h]
+        # the field prices people where they stand; a roll-out pays what their motion adds
+        moved = graded(gp, p.person_clearance_m, p.person_cost)
+        moved -= graded(gap_now, p.person_clearance_m, p.person_cost)
+        allowed = p.creep_speed + (r.v_max - p.creep_speed) * np.clip(
+            np.minimum(go / p.slow_gap_m, gp / p.person_slow_gap_m), 0.0, 1.0
+        )
+        # in units of the field: faster than allowed gains cell cost per metre, pays more
+        cells = field.cell_cost(ro.x[:, :h], ro.y[:, :h])
+        fast = (np.maximum(0.0, ds - allowed * p.sim_dt) * cells).sum(axis=1)
+        f, gx, gy = field.lookup(ro.x[:, :h], ro.y[:, :h])
+        # 0 driving down the field's slope, 1 driving up it; free at the sub-goal (f ~ 0)
+        off = 0.5 * (1.0 - np.cos(np.arctan2(-gy, -gx) - ro.th[:, :h]))
+        off = np.where(np.hypot(gx, gy) > 1e-6, off, 0.0) * np.clip(f / 0.5, 0.0, 1.0)
+        score = f[:, -1] + ((np.maximum(moved, 0.0) + p.w_align * off) * ds).sum(axis=1)
+        score += p.w_turn * off[:, -1] + p.w_fast * fast
+        score += p.w_smooth * np.abs(wt)
+        # contact: worse than any roll-out without it; among touching ones the shallowest
+        score = np.where(touch > 0.0, 1e6 * (1.0 + touch), score)
+        best = int(np.argmin(score))
+        self.last_scores = (vt, wt, score, touch)
+        return self._step_towards(v0, w0, float(vt[best]), float(wt[best]))
+
+    def _obstacle_gaps_along(
+        self, ro: Rollouts, points: np.ndarray, mapped: np.ndarray
+    ) -> np.ndarray:
+        """(S, K) gaps of the robot disc to obstacle points and map cells along each roll-out,
+        edge to edge (capped at ``clearance_m`` or ``slow_gap_m``)."""
+        p, r = self.params, self.robot
+        xy = np.stack([ro.x.ravel(), ro.y.ravel()], axis=1)
+        reach = float(np.max(np.hypot(ro.x, ro.y))) + r.radius + 1.0
+        near = [q[np.hypot(q[:, 0], q[:, 1]) < reach] for q in (points, mapped)]
+        upper = max(p.clearance_m, p.slow_gap_m)
+        gap_o = obstacle_gaps(xy, near[0], near[1], p.map_contact_m, r.radius, upper)
+        return gap_o.reshape(ro.x.shape)
+
+    def _person_gaps_along(self, ro: Rollouts, ppos: np.ndarray, pvel: np.ndarray) -> np.ndarray:
+        """(S, K) gaps of the robot disc to people predicted at constant velocity (held after
+        ``person_horizon_s``) along each roll-out, edge to edge."""
+        p, r = self.params, self.robot
+        if len(ppos) == 0:
+            return np.full(ro.x.shape, np.inf)
+        tp = np.minimum(ro.t, p.person_horizon_s)
+        pred = ppos[None, :, :] + tp[:, None, None] * pvel[None, :, :]  # (K, J, 2)
+        dx = ro.x[:, :, None] - pred[None, :, :, 0]
+        dy = ro.y[:, :, None] - pred[None, :, :, 1]
+        return np.sqrt(dx * dx + dy * dy).min(axis=2) - r.radius - p.person_radius
+
     def observe_map(self, fused: FusedGrid | None) -> None:
         """Optional: the newest fused grid. Its occupied cells near the robot then count as
         obstacle points too, covering what the LMS200's plane misses (curbs, bench seats, car
         bodies). A runner that never calls this gets scan-only avoidance."""
         self._grid = None if fused is None else fused.grid
 
-    def _map_points(self, pose: Pose2D) -> np.ndarray:
-        """Centres of occupied cells within ``map_radius`` of the pose, robot frame."""
-        g, rad = self._grid, self.params.map_radius
+    def _map_points(self, pose: Pose2D, radius: float | None = None) -> np.ndarray:
+        """Centres of occupied cells within ``radius`` (default ``map_radius``) of the pose
+        (a square), robot frame."""
+        g = self._grid
+        rad = self.params.map_radius if radius is None else radius
         assert g is not None
         lo = g.world_to_cell(np.array([pose.x - rad, pose.y - rad]))
         hi = g.world_to_cell(np.array([pose.x + rad, pose.y + rad])) + 1
