@@ -133,7 +133,9 @@ COMBINATIONS = [("munich_mini", "vis-vor"), ("narrow", "vis-vor")]
 """(world, variant of experiments/course_check.yaml) pairs run here: the default planner on
 both worlds (about 45 s of wall time each on a quiet 2-core machine). Measured on 2026-12-14
 with rbpf_grid's present defaults, all 36 runs of {munich_mini, narrow} x {vis-vor,
-diffusion, grid-astar} x seeds 1-6 reached the goal without collisions; least clearance
+diffusion, grid-astar} x seeds 1-6 reached the goal (by the robot's belief; judged on the
+truth since 2026-12-21, the vis-vor runs on munich_mini 1-6 and narrow 1-3 all still do,
+goal_distance_m 0.29-0.61 m) without collisions; least clearance
 0.024-0.32 m (munich_mini vis-vor seed 3 the least), ATE 0.10-0.47 m (mean 0.175). What it
 took (earlier trees failed 4 of the 6 seed-1 runs): the navigator plans around people who
 stand (munich diffusion stalled facing one at the first corner), dynamic_window wriggles out

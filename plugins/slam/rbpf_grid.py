@@ -96,7 +96,11 @@ beside a facade at the narrow world's poles, ATE 0.15 and 0.17 m), none collides
 none collides, 0.195 (median 0.167, max 0.595; 4 over 0.3 m). Replayed on the 36 streams the
 defaults drove there (their replays reproduce the live ATE to 1 mm), the coarse settings give
 0.204 (median 0.174, max 0.982; 4 over 0.3 m): the defaults win on either set of paths.
-Judge a change on all three.
+Judge a change on all three. (Those "reach the goal" counts were the robot's belief, within
+0.5 m of its estimate. Judged on the truth, goal_distance_m <= 1 m, bench/bench_unseen.py at
+cf729d8 gave the defaults' vis-vor third 9 of 9 on munich_mini seeds 1-6 and narrow 1-3, no
+collision; the 20 held-out generated cities of seeds 100000-100019 gave 10 of 20, 41 curb
+contacts in 13 runs, median slam_ate_m 0.279 m, max 1.685: the shipped worlds flatter.)
 Updates come about 1.6 times as often as at 0.5 m: 2.6 ms per 20 Hz step on the recorded course
 against 1.7 (30 particles); one update 12.6 ms with 30 particles, 33.4 with 100.
 
