@@ -257,6 +257,49 @@ BLACKBOARD_KEYS: dict[str, BlackboardKey] = {
             "Set to an ErrorCode value by a behaviour that ends the episode (e.g. "
             "goal_reached); the runner stops after the tick.",
         ),
+        # -- the mission's own keys (ace_bt.behaviours.mission / dialogue) -----------
+        _key(
+            "/route",
+            "RouteGraph",
+            "behaviours",
+            "The route graph (ALGORITHMS §6), created by update_route on the first tick and "
+            "changed in place by the mission's behaviours.",
+        ),
+        _key(
+            "/mission/state",
+            "MissionMemory",
+            "behaviours",
+            "What the mission remembers between ticks (ace_bt.mission.memory): people asked, "
+            "the leader, the recognised place, the crossing's start; written by update_route.",
+        ),
+        _key(
+            "/mission/events",
+            "MissionEvents",
+            "behaviours",
+            "Events the mission's behaviours log (route changes, approaches); the runner "
+            "drains them into events.jsonl after every tick.",
+        ),
+        _key(
+            "/mission/error",
+            "str | None",
+            "behaviours",
+            "The mission's own error code (person_*, route_*, dead_end, lost_person, "
+            "no_person_found) for the recovery branches; None when there is none.",
+        ),
+        _key(
+            "/mission/engaged_track",
+            "int | None",
+            "behaviours",
+            "Track id of the person being approached, addressed or leading (the safety guard "
+            "excepts them); None when nobody is.",
+        ),
+        _key(
+            "/mission/leader",
+            "int | None",
+            "behaviours",
+            "Track id of the person leading the robot across a street, None when nobody is "
+            "(the runner's stuck detector does not count that time).",
+        ),
     )
 }
 """Every blackboard key, by absolute name."""

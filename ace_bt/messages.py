@@ -328,12 +328,16 @@ class VelocityCommand:
 @dataclass(frozen=True)
 class NavGoal:
     """What a behaviour asks navigation for: reach (x, y) in the map frame within
-    ``tolerance``. ``allow_carriageway`` is set only by follow_person_across_street."""
+    ``tolerance``. ``allow_carriageway`` is set only by follow_person_across_street.
+    ``heading`` (map frame, radians; None: any) is the heading to turn to on the spot once
+    there, within ``heading_tolerance`` (e.g. facing a person to talk to them)."""
 
     x: float
     y: float
     tolerance: float = 0.5
     allow_carriageway: bool = False
+    heading: float | None = None
+    heading_tolerance: float = 0.15
 
 
 class NavState(str, Enum):

@@ -9,10 +9,10 @@ following and navigation conditions). What it is not: the tree machinery
 from __future__ import annotations
 
 from ace_bt import hookimpl
-from ace_bt.behaviours import generic, navigation
+from ace_bt.behaviours import dialogue, generic, mission, navigation
 
 
 @hookimpl
 def ace_behaviours() -> list[type]:
     """Every built-in behaviour class."""
-    return [*generic.BEHAVIOURS, *navigation.BEHAVIOURS]
+    return [*generic.BEHAVIOURS, *navigation.BEHAVIOURS, *mission.BEHAVIOURS, *dialogue.BEHAVIOURS]

@@ -33,7 +33,15 @@ from py_trees.blackboard import Blackboard
 
 from ace_bt.errors import ErrorCode
 from ace_bt.hookspecs import BLACKBOARD_KEYS
-from ace_bt.messages import NavGoal, NavState, NavStatus, Utterance, VelocityCommand
+from ace_bt.messages import (
+    HRI_REPLY_TIMEOUT_S,
+    NavGoal,
+    NavState,
+    NavStatus,
+    Question,
+    Utterance,
+    VelocityCommand,
+)
 from ace_bt.plugins import PluginFailure, Selection
 from ace_bt.robot import RobotSpec
 from ace_bt.runner.events import EventLog, Events
@@ -196,6 +204,8 @@ class Episode:
         self._pending_error: str | None = None
         self._next_tick_event = 0.0
         self._stuck_anchor: tuple[float, float, float] | None = None
+        self._awaiting: Utterance | None = None  # the question whose reply is awaited
+        self.route_graph: Any = None  # the mission's route graph (/route), if any
         self.trajectory: list[tuple[float, float, float, float, float]] = []
         self.world_trajectory: list[tuple[float, float]] = []
         self._frames: list[Any] = []
@@ -256,6 +266,8 @@ class Episode:
         _STORAGE["/hri/replies"] = tuple(frame.replies)
         for reply in frame.replies:
             _STORAGE["/hri/reply"] = reply
+            if self._awaiting is not None and reply.answers(self._awaiting):
+                self._awaiting = None
             asked = reply.in_reply_to
             self.log.emit(
                 t,
@@ -328,6 +340,7 @@ class Episode:
             self._behaviour_failure(t, exc)
             return True
         self._log_status_changes(t)
+        self._drain_mission_events(t)
         self._speak(t)
         est = self.perception.pose if self.perception.estimate is not None else None
         with wall.measuring():  # the metrics; nothing in here reaches the robot's side
@@ -396,12 +409,27 @@ class Episode:
         self.reason, self.success = ErrorCode.PLUGIN_ERROR.value, False
         self.command = VelocityCommand(0.0, 0.0, 0.0)
 
+    def _drain_mission_events(self, t: float) -> None:
+        """The events the mission's behaviours queued on ``/mission/events`` this tick (the
+        route graph's ``route`` events among them) go to events.jsonl, in order."""
+        queue = _STORAGE.get("/mission/events")
+        self.route_graph = _STORAGE.get("/route", self.route_graph)
+        drain = getattr(queue, "drain", None)
+        if drain is None:
+            return
+        for ev in drain():
+            ev = dict(ev)
+            stamp = float(ev.pop("t", t))
+            kind = str(ev.pop("type", "mission"))
+            self.log.emit(stamp, kind, **ev)
+
     def _speak(self, t: float) -> None:
         say = _STORAGE.get("/hri/say")
         if say is None:
             return
         _STORAGE.pop("/hri/say", None)
         if isinstance(say, Utterance):
+            self._awaiting = None if say.question is Question.THANKS else say
             self.sim.say(say)
             bearing = {} if say.bearing is None else {"bearing": say.bearing}
             self.log.emit(
@@ -462,10 +490,20 @@ class Episode:
         if self.success and not there:
             self.success, self.reason = False, ErrorCode.WRONG_PLACE.value
 
+    def _waiting_on_a_person(self, t: float) -> bool:
+        """SPEC: the stuck detector does not count time while a question awaits its reply
+        (up to the reply timeout) or a person is leading the robot."""
+        asked = self._awaiting
+        if asked is not None and t - asked.stamp < HRI_REPLY_TIMEOUT_S:
+            return True
+        return _STORAGE.get("/mission/leader") is not None
+
     def _stuck(self, t: float) -> bool:
         with wall.measuring():  # the stuck detector judges progress on the truth
             x, y, _ = self.sim.true_pose_map()
         a = self._stuck_anchor
+        if a is not None and self._waiting_on_a_person(t):  # that time does not count
+            self._stuck_anchor = a = (a[0], a[1], a[2] + self.config.robot.dt)
         if a is None or math.hypot(x - a[0], y - a[1]) >= self.config.stuck_distance_m:
             self._stuck_anchor = (x, y, t)
             return False

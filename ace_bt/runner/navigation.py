@@ -128,6 +128,10 @@ class Navigator:
         if goal is None:
             return self._result(0.0, 0.0, t, None, events)
         if math.hypot(goal.x - pose.x, goal.y - pose.y) <= goal.tolerance:
+            turn = self._turn_to(goal, pose)
+            if turn is not None:  # there, not yet facing the goal's heading: turn on the spot
+                self.state, self.error = NavState.ACTIVE, None
+                return self._result(0.0, turn, t, None, events)
             if self.state is not NavState.REACHED:
                 events.append({"event": "reached", "x": goal.x, "y": goal.y})
             self.state, self.error = NavState.REACHED, None
@@ -181,6 +185,18 @@ class Navigator:
         return self._result(float(v), float(omega), t, raised, events)
 
     # ------------------------------------------------------------------------------
+    def _turn_to(self, goal: NavGoal, pose: Pose2D) -> float | None:
+        """The turn rate that brings the robot to ``goal.heading`` on the spot, or None when
+        the goal has no heading or the robot faces it (twice the tolerance once reached, so
+        that heading noise does not start the turn again)."""
+        if goal.heading is None:
+            return None
+        err = math.atan2(math.sin(goal.heading - pose.theta), math.cos(goal.heading - pose.theta))
+        slack = 2.0 if self.state is NavState.REACHED else 1.0
+        if abs(err) <= slack * goal.heading_tolerance:
+            return None
+        return float(np.clip(1.5 * err, -0.6, 0.6))
+
     def _result(
         self, v: float, omega: float, t: float, error: StageError | None, events: Sequence
     ) -> NavResult:

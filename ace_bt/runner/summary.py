@@ -80,7 +80,8 @@ def rounded(value: float | None) -> float | None:
 
 
 def write_outputs(ep: Any, summary: dict[str, Any]) -> None:
-    """summary.json, PNGs, the GIF and the recording into the episode's folder."""
+    """summary.json, PNGs (route_graph.png when the tree kept a route graph on ``/route``),
+    the GIF and the recording into the episode's folder."""
     if ep.out_dir is None:
         return
     with open(ep.out_dir / "summary.json", "w", encoding="utf-8") as fh:
@@ -89,6 +90,12 @@ def write_outputs(ep: Any, summary: dict[str, Any]) -> None:
     from ace_bt.runner import plots
 
     plots.write_episode_pngs(ep)
+    graph = getattr(ep, "route_graph", None)
+    if graph is not None:  # a mission kept a route graph: ACE's Fig. 9
+        from ace_bt.mission.draw import save_route_graph_png
+
+        est = [(row[1], row[2]) for row in ep.trajectory]
+        save_route_graph_png(ep.out_dir / "route_graph.png", graph, est, title=str(ep.reason))
     if ep.gif is not None:
         ep.gif.save(ep.out_dir / "episode.gif")
     if ep.recorder is not None:

@@ -1,0 +1,527 @@
+"""The mission's behaviours that deal with people: approach one, ask the way (SPEC "Dialogue
+protocol"), make sure of a doubtful answer, be led across a street.
+
+What it is: ``approach_pedestrian`` (pick a tracked person not asked yet, reach talking
+distance — SPEC hearing: stopped within 1.0 m edge to edge, facing them — and face them),
+``ask_directions`` (help → direction (coarse, the head pans that way) → pick (fine) → route
+buttons → "would you lead me across?" when a street lies ahead, naming it by bearing → thank
+you; an answer in conflict with the route graph leaves ``route_conflict`` for
+``confirm_answer``, which asks "are you sure?"), and ``follow_person_across_street`` (follow
+the leader at a safe distance over the ramps and across; the only behaviour whose navigation
+goals allow the carriageway). Each question waits for the reply that answers it on
+``/hri/replies``; none within :data:`~ace_bt.messages.HRI_REPLY_TIMEOUT_S` is
+``person_ignored``. What it is not: the HRI channel (the simulator's) or the route graph's
+rules.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+from py_trees.common import Status
+
+from ace_bt.behaviours.mission import _IN, _KEYS, MissionBehaviour, candidates, ports
+from ace_bt.errors import ErrorCode
+from ace_bt.geometry import Pose2D, wrap_angle
+from ace_bt.messages import (
+    HRI_REPLY_TIMEOUT_S,
+    HriReply,
+    NavGoal,
+    Question,
+    ReplyKind,
+    Track,
+    Utterance,
+)
+from ace_bt.mission.perception import crossing_bearing
+from ace_bt.mission.route_graph import Answer
+from ace_bt.tree.behaviour import PortInformation
+
+PERSON_RADIUS = 0.25
+"""A pedestrian's radius (SPEC), for edge-to-edge distances from track centres."""
+ROBOT_RADIUS = 0.4
+
+_TALK_IN = ("pose", "time", "route", "memory", "tracks", "velocity", "error")
+_TALK_OUT = ("goal", "head_pan", "set_error", "engaged", "leader")
+
+
+def _talk_ports() -> tuple[dict[str, PortInformation], dict[str, PortInformation], dict[str, str]]:
+    ins, outs, keys = ports(_TALK_IN, _TALK_OUT)
+    ins = {
+        **ins,
+        "replies": PortInformation(tuple, required=False, description="this tick's HRI replies"),
+        "goal_name": PortInformation(str, required=False, description="the place to reach"),
+        "engaged_in": PortInformation(int, required=False, description="the person engaged"),
+    }
+    outs = {**outs, "say": PortInformation(Utterance, description="what to say")}
+    keys = {
+        **keys,
+        "replies": "/hri/replies",
+        "goal_name": "/goal_name",
+        "engaged_in": "/mission/engaged_track",
+        "say": "/hri/say",
+    }
+    return ins, outs, keys
+
+
+class TalkingBehaviour(MissionBehaviour):
+    """Helpers for the behaviours that speak (not registered itself)."""
+
+    def track(self, track_id: int | None, max_age: float = 3.0) -> Track | None:
+        if track_id is None:
+            return None
+        for tr in self.fresh_tracks(max_age):
+            if tr.id == track_id:
+                return tr
+        return None
+
+    def say(self, question: Question, bearing: float | None = None) -> Utterance:
+        utt = Utterance(self.now(), question, str(self.value("goal_name") or ""), bearing)
+        self._set_output("say", utt)
+        self._asked = utt
+        return utt
+
+    def reply(self) -> HriReply | None:
+        """The reply to the last utterance, if it arrived this tick."""
+        asked = getattr(self, "_asked", None)
+        if asked is None:
+            return None
+        for r in self.value("replies") or ():
+            if r.answers(asked):
+                return r
+        return None
+
+    def ignored(self) -> bool:
+        asked = getattr(self, "_asked", None)
+        return asked is not None and self.now() - asked.stamp >= HRI_REPLY_TIMEOUT_S
+
+    def done_with(self, track_id: int | None, where: Track | None) -> None:
+        """The person is not asked again (by id, and by where they stand)."""
+        mem = self.memory()
+        if mem is None or track_id is None:
+            return
+        mem.asked.add(int(track_id))
+        if where is not None:
+            mem.asked_at.append((where.x, where.y))
+
+
+# ================================================================ approach_pedestrian ==
+
+
+@dataclass(frozen=True)
+class ApproachParams:
+    """Parameters of :class:`ApproachPedestrian`."""
+
+    max_range: float = 15.0
+    """Only people tracked within this distance (m) are approached."""
+    gap: float = 0.6
+    """Stop this far from them, edge to edge (m; SPEC hearing: at most 1.0)."""
+    timeout_s: float = 60.0
+    """Give up on a person not reached in this long (s) and try another."""
+
+
+class ApproachPedestrian(TalkingBehaviour):
+    """Approach a person not asked yet (by track id), nearest first: drive to talking
+    distance on the robot's side of them and turn to face them (``NavGoal.heading``);
+    SUCCESS once stopped within hearing distance facing them. The person is
+    ``/mission/engaged_track`` from the choice on. FAILURE with ``no_person_found`` when
+    nobody is in sight; FAILURE (the person marked asked) when they are lost or not reached in
+    ``timeout_s``.
+
+    Ports: in ``pose``, ``time``, ``route``, ``memory``, ``tracks``, ``velocity``,
+    ``nav_status``; out ``goal``, ``head_pan``, ``set_error``, ``engaged``.
+    """
+
+    NAME = "approach_pedestrian"
+    Params = ApproachParams
+    INPUT_PORTS, OUTPUT_PORTS, DEFAULT_KEYS = _talk_ports()
+    INPUT_PORTS = {**INPUT_PORTS, "nav_status": _IN["nav_status"]}  # noqa: RUF012
+    DEFAULT_KEYS = {**DEFAULT_KEYS, "nav_status": _KEYS["nav_status"]}  # noqa: RUF012
+
+    def initialise(self) -> None:
+        self._target: int | None = None
+        self._since = self.now()
+        self._last_goal = None
+        self._aim: tuple[float, float] | None = None
+
+    def update(self) -> Status:
+        pose, mem, t = self.pose(), self.memory(), self.now()
+        if pose is None or mem is None:
+            return Status.FAILURE
+        person = self.track(self._target)
+        if person is None:
+            if self._target is not None:  # lost from sight: someone else
+                self.log_event("person_lost", track=self._target)
+                self.done_with(self._target, None)
+                return self._give_up()
+            found = candidates(self.fresh_tracks(), pose, mem, self.params.max_range)
+            if not found:
+                return self.fail(ErrorCode.NO_PERSON_FOUND, "nobody in sight")
+            person = found[0]
+            self._target, self._since = person.id, t
+            self.engage(person.id)
+            self.log_event("approach", track=person.id, at=[person.x, person.y])
+        if t - self._since > self.params.timeout_s:
+            self.done_with(person.id, person)
+            self.log_event("approach_timeout", track=person.id)
+            return self._give_up()
+        dx, dy = person.x - pose.x, person.y - pose.y
+        dist = math.hypot(dx, dy)
+        facing = abs(float(wrap_angle(math.atan2(dy, dx) - pose.theta)))
+        v, w = self.value("velocity") or (0.0, 0.0)
+        gap = dist - ROBOT_RADIUS - PERSON_RADIUS
+        if gap <= 0.95 and facing <= math.radians(20.0) and abs(v) < 0.03 and abs(w) < 0.03:
+            self.set_goal(None)
+            self.feedback_message = f"in front of person {person.id}"
+            return Status.SUCCESS
+        self._head_for(person, pose)
+        return Status.RUNNING
+
+    def _head_for(self, person: Track, pose: Pose2D) -> None:
+        """Talking distance on the robot's side of the person, facing them; the spot is kept
+        while they stand (re-aimed when they moved)."""
+        stand = self.params.gap + ROBOT_RADIUS + PERSON_RADIUS
+        if self._aim is None or math.hypot(person.x - self._aim[0], person.y - self._aim[1]) > 0.4:
+            self._aim = (person.x, person.y)
+            dx, dy = pose.x - person.x, pose.y - person.y
+            d = max(math.hypot(dx, dy), 1e-6)
+            gx, gy = person.x + stand * dx / d, person.y + stand * dy / d
+            if d < stand:  # already closer than the spot: stay, only turn
+                gx, gy = pose.x, pose.y
+            heading = math.atan2(person.y - gy, person.x - gx)
+            self.set_goal(NavGoal(gx, gy, 0.25, heading=heading, heading_tolerance=0.12))
+        bearing = float(wrap_angle(math.atan2(person.y - pose.y, person.x - pose.x) - pose.theta))
+        self._set_output("head_pan", max(-1.2, min(1.2, bearing)))
+        self.feedback_message = f"approaching person {person.id}"
+
+    def _give_up(self) -> Status:
+        self.engage(None)
+        self.set_goal(None)
+        self._target = None
+        return Status.FAILURE
+
+
+# ===================================================================== ask_directions ==
+
+
+_FAILURES = {
+    ReplyKind.REFUSE: ErrorCode.PERSON_REFUSED,
+    ReplyKind.DONT_KNOW: ErrorCode.PERSON_DONT_KNOW,
+    ReplyKind.WALK_AWAY: ErrorCode.PERSON_WALKED_AWAY,
+}
+
+
+@dataclass(frozen=True)
+class AskParams:
+    """Parameters of :class:`AskDirections`."""
+
+    walk_away_m: float = 2.5
+    """The person counts as walked away when their track is this far (m, edge to edge)."""
+    ask_crossing: bool = True
+    """Ask "would you lead me across?" when a street lies ahead."""
+
+
+class AskDirections(TalkingBehaviour):
+    """The dialogue protocol with the engaged person (SPEC), one question and one reply at a
+    time: HELP → DIRECTION (coarse pointing; the head pans that way) → PICK (the exact
+    direction) → ROUTE (the buttons) → the answer laid over the route graph → CROSS_STREET
+    when a street must be crossed before the next action (the utterance names it by bearing,
+    robot frame) → THANKS (after a crossing, follow_person_across_street thanks).
+
+    SUCCESS once the answer is applied (and, with a crossing ahead, the person agreed to
+    lead: ``/mission/leader``). FAILURE with ``person_refused`` / ``person_dont_know`` /
+    ``person_walked_away`` (a reply, or their track leaving) / ``person_ignored`` (no reply
+    within HRI_REPLY_TIMEOUT_S) — the person is not asked again; with ``route_conflict`` when
+    the answer is implausible (held in the graph, the person still engaged: confirm_answer
+    asks "are you sure?"). A refusal to lead ends the talk with thanks (SUCCESS: the way is
+    known; someone else is asked to lead).
+
+    Ports: in ``pose``, ``time``, ``route``, ``memory``, ``tracks``, ``velocity``,
+    ``replies`` (``/hri/replies``), ``goal_name``, ``engaged_in``; out ``say``, ``goal``,
+    ``head_pan``, ``set_error``, ``engaged``, ``leader``.
+    """
+
+    NAME = "ask_directions"
+    Params = AskParams
+    INPUT_PORTS, OUTPUT_PORTS, DEFAULT_KEYS = _talk_ports()
+
+    def initialise(self) -> None:
+        self._step: Question | None = None
+        self._asked = None
+        self._coarse: float | None = None
+        self._fine: float | None = None
+        self._pose_asked: Pose2D | None = None
+        self._person: int | None = self.value("engaged_in")
+        self._where: Track | None = None
+
+    def update(self) -> Status:
+        pose = self.pose()
+        if pose is None or self._person is None:
+            return Status.FAILURE
+        self.set_goal(None)  # stand still: people hear a robot that has stopped
+        person = self.track(self._person)
+        if person is not None:
+            self._where = person
+            gap = math.hypot(person.x - pose.x, person.y - pose.y) - ROBOT_RADIUS - PERSON_RADIUS
+            if gap > self.params.walk_away_m:
+                return self._end(ErrorCode.PERSON_WALKED_AWAY, "they walked away", thank=False)
+        if self._step is None:
+            self._step = Question.HELP
+            self.say(Question.HELP)
+            self.log_event("ask", track=self._person)
+            return Status.RUNNING
+        reply = self.reply()
+        if reply is None:
+            if self.ignored():
+                return self._end(ErrorCode.PERSON_IGNORED, "no reply", thank=False)
+            return Status.RUNNING
+        return self._next(reply, pose)
+
+    def _next(self, reply: HriReply, pose: Pose2D) -> Status:
+        kind = ReplyKind(reply.kind)
+        step = self._step
+        if kind in _FAILURES:
+            return self._end(_FAILURES[kind], f"{kind.value} to {step.value}", thank=True)
+        if step == Question.HELP:
+            return self._ask(Question.DIRECTION)
+        if step == Question.DIRECTION:
+            if reply.coarse_bearing is None:
+                return self._end(ErrorCode.PERSON_DONT_KNOW, "no pointing", thank=True)
+            self._coarse = reply.coarse_bearing
+            self._pose_asked = pose
+            self._set_output("head_pan", max(-1.5, min(1.5, float(self._coarse))))
+            return self._ask(Question.PICK)
+        if step == Question.PICK:
+            self._fine = reply.fine_bearing if reply.fine_bearing is not None else self._coarse
+            return self._ask(Question.ROUTE)
+        if step == Question.ROUTE:
+            return self._answer(reply, pose)
+        if step == Question.CROSS_STREET:
+            if kind is ReplyKind.YES:
+                mem = self.memory()
+                assert mem is not None
+                mem.leader = self._person
+                mem.cross_from = (pose.x, pose.y)
+                self._set_output("leader", int(self._person))  # type: ignore[arg-type]
+                self.log_event("leader", track=self._person)
+                self._set_output("head_pan", 0.0)
+                return Status.SUCCESS
+            self.log_event("no_lead", track=self._person)
+            return self._thank_and_succeed()
+        return Status.RUNNING
+
+    def _ask(self, question: Question, bearing: float | None = None) -> Status:
+        self._step = question
+        self.say(question, bearing)
+        return Status.RUNNING
+
+    def _answer(self, reply: HriReply, pose: Pose2D) -> Status:
+        g, mem = self.route(), self.memory()
+        assert g is not None and mem is not None
+        at = self._pose_asked or pose
+        answer = Answer(
+            at,
+            float(wrap_angle(at.theta + float(self._fine))),  # type: ignore[arg-type]
+            tuple(reply.route),
+            self.now(),
+            self._person,
+        )
+        result = g.add_answer(answer)
+        self.log_event(
+            "answer",
+            track=self._person,
+            applied=result.applied,
+            bearing_deg=math.degrees(answer.bearing),
+            route=[t.value for t in answer.turns],
+            conflict=result.conflict.kind.value if result.conflict else None,
+        )
+        self._set_output("head_pan", 0.0)
+        if not result.applied:
+            self._set_output("set_error", ErrorCode.ROUTE_CONFLICT.value)
+            self.feedback_message = "the answer conflicts with the route graph"
+            return Status.FAILURE
+        return self.after_answer(pose)
+
+    def after_answer(self, pose: Pose2D) -> Status:
+        """Ask to be led across when a street lies ahead, else thank."""
+        g = self.route()
+        across = crossing_bearing(g, pose) if g is not None else None
+        if across is not None and self.params.ask_crossing:
+            return self._ask(Question.CROSS_STREET, float(wrap_angle(across - pose.theta)))
+        return self._thank_and_succeed()
+
+    def _thank_and_succeed(self) -> Status:
+        self.say(Question.THANKS)
+        self.done_with(self._person, self._where)
+        self.engage(None)
+        self._set_output("head_pan", 0.0)
+        return Status.SUCCESS
+
+    def _end(self, code: ErrorCode, why: str, thank: bool) -> Status:
+        if thank:
+            self.say(Question.THANKS)
+        self.done_with(self._person, self._where)
+        self._set_output("head_pan", 0.0)
+        self.log_event("person_done", track=self._person, why=code.value)
+        return self.fail(code, why)
+
+
+# ===================================================================== confirm_answer ==
+
+
+class ConfirmAnswer(AskDirections):
+    """Recovery of route_conflict: ask the engaged person "are you sure?". "Yes": the held
+    answer is applied and the connections it contradicts lowered (ALGORITHMS §6), then the
+    talk goes on as after any answer (lead me across, thanks); "no" (or anything else): the
+    answer is discarded, the person thanked and not asked again, and the error cleared: the
+    mission asks another person. SUCCESS when done.
+
+    Ports: as ask_directions.
+    """
+
+    NAME = "confirm_answer"
+
+    def update(self) -> Status:
+        pose, g = self.pose(), self.route()
+        if pose is None or g is None or self._person is None:
+            return Status.FAILURE
+        if g.pending is None:
+            self.clear_error()
+            return Status.FAILURE
+        self.set_goal(None)
+        if self._step is None:
+            self._step = Question.CONFIRM
+            self.say(Question.CONFIRM)
+            return Status.RUNNING
+        if self._step != Question.CONFIRM:
+            return super().update()
+        reply = self.reply()
+        if reply is None:
+            if self.ignored():
+                g.discard()
+                return self._end(ErrorCode.PERSON_IGNORED, "no reply", thank=False)
+            return Status.RUNNING
+        if ReplyKind(reply.kind) is ReplyKind.YES:
+            result = g.confirm(self.now())
+            self.log_event(
+                "confirmed", track=self._person, lowered=[list(e) for e in result.lowered]
+            )
+            self.clear_error()
+            return self.after_answer(pose)
+        g.discard()
+        self.log_event("discarded", track=self._person)
+        self.clear_error()
+        self.say(Question.THANKS)
+        self.done_with(self._person, self._where)
+        self.engage(None)
+        return Status.SUCCESS
+
+
+# ======================================================== follow_person_across_street ==
+
+
+@dataclass(frozen=True)
+class FollowPersonParams:
+    """Parameters of :class:`FollowPersonAcrossStreet`."""
+
+    distance: float = 1.6
+    """Keep this far behind the leader (m, centre to centre): SPEC "led" is within 3 m."""
+    lost_s: float = 3.0
+    """The leader unseen this long (s) is lost (``lost_person``)."""
+    timeout_s: float = 120.0
+    """A crossing not finished in this long (s) counts as the leader lost."""
+    min_travel: float = 5.0
+    """The leader has crossed once they walked this far (m) from the start and stopped."""
+
+
+class FollowPersonAcrossStreet(TalkingBehaviour):
+    """Follow the person who agreed to lead (``/mission/leader``) over the ramps and across
+    the street, ``distance`` behind them; the only behaviour whose navigation goals allow the
+    carriageway (``NavGoal.allow_carriageway``). SUCCESS (with thanks) once they stopped on
+    the far side with the robot behind them; FAILURE with ``lost_person`` when the leader is
+    lost from sight (the recovery drives back to the sidewalk).
+
+    Ports: in ``pose``, ``time``, ``memory``, ``tracks``, ...; out ``goal``, ``head_pan``,
+    ``say``, ``set_error``, ``engaged``, ``leader``.
+    """
+
+    NAME = "follow_person_across_street"
+    Params = FollowPersonParams
+    INPUT_PORTS, OUTPUT_PORTS, DEFAULT_KEYS = _talk_ports()
+
+    def initialise(self) -> None:
+        self._start: tuple[float, float] | None = None
+        self._since = self.now()
+        self._seen = self.now()
+        self._still_since: float | None = None
+        self._last_goal = None
+
+    def update(self) -> Status:
+        pose, mem, t = self.pose(), self.memory(), self.now()
+        if pose is None or mem is None or mem.leader is None:
+            return Status.FAILURE
+        leader = self.track(mem.leader, max_age=0.5)
+        if leader is None:
+            if t - self._seen >= self.params.lost_s:
+                return self._lost(mem, "the leader is out of sight")
+            self.set_goal(None)
+            return Status.RUNNING
+        self._seen = t
+        if self._start is None:
+            self._start = (leader.x, leader.y)
+            self.log_event("crossing_begun", track=leader.id)
+        if t - self._since > self.params.timeout_s:
+            return self._lost(mem, "the crossing takes too long")
+        travelled = math.hypot(leader.x - self._start[0], leader.y - self._start[1])
+        still = math.hypot(leader.vx, leader.vy) < 0.15
+        self._still_since = (self._still_since or t) if still else None
+        near = math.hypot(leader.x - pose.x, leader.y - pose.y) <= self.params.distance + 1.0
+        if travelled >= self.params.min_travel and near and t - (self._still_since or t) >= 2.0:
+            return self._crossed(mem, leader)
+        self._follow(leader, pose)
+        return Status.RUNNING
+
+    def _follow(self, leader: Track, pose: Pose2D) -> None:
+        dx, dy = leader.x - pose.x, leader.y - pose.y
+        d = max(math.hypot(dx, dy), 1e-6)
+        bearing = float(wrap_angle(math.atan2(dy, dx) - pose.theta))
+        self._set_output("head_pan", max(-1.2, min(1.2, bearing)))
+        if d <= self.params.distance:  # close enough: wait for them to walk on
+            self.set_goal(None)
+            return
+        gx = leader.x - self.params.distance * dx / d
+        gy = leader.y - self.params.distance * dy / d
+        last = self._last_goal
+        if last is None or math.hypot(last.x - gx, last.y - gy) > 0.4:
+            self.set_goal(NavGoal(gx, gy, 0.3, allow_carriageway=True))
+        self.feedback_message = f"following person {leader.id} across"
+
+    def _crossed(self, mem: Any, leader: Track) -> Status:
+        self.say(Question.THANKS)
+        self.log_event("crossed", track=leader.id)
+        self.done_with(leader.id, None)
+        self._release(mem)
+        mem.cross_from = None
+        return Status.SUCCESS
+
+    def _lost(self, mem: Any, why: str) -> Status:
+        self.done_with(mem.leader, None)
+        self._release(mem)
+        return self.fail(ErrorCode.LOST_PERSON, why)
+
+    def _release(self, mem: Any) -> None:
+        mem.leader = None
+        self.reset_port("leader")
+        self.engage(None)
+        self.set_goal(None)
+        self._set_output("head_pan", 0.0)
+
+
+BEHAVIOURS: list[type] = [
+    ApproachPedestrian,
+    AskDirections,
+    ConfirmAnswer,
+    FollowPersonAcrossStreet,
+]
+"""Collected by :mod:`ace_bt.behaviours`."""

@@ -1,0 +1,750 @@
+"""The mission's behaviours and conditions (SPEC "The mission tree", ALGORITHMS §5 and §6),
+apart from talking to people (:mod:`ace_bt.behaviours.dialogue`).
+
+What it is: ``update_route`` (keeps the route graph, ``/route``, and the mission's memory,
+``/mission/state``: feeds intersection detections to the matcher, the odometry to the edge
+being driven, the goal place's recognitions to the graph), the conditions ``goal_reached``,
+``route_known``, ``at_intersection``, ``street_crossing_ahead``, ``person_visible``,
+``person_leading`` and ``place_seen``, and the actions ``follow_sidewalk``, ``go_to_place``,
+``explore``, ``return_to_sidewalk``, ``next_person`` and ``delete_connection`` (the recoveries
+of the SPEC error codes on ``/mission/error``). They read only the blackboard: the pose
+estimate, the fused grid, tracks, detections and HRI replies. What it is not: navigation (the
+runner pursues ``/nav/goal``) or the route graph's rules (:mod:`ace_bt.mission`).
+
+Every action writes ``/mission/error`` (an ErrorCode value) when it fails for a reason a
+recovery branch handles; conditions never write.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any, ClassVar
+
+import py_trees
+from py_trees.common import Status
+
+from ace_bt.errors import ErrorCode
+from ace_bt.geometry import Pose2D, wrap_angle
+from ace_bt.messages import (
+    ExplorationGoal,
+    FusedGrid,
+    IntersectionDetection,
+    NavGoal,
+    NavState,
+    NavStatus,
+    PlaceRecognition,
+    Track,
+)
+from ace_bt.mission.matching import IntersectionMatcher
+from ace_bt.mission.memory import MissionEvents, MissionMemory, PlaceEstimate
+from ace_bt.mission.perception import crossing_bearing, free_ray, nearest_free, way_ahead
+from ace_bt.mission.route_graph import GOAL, START, RouteGraph
+from ace_bt.tree.behaviour import AceBehaviour, PortInformation
+
+P = PortInformation
+
+
+def _opt(tp: Any, doc: str) -> PortInformation:
+    return PortInformation(tp, required=False, description=doc)
+
+
+# Ports most mission behaviours share (each class picks what it uses).
+_IN: dict[str, PortInformation] = {
+    "pose": P(Pose2D, description="pose estimate (map frame)"),
+    "time": P(float, description="simulated time"),
+    "route": P(RouteGraph, description="the route graph"),
+    "memory": P(MissionMemory, description="the mission's memory"),
+    "tracks": _opt(tuple, "tracked people (map frame)"),
+    "grid": _opt(FusedGrid, "fused grid g^f"),
+    "nav_status": _opt(NavStatus, "navigation's report"),
+    "error": _opt(object, "the mission's error code, if any"),
+    "velocity": _opt(tuple, "measured (v, omega)"),
+}
+_OUT: dict[str, PortInformation] = {
+    "goal": P(NavGoal, description="where navigation should go"),
+    "head_pan": P(float, description="camera pan (rad, robot frame)"),
+    "set_error": P(str, description="the mission's error code for the recoveries"),
+    "engaged": P(int, description="track id of the person approached, addressed or leading"),
+    "leader": P(int, description="track id of the person leading across"),
+}
+_KEYS: dict[str, str] = {
+    "pose": "/pose",
+    "time": "/time",
+    "route": "/route",
+    "memory": "/mission/state",
+    "tracks": "/tracks",
+    "grid": "/grid",
+    "nav_status": "/nav/status",
+    "error": "/mission/error",
+    "velocity": "/velocity",
+    "goal": "/nav/goal",
+    "head_pan": "/head_pan",
+    "set_error": "/mission/error",
+    "engaged": "/mission/engaged_track",
+    "leader": "/mission/leader",
+}
+
+
+def ports(
+    inputs: tuple[str, ...], outputs: tuple[str, ...] = ()
+) -> tuple[dict[str, PortInformation], dict[str, PortInformation], dict[str, str]]:
+    """(INPUT_PORTS, OUTPUT_PORTS, DEFAULT_KEYS) of a behaviour using the shared ports named."""
+    return (
+        {k: _IN[k] for k in inputs},
+        {k: _OUT[k] for k in outputs},
+        {k: _KEYS[k] for k in (*inputs, *outputs)},
+    )
+
+
+class MissionBehaviour(AceBehaviour):
+    """Helpers shared by the mission's behaviours (not registered itself)."""
+
+    def value(self, port: str) -> Any:
+        """The port's value, or None (never raises)."""
+        try:
+            return self.read(port)
+        except (KeyError, py_trees.ports.NoDataAvailable):
+            return None
+
+    def pose(self) -> Pose2D | None:
+        return self.value("pose")
+
+    def now(self) -> float:
+        return float(self.value("time") or 0.0)
+
+    def route(self) -> RouteGraph | None:
+        return self.value("route")
+
+    def memory(self) -> MissionMemory | None:
+        return self.value("memory")
+
+    def events(self) -> MissionEvents | None:
+        mem = self.memory()
+        return getattr(mem, "events", None)
+
+    def log_event(self, event: str, **fields: Any) -> None:
+        """A ``mission`` event in events.jsonl (through ``/mission/events``)."""
+        mem = self.memory()
+        if mem is not None and mem.events is not None:
+            mem.events.emit(self.now(), "mission", event=event, node=self.name, **fields)
+
+    def fail(self, code: ErrorCode, why: str) -> Status:
+        """Write ``code`` to ``/mission/error`` and FAILURE."""
+        self._set_output("set_error", code.value)
+        self.feedback_message = why
+        self.log_event("error", code=code.value, why=why)
+        return Status.FAILURE
+
+    def clear_error(self) -> None:
+        self.reset_port("set_error")
+
+    def set_goal(self, goal: NavGoal | None) -> None:
+        """Ask navigation for ``goal`` (None: stand still); unchanged goals are not rewritten
+        (navigation replans when the goal changes)."""
+        if goal is None:
+            self.reset_port("goal")
+        elif getattr(self, "_last_goal", None) != goal:
+            self._set_output("goal", goal)
+        self._last_goal = goal
+
+    def engage(self, track: int | None) -> None:
+        if track is None:
+            self.reset_port("engaged")
+        else:
+            self._set_output("engaged", int(track))
+
+    def fresh_tracks(self, max_age: float = 1.0) -> list[Track]:
+        t = self.now()
+        return [tr for tr in (self.value("tracks") or ()) if t - tr.last_seen <= max_age]
+
+    def grid(self) -> Any:
+        fused = self.value("grid")
+        return fused.grid if fused is not None else None
+
+
+# ======================================================================= update_route ==
+
+
+class UpdateRoute(MissionBehaviour):
+    """Keeps the route graph and the mission's memory up to date; always SUCCESS.
+
+    On its first tick it creates the route graph (``/route``), the memory
+    (``/mission/state``) and the event queue (``/mission/events``). Every tick it gives each
+    new intersection detection to the matcher (nodes become metric), the pose to the edge
+    being driven (its odometry), and each new recognition of the goal place to the graph (the
+    goal node becomes metric) and to the memory (a running mean).
+
+    Ports: in ``pose``, ``time``, ``intersection`` (``/intersection``), ``place``
+    (``/place``); out ``route``, ``memory``, ``events``.
+    """
+
+    NAME = "update_route"
+    INPUT_PORTS: ClassVar[dict[str, PortInformation]] = {
+        "pose": _IN["pose"],
+        "time": _IN["time"],
+        "intersection": _opt(IntersectionDetection, "newest intersection detection"),
+        "place": _opt(PlaceRecognition, "newest goal-place recognition"),
+    }
+    OUTPUT_PORTS: ClassVar[dict[str, PortInformation]] = {
+        "route": P(RouteGraph, description="the route graph"),
+        "memory": P(MissionMemory, description="the mission's memory"),
+        "events": P(MissionEvents, description="events for events.jsonl"),
+    }
+    DEFAULT_KEYS: ClassVar[dict[str, str]] = {
+        "pose": "/pose",
+        "time": "/time",
+        "intersection": "/intersection",
+        "place": "/place",
+        "route": "/route",
+        "memory": "/mission/state",
+        "events": "/mission/events",
+    }
+
+    def setup(self, **kwargs: Any) -> None:
+        self._graph: RouteGraph | None = None
+        self._memory: MissionMemory | None = None
+
+    def update(self) -> Status:
+        pose, t = self.pose(), self.now()
+        if getattr(self, "_graph", None) is None:
+            events = MissionEvents()
+            self._graph = RouteGraph(sink=events, stamp=t)
+            self._memory = MissionMemory(matcher=IntersectionMatcher(self._graph), events=events)
+            self._set_output("route", self._graph)
+            self._set_output("memory", self._memory)
+            self._set_output("events", events)
+        graph, mem = self._graph, self._memory
+        assert graph is not None and mem is not None
+        if pose is None:
+            return Status.SUCCESS
+        det = self.value("intersection")
+        if det is not None and det is not mem.last_detection:
+            mem.last_detection = det
+            mem.matcher.update(det, pose, t)
+        graph.record_odometry(pose)
+        place = self.value("place")
+        if place is not None and place.stamp > mem.last_place_stamp:
+            mem.last_place_stamp = place.stamp
+            xy = pose.transform_points([place.position])[0]
+            first = mem.place is None
+            if first:
+                mem.place = PlaceEstimate()
+            mem.place.add((float(xy[0]), float(xy[1])), t)  # type: ignore[union-attr]
+            if first:
+                graph.place_recognised(mem.place.xy, t)  # type: ignore[union-attr]
+                self.log_event("place_recognised", name=place.name, xy=list(mem.place.xy))  # type: ignore[union-attr]
+        return Status.SUCCESS
+
+    def log_event(self, event: str, **fields: Any) -> None:
+        if self._memory is not None and self._memory.events is not None:
+            self._memory.events.emit(self.now(), "mission", event=event, node=self.name, **fields)
+
+
+# ========================================================================= conditions ==
+
+
+@dataclass(frozen=True)
+class GoalReachedParams:
+    """Parameters of :class:`GoalReached`."""
+
+    radius: float = 1.5
+    """Within this distance (m) of the recognised place, or of the nearest free cell to it."""
+
+
+class GoalReached(MissionBehaviour):
+    """Condition: the goal place has been recognised (``/place``) and the pose estimate lies
+    within ``radius`` of its recognised position, or of the nearest cell the robot fits in.
+
+    Ports: in ``pose``, ``memory``, ``grid``.
+    """
+
+    NAME = "goal_reached"
+    IS_CONDITION = True
+    Params = GoalReachedParams
+    INPUT_PORTS, OUTPUT_PORTS, DEFAULT_KEYS = ports(("pose", "memory", "grid"))
+
+    def update(self) -> Status:
+        pose, mem = self.pose(), self.memory()
+        if pose is None or mem is None or mem.place is None:
+            return Status.FAILURE
+        x, y = mem.place.xy
+        r = self.params.radius
+        if math.hypot(pose.x - x, pose.y - y) <= r:
+            return Status.SUCCESS
+        fx, fy = nearest_free(self.grid(), x, y)
+        return Status.SUCCESS if math.hypot(pose.x - fx, pose.y - fy) <= r else Status.FAILURE
+
+
+class PlaceSeen(MissionBehaviour):
+    """Condition: the goal place has been recognised. Ports: in ``memory``."""
+
+    NAME = "place_seen"
+    IS_CONDITION = True
+    INPUT_PORTS, OUTPUT_PORTS, DEFAULT_KEYS = ports(("memory",))
+
+    def update(self) -> Status:
+        mem = self.memory()
+        return Status.SUCCESS if mem is not None and mem.place is not None else Status.FAILURE
+
+
+class RouteKnown(MissionBehaviour):
+    """Condition: an edge is being driven, or the route graph plans a way from the node the
+    robot reached to the goal. Ports: in ``route``."""
+
+    NAME = "route_known"
+    IS_CONDITION = True
+    INPUT_PORTS, OUTPUT_PORTS, DEFAULT_KEYS = ports(("route",))
+
+    def update(self) -> Status:
+        g = self.route()
+        if g is None:
+            return Status.FAILURE
+        return Status.SUCCESS if g.following is not None or not g.exhausted else Status.FAILURE
+
+
+@dataclass(frozen=True)
+class AtIntersectionParams:
+    """Parameters of :class:`AtIntersection`."""
+
+    radius: float = 10.0
+    """Within this distance (m) of the node's metric position (the robot stands at a corner)."""
+
+
+class AtIntersection(MissionBehaviour):
+    """Condition: the robot stands at the intersection it reached last — no edge is being
+    driven, the node is metric (matched to detections) and within ``radius``.
+    Ports: in ``pose``, ``route``."""
+
+    NAME = "at_intersection"
+    IS_CONDITION = True
+    Params = AtIntersectionParams
+    INPUT_PORTS, OUTPUT_PORTS, DEFAULT_KEYS = ports(("pose", "route"))
+
+    def update(self) -> Status:
+        g, pose = self.route(), self.pose()
+        if g is None or pose is None or g.following is not None or g.current in (START, GOAL):
+            return Status.FAILURE
+        node = g.nodes[g.current]
+        if not node.metric or node.xy is None:
+            return Status.FAILURE
+        near = math.hypot(pose.x - node.xy[0], pose.y - node.xy[1]) <= self.params.radius
+        return Status.SUCCESS if near else Status.FAILURE
+
+
+class StreetCrossingAhead(MissionBehaviour):
+    """Condition: a street must be crossed before the plan's next action (the robot stands
+    behind the intersection along that action's bearing; see
+    :func:`ace_bt.mission.perception.crossing_bearing`). Ports: in ``pose``, ``route``."""
+
+    NAME = "street_crossing_ahead"
+    IS_CONDITION = True
+    INPUT_PORTS, OUTPUT_PORTS, DEFAULT_KEYS = ports(("pose", "route"))
+
+    def update(self) -> Status:
+        g, pose = self.route(), self.pose()
+        if g is None or pose is None:
+            return Status.FAILURE
+        return Status.SUCCESS if crossing_bearing(g, pose) is not None else Status.FAILURE
+
+
+@dataclass(frozen=True)
+class PersonVisibleParams:
+    """Parameters of :class:`PersonVisible` (and of the choice in approach_pedestrian)."""
+
+    max_range: float = 15.0
+    """Only people tracked within this distance (m) count."""
+    max_age: float = 1.0
+    """... and seen this recently (s)."""
+
+
+def candidates(
+    tracks: list[Track], pose: Pose2D, mem: MissionMemory, max_range: float
+) -> list[Track]:
+    """The tracked people the robot may still ask, nearest first: within ``max_range``, not
+    asked before (by track id, nor standing where someone was asked), not the leader."""
+    out = []
+    for tr in tracks:
+        if tr.id in mem.asked or tr.id == mem.leader:
+            continue
+        if math.hypot(tr.vx, tr.vy) < 0.3 and any(
+            math.hypot(tr.x - ax, tr.y - ay) < 1.2 for ax, ay in mem.asked_at
+        ):
+            continue
+        d = math.hypot(tr.x - pose.x, tr.y - pose.y)
+        if d <= max_range:
+            out.append((d, tr.id, tr))
+    return [tr for _, _, tr in sorted(out)]
+
+
+class PersonVisible(MissionBehaviour):
+    """Condition: a person not asked yet is tracked nearby.
+    Ports: in ``pose``, ``time``, ``tracks``, ``memory``."""
+
+    NAME = "person_visible"
+    IS_CONDITION = True
+    Params = PersonVisibleParams
+    INPUT_PORTS, OUTPUT_PORTS, DEFAULT_KEYS = ports(("pose", "time", "tracks", "memory"))
+
+    def update(self) -> Status:
+        pose, mem = self.pose(), self.memory()
+        if pose is None or mem is None:
+            return Status.FAILURE
+        found = candidates(self.fresh_tracks(self.params.max_age), pose, mem, self.params.max_range)
+        return Status.SUCCESS if found else Status.FAILURE
+
+
+class PersonLeading(MissionBehaviour):
+    """Condition: someone agreed to lead the robot across a street and is doing so.
+    Ports: in ``memory``."""
+
+    NAME = "person_leading"
+    IS_CONDITION = True
+    INPUT_PORTS, OUTPUT_PORTS, DEFAULT_KEYS = ports(("memory",))
+
+    def update(self) -> Status:
+        mem = self.memory()
+        return Status.SUCCESS if mem is not None and mem.leader is not None else Status.FAILURE
+
+
+# ===================================================================== follow_sidewalk ==
+
+
+@dataclass(frozen=True)
+class FollowSidewalkParams:
+    """Parameters of :class:`FollowSidewalk`."""
+
+    lookahead: float = 4.0
+    """The navigation goal lies this far (m) ahead along the edge's direction, or short of
+    the first obstacle."""
+    arrive_along: float = 6.5
+    """The head is reached when its metric position lies at most this far (m) ahead along
+    the edge (the robot stands at the corner of the intersection's carriageway square)."""
+    arrive_radius: float = 10.0
+    """... and at most this far away (m)."""
+    head_pan_deg: float = 40.0
+    """Pan towards the street side by this much (degrees) to see the next intersection."""
+    stall_s: float = 4.0
+    """No way forward for this long (s) starts the dead-end test."""
+    swerve_deg: tuple[float, ...] = (0.0, 15.0, -15.0, 30.0, -30.0)
+    """Directions tried (degrees off the edge's) when the way straight on is blocked."""
+
+
+class FollowSidewalk(MissionBehaviour):
+    """Drive the plan's next action, "follow the road in direction θ until the next
+    intersection", along the sidewalk; RUNNING while driving.
+
+    It begins the edge in the route graph (its odometry from here), hands navigation a goal
+    ``lookahead`` ahead along the edge's direction, short of what the fused grid shows
+    occupied (the carriageway is entered only inside follow_person_across_street:
+    ``allow_carriageway`` stays False), pans the head towards the street to see the next
+    intersection, and marks the edge traversed once its head is metric and near (the
+    intersection matcher made it so). FAILURE without an error when a street must be crossed
+    first (the crossing branch's); with ``route_exhausted`` when no plan is left; with
+    ``dead_end`` when the way ahead is blocked and the fused grid, with its observed blocking
+    cells, has no path along the edge's direction to a frontier or far enough ahead.
+
+    Ports: in ``pose``, ``time``, ``route``, ``grid``, ``nav_status``, ``memory``; out
+    ``goal``, ``head_pan``, ``set_error``.
+    """
+
+    NAME = "follow_sidewalk"
+    Params = FollowSidewalkParams
+    INPUT_PORTS, OUTPUT_PORTS, DEFAULT_KEYS = ports(
+        ("pose", "time", "route", "grid", "nav_status", "memory"),
+        ("goal", "head_pan", "set_error"),
+    )
+
+    def initialise(self) -> None:
+        self._stalled_since: float | None = None
+        self._last_goal = None
+
+    def update(self) -> Status:
+        g, pose, t = self.route(), self.pose(), self.now()
+        if g is None or pose is None:
+            return Status.FAILURE
+        if g.following is None:
+            edge = g.next_edge()
+            if edge is None:
+                return self.fail(ErrorCode.ROUTE_EXHAUSTED, "no way to the goal is known")
+            if crossing_bearing(g, pose, edge) is not None:
+                self.feedback_message = "a street must be crossed first"
+                return Status.FAILURE
+            g.begin_edge(edge.key, pose, t)
+            self._stalled_since = None
+            self.log_event("edge_begun", edge=list(edge.key))
+        edge = g.edges.get(g.following) if g.following is not None else None
+        if edge is None:  # deleted while driving (refined away or a dead end elsewhere)
+            return Status.RUNNING
+        head = g.nodes[edge.head]
+        if edge.head != GOAL and head.metric and head.xy is not None:
+            dx, dy = head.xy[0] - pose.x, head.xy[1] - pose.y
+            along = dx * math.cos(edge.bearing) + dy * math.sin(edge.bearing)
+            if (
+                along <= self.params.arrive_along
+                and math.hypot(dx, dy) <= self.params.arrive_radius
+            ):
+                g.mark_traversed(t, pose)
+                self.set_goal(None)
+                self._set_output("head_pan", 0.0)
+                self.log_event("arrived", node=edge.head)
+                return Status.RUNNING
+        self._pan(g, edge, pose)
+        return self._drive(g, edge, pose, t)
+
+    def _pan(self, g: RouteGraph, edge: Any, pose: Pose2D) -> None:
+        """Look where the next intersection will appear: towards the street the edge runs
+        along (the side of the tail's intersection), or along a pointed bearing."""
+        pan = 0.0
+        tail = g.nodes[edge.tail]
+        if edge.origin is not None:  # pointed at: look that way
+            pan = float(wrap_angle(edge.bearing - pose.theta))
+        elif tail.xy is not None:
+            ux, uy = math.cos(edge.bearing), math.sin(edge.bearing)
+            side = ux * (tail.xy[1] - pose.y) - uy * (tail.xy[0] - pose.x)
+            pan = math.copysign(math.radians(self.params.head_pan_deg), side)
+        lim = math.radians(70.0)
+        self._set_output("head_pan", float(max(-lim, min(lim, pan))))
+
+    def _drive(self, g: RouteGraph, edge: Any, pose: Pose2D, t: float) -> Status:
+        grid = self.grid()
+        p = self.params
+        best, best_gain = None, 0.0
+        for off in p.swerve_deg:
+            phi = edge.bearing + math.radians(off)
+            free = free_ray(grid, pose.x, pose.y, phi, p.lookahead)
+            gain = free * math.cos(math.radians(off))
+            if gain > best_gain + 0.3:
+                best, best_gain = (phi, free), gain
+        nav = self.value("nav_status")
+        failed = nav is not None and nav.state is NavState.FAILED
+        if best is None or best_gain < 0.8 or failed:
+            if self._stalled_since is None:
+                self._stalled_since = t
+            if t - self._stalled_since >= p.stall_s:
+                self._stalled_since = t
+                if not way_ahead(grid, pose, edge.bearing):
+                    self.set_goal(None)
+                    return self.fail(ErrorCode.DEAD_END, "no way on along the edge")
+        else:
+            self._stalled_since = None
+        if best is None:
+            self.set_goal(None)
+            return Status.RUNNING
+        phi, free = best
+        goal = NavGoal(pose.x + free * math.cos(phi), pose.y + free * math.sin(phi), 0.6)
+        last = getattr(self, "_last_goal", None)
+        if (
+            last is None
+            or math.hypot(goal.x - last.x, goal.y - last.y) > 1.0
+            or (math.hypot(last.x - pose.x, last.y - pose.y) < 2.0)
+        ):
+            self.set_goal(goal)
+        self.feedback_message = f"following {edge.tail}->{edge.head}"
+        return Status.RUNNING
+
+
+# ========================================================================= go_to_place ==
+
+
+class GoToPlace(MissionBehaviour):
+    """Drive to the recognised goal place (or the nearest free cell to it); RUNNING until
+    goal_reached takes over, FAILURE while the place is not recognised.
+    Ports: in ``pose``, ``memory``, ``grid``; out ``goal``, ``head_pan``."""
+
+    NAME = "go_to_place"
+    INPUT_PORTS, OUTPUT_PORTS, DEFAULT_KEYS = ports(
+        ("pose", "memory", "grid"), ("goal", "head_pan")
+    )
+
+    def initialise(self) -> None:
+        self._last_goal = None
+
+    def update(self) -> Status:
+        mem, pose = self.memory(), self.pose()
+        if mem is None or mem.place is None or pose is None:
+            return Status.FAILURE
+        x, y = nearest_free(self.grid(), *mem.place.xy)
+        last = self._last_goal
+        if last is None or math.hypot(last.x - x, last.y - y) > 0.5:
+            self.set_goal(NavGoal(x, y, 0.8))
+        self._set_output("head_pan", 0.0)
+        self.feedback_message = f"to the place at ({x:.1f}, {y:.1f})"
+        return Status.RUNNING
+
+
+# ============================================================================= explore ==
+
+
+@dataclass(frozen=True)
+class ExploreParams:
+    """Parameters of :class:`Explore`."""
+
+    look_s: float = 8.0
+    """Stand and look around (the head sweeping) this long before driving anywhere (s)."""
+    sweep_deg: float = 80.0
+    """The head sweeps this far either side (degrees)."""
+    sweep_period_s: float = 8.0
+    """... once in this many simulated seconds."""
+    goal_s: float = 25.0
+    """Pick a new exploration goal after this long (s)."""
+    max_range: float = 15.0
+    """A person within this distance (m), not asked yet, ends the search."""
+
+
+class Explore(MissionBehaviour):
+    """Search for people (and streets): sweep the head, then drive to the exploration
+    stage's best goals (``/exploration/goals``); SUCCESS once a person not asked yet is
+    tracked (the ``no_person_found`` error is cleared). Never enters the carriageway.
+
+    Ports: in ``pose``, ``time``, ``tracks``, ``memory``, ``nav_status``, ``goals``
+    (``/exploration/goals``); out ``goal``, ``head_pan``, ``set_error``.
+    """
+
+    NAME = "explore"
+    Params = ExploreParams
+    INPUT_PORTS, OUTPUT_PORTS, DEFAULT_KEYS = ports(
+        ("pose", "time", "tracks", "memory", "nav_status"), ("goal", "head_pan", "set_error")
+    )
+    INPUT_PORTS = {**INPUT_PORTS, "goals": _opt(tuple, "rated exploration goals")}  # noqa: RUF012
+    DEFAULT_KEYS = {**DEFAULT_KEYS, "goals": "/exploration/goals"}  # noqa: RUF012
+
+    def initialise(self) -> None:
+        self._since: float | None = None
+        self._goal_at = -math.inf
+        self._last_goal = None
+        self._tried: list[tuple[float, float]] = []
+
+    def update(self) -> Status:
+        pose, mem, t = self.pose(), self.memory(), self.now()
+        if pose is None or mem is None:
+            return Status.RUNNING
+        if self._since is None:
+            self._since = t
+            self.log_event("explore")
+        found = candidates(self.fresh_tracks(), pose, mem, self.params.max_range)
+        if found:
+            self.clear_error()
+            self._set_output("head_pan", 0.0)
+            self.set_goal(None)
+            self.log_event("person_found", track=found[0].id)
+            return Status.SUCCESS
+        p = self.params
+        phase = 2.0 * math.pi * (t - self._since) / p.sweep_period_s
+        self._set_output("head_pan", math.radians(p.sweep_deg) * math.sin(phase))
+        if t - self._since < p.look_s:
+            self.set_goal(None)
+            self.feedback_message = "looking around"
+            return Status.RUNNING
+        nav = self.value("nav_status")
+        done = nav is not None and nav.state in (NavState.REACHED, NavState.FAILED)
+        if self._last_goal is None or done or t - self._goal_at >= p.goal_s:
+            goal = self._pick(pose)
+            self._goal_at = t
+            if goal is not None:
+                self._tried.append((goal.x, goal.y))
+                self.set_goal(NavGoal(goal.x, goal.y, 1.0))
+        self.feedback_message = "exploring"
+        return Status.RUNNING
+
+    def _pick(self, pose: Pose2D) -> ExplorationGoal | None:
+        goals = list(self.value("goals") or ())
+        fresh = [
+            g for g in goals if all(math.hypot(g.x - x, g.y - y) > 3.0 for x, y in self._tried)
+        ]
+        pool = fresh or goals
+        return max(pool, key=lambda g: g.rating) if pool else None
+
+
+# ========================================================================== recoveries ==
+
+
+class NextPerson(MissionBehaviour):
+    """Recovery of person_refused / person_dont_know / person_walked_away / person_ignored /
+    route_conflict answered "no": the person addressed is not asked again (by track id);
+    nobody is engaged; the error is cleared, so the mission asks someone else. RUNNING (one
+    tick). Ports: in ``memory``; out ``set_error``, ``engaged``, ``head_pan``, ``goal``."""
+
+    NAME = "next_person"
+    INPUT_PORTS, OUTPUT_PORTS, DEFAULT_KEYS = ports(
+        ("memory", "time"), ("set_error", "engaged", "head_pan", "goal")
+    )
+
+    def update(self) -> Status:
+        self.clear_error()
+        self.engage(None)
+        self._set_output("head_pan", 0.0)
+        self.log_event("next_person")
+        return Status.RUNNING
+
+
+class DeleteConnection(MissionBehaviour):
+    """Recovery of dead_end: delete the connection being driven from the route graph
+    (ALGORITHMS §6, a conflict with the environment) and clear the error, so that another
+    person is asked. RUNNING (one tick). Ports: in ``route``, ``time``, ``memory``; out
+    ``set_error``, ``goal``."""
+
+    NAME = "delete_connection"
+    INPUT_PORTS, OUTPUT_PORTS, DEFAULT_KEYS = ports(
+        ("route", "time", "memory"), ("set_error", "goal")
+    )
+
+    def update(self) -> Status:
+        g = self.route()
+        if g is not None and g.following is not None:
+            edge = g.dead_end(self.now())
+            self.log_event("connection_deleted", edge=list(edge))
+        self.clear_error()
+        self.set_goal(None)
+        return Status.RUNNING
+
+
+class ReturnToSidewalk(MissionBehaviour):
+    """Recovery of lost_person (the leader lost on the carriageway): drive back to where the
+    crossing began (the sidewalk; the carriageway allowed on the way back), then clear the
+    error so that someone else is asked. RUNNING until there.
+    Ports: in ``pose``, ``memory``, ``nav_status``; out ``goal``, ``set_error``, ``leader``."""
+
+    NAME = "return_to_sidewalk"
+    INPUT_PORTS, OUTPUT_PORTS, DEFAULT_KEYS = ports(
+        ("pose", "memory", "nav_status", "time"), ("goal", "set_error", "leader")
+    )
+
+    def initialise(self) -> None:
+        self._last_goal = None
+
+    def update(self) -> Status:
+        mem, pose = self.memory(), self.pose()
+        if mem is None or pose is None:
+            return Status.FAILURE
+        mem.leader = None
+        self.reset_port("leader")
+        back = mem.cross_from
+        if back is None or math.hypot(pose.x - back[0], pose.y - back[1]) <= 0.8:
+            mem.cross_from = None
+            self.clear_error()
+            self.set_goal(None)
+            self.log_event("back_on_sidewalk")
+            return Status.RUNNING
+        self.set_goal(NavGoal(back[0], back[1], 0.6, allow_carriageway=True))
+        self.feedback_message = "back to the sidewalk"
+        return Status.RUNNING
+
+
+BEHAVIOURS: list[type] = [
+    UpdateRoute,
+    GoalReached,
+    PlaceSeen,
+    RouteKnown,
+    AtIntersection,
+    StreetCrossingAhead,
+    PersonVisible,
+    PersonLeading,
+    FollowSidewalk,
+    GoToPlace,
+    Explore,
+    NextPerson,
+    DeleteConnection,
+    ReturnToSidewalk,
+]
+"""Collected by :mod:`ace_bt.behaviours`."""
