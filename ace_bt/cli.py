@@ -35,24 +35,25 @@ def _registry() -> Any:
 def _pick_experiment(args: argparse.Namespace, registry: Any) -> tuple[Any, str | None]:
     """The experiment a run uses, and a note to print about the choice."""
     from ace_bt.experiment import default_experiment, load_experiment
-    from ace_bt.paths import BASELINE_EXPERIMENT, DEFAULT_TREE, data_dir
+    from ace_bt.paths import DEFAULT_TREE, data_dir
 
     if args.experiment:
         return load_experiment(args.experiment), None
     mission = data_dir("trees") / DEFAULT_TREE
     if args.tree or args.course:
         return default_experiment(args.world), None
-    if mission.is_file():
-        from ace_bt.tree import validate_tree_file
+    from ace_bt.tree import validate_tree_file
 
-        if not validate_tree_file(mission, registry.behaviours):
-            return default_experiment(args.world), None
-    baseline = data_dir("experiments") / BASELINE_EXPERIMENT
-    note = (
-        f"the mission tree is not available yet: running {baseline.name} "
-        "(the default world's course with the baseline plugins)"
+    if mission.is_file() and not validate_tree_file(mission, registry.behaviours):
+        exp = default_experiment(args.world)
+        where = Path(args.world).name if args.world else "munich_mini"
+        return exp, (
+            f"no experiment given: the default mission ({DEFAULT_TREE}) on {where} "
+            "with SPEC's default plugins (no ground_truth)"
+        )
+    raise InputError(
+        "the default mission tree is missing or invalid (give --tree, or --course)", str(mission)
     )
-    return load_experiment(baseline), note
 
 
 def cmd_run(args: argparse.Namespace) -> int:
@@ -295,7 +296,28 @@ def cmd_plugins(args: argparse.Namespace) -> int:
             print(f"  {plugin.name}{mark}: {plugin.summary}")
             for name, tp, default in describe_params(plugin.params):
                 print(f"      {name}: {tp} = {default!r}")
+    _print_behaviours(registry)
     return EXIT_OK
+
+
+def _print_behaviours(registry: Any) -> None:
+    """Every behaviour and condition usable from tree YAML, with parameters and ports."""
+    from ace_bt.validation import describe_params
+
+    print("behaviours (tree YAML `type:`):")
+    for name in sorted(registry.behaviours):
+        cls = registry.behaviours[name]
+        doc = (cls.__doc__ or "").strip().split("\n\n")[0].replace("\n", " ")
+        kind = "condition" if getattr(cls, "IS_CONDITION", False) else "behaviour"
+        print(f"  {name} ({kind}): {' '.join(doc.split())}")
+        for pname, tp, default in describe_params(cls.Params):
+            print(f"      param {pname}: {tp} = {default!r}")
+        keys = getattr(cls, "DEFAULT_KEYS", {})
+        for direction, table in (("in", cls.INPUT_PORTS), ("out", cls.OUTPUT_PORTS)):
+            for port, info in table.items():
+                tp = getattr(info.data_type, "__name__", str(info.data_type))
+                key = keys.get(port, "(remap it)")
+                print(f"      {direction:<3} {port}: {tp} = {key}")
 
 
 def _blocks(text: str) -> tuple[int, int]:

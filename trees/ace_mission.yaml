@@ -48,3 +48,5 @@ root:
               - {type: subtree, name: travel, file: subtrees/travel.yaml, params: {lookahead: "$speed_lookahead"}}
               - {type: subtree, name: ask, file: subtrees/ask_person.yaml}
               - {type: explore, name: Explore}
+              # an error was just raised: its recovery runs on the next tick
+              - {type: running, name: RecoverNextTick}

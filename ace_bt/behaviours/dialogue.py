@@ -32,10 +32,11 @@ from ace_bt.messages import (
     Question,
     ReplyKind,
     Track,
+    Turn,
     Utterance,
 )
-from ace_bt.mission.perception import crossing_bearing
-from ace_bt.mission.route_graph import Answer
+from ace_bt.mission.perception import crossing_bearing, nearest_free
+from ace_bt.mission.route_graph import GOAL, START, TURN_ANGLE, Answer
 from ace_bt.tree.behaviour import PortInformation
 
 PERSON_RADIUS = 0.25
@@ -155,7 +156,9 @@ class ApproachPedestrian(TalkingBehaviour):
                 self.log_event("person_lost", track=self._target)
                 self.done_with(self._target, None)
                 return self._give_up()
-            found = candidates(self.fresh_tracks(), pose, mem, self.params.max_range)
+            found = self._this_side(
+                candidates(self.fresh_tracks(), pose, mem, self.params.max_range), pose
+            )
             if not found:
                 return self.fail(ErrorCode.NO_PERSON_FOUND, "nobody in sight")
             person = found[0]
@@ -178,17 +181,50 @@ class ApproachPedestrian(TalkingBehaviour):
         self._head_for(person, pose)
         return Status.RUNNING
 
+    def _crossing(self, pose: Pose2D) -> tuple[float, tuple[float, float]] | None:
+        """(direction across, the intersection's position) when a street must be crossed
+        before the next action: the person asked will be asked to lead."""
+        g = self.route()
+        across = crossing_bearing(g, pose) if g is not None else None
+        if across is None or g is None:
+            return None
+        return across, g.nodes[g.current].xy  # type: ignore[return-value]
+
+    def _this_side(self, found: list[Track], pose: Pose2D) -> list[Track]:
+        """With a street to cross, only the people on this side of it (not beyond the
+        intersection along the direction across): someone across is not reached unled."""
+        crossing = self._crossing(pose)
+        if crossing is None:
+            return found
+        across, (nx, ny) = crossing
+        ux, uy = math.cos(across), math.sin(across)
+        return [tr for tr in found if (tr.x - nx) * ux + (tr.y - ny) * uy < 0.0]
+
+    def _spot(self, person: Track, pose: Pose2D, stand: float) -> tuple[float, float]:
+        """Where to stand to talk: behind the person along the direction across when they
+        will be asked to lead (they then walk away from the robot, not through it), else on
+        the robot's side of them; a spot the robot does not fit in is not taken."""
+        crossing = self._crossing(pose)
+        if crossing is not None:
+            across = crossing[0]
+            bx = person.x - stand * math.cos(across)
+            by = person.y - stand * math.sin(across)
+            fx, fy = nearest_free(self.grid(), bx, by)
+            if math.hypot(fx - bx, fy - by) < 0.2:
+                return bx, by
+        dx, dy = pose.x - person.x, pose.y - person.y
+        d = max(math.hypot(dx, dy), 1e-6)
+        if d < stand:  # already closer than the spot: stay, only turn
+            return pose.x, pose.y
+        return person.x + stand * dx / d, person.y + stand * dy / d
+
     def _head_for(self, person: Track, pose: Pose2D) -> None:
-        """Talking distance on the robot's side of the person, facing them; the spot is kept
-        while they stand (re-aimed when they moved)."""
+        """Talking distance from the person (see :meth:`_spot`), facing them; the spot is
+        kept while they stand (re-aimed when they moved)."""
         stand = self.params.gap + ROBOT_RADIUS + PERSON_RADIUS
         if self._aim is None or math.hypot(person.x - self._aim[0], person.y - self._aim[1]) > 0.4:
             self._aim = (person.x, person.y)
-            dx, dy = pose.x - person.x, pose.y - person.y
-            d = max(math.hypot(dx, dy), 1e-6)
-            gx, gy = person.x + stand * dx / d, person.y + stand * dy / d
-            if d < stand:  # already closer than the spot: stay, only turn
-                gx, gy = pose.x, pose.y
+            gx, gy = self._spot(person, pose, stand)
             heading = math.atan2(person.y - gy, person.x - gx)
             self.set_goal(NavGoal(gx, gy, 0.25, heading=heading, heading_tolerance=0.12))
         bearing = float(wrap_angle(math.atan2(person.y - pose.y, person.x - pose.x) - pose.theta))
@@ -303,6 +339,8 @@ class AskDirections(TalkingBehaviour):
                 assert mem is not None
                 mem.leader = self._person
                 mem.cross_from = (pose.x, pose.y)
+                g = self.route()
+                mem.cross_bearing = crossing_bearing(g, pose) if g is not None else None
                 self._set_output("leader", int(self._person))  # type: ignore[arg-type]
                 self.log_event("leader", track=self._person)
                 self._set_output("head_pan", 0.0)
@@ -320,12 +358,14 @@ class AskDirections(TalkingBehaviour):
         g, mem = self.route(), self.memory()
         assert g is not None and mem is not None
         at = self._pose_asked or pose
-        answer = Answer(
-            at,
-            float(wrap_angle(at.theta + float(self._fine))),  # type: ignore[arg-type]
-            tuple(reply.route),
-            self.now(),
-            self._person,
+        answer = self._here_first(
+            Answer(
+                at,
+                float(wrap_angle(at.theta + float(self._fine))),  # type: ignore[arg-type]
+                tuple(reply.route),
+                self.now(),
+                self._person,
+            )
         )
         result = g.add_answer(answer)
         self.log_event(
@@ -342,6 +382,30 @@ class AskDirections(TalkingBehaviour):
             self.feedback_message = "the answer conflicts with the route graph"
             return Status.FAILURE
         return self.after_answer(pose)
+
+    def _here_first(self, answer: Answer) -> Answer:
+        """An answer that points at the intersection the robot stands at (people a few
+        metres from it point at it, then turn there) starts from that node: its first leg
+        leaves the node in the direction of the first turn, snapped to the street seen
+        there, and the turns after it follow."""
+        g = self.route()
+        if g is None or g.following is not None or not answer.turns:
+            return answer
+        node = g.nodes[g.current]
+        if g.current in (START, GOAL) or not node.metric or node.xy is None:
+            return answer
+        dx, dy = node.xy[0] - answer.pose.x, node.xy[1] - answer.pose.y
+        to_node = math.atan2(dy, dx)
+        if math.hypot(dx, dy) > 12.0 or abs(wrap_angle(answer.bearing - to_node)) > math.radians(
+            30.0
+        ):
+            return answer
+        bearing = float(wrap_angle(to_node + TURN_ANGLE[Turn(answer.turns[0])]))
+        if node.bearings:
+            bearing = min(node.bearings, key=lambda b: abs(float(wrap_angle(b - bearing))))
+        self.log_event("pointed_here", node=g.current, bearing_deg=math.degrees(bearing))
+        here = Pose2D(node.xy[0], node.xy[1], bearing)
+        return Answer(here, bearing, answer.turns[1:], answer.stamp, answer.person)
 
     def after_answer(self, pose: Pose2D) -> Status:
         """Ask to be led across when a street lies ahead, else thank."""
@@ -483,15 +547,26 @@ class FollowPersonAcrossStreet(TalkingBehaviour):
         return Status.RUNNING
 
     def _follow(self, leader: Track, pose: Pose2D) -> None:
+        """``distance`` behind the leader along the direction across (their way over the
+        street), stepping aside when they walk at the robot."""
         dx, dy = leader.x - pose.x, leader.y - pose.y
         d = max(math.hypot(dx, dy), 1e-6)
         bearing = float(wrap_angle(math.atan2(dy, dx) - pose.theta))
         self._set_output("head_pan", max(-1.2, min(1.2, bearing)))
-        if d <= self.params.distance:  # close enough: wait for them to walk on
+        mem = self.memory()
+        across = mem.cross_bearing if mem is not None else None
+        coming = (leader.vx * -dx + leader.vy * -dy) / d > 0.2
+        if d < 1.5 and coming:  # they walk at the robot: out of their way
+            gx, gy = pose.x - 1.2 * dx / d, pose.y - 1.2 * dy / d
+        elif across is not None:
+            gx = leader.x - self.params.distance * math.cos(across)
+            gy = leader.y - self.params.distance * math.sin(across)
+        elif d <= self.params.distance:  # close enough: wait for them to walk on
             self.set_goal(None)
             return
-        gx = leader.x - self.params.distance * dx / d
-        gy = leader.y - self.params.distance * dy / d
+        else:
+            gx = leader.x - self.params.distance * dx / d
+            gy = leader.y - self.params.distance * dy / d
         last = self._last_goal
         if last is None or math.hypot(last.x - gx, last.y - gy) > 0.4:
             self.set_goal(NavGoal(gx, gy, 0.3, allow_carriageway=True))
@@ -511,7 +586,7 @@ class FollowPersonAcrossStreet(TalkingBehaviour):
         return self.fail(ErrorCode.LOST_PERSON, why)
 
     def _release(self, mem: Any) -> None:
-        mem.leader = None
+        mem.leader, mem.cross_bearing = None, None
         self.reset_port("leader")
         self.engage(None)
         self.set_goal(None)

@@ -593,8 +593,8 @@ class ExploreParams:
 
 
 class Explore(MissionBehaviour):
-    """Search for people (and streets): sweep the head, then drive to the exploration
-    stage's best goals (``/exploration/goals``); SUCCESS once a person not asked yet is
+    """Search for people (and streets): sweep the head, standing, then turning round on
+    the spot, then drive to the exploration stage's best goals (``/exploration/goals``); SUCCESS once a person not asked yet is
     tracked (the ``no_person_found`` error is cleared). Never enters the carriageway.
 
     Ports: in ``pose``, ``time``, ``tracks``, ``memory``, ``nav_status``, ``goals``
@@ -604,7 +604,8 @@ class Explore(MissionBehaviour):
     NAME = "explore"
     Params = ExploreParams
     INPUT_PORTS, OUTPUT_PORTS, DEFAULT_KEYS = ports(
-        ("pose", "time", "tracks", "memory", "nav_status"), ("goal", "head_pan", "set_error")
+        ("pose", "time", "tracks", "memory", "nav_status", "error"),
+        ("goal", "head_pan", "set_error"),
     )
     INPUT_PORTS = {**INPUT_PORTS, "goals": _opt(tuple, "rated exploration goals")}  # noqa: RUF012
     DEFAULT_KEYS = {**DEFAULT_KEYS, "goals": "/exploration/goals"}  # noqa: RUF012
@@ -614,17 +615,22 @@ class Explore(MissionBehaviour):
         self._goal_at = -math.inf
         self._last_goal = None
         self._tried: list[tuple[float, float]] = []
+        self._turned: NavGoal | None = None
 
     def update(self) -> Status:
         pose, mem, t = self.pose(), self.memory(), self.now()
         if pose is None or mem is None:
             return Status.RUNNING
+        error = self.value("error")
+        if error is not None and error != ErrorCode.NO_PERSON_FOUND.value:
+            return Status.FAILURE  # another error: its recovery comes first
         if self._since is None:
             self._since = t
             self.log_event("explore")
         found = candidates(self.fresh_tracks(), pose, mem, self.params.max_range)
         if found:
-            self.clear_error()
+            if error is not None:
+                self.clear_error()
             self._set_output("head_pan", 0.0)
             self.set_goal(None)
             self.log_event("person_found", track=found[0].id)
@@ -635,6 +641,14 @@ class Explore(MissionBehaviour):
         if t - self._since < p.look_s:
             self.set_goal(None)
             self.feedback_message = "looking around"
+            return Status.RUNNING
+        if t - self._since < 2.0 * p.look_s:  # then the other way, turning on the spot
+            if self._turned is None:
+                self._turned = NavGoal(
+                    pose.x, pose.y, 1.0, heading=float(wrap_angle(pose.theta + math.pi))
+                )
+            self.set_goal(self._turned)
+            self.feedback_message = "looking behind"
             return Status.RUNNING
         nav = self.value("nav_status")
         done = nav is not None and nav.state in (NavState.REACHED, NavState.FAILED)
