@@ -17,7 +17,7 @@ import pytest
 from ace_bt.paths import data_dir
 
 STAGES = {
-    "slam": "odometry_only",
+    "slam": "ground_truth",  # dialogue logic under test, not SLAM: the pose is exact
     "traversability": None,
     "roadmap": None,
     "exploration": None,
@@ -227,3 +227,254 @@ def test_nobody_in_sight_the_robot_explores_until_someone_is_found(ace_world, ac
         heard("route", "answer"),
         is_("route", change="connection_added"),
     )
+
+
+# ========================================================== led across the street =====
+
+
+def ramp(x0: float, x1: float, low_x: float, top_x: float) -> dict:
+    return {
+        "kind": "ramp",
+        "polygon": [[x0, 10.8], [x1, 10.8], [x1, 13.2], [x0, 13.2]],
+        "height": [H, H],
+        "axis": [[low_x, 12.0], [top_x, 12.0]],
+    }
+
+
+def crossing_world(pedestrians: list[dict]) -> dict:
+    """STRIP with a crossing over the north-south street at y = 12 (ramps at x 38.8-40 and
+    48-49.2, fences along the east block's curbs), the Cafe on the east block."""
+    doc = world(pedestrians)
+    doc["areas"] += [ramp(38.8, 40.0, 40.0, 38.8), ramp(48.0, 49.2, 48.0, 49.2)]
+    doc["obstacles"] += [
+        fence(40.0, 10.0, 40.3, 10.8),
+        fence(40.0, 13.2, 40.3, 14.0),
+        fence(47.7, 10.0, 48.0, 10.8),
+        fence(47.7, 13.2, 48.0, 34.0),
+        fence(48.0, 9.7, 70.0, 10.0),
+    ]
+    doc["places"] = {"Cafe": [62.0, 12.0]}
+    doc["robot"] = {"start": [14.0, 12.0, 0.0], "goal": "Cafe"}
+    return doc
+
+
+LEADER = [
+    {"ask": "direction", "point_to": "E", "route": []},
+    {"ask": "cross_street", "reply": "yes"},
+]
+
+
+@pytest.mark.slow  # ~30 s: 25 m to the corner, the talk, the crossing
+def test_a_person_leads_the_robot_across_the_street(ace_world, ace_episode):
+    doc = crossing_world(
+        [
+            person(
+                "anna", [16.3, 12.0], [{"ask": "direction", "point_to": "J", "route": ["straight"]}]
+            ),
+            person("bob", [37.0, 12.8], LEADER),
+        ]
+    )
+    result = run(
+        ace_world,
+        ace_episode,
+        doc,
+        time_limit_s=120.0,
+        until=lambda ep: any(
+            e["type"] == "sim" and e.get("event") == "crossing_completed" for e in ep.log.events
+        ),
+    )
+    s = result.summary
+    assert s["reason"] == "until", s
+    assert s["crossings"] == 1 and s["crossings_led"] == 1 and s["collisions"] == 0
+    first, second = approaches(result)[:2]
+    assert first != second
+    result.events.assert_order(
+        mission("approach", track=first),
+        is_("route", change="connection_added", edge=["S", "N1"]),
+        mission("edge_begun", edge=["S", "N1"]),
+        is_("route", change="node_metric", node="N1"),
+        mission("arrived", node="N1"),
+        mission("approach", track=second),
+        heard("route", "answer"),
+        is_("route", change="raised", edge=["N1", "G"]),
+        said("cross_street"),
+        heard("cross_street", "yes"),
+        mission("leader", track=second),
+        mission("crossing_begun", track=second),
+        said("thanks"),
+        mission("crossed", track=second),
+        is_("sim", event="crossing_completed", led=True),
+    )
+    # the cross_street utterance names the street by bearing (robot frame): straight ahead
+    ask = result.events.first("dialogue", role="robot", question="cross_street")
+    assert abs(ask["bearing"]) < 0.6
+
+
+# ===================================== a partial answer, then "are you sure?" ========
+
+
+@pytest.mark.slow  # ~30 s: the robot drives to J before the second and third person
+def test_an_answer_sending_the_robot_back_is_doubted_and_another_person_asked(
+    ace_world, ace_episode
+):
+    # anna knows the way only to J: at J the route has run out; bob sends the robot back the
+    # way it came (west), is asked "are you sure?", says no; carl is asked next
+    bob = [{"ask": "direction", "point_to": "W", "route": []}, {"ask": "confirm", "reply": "no"}]
+    carl = [{"ask": "direction", "point_to": "N", "route": []}]
+    doc = world(
+        [
+            person("anna", [8.3, 12.0], [POINT_J]),
+            person("bob", [37.6, 13.2], bob),
+            person("carl", [33.0, 13.2], carl),
+        ],
+        places={"Cafe": [38.0, 30.0]},
+    )
+    result = run(ace_world, ace_episode, doc, time_limit_s=120.0, until=answers_applied(2))
+    s = result.summary
+    assert s["reason"] == "until", s
+    tracks = approaches(result)
+    assert len(set(tracks)) == 3, tracks  # three different people
+    anna, bob_id, carl_id = tracks[:3]
+    result.events.assert_order(
+        mission("approach", track=anna),
+        is_("route", change="connection_added", edge=["S", "G"]),
+        mission("edge_begun", edge=["S", "G"]),
+        # the route ran out at J: the leg now ends at a new metric node there
+        is_("route", change="deleted", edge=["S", "G"], reason="exhausted"),
+        mission("arrived", node="N1"),
+        mission("approach", track=bob_id),
+        heard("route", "answer"),
+        mission("answer", track=bob_id, applied=False, conflict="back_along_traversed"),
+        said("confirm"),
+        heard("confirm", "no"),
+        mission("discarded", track=bob_id),
+        said("thanks"),
+        mission("approach", track=carl_id),
+        heard("route", "answer"),
+        is_("route", change="connection_added", edge=["N1", "G"]),
+    )
+    # the doubted answer changed nothing: no connection towards the west was ever added
+    added = result.events.of("route", change="connection_added")
+    assert all(abs(abs(e["bearing_deg"]) - 180.0) > 45.0 for e in added)
+
+
+# ========================================= a wrong answer ending in a dead end ========
+
+
+@pytest.mark.slow  # ~20 s
+def test_a_fence_across_the_sidewalk_is_a_dead_end_and_another_person_is_asked(
+    ace_world, ace_episode
+):
+    doc = world(
+        [
+            person("anna", [8.3, 12.0], [POINT_J]),
+            person("bob", [14.0, 13.3], [{"ask": "direction", "point_to": "N", "route": []}]),
+        ]
+    )
+    doc["obstacles"].append(fence(19.0, 10.0, 19.3, 14.0))  # closes the sidewalk
+    result = run(ace_world, ace_episode, doc, time_limit_s=90.0, until=answers_applied(2))
+    s = result.summary
+    assert s["reason"] == "until" and s["collisions"] == 0, s
+    anna, bob_id = approaches(result)[:2]
+    assert anna != bob_id
+    result.events.assert_order(
+        mission("approach", track=anna),
+        mission("edge_begun", edge=["S", "G"]),
+        mission("error", code="dead_end"),
+        is_("route", change="deleted", edge=["S", "G"], reason="dead_end"),
+        mission("connection_deleted", edge=["S", "G"]),
+        mission("approach", track=bob_id),
+        heard("route", "answer"),
+        is_("route", change="connection_added"),
+    )
+
+
+# ============================================== a leader lost mid-crossing (unit) =====
+
+
+def _wired(cls, **params):
+    node = cls(cls.NAME, cls.Params(**params))
+    node.setup_ports(port_remappings=dict(cls.DEFAULT_KEYS), subtree_namespace="/")
+    return node
+
+
+def test_a_leader_lost_mid_crossing_is_lost_person_and_the_robot_goes_back(ace_blackboard):
+    from py_trees.common import Status
+
+    from ace_bt.behaviours.dialogue import FollowPersonAcrossStreet
+    from ace_bt.behaviours.mission import ReturnToSidewalk
+    from ace_bt.geometry import Pose2D
+    from ace_bt.messages import Track
+    from ace_bt.mission import IntersectionMatcher, RouteGraph
+    from ace_bt.mission.memory import MissionEvents, MissionMemory
+
+    bb = ace_blackboard.storage
+    graph = RouteGraph()
+    mem = MissionMemory(IntersectionMatcher(graph), MissionEvents())
+    mem.leader, mem.cross_from, mem.cross_bearing = 7, (0.0, 0.0), 0.0
+    bb.update({"/route": graph, "/mission/state": mem, "/mission/leader": 7})
+    follow = _wired(FollowPersonAcrossStreet)
+    back = _wired(ReturnToSidewalk)
+
+    def at(t: float, x: float, tracks: tuple) -> None:
+        bb.update({"/time": t, "/pose": Pose2D(x, 0.0, 0.0), "/tracks": tracks})
+
+    # the leader walks ahead across the street; the robot follows 1.6 m behind, on the
+    # carriageway (the only goals that allow it)
+    for k in range(10):
+        t = 0.1 * k
+        at(t, 0.5 * t, (Track(7, 2.5 + 0.6 * t, 0.0, 0.6, 0.0, t),))
+        assert follow.tick_once() is None and follow.status is Status.RUNNING
+    goal = bb["/nav/goal"]
+    # 1.6 m behind the leader (the goal moves in steps of 0.4 m)
+    assert goal.allow_carriageway and goal.x == pytest.approx(2.5 + 0.6 * 0.9 - 1.6, abs=0.45)
+    # mid-crossing the leader is no longer tracked: after lost_s, lost_person
+    last_seen = (Track(7, 3.04, 0.0, 0.6, 0.0, 0.9),)
+    at(2.0, 1.0, last_seen)
+    follow.tick_once()
+    assert follow.status is Status.RUNNING
+    at(4.0, 1.0, last_seen)
+    follow.tick_once()
+    assert follow.status is Status.FAILURE
+    assert bb["/mission/error"] == "lost_person"
+    assert mem.leader is None and bb.get("/mission/leader") is None
+    assert 7 in mem.asked  # not asked to lead again
+    # the recovery: back to where the crossing began (the sidewalk), then ask again
+    back.tick_once()
+    goal = bb["/nav/goal"]
+    assert (goal.x, goal.y) == (0.0, 0.0) and goal.allow_carriageway
+    assert bb["/mission/error"] == "lost_person"
+    at(20.0, 0.3, ())
+    back.tick_once()
+    assert bb.get("/mission/error") is None and bb.get("/nav/goal") is None
+    kinds = [e["event"] for e in mem.events.drain()]
+    assert kinds == ["crossing_begun", "error", "back_on_sidewalk"]
+
+
+# ========================================================= the dead-end test (unit) ===
+
+
+def test_way_ahead_tells_a_closed_sidewalk_from_an_open_one():
+    import numpy as np
+
+    from ace_bt.geometry import Pose2D
+    from ace_bt.grid import OccupancyGrid
+    from ace_bt.mission.perception import way_ahead
+
+    g = OccupancyGrid.empty(-10.0, -4.0, 20.0, 4.0, 0.1)
+    g.prob[:] = 0.05
+    g.observed[:] = True
+    rows = g.world_to_cell(np.array([[0.0, -2.0], [0.0, 2.0]]))[:, 0]
+    g.prob[rows[0] - 1 : rows[0] + 1, :] = 0.95  # the curb
+    g.prob[rows[1] : rows[1] + 2, :] = 0.95  # the building
+    pose = Pose2D(0.0, 0.0, 0.0)
+    assert way_ahead(g, pose, 0.0)  # a clear sidewalk 20 m on
+    col = g.world_to_cell(np.array([[4.0, 0.0]]))[0, 1]
+    closed = g.copy()
+    closed.prob[:, col : col + 2] = 0.95  # a fence across, 4 m ahead
+    closed.observed[:, col + 2 :] = False  # what lies behind it is unseen
+    assert not way_ahead(closed, pose, 0.0)
+    assert way_ahead(closed, pose, np.pi)  # the way back is open
+    gap = closed.copy()
+    gap.prob[rows[0] + 5 : rows[0] + 15, col : col + 2] = 0.05  # a 1 m gap in the fence
+    assert way_ahead(gap, pose, 0.0)

@@ -43,7 +43,7 @@ PERSON_RADIUS = 0.25
 """A pedestrian's radius (SPEC), for edge-to-edge distances from track centres."""
 ROBOT_RADIUS = 0.4
 
-_TALK_IN = ("pose", "time", "route", "memory", "tracks", "velocity", "error")
+_TALK_IN = ("pose", "time", "route", "memory", "tracks", "velocity", "error", "grid")
 _TALK_OUT = ("goal", "head_pan", "set_error", "engaged", "leader")
 
 
@@ -120,6 +120,9 @@ class ApproachParams:
     """Stop this far from them, edge to edge (m; SPEC hearing: at most 1.0)."""
     timeout_s: float = 60.0
     """Give up on a person not reached in this long (s) and try another."""
+    max_age: float = 6.0
+    """People tracked this recently count (s): a person passed a moment ago, now out of the
+    camera's view, is still there (the tracker coasts them)."""
 
 
 class ApproachPedestrian(TalkingBehaviour):
@@ -150,14 +153,17 @@ class ApproachPedestrian(TalkingBehaviour):
         pose, mem, t = self.pose(), self.memory(), self.now()
         if pose is None or mem is None:
             return Status.FAILURE
-        person = self.track(self._target)
+        person = self.track(self._target, self.params.max_age)
         if person is None:
             if self._target is not None:  # lost from sight: someone else
                 self.log_event("person_lost", track=self._target)
                 self.done_with(self._target, None)
                 return self._give_up()
             found = self._this_side(
-                candidates(self.fresh_tracks(), pose, mem, self.params.max_range), pose
+                candidates(
+                    self.fresh_tracks(self.params.max_age), pose, mem, self.params.max_range
+                ),
+                pose,
             )
             if not found:
                 return self.fail(ErrorCode.NO_PERSON_FOUND, "nobody in sight")
@@ -397,7 +403,7 @@ class AskDirections(TalkingBehaviour):
         dx, dy = node.xy[0] - answer.pose.x, node.xy[1] - answer.pose.y
         to_node = math.atan2(dy, dx)
         if math.hypot(dx, dy) > 12.0 or abs(wrap_angle(answer.bearing - to_node)) > math.radians(
-            30.0
+            20.0
         ):
             return answer
         bearing = float(wrap_angle(to_node + TURN_ANGLE[Turn(answer.turns[0])]))

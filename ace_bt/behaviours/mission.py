@@ -127,7 +127,7 @@ class MissionBehaviour(AceBehaviour):
         """A ``mission`` event in events.jsonl (through ``/mission/events``)."""
         mem = self.memory()
         if mem is not None and mem.events is not None:
-            mem.events.emit(self.now(), "mission", event=event, node=self.name, **fields)
+            mem.events.emit(self.now(), "mission", event=event, by=self.name, **fields)
 
     def fail(self, code: ErrorCode, why: str) -> Status:
         """Write ``code`` to ``/mission/error`` and FAILURE."""
@@ -204,6 +204,7 @@ class UpdateRoute(MissionBehaviour):
     def setup(self, **kwargs: Any) -> None:
         self._graph: RouteGraph | None = None
         self._memory: MissionMemory | None = None
+        self._last_match: tuple[str, str | None] | None = None
 
     def update(self) -> Status:
         pose, t = self.pose(), self.now()
@@ -221,7 +222,16 @@ class UpdateRoute(MissionBehaviour):
         det = self.value("intersection")
         if det is not None and det is not mem.last_detection:
             mem.last_detection = det
-            mem.matcher.update(det, pose, t)
+            result = mem.matcher.update(det, pose, t)
+            seen = (result.reason, result.node or result.candidate)
+            if seen != self._last_match:  # each change of verdict, not every detection
+                self._last_match = seen
+                self.log_event(
+                    "detection",
+                    verdict=result.reason,
+                    node=result.node or result.candidate,
+                    xy=[round(result.xy[0], 2), round(result.xy[1], 2)],
+                )
         graph.record_odometry(pose)
         place = self.value("place")
         if place is not None and place.stamp > mem.last_place_stamp:
@@ -238,7 +248,7 @@ class UpdateRoute(MissionBehaviour):
 
     def log_event(self, event: str, **fields: Any) -> None:
         if self._memory is not None and self._memory.events is not None:
-            self._memory.events.emit(self.now(), "mission", event=event, node=self.name, **fields)
+            self._memory.events.emit(self.now(), "mission", event=event, by=self.name, **fields)
 
 
 # ========================================================================= conditions ==
@@ -307,8 +317,9 @@ class RouteKnown(MissionBehaviour):
 class AtIntersectionParams:
     """Parameters of :class:`AtIntersection`."""
 
-    radius: float = 10.0
-    """Within this distance (m) of the node's metric position (the robot stands at a corner)."""
+    radius: float = 14.0
+    """Within this distance (m) of the node's metric position (the robot stands at a corner,
+    or beside someone there it went to talk to)."""
 
 
 class AtIntersection(MissionBehaviour):
@@ -354,8 +365,8 @@ class PersonVisibleParams:
 
     max_range: float = 15.0
     """Only people tracked within this distance (m) count."""
-    max_age: float = 1.0
-    """... and seen this recently (s)."""
+    max_age: float = 6.0
+    """... and seen this recently (s; the tracker coasts people out of view)."""
 
 
 def candidates(
@@ -594,8 +605,9 @@ class ExploreParams:
 
 class Explore(MissionBehaviour):
     """Search for people (and streets): sweep the head, standing, then turning round on
-    the spot, then drive to the exploration stage's best goals (``/exploration/goals``); SUCCESS once a person not asked yet is
-    tracked (the ``no_person_found`` error is cleared). Never enters the carriageway.
+    the spot, then drive to the exploration stage's best goals (``/exploration/goals``);
+    SUCCESS once a person not asked yet is tracked (the ``no_person_found`` error is
+    cleared). FAILURE while another mission error waits for its recovery.
 
     Ports: in ``pose``, ``time``, ``tracks``, ``memory``, ``nav_status``, ``goals``
     (``/exploration/goals``); out ``goal``, ``head_pan``, ``set_error``.

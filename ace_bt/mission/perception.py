@@ -143,7 +143,7 @@ def nearest_free(
 
 
 def crossing_bearing(
-    graph: RouteGraph, pose: Pose2D, edge: RouteEdge | None = None, near: float = 12.0
+    graph: RouteGraph, pose: Pose2D, edge: RouteEdge | None = None, near: float = 14.0
 ) -> float | None:
     """The direction across the street that must be crossed before driving ``edge`` (default:
     the plan's next action), map frame; None when no street lies ahead.
