@@ -1,6 +1,7 @@
-"""The README's first command: a bare `ace-bt run`, from any folder (slow: the whole course of
-the default world). Until the mission tree lands it runs experiments/baseline.yaml, says so,
-says it uses ground_truth, and lists it under `oracles`."""
+"""The README's first command: a bare `ace-bt run`, from any folder (slow: the whole default
+mission). It runs trees/ace_mission.yaml on munich_mini with SPEC's default plugins (no
+ground_truth), says so, and must reach Marienplatz, judged on the truth, having asked 4 to 10
+people, every crossing led, touching nothing (issue 15, item 6)."""
 
 from __future__ import annotations
 
@@ -11,45 +12,34 @@ from pathlib import Path
 
 import pytest
 
-from ace_bt.paths import BASELINE_EXPERIMENT, data_dir
-from ace_bt.plugins import Registry, make_plugin_manager
+from ace_bt.paths import DEFAULT_TREE, data_dir
 
 ACE_BT = Path(sys.executable).with_name("ace-bt")
 
 
-def _baseline_installed() -> bool:
-    from ace_bt.errors import InputError
-    from ace_bt.experiment import load_experiment
-
-    try:
-        load_experiment(data_dir("experiments") / BASELINE_EXPERIMENT).selections(
-            Registry.collect(make_plugin_manager())
-        )
-    except InputError:
-        return False
-    return True
-
-
 @pytest.mark.slow
 def test_bare_run_from_another_folder(tmp_path):
-    if not _baseline_installed():
-        pytest.skip("a baseline plugin has not landed yet")
+    if not (data_dir("trees") / DEFAULT_TREE).is_file():
+        pytest.skip("the default mission tree is not installed")
     proc = subprocess.run(
         [str(ACE_BT), "run", "--out", str(tmp_path / "out")],
         cwd=tmp_path,
         capture_output=True,
         text=True,
-        timeout=1200,
+        timeout=3600,
     )
     assert "Traceback" not in proc.stderr
-    summary = json.loads((tmp_path / "out" / "summary.json").read_text())
-    if not (data_dir("trees") / "ace_mission.yaml").is_file():
-        assert "baseline.yaml" in proc.stdout
-        assert "using ground_truth" in proc.stdout
-        assert summary["oracles"] == ["slam:ground_truth", "traversability:ground_truth"]
-        assert summary["course"] is True
+    assert "the default mission (ace_mission.yaml) on munich_mini" in proc.stdout
+    assert "ground_truth" not in proc.stdout.split("stages", 1)[-1].splitlines()[0]
+    out = tmp_path / "out"
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["oracles"] == [] and summary["course"] is False
     assert proc.returncode == (0 if summary["success"] else 1)
     assert summary["reason"] == "goal_reached", summary
+    assert summary["goal_distance_m"] <= 3.0
     assert summary["collisions"] == 0
-    assert summary["path_length_m"] > 300.0
-    assert (tmp_path / "out" / "events.jsonl").stat().st_size > 0
+    assert summary["min_person_distance_m"] > 0.0  # no contact with anyone
+    assert 4 <= summary["interactions"] <= 10
+    assert summary["crossings"] >= 4 and summary["crossings_led"] == summary["crossings"]
+    assert (out / "events.jsonl").stat().st_size > 0
+    assert (out / "route_graph.png").is_file()

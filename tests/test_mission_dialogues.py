@@ -286,8 +286,9 @@ def test_a_person_leads_the_robot_across_the_street(ace_world, ace_episode):
     s = result.summary
     assert s["reason"] == "until", s
     assert s["crossings"] == 1 and s["crossings_led"] == 1 and s["collisions"] == 0
-    first, second = approaches(result)[:2]
-    assert first != second
+    first = approaches(result)[0]
+    second = result.events.first("mission", event="leader")["track"]
+    assert first != second  # the leader is another pedestrian
     result.events.assert_order(
         mission("approach", track=first),
         is_("route", change="connection_added", edge=["S", "N1"]),

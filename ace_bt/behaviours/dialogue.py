@@ -42,6 +42,8 @@ from ace_bt.tree.behaviour import PortInformation
 PERSON_RADIUS = 0.25
 """A pedestrian's radius (SPEC), for edge-to-edge distances from track centres."""
 ROBOT_RADIUS = 0.4
+HEAD_PAN_MAX = 1.55
+"""The camera pans this far either side (rad; the robot's head reaches about 90°)."""
 
 _TALK_IN = ("pose", "time", "route", "memory", "tracks", "velocity", "error", "grid")
 _TALK_OUT = ("goal", "head_pan", "set_error", "engaged", "leader")
@@ -120,9 +122,9 @@ class ApproachParams:
     """Stop this far from them, edge to edge (m; SPEC hearing: at most 1.0)."""
     timeout_s: float = 60.0
     """Give up on a person not reached in this long (s) and try another."""
-    max_age: float = 6.0
+    max_age: float = 8.0
     """People tracked this recently count (s): a person passed a moment ago, now out of the
-    camera's view, is still there (the tracker coasts them)."""
+    camera's view, is still there (the tracker coasts them this long)."""
 
 
 class ApproachPedestrian(TalkingBehaviour):
@@ -234,7 +236,7 @@ class ApproachPedestrian(TalkingBehaviour):
             heading = math.atan2(person.y - gy, person.x - gx)
             self.set_goal(NavGoal(gx, gy, 0.25, heading=heading, heading_tolerance=0.12))
         bearing = float(wrap_angle(math.atan2(person.y - pose.y, person.x - pose.x) - pose.theta))
-        self._set_output("head_pan", max(-1.2, min(1.2, bearing)))
+        self._set_output("head_pan", max(-HEAD_PAN_MAX, min(HEAD_PAN_MAX, bearing)))
         self.feedback_message = f"approaching person {person.id}"
 
     def _give_up(self) -> Status:
@@ -402,7 +404,7 @@ class AskDirections(TalkingBehaviour):
             return answer
         dx, dy = node.xy[0] - answer.pose.x, node.xy[1] - answer.pose.y
         to_node = math.atan2(dy, dx)
-        if math.hypot(dx, dy) > 12.0 or abs(wrap_angle(answer.bearing - to_node)) > math.radians(
+        if math.hypot(dx, dy) > 15.0 or abs(wrap_angle(answer.bearing - to_node)) > math.radians(
             20.0
         ):
             return answer
@@ -558,7 +560,7 @@ class FollowPersonAcrossStreet(TalkingBehaviour):
         dx, dy = leader.x - pose.x, leader.y - pose.y
         d = max(math.hypot(dx, dy), 1e-6)
         bearing = float(wrap_angle(math.atan2(dy, dx) - pose.theta))
-        self._set_output("head_pan", max(-1.2, min(1.2, bearing)))
+        self._set_output("head_pan", max(-HEAD_PAN_MAX, min(HEAD_PAN_MAX, bearing)))
         mem = self.memory()
         across = mem.cross_bearing if mem is not None else None
         coming = (leader.vx * -dx + leader.vy * -dy) / d > 0.2

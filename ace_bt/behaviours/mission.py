@@ -317,7 +317,7 @@ class RouteKnown(MissionBehaviour):
 class AtIntersectionParams:
     """Parameters of :class:`AtIntersection`."""
 
-    radius: float = 14.0
+    radius: float = 20.0
     """Within this distance (m) of the node's metric position (the robot stands at a corner,
     or beside someone there it went to talk to)."""
 
@@ -607,7 +607,8 @@ class Explore(MissionBehaviour):
     """Search for people (and streets): sweep the head, standing, then turning round on
     the spot, then drive to the exploration stage's best goals (``/exploration/goals``);
     SUCCESS once a person not asked yet is tracked (the ``no_person_found`` error is
-    cleared). FAILURE while another mission error waits for its recovery.
+    cleared). Waiting at a corner for someone to lead it across, it only looks (and turns
+    round), never wanders off. FAILURE while another mission error waits for its recovery.
 
     Ports: in ``pose``, ``time``, ``tracks``, ``memory``, ``nav_status``, ``goals``
     (``/exploration/goals``); out ``goal``, ``head_pan``, ``set_error``.
@@ -616,7 +617,7 @@ class Explore(MissionBehaviour):
     NAME = "explore"
     Params = ExploreParams
     INPUT_PORTS, OUTPUT_PORTS, DEFAULT_KEYS = ports(
-        ("pose", "time", "tracks", "memory", "nav_status", "error"),
+        ("pose", "time", "tracks", "memory", "nav_status", "error", "route"),
         ("goal", "head_pan", "set_error"),
     )
     INPUT_PORTS = {**INPUT_PORTS, "goals": _opt(tuple, "rated exploration goals")}  # noqa: RUF012
@@ -653,6 +654,20 @@ class Explore(MissionBehaviour):
         if t - self._since < p.look_s:
             self.set_goal(None)
             self.feedback_message = "looking around"
+            return Status.RUNNING
+        g = self.route()
+        if g is not None and crossing_bearing(g, pose) is not None:
+            # waiting at a corner for someone to lead the robot across: look, do not wander
+            # (frontiers may lie over the street); turn round every other look_s
+            phase_n = int((t - self._since) // p.look_s)
+            if phase_n % 2 == 1 and self._turned is None:
+                self._turned = NavGoal(
+                    pose.x, pose.y, 1.0, heading=float(wrap_angle(pose.theta + math.pi))
+                )
+            elif phase_n % 2 == 0:
+                self._turned = None
+            self.set_goal(self._turned)
+            self.feedback_message = "waiting for someone to lead across"
             return Status.RUNNING
         if t - self._since < 2.0 * p.look_s:  # then the other way, turning on the spot
             if self._turned is None:

@@ -143,13 +143,14 @@ def nearest_free(
 
 
 def crossing_bearing(
-    graph: RouteGraph, pose: Pose2D, edge: RouteEdge | None = None, near: float = 14.0
+    graph: RouteGraph, pose: Pose2D, edge: RouteEdge | None = None, near: float = math.inf
 ) -> float | None:
     """The direction across the street that must be crossed before driving ``edge`` (default:
     the plan's next action), map frame; None when no street lies ahead.
 
-    The robot stands at a corner of the metric node it reached (within ``near`` of the
-    intersection's position). The next action's street runs from the intersection along its
+    The robot stands near the metric node it reached (within ``near`` of the intersection's
+    position; however far, a robot behind the intersection must still cross first). The next
+    action's street runs from the intersection along its
     bearing; the robot's sidewalk runs beside it only when the robot is not behind the
     intersection along that bearing. Otherwise the street between the robot's corner and the
     action's must be crossed first, heading the action's way.
