@@ -142,6 +142,7 @@ def test_a_truthful_person_sends_the_robot_to_the_place(ace_world, ace_episode, 
 # ====================================================== people who do not help ======
 
 
+@pytest.mark.slow  # each ~10 s: two people, no driving to speak of
 @pytest.mark.parametrize(
     ("script", "code"),
     [
@@ -176,6 +177,7 @@ def test_a_person_who_does_not_help_makes_the_robot_ask_another(
     assert result.summary["interactions"] == 2
 
 
+@pytest.mark.slow  # ~15 s: the 10 s silence, then bob
 def test_no_reply_is_person_ignored_after_ten_seconds(ace_world, ace_episode):
     doc = world(
         [
@@ -206,6 +208,7 @@ def test_no_reply_is_person_ignored_after_ten_seconds(ace_world, ace_episode):
 # ============================================================ nobody in sight ========
 
 
+@pytest.mark.slow  # ~12 s: the look round before bob is seen
 def test_nobody_in_sight_the_robot_explores_until_someone_is_found(ace_world, ace_episode):
     # bob stands behind the robot, out of the camera's field of view until the head sweeps
     doc = world(
@@ -279,8 +282,9 @@ def test_a_person_leads_the_robot_across_the_street(ace_world, ace_episode):
         ace_episode,
         doc,
         time_limit_s=120.0,
-        until=lambda ep: any(
-            e["type"] == "sim" and e.get("event") == "crossing_completed" for e in ep.log.events
+        until=lambda ep: (
+            {"crossing_completed", "crossed"}
+            <= {e.get("event") for e in ep.log.events if e["type"] in ("sim", "mission")}
         ),
     )
     s = result.summary
@@ -304,7 +308,9 @@ def test_a_person_leads_the_robot_across_the_street(ace_world, ace_episode):
         mission("crossing_begun", track=second),
         said("thanks"),
         mission("crossed", track=second),
-        is_("sim", event="crossing_completed", led=True),
+    )
+    result.events.assert_order(  # led all the way onto the far sidewalk
+        mission("crossing_begun", track=second), is_("sim", event="crossing_completed", led=True)
     )
     # the cross_street utterance names the street by bearing (robot frame): straight ahead
     ask = result.events.first("dialogue", role="robot", question="cross_street")
