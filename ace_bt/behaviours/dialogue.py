@@ -150,6 +150,7 @@ class ApproachPedestrian(TalkingBehaviour):
         self._since = self.now()
         self._last_goal = None
         self._aim: tuple[float, float] | None = None
+        self._chosen_at: tuple[float, float] | None = None
 
     def update(self) -> Status:
         pose, mem, t = self.pose(), self.memory(), self.now()
@@ -171,6 +172,7 @@ class ApproachPedestrian(TalkingBehaviour):
                 return self.fail(ErrorCode.NO_PERSON_FOUND, "nobody in sight")
             person = found[0]
             self._target, self._since = person.id, t
+            self._chosen_at = (pose.x, pose.y)
             self.engage(person.id)
             self.log_event("approach", track=person.id, at=[person.x, person.y])
         if t - self._since > self.params.timeout_s:
@@ -209,17 +211,26 @@ class ApproachPedestrian(TalkingBehaviour):
         return [tr for tr in found if (tr.x - nx) * ux + (tr.y - ny) * uy < 0.0]
 
     def _spot(self, person: Track, pose: Pose2D, stand: float) -> tuple[float, float]:
-        """Where to stand to talk: behind the person along the direction across when they
-        will be asked to lead (they then walk away from the robot, not through it), else on
-        the robot's side of them; a spot the robot does not fit in is not taken."""
+        """Where to stand to talk: on the robot's side of the person; but when they will be
+        asked to lead across, beside them, off their way to the crossing — which starts about
+        where the robot stood when it chose them (it had walked to the end of the sidewalk):
+        they then walk past the robot, not through it. A spot the robot does not fit in (in
+        the fused grid) is not taken."""
         crossing = self._crossing(pose)
+        start = self._chosen_at or (pose.x, pose.y)
         if crossing is not None:
-            across = crossing[0]
-            bx = person.x - stand * math.cos(across)
-            by = person.y - stand * math.sin(across)
-            fx, fy = nearest_free(self.grid(), bx, by)
-            if math.hypot(fx - bx, fy - by) < 0.2:
-                return bx, by
+            ax, ay = start[0] - person.x, start[1] - person.y
+            d = math.hypot(ax, ay)
+            if d > 0.5:
+                spots = []
+                for sign in (1.0, -1.0):  # either side of the person's way to the crossing
+                    bx = person.x - sign * stand * ay / d
+                    by = person.y + sign * stand * ax / d
+                    fx, fy = nearest_free(self.grid(), bx, by)
+                    if math.hypot(fx - bx, fy - by) < 0.2:
+                        spots.append((math.hypot(bx - start[0], by - start[1]), (bx, by)))
+                if spots:
+                    return max(spots)[1]
         dx, dy = pose.x - person.x, pose.y - person.y
         d = max(math.hypot(dx, dy), 1e-6)
         if d < stand:  # already closer than the spot: stay, only turn
