@@ -118,8 +118,9 @@ class ApproachParams:
 
     max_range: float = 15.0
     """Only people tracked within this distance (m) are approached."""
-    gap: float = 0.6
-    """Stop this far from them, edge to edge (m; SPEC hearing: at most 1.0)."""
+    gap: float = 0.8
+    """Stop this far from them, edge to edge (m; SPEC hearing: at most 1.0): clear of the
+    disc navigation plans round a standing person (0.75 m and the robot's radius)."""
     timeout_s: float = 60.0
     """Give up on a person not reached in this long (s) and try another."""
     max_age: float = 8.0
