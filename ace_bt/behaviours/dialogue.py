@@ -118,7 +118,7 @@ class ApproachParams:
 
     max_range: float = 15.0
     """Only people tracked within this distance (m) are approached."""
-    gap: float = 0.8
+    gap: float = 0.7
     """Stop this far from them, edge to edge (m; SPEC hearing: at most 1.0): clear of the
     disc navigation plans round a standing person (0.75 m and the robot's radius)."""
     timeout_s: float = 60.0
@@ -185,7 +185,7 @@ class ApproachPedestrian(TalkingBehaviour):
         facing = abs(float(wrap_angle(math.atan2(dy, dx) - pose.theta)))
         v, w = self.value("velocity") or (0.0, 0.0)
         gap = dist - ROBOT_RADIUS - PERSON_RADIUS
-        if gap <= 0.95 and facing <= math.radians(20.0) and abs(v) < 0.03 and abs(w) < 0.03:
+        if gap <= 0.9 and facing <= math.radians(20.0) and abs(v) < 0.03 and abs(w) < 0.03:
             self.set_goal(None)
             self.feedback_message = f"in front of person {person.id}"
             return Status.SUCCESS
@@ -246,7 +246,7 @@ class ApproachPedestrian(TalkingBehaviour):
             self._aim = (person.x, person.y)
             gx, gy = self._spot(person, pose, stand)
             heading = math.atan2(person.y - gy, person.x - gx)
-            self.set_goal(NavGoal(gx, gy, 0.25, heading=heading, heading_tolerance=0.12))
+            self.set_goal(NavGoal(gx, gy, 0.2, heading=heading, heading_tolerance=0.12))
         bearing = float(wrap_angle(math.atan2(person.y - pose.y, person.x - pose.x) - pose.theta))
         self._set_output("head_pan", max(-HEAD_PAN_MAX, min(HEAD_PAN_MAX, bearing)))
         self.feedback_message = f"approaching person {person.id}"

@@ -130,7 +130,13 @@ class MissionBehaviour(AceBehaviour):
             mem.events.emit(self.now(), "mission", event=event, by=self.name, **fields)
 
     def fail(self, code: ErrorCode, why: str) -> Status:
-        """Write ``code`` to ``/mission/error`` and FAILURE."""
+        """Write ``code`` to ``/mission/error`` and FAILURE. An error already waiting for its
+        recovery is kept: the first failure of a tick is the one recovered from (a dead end
+        must not become "nobody in sight" because the next branch found no one either)."""
+        pending = self.value("error") if "error" in self.INPUT_PORTS else None
+        if pending is not None and pending != code.value:
+            self.feedback_message = why
+            return Status.FAILURE
         self._set_output("set_error", code.value)
         self.feedback_message = why
         self.log_event("error", code=code.value, why=why)
@@ -462,7 +468,7 @@ class FollowSidewalk(MissionBehaviour):
     NAME = "follow_sidewalk"
     Params = FollowSidewalkParams
     INPUT_PORTS, OUTPUT_PORTS, DEFAULT_KEYS = ports(
-        ("pose", "time", "route", "grid", "nav_status", "memory"),
+        ("pose", "time", "route", "grid", "nav_status", "memory", "error"),
         ("goal", "head_pan", "set_error"),
     )
 
