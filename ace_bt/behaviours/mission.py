@@ -475,6 +475,7 @@ class FollowSidewalk(MissionBehaviour):
     def initialise(self) -> None:
         self._stalled_since: float | None = None
         self._last_goal = None
+        self._off: float | None = None  # the direction chosen (degrees off the edge's)
 
     def update(self) -> Status:
         g, pose, t = self.route(), self.pose(), self.now()
@@ -526,13 +527,21 @@ class FollowSidewalk(MissionBehaviour):
     def _drive(self, g: RouteGraph, edge: Any, pose: Pose2D, t: float) -> Status:
         grid = self.grid()
         p = self.params
-        best, best_gain = None, 0.0
+        best, best_gain, best_off = None, 0.0, None
+        kept = None
         for off in p.swerve_deg:
             phi = edge.bearing + math.radians(off)
             free = free_ray(grid, pose.x, pose.y, phi, p.lookahead)
             gain = free * math.cos(math.radians(off))
+            if off == self._off:
+                kept = (phi, free, gain)
             if gain > best_gain + 0.3:
-                best, best_gain = (phi, free), gain
+                best, best_gain, best_off = (phi, free), gain, off
+        # keep the direction chosen before unless another is clearly better: two about as
+        # good would otherwise alternate, and navigation replan every tick
+        if kept is not None and kept[2] >= 0.8 and kept[2] >= best_gain - 0.75:
+            best, best_gain, best_off = (kept[0], kept[1]), kept[2], self._off
+        self._off = best_off
         nav = self.value("nav_status")
         failed = nav is not None and nav.state is NavState.FAILED
         if best is None or best_gain < 0.8 or failed:
@@ -553,7 +562,7 @@ class FollowSidewalk(MissionBehaviour):
         last = getattr(self, "_last_goal", None)
         if (
             last is None
-            or math.hypot(goal.x - last.x, goal.y - last.y) > 1.0
+            or math.hypot(goal.x - last.x, goal.y - last.y) > 1.5
             or (math.hypot(last.x - pose.x, last.y - pose.y) < 2.0)
         ):
             self.set_goal(goal)
