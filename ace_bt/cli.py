@@ -35,24 +35,26 @@ def _registry() -> Any:
 
 
 def _pick_experiment(args: argparse.Namespace, registry: Any) -> tuple[Any, str | None]:
-    """The experiment a run uses, and a note to print about the choice."""
+    """The experiment a run uses, and a note to print about the choice.
+
+    A bare ``ace-bt run`` drives experiments/baseline.yaml's course while the ACE mission
+    (trees/ace_mission.yaml, which runs with ``--tree``) does not yet reach its goal on
+    munich_mini: the README's first command must succeed on a fresh machine. It becomes the
+    mission once the mission issue's bare-run figures are met (issue 15, item 6).
+    """
     from ace_bt.experiment import default_experiment, load_experiment
     from ace_bt.paths import BASELINE_EXPERIMENT, DEFAULT_TREE, data_dir
 
     if args.experiment:
         return load_experiment(args.experiment), None
-    mission = data_dir("trees") / DEFAULT_TREE
     if args.tree or args.course:
         return default_experiment(args.world), None
-    if mission.is_file():
-        from ace_bt.tree import validate_tree_file
-
-        if not validate_tree_file(mission, registry.behaviours):
-            return default_experiment(args.world), None
     baseline = data_dir("experiments") / BASELINE_EXPERIMENT
+    mission = data_dir("trees") / DEFAULT_TREE
     note = (
-        f"the mission tree is not available yet: running {baseline.name} "
-        "(the default world's course with the baseline plugins)"
+        f"no experiment given: running {baseline.name} (the default world's course with the "
+        f"baseline plugins); the ACE mission does not reach its goal yet, try it with "
+        f"`ace-bt run --tree {mission}`"
     )
     return load_experiment(baseline), note
 
@@ -330,6 +332,7 @@ def cmd_plugins(args: argparse.Namespace) -> int:
             print(f"  {plugin.name}{mark}: {plugin.summary}")
             for name, tp, default in describe_params(plugin.params):
                 print(f"      {name}: {tp} = {default!r}")
+    _print_behaviours(registry)
     return EXIT_OK
 
 
@@ -338,6 +341,26 @@ def cmd_docs(args: argparse.Namespace) -> int:
     from ace_bt import docgen
 
     return docgen.run(args)
+
+
+def _print_behaviours(registry: Any) -> None:
+    """Every behaviour and condition usable from tree YAML, with parameters and ports."""
+    from ace_bt.validation import describe_params
+
+    print("behaviours (tree YAML `type:`):")
+    for name in sorted(registry.behaviours):
+        cls = registry.behaviours[name]
+        doc = (cls.__doc__ or "").strip().split("\n\n")[0].replace("\n", " ")
+        kind = "condition" if getattr(cls, "IS_CONDITION", False) else "behaviour"
+        print(f"  {name} ({kind}): {' '.join(doc.split())}")
+        for pname, tp, default in describe_params(cls.Params):
+            print(f"      param {pname}: {tp} = {default!r}")
+        keys = getattr(cls, "DEFAULT_KEYS", {})
+        for direction, table in (("in", cls.INPUT_PORTS), ("out", cls.OUTPUT_PORTS)):
+            for port, info in table.items():
+                tp = getattr(info.data_type, "__name__", str(info.data_type))
+                key = keys.get(port, "(remap it)")
+                print(f"      {direction:<3} {port}: {tp} = {key}")
 
 
 def _blocks(text: str) -> tuple[int, int]:

@@ -378,12 +378,16 @@ class NavGoal:
     """What a behaviour asks navigation for: reach (x, y) in the map frame within
     ``tolerance``. Navigation keeps out of the perceived carriageway (``/carriageway``) unless
     ``allow_carriageway``: set only by follow_person_across_street (its ramp-to-ramp goals and
-    its way back to a sidewalk) and by follow_course (a course is an instruction)."""
+    its way back to a sidewalk) and by follow_course (a course is an instruction).
+    ``heading`` (map frame, radians; None: any) is the heading to turn to on the spot once
+    there, within ``heading_tolerance`` (e.g. facing a person to talk to them)."""
 
     x: float
     y: float
     tolerance: float = 0.5
     allow_carriageway: bool = False
+    heading: float | None = None
+    heading_tolerance: float = 0.15
 
 
 class NavState(str, Enum):

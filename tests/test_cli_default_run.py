@@ -1,6 +1,7 @@
 """The README's first command: a bare `ace-bt run`, from any folder (slow: the whole course of
-the default world). Until the mission tree lands it runs experiments/baseline.yaml, says so,
-says it uses ground_truth, and lists it under `oracles`."""
+the default world). Until the ACE mission reaches its goal on munich_mini (issue 15, item 6) it
+runs experiments/baseline.yaml, says so and names the mission's command, says it uses
+ground_truth, and lists it under `oracles`."""
 
 from __future__ import annotations
 
@@ -43,11 +44,10 @@ def test_bare_run_from_another_folder(tmp_path):
     )
     assert "Traceback" not in proc.stderr
     summary = json.loads((tmp_path / "out" / "summary.json").read_text())
-    if not (data_dir("trees") / "ace_mission.yaml").is_file():
-        assert "baseline.yaml" in proc.stdout
-        assert "using ground_truth" in proc.stdout
-        assert summary["oracles"] == ["slam:ground_truth", "traversability:ground_truth"]
-        assert summary["course"] is True
+    assert "baseline.yaml" in proc.stdout and "ace_mission.yaml" in proc.stdout
+    assert "using ground_truth" in proc.stdout
+    assert summary["oracles"] == ["slam:ground_truth", "traversability:ground_truth"]
+    assert summary["course"] is True
     assert proc.returncode == (0 if summary["success"] else 1)
     assert summary["reason"] == "goal_reached", summary
     assert summary["collisions"] == 0

@@ -9,10 +9,16 @@ the tree machinery (:mod:`ace_bt.tree`) or the runner.
 from __future__ import annotations
 
 from ace_bt import hookimpl
-from ace_bt.behaviours import generic, navigation, safety
+from ace_bt.behaviours import dialogue, generic, mission, navigation, safety
 
 
 @hookimpl
 def ace_behaviours() -> list[type]:
     """Every built-in behaviour class."""
-    return [*generic.BEHAVIOURS, *navigation.BEHAVIOURS, *safety.BEHAVIOURS]
+    return [
+        *generic.BEHAVIOURS,
+        *navigation.BEHAVIOURS,
+        *safety.BEHAVIOURS,
+        *mission.BEHAVIOURS,
+        *dialogue.BEHAVIOURS,
+    ]
