@@ -15,6 +15,14 @@ map frame with the robot's pose estimate and tested against the nodes the robot 
   Detections passing the gate are grouped into clusters of mutually consistent positions; the
   first cluster of ``min_detections`` makes the node metric (certainty 1) at its mean, and the
   streets seen in most of its detections become the node's bearings;
+- the topological tail the robot just reached at its corner without a match (the approach's
+  detections missed, or shadowed by a nearer junction: the detector reports the nearest one,
+  counting its range from each junction's carriageway square): a detection that falls short
+  of the head's gate (``behind``), within the gate of the tail's estimate (where the robot
+  reached it) and with a street the way the robot leaves, is clustered for the tail the same
+  way. The head must lie beyond ``min_leg`` by the detection's 3σ, so that the junction just
+  turned at, seen from beside its square a few metres along the new edge, is not taken for
+  the head;
 - driving a leg into the goal (whose position is unknown), a gated cluster is an intersection
   the described route did not mention: the route ran out there
   (:meth:`~ace_bt.mission.route_graph.RouteGraph.insert_on_goal_leg`).
@@ -66,8 +74,9 @@ class MatchResult:
     """What became of one detection. ``node`` is the node it was attributed to (None when
     rejected or only a candidate so far); ``reason`` one of ``merged`` (same intersection
     again), ``metric`` (it made the node metric), ``candidate`` (held in a cluster for
-    ``candidate``), or the rejection: ``no_edge``, ``no_origin``, ``behind``, ``position``,
-    ``arrival_bearing``, ``turn_bearing``. ``xy`` and ``bearings`` are in the map frame."""
+    ``candidate``: the edge's head, or its topological tail), or the rejection: ``no_edge``,
+    ``no_origin``, ``behind``, ``position``, ``arrival_bearing``, ``turn_bearing``.
+    ``xy`` and ``bearings`` are in the map frame."""
 
     node: str | None
     reason: str
@@ -153,6 +162,8 @@ class IntersectionMatcher:
             return MatchResult(None, "no_edge", xy, bearings)
         edge = g.edges[g.following]
         reason = self._gate(edge, xy, bearings)
+        if reason == "behind" and self._is_tail(edge, xy, bearings):
+            return self._take(edge, xy, bearings, t, node=edge.tail)
         if reason is not None:
             return MatchResult(None, reason, xy, bearings)
         return self._take(edge, xy, bearings, t)
@@ -202,18 +213,23 @@ class IntersectionMatcher:
         along = v[0] * u[0] + v[1] * u[1]
         lateral = v[1] * u[0] - v[0] * u[1]
         from_tail = edge.origin is None
-        if along <= p.min_leg:  # the tail, or the corner the person was asked at
-            return "behind"
         sigma_origin = g.nodes[edge.tail].sigma if from_tail else p.pose_sigma
+        # The bearing's σ spreads the head sideways only ahead of the origin; behind it a
+        # detection is judged at the origin's own uncertainty.
         sigma = math.sqrt(
             min(sigma_origin, 10.0) ** 2
             + p.detection_sigma**2
             + p.pose_sigma**2
             + (p.drift * g.driven) ** 2
-            + (along * math.tan(min(edge.sigma, 1.0))) ** 2
+            + (max(along, 0.0) * math.tan(min(edge.sigma, 1.0))) ** 2
         )
         if abs(lateral) > p.gate * sigma:
             return "position"
+        # The head lies beyond min_leg (the tail, or the corner the person was asked at) with
+        # the detection's own noise: the detector now reports an intersection from beside its
+        # carriageway square, so the one just turned at is seen a few metres along the edge.
+        if along <= p.min_leg + p.gate * math.hypot(p.detection_sigma, p.pose_sigma):
+            return "behind"
         if not self._has_street(bearings, edge.bearing + math.pi, self._arrival_tolerance(edge)):
             return "arrival_bearing"
         if not self._turn_has_street(edge, bearings):
@@ -240,13 +256,37 @@ class IntersectionMatcher:
             for e in onward
         )
 
+    # -- the tail just reached without a detection ---------------------------------------
+    def _is_tail(
+        self, edge: RouteEdge, xy: tuple[float, float], bearings: tuple[float, ...]
+    ) -> bool:
+        """A detection behind the head's gate is the topological tail the robot stands at
+        (reached at its corner, its whole approach hidden by a nearer junction or missed) when
+        it lies within the tail's estimate's gate and has the street the robot leaves by."""
+        p, g = self.params, self.graph
+        tail = g.nodes[edge.tail]
+        if edge.tail in (START, GOAL) or tail.metric or tail.xy is None:
+            return False
+        if g.current != edge.tail:
+            return False
+        sigma = math.sqrt(tail.sigma**2 + p.detection_sigma**2 + p.pose_sigma**2)
+        if math.dist(xy, tail.xy) > p.gate * sigma:
+            return False
+        return self._has_street(bearings, edge.bearing, self._arrival_tolerance(edge))
+
     def _take(
-        self, edge: RouteEdge, xy: tuple[float, float], bearings: tuple[float, ...], t: float
+        self,
+        edge: RouteEdge,
+        xy: tuple[float, float],
+        bearings: tuple[float, ...],
+        t: float,
+        node: str | None = None,
     ) -> MatchResult:
-        """Add a gated detection to the head's most consistent cluster; promote the first
-        cluster large enough."""
+        """Add a gated detection to the most consistent cluster of ``node`` (default: the
+        edge's head); promote the first cluster large enough."""
         p = self.params
-        clusters = [c for c in self._candidates.get(edge.head, []) if t - c.last <= p.stale_s]
+        target = edge.head if node is None else node
+        clusters = [c for c in self._candidates.get(target, []) if t - c.last <= p.stale_s]
         best, best_d = None, math.inf
         for c in clusters:
             tol = p.gate * math.hypot(p.detection_sigma * math.sqrt(1.0 + 1.0 / c.n), p.pose_sigma)
@@ -257,18 +297,18 @@ class IntersectionMatcher:
             best = _Cluster()
             clusters.append(best)
         best.add(xy, bearings, t)
-        self._candidates[edge.head] = clusters
+        self._candidates[target] = clusters
         if best.n < p.min_detections:
-            return MatchResult(None, "candidate", xy, bearings, candidate=edge.head)
-        del self._candidates[edge.head]
-        if edge.head == GOAL:
-            node = self.graph.insert_on_goal_leg(
+            return MatchResult(None, "candidate", xy, bearings, candidate=target)
+        del self._candidates[target]
+        if target == GOAL:
+            kept = self.graph.insert_on_goal_leg(
                 best.mean, self._sigma(best), self._bearings(best), best.n, t
             )
-            self._metric[node] = best
+            self._metric[kept] = best
         else:
-            node = self._commit(edge.head, best, t)
-        return MatchResult(node, "metric", xy, bearings, candidate=edge.head)
+            kept = self._commit(target, best, t)
+        return MatchResult(kept, "metric", xy, bearings, candidate=target)
 
     # -- committing -------------------------------------------------------------------
     def _sigma(self, cluster: _Cluster) -> float:
