@@ -283,3 +283,32 @@ def test_a_revisited_intersection_is_merged_with_its_node():
     assert results[4].node == "N1" and done.nodes[0] not in g.nodes
     assert {r.node for r in results[5:]} == {"N1"} and {r.reason for r in results[5:]} == {"merged"}
     assert math.dist(g.nodes["N1"].xy, (40.0, 0.0)) < 0.4
+
+
+def test_the_tail_just_turned_at_is_made_metric_not_the_head():
+    """N1 reached at its corner with no detection (its approach missed or shadowed); after the
+    right turn the detector reports N1 from beside its square, a few metres along the new edge:
+    those detections make N1 metric, never a candidate for the head. Without a street the way
+    the robot leaves, they are only ``behind``."""
+    for bearings, want in ((CROSS, "N1"), ((0.0, math.pi / 2, math.pi), None)):  # map frame
+        g, m = one_leg_graph()
+        g.mark_traversed(10.0, Pose2D(26.5, -3.5, 0.0))
+        g.begin_edge(("N1", "G"), Pose2D(26.5, -3.5, -math.pi / 2), 10.0)
+        rng = np.random.default_rng(2)
+        results = []
+        for k in range(8):
+            pose = Pose2D(26.5, -3.5 - 0.1 * k, -math.pi / 2)
+            g.record_odometry(pose)
+            noisy = np.array([30.0, 0.0]) + rng.normal(0.0, 0.5, 2)
+            local = pose.inverse_transform_points(noisy[None])[0]
+            seen = tuple(math.remainder(b - pose.theta, 2 * math.pi) for b in bearings)
+            det = IntersectionDetection(0.0, (float(local[0]), float(local[1])), seen)
+            results.append(m.update(det, pose, 10.1 + 0.1 * k))
+        if want is None:
+            assert {r.reason for r in results} == {"behind"} and not g.nodes["N1"].metric
+            continue
+        assert [r.reason for r in results[:5]] == ["candidate"] * 4 + ["metric"]
+        assert {r.candidate for r in results[:5]} == {"N1"} and results[4].node == "N1"
+        assert {r.reason for r in results[5:]} == {"merged"}
+        assert g.nodes["N1"].metric and math.dist(g.nodes["N1"].xy, (30.0, 0.0)) < 0.6
+        assert not g.nodes["G"].metric
