@@ -345,11 +345,7 @@ places: {Marienplatz: [151.2, 134.8]}
 robot: {start: [39.0, 15.2, 0.0], goal: Marienplatz}
 course: [[39.0, 15.2], [62.8, 15.2], [62.8, 46.8], [15.2, 46.8], [15.2, 15.2], [39.0, 15.2], [62.8, 15.2], [62.8, 15.5], [65.0, 15.5], [73.0, 15.5], [75.2,
     15.5], [75.2, 15.2], [122.8, 15.2], [122.8, 46.8], [75.2, 46.8], [75.2, 15.5]]
-# Pedestrians: besides people standing and walking about, the default mission's route
-# (east, north, east) has someone who knows the way near the start (p0) and someone at each of
-# its four crossings (p1, p17, p18, p19) who can lead the robot across.
 pedestrians:
-- {id: p0, at: [42.0, 16.3], knows: true}
 - {id: p1, at: [61.7, 16.3], knows: true}
 - id: p2
   at: [19.0, 13.85]
@@ -363,8 +359,8 @@ pedestrians:
 - {id: p5, at: [61.7, 133.7], knows: true}
 - {id: p6, at: [121.7, 16.3], knows: false}
 - id: p7
-  at: [15.85, 63.0]
-  walk: {path: [[15.85, 63.0], [15.85, 87.0]], speed: 1.07, loop: true}
+  at: [124.15, 19.0]
+  walk: {path: [[124.15, 19.0], [124.15, 43.0]], speed: 1.07, loop: true}
   knows: true
 - {id: p8, at: [121.7, 60.3], knows: true}
 - id: p9
@@ -387,6 +383,3 @@ pedestrians:
   at: [179.0, 136.15]
   walk: {path: [[179.0, 136.15], [139.0, 136.15]], speed: 1.242, loop: true}
   knows: true
-- {id: p17, at: [121.6, 44.0], knows: true}
-- {id: p18, at: [121.6, 88.0], knows: true}
-- {id: p19, at: [123.4, 131.5], knows: true}
