@@ -77,13 +77,19 @@ def test_time_limit_option_overrides_the_experiment_exactly(tmp_path, capsys):
     assert summary["reason"] == "time_limit" and summary["sim_time_s"] <= 0.55
 
 
-def test_course_run_on_a_world_without_a_course_exit_2(tmp_path, capsys):
+def courseless_world(tmp_path):
+    """tiny.yaml without its course (and without its dialogue files, which stay beside it)."""
     doc = yaml.safe_load(TINY.read_text())
     del doc["course"]
     for ped in doc["pedestrians"]:
         ped.pop("dialogue", None)
     world = tmp_path / "no_course.yaml"
     world.write_text(yaml.safe_dump(doc))
+    return world
+
+
+def test_course_run_on_a_world_without_a_course_exit_2(tmp_path, capsys):
+    world = courseless_world(tmp_path)
     out = tmp_path / "o"
     assert cli.main(["run", "--course", "--world", str(world), "--out", str(out)]) == 2
     line = one_line_error(capsys.readouterr().err)
@@ -93,12 +99,7 @@ def test_course_run_on_a_world_without_a_course_exit_2(tmp_path, capsys):
 
 @pytest.mark.usefixtures("with_test_plugins")
 def test_validate_rejects_negative_seeds_and_courseless_worlds(tmp_path, capsys):
-    doc = yaml.safe_load(TINY.read_text())
-    del doc["course"]
-    for ped in doc["pedestrians"]:
-        ped.pop("dialogue", None)
-    world = tmp_path / "no_course.yaml"
-    world.write_text(yaml.safe_dump(doc))
+    world = courseless_world(tmp_path)
     exp = tmp_path / "neg.yaml"
     exp.write_text(f"experiment: neg\nworld: {world}\nseeds: [1, -1]\ncourse: true\n")
     assert cli.main(["validate", str(exp)]) == 2
