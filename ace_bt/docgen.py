@@ -475,26 +475,26 @@ def render_behaviours(registry: Registry) -> str:
                 *table(("port", "in/out", "type", "default key", "meaning"), _ports_rows(ported)),
                 "",
             ]
-    out += [
-        "## Behaviours",
-        "",
-        "Leaves that act: registered through the `ace_behaviours` hook, used by `NAME`.",
-        "",
-    ]
-    for name in actions:
-        out += _node_section(name, registry.behaviours[name], "Behaviour")
-    if not actions:
-        out += ["None registered.", ""]
-    out += [
-        "## Conditions",
-        "",
-        "Leaves that only check (SUCCESS or FAILURE, never an output).",
-        "",
-    ]
-    for name in conditions:
-        out += _node_section(name, registry.behaviours[name], "Condition")
-    if not conditions:
-        out += ["None registered.", ""]
+    leaf_groups = (
+        (
+            "Behaviours",
+            "Behaviour",
+            actions,
+            "Leaves that act: registered through the `ace_behaviours` hook, used by `NAME`.",
+        ),
+        (
+            "Conditions",
+            "Condition",
+            conditions,
+            "Leaves that only check (SUCCESS or FAILURE, never an output).",
+        ),
+    )
+    for heading, kind, names, intro in leaf_groups:
+        out += [f"## {heading}", "", intro, ""]
+        for name in names:
+            out += _node_section(name, registry.behaviours[name], kind)
+        if not names:
+            out += ["None registered.", ""]
     out += [
         "## Blackboard keys",
         "",

@@ -194,6 +194,11 @@ def test_dialogue_file_relative_to_world_and_bearing_in_radians(tmp_path):
     ],
 )
 def test_malformed_dialogue(tmp_path, text, message, where):
+    _assert_dialogue_error(tmp_path, text, message, where)
+
+
+def _assert_dialogue_error(tmp_path, text: str, message: str, where: str) -> None:
+    """One line of dialogue YAML fails with this message at this key, on line 1 of its file."""
     f = tmp_path / "d.yaml"
     f.write_text(text + "\n")
     with pytest.raises(InputError) as info:
@@ -386,13 +391,4 @@ def test_dialogue_help_and_route_entries(tmp_path):
     ],
 )
 def test_malformed_protocol_entries(tmp_path, text, message, where):
-    f = tmp_path / "d.yaml"
-    f.write_text(text + "\n")
-    with pytest.raises(InputError) as info:
-        load_dialogue(f)
-    assert (info.value.message, info.value.where, info.value.file, info.value.line) == (
-        message,
-        where,
-        str(f),
-        1,
-    )
+    _assert_dialogue_error(tmp_path, text, message, where)
