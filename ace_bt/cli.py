@@ -164,6 +164,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         time_limit_s=float(limit),
         out_dir=out,
         gif=args.gif,
+        shaking=exp.shaking_for(args.variant),
         record=record,
         observers=observers,
         meta=meta,
@@ -172,6 +173,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     print(
         f"ace-bt: {'course' if course else tree.name} on {world.name}, seed {seed}, "
         f"stages {_stage_list(selections, episode.skip_reasons())}"
+        + (", LMS400 shaking" if config.shaking else "")
     )
     result = episode.run()
     _print_summary(result.summary, out)

@@ -21,6 +21,7 @@ Format::
       - {name: vis-vor}
     course: true                        # extension: run the world's course instead of the tree
     time_limit_s: 300                   # extension: default time limit of its episodes
+    shaking: true                       # extension: shake the LMS400 (SPEC); a variant may too
 
 Stages not named take :data:`ace_bt.stages.DEFAULT_PLUGINS`; a default that is not installed
 is skipped when the stage is optional (traversability, tracking, roadmap, exploration) and an
@@ -64,6 +65,7 @@ TOP_OPTIONAL = (
     "variants",
     "course",
     "time_limit_s",
+    "shaking",
 )
 REQUIRED_STAGES = ("slam", "fusion", "planner", "local")
 """Stages navigation cannot run without."""
@@ -107,6 +109,7 @@ class Variant:
     name: str
     stages: Mapping[str, Any] = field(default_factory=dict)
     params: Mapping[str, Any] = field(default_factory=dict)
+    shaking: bool | None = None  # None: the experiment's
 
 
 @dataclass(frozen=True)
@@ -123,6 +126,7 @@ class Experiment:
     variants: tuple[Variant, ...] = ()
     course: bool = False
     time_limit_s: float | None = None
+    shaking: bool = False
 
     def variant(self, name: str | None) -> Variant | None:
         """The named variant (None: the base); unknown names are an InputError."""
@@ -139,6 +143,15 @@ class Experiment:
             "variants",
             did_you_mean(name, names),
         )
+
+    def shaking_for(self, variant: str | None = None) -> bool:
+        """Whether the variant's episodes shake the LMS400 (its own ``shaking``, else the
+        experiment's)."""
+        names = [v.name for v in self.variants]
+        if variant is None or (variant == "base" and "base" not in names):
+            return self.shaking
+        own = self.variant(variant).shaking  # type: ignore[union-attr]
+        return self.shaking if own is None else own
 
     def variant_names(self) -> list[str]:
         """The names the sweep runs (the base alone when there are no variants)."""
@@ -305,6 +318,14 @@ def _worlds(doc: Any, file: str | None) -> tuple[WorldSource, ...]:
     return tuple(out)
 
 
+def _flag(doc: Any, key: str, file: str | None, where: str) -> bool | None:
+    """An optional true/false key (None when absent)."""
+    value = doc.get(key)
+    if value is not None and not isinstance(value, bool):
+        raise _err(f"{key} must be true or false, got {value!r}", file, doc, key, where)
+    return value
+
+
 def _mapping(doc: Any, key: str, file: str | None, where: str) -> Mapping[str, Any]:
     value = doc.get(key)
     if value is None:
@@ -334,7 +355,7 @@ def _variants(doc: Any, file: str | None) -> tuple[Variant, ...]:
         expect_keys(
             item,
             required=("name",),
-            optional=("stages", "params", "description"),
+            optional=("stages", "params", "description", "shaking"),
             file=file,
             where=where,
         )
@@ -349,6 +370,7 @@ def _variants(doc: Any, file: str | None) -> tuple[Variant, ...]:
                 name,
                 _mapping(item, "stages", file, f"{where}.stages"),
                 _params(item, file, f"{where}.params"),
+                _flag(item, "shaking", file, f"{where}.shaking"),
             )
         )
     return tuple(out)
@@ -415,6 +437,7 @@ def load_experiment(path: str | Path) -> Experiment:
         variants=_variants(doc, file),
         course=course,
         time_limit_s=float(limit) if limit is not None else None,
+        shaking=bool(_flag(doc, "shaking", file, "shaking")),
     )
 
 

@@ -120,6 +120,7 @@ def run_job(job: Job) -> dict[str, Any]:
             course=exp.course,
             time_limit_s=job.time_limit_s or exp.time_limit_s or 900.0,
             out_dir=Path(job.out_dir),
+            shaking=exp.shaking_for(job.variant),
             progress=False,
             observers=make_observer_manager(),
             meta={

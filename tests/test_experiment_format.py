@@ -118,6 +118,14 @@ BAD = [
     ),
     ("experiment: e\ntree: missing.yaml\n", 2, "no such tree file", None),
     ("experiment: e\ncourse: yes please\n", 2, "course must be true or false", None),
+    ("experiment: e\nshaking: 1\n", 2, "shaking must be true or false, got 1", None),
+    (
+        "experiment: e\nvariants:\n  - {name: a}\n  - {name: b, shaking: 'on'}\n",
+        4,
+        "shaking must be true or false, got 'on'",
+        None,
+    ),
+    ("experiment: e\nvariants:\n  - {name: a, shakin: true}\n", 3, "unknown key", "shaking"),
     ("experiment: [e\n", 2, "YAML syntax error", None),
 ]
 
@@ -135,6 +143,38 @@ def test_each_mistake_has_its_error(tmp_path, registry, text, line, message, hin
     assert err.file == str(path)
     assert err.line == line, str(err)
     assert err.hint == hint
+
+
+def test_shaking_comes_from_the_variant_else_the_experiment(tmp_path):
+    exp = load_experiment(
+        write(
+            tmp_path,
+            """\
+            experiment: e
+            shaking: true
+            variants:
+              - {name: still, shaking: false}
+              - {name: inherits}
+            """,
+        )
+    )
+    assert exp.shaking_for(None) is True
+    assert exp.shaking_for("still") is False
+    assert exp.shaking_for("inherits") is True
+    assert load_experiment(write(tmp_path, "experiment: e\n", "b.yaml")).shaking_for() is False
+    with pytest.raises(InputError, match="unknown variant"):
+        exp.shaking_for("nope")
+
+
+def test_a_bad_shaking_names_file_line_and_key(tmp_path):
+    path = write(tmp_path, "experiment: e\nvariants:\n  - name: a\n    shaking: maybe\n")
+    with pytest.raises(InputError) as info:
+        load_experiment(path)
+    assert (info.value.file, info.value.line, info.value.where) == (
+        str(path),
+        4,
+        "variants[0].shaking",
+    )
 
 
 def test_unknown_variant_has_did_you_mean(tmp_path, registry):
