@@ -191,6 +191,10 @@ def _print_summary(summary: dict[str, Any], out: Path) -> None:
         value = summary.get(key)
         if isinstance(value, float):
             value = f"{value:.3f}"
+        elif isinstance(value, dict):  # stage_ms, trav_accuracy: one line, key value pairs
+            value = ", ".join(
+                f"{k} {v:.3g}" if isinstance(v, float) else f"{k} {v}" for k, v in value.items()
+            )
         print(f"  {key:<22} {value}")
     print(f"  outputs in {out}/ (summary.json, events.jsonl, map.png)")
 

@@ -18,6 +18,7 @@ from __future__ import annotations
 import inspect
 import logging
 import os
+import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -290,6 +291,9 @@ class Stages:
     def __init__(self, objects: dict[str, Any], names: dict[str, str]) -> None:
         self.objects = objects
         self.names = names
+        self.clock: Any = None
+        """Anything with ``add(stage, seconds)`` (the runner's StageClock): told the wall
+        time of every call. Measurement only; None: calls are not timed."""
 
     def has(self, stage: str) -> bool:
         """True when a plugin was chosen for ``stage``."""
@@ -302,12 +306,16 @@ class Stages:
     def call(self, stage: str, method: str, *args: Any) -> Any:
         """Call ``method`` of the stage object, containing undocumented exceptions."""
         obj = self.objects[stage]
+        t0 = time.perf_counter()
         try:
             return getattr(obj, method)(*args)
         except StageError:
             raise
         except Exception as exc:
             raise PluginFailure(stage, self.names[stage], exc) from exc
+        finally:
+            if self.clock is not None:
+                self.clock.add(stage, time.perf_counter() - t0)
 
     def notify(self, stage: str, method: str, *args: Any) -> Any:
         """Call an optional ``method`` of the stage object, like :meth:`call`; a no-op

@@ -38,6 +38,14 @@ UNITS = {
 }
 """Units for the axis labels; a ``stage_ms.*`` column is ms per simulated second."""
 
+
+def unit_of(column: str) -> str:
+    """A column's unit ("" for counts): its own, its keyed field's (``trav_accuracy.curb``)."""
+    if column.startswith("stage_ms"):
+        return "ms/sim s"
+    return UNITS.get(column, UNITS.get(column.split(".", 1)[0], ""))
+
+
 Z_95 = 1.959963984540054
 
 
@@ -163,7 +171,7 @@ def _table(groups: list[Group], columns: list[str], markdown: bool) -> list[str]
     head = ["metric", *(g.label for g in groups)]
     body = [["success [95% Wilson]", *(g.success_text() for g in groups)]]
     for c in columns:
-        unit = UNITS.get(c, "ms/sim s" if c.startswith("stage_ms") else "")
+        unit = unit_of(c)
         name = f"{c} ({unit})" if unit and unit != "fraction" else c
         body.append([name, *(g.metrics[c].text() if c in g.metrics else "-" for g in groups)])
     if markdown:
@@ -232,7 +240,7 @@ def _plot(groups: list[Group], columns: list[str], png: Path, title: str) -> Non
                 values = [s.mean if s else 0.0 for s in spreads]
                 errs = [s.std if s else 0.0 for s in spreads]
                 ax.bar(x, values, yerr=errs, capsize=3, color="tab:blue")
-                unit = UNITS.get(col, "ms per sim s" if col.startswith("stage_ms") else "")
+                unit = unit_of(col)
                 ax.set_title(col, fontsize=9)
                 if unit:
                     ax.set_ylabel(unit, fontsize=8)

@@ -32,11 +32,14 @@ from typing import Any
 
 from ace_bt.errors import InputError
 from ace_bt.paths import folder_name
-from ace_bt.runner.summary import SUMMARY_FIELDS
+from ace_bt.runner.summary import flat_columns, flatten
 
 KEY_COLUMNS = ("variant", "world", "seed")
-METRIC_COLUMNS = SUMMARY_FIELDS
-"""One column per SPEC summary field, in summary.json's order."""
+METRIC_COLUMNS = flat_columns()
+"""One column per summary field, in summary.json's order (``stage_ms.slam``, ... for the
+keyed ones)."""
+WALL_TIME_COLUMNS = ("wall_time_s", *(c for c in METRIC_COLUMNS if c.startswith("stage_ms.")))
+"""Columns that measure wall time: they differ between two runs of the same episode."""
 COLUMNS = (*KEY_COLUMNS, *METRIC_COLUMNS, "out_dir")
 
 DEFAULT_EPISODE_TIMEOUT_S = 3600.0
@@ -133,8 +136,7 @@ def run_job(job: Job) -> dict[str, Any]:
         summary = run_episode(config).summary
     except Exception as exc:  # a crashed job is a row, not a crashed sweep
         summary = {"success": False, "reason": f"error: {type(exc).__name__}: {exc}"}
-    for col in METRIC_COLUMNS:
-        value = summary.get(col)
+    for col, value in flatten(summary).items():
         row[col] = ";".join(value) if isinstance(value, list) else value
     row["out_dir"] = job.out_dir
     return row

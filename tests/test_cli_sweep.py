@@ -54,6 +54,14 @@ def test_sweep_runs_variants_by_seeds_in_a_pool(tmp_path, capsys):
     assert all(float(r["sim_time_s"]) == pytest.approx(4.0, abs=0.06) for r in got)
     assert (out / "pp" / "tiny" / "seed1" / "summary.json").is_file()
     assert (out / "comparison.png").stat().st_size > 1000
+    # keyed summary fields are a column per key; stage_ms per simulated second sums to the
+    # episode's wall time per simulated second
+    for r in got:
+        stage = [float(r[c]) for c in sweep.WALL_TIME_COLUMNS if c.startswith("stage_ms.")]
+        assert len(stage) == 11
+        total = 1000 * float(r["wall_time_s"]) / float(r["sim_time_s"])
+        assert sum(stage) == pytest.approx(total, rel=0.05)
+        assert r["trav_accuracy.curb"] == ""  # no traversability stage in this experiment
 
 
 def test_interrupted_sweep_keeps_rows_and_resume_skips_them(tmp_path, monkeypatch):
@@ -206,7 +214,7 @@ def test_sweep_on_a_local_dask_cluster(tmp_path):
     local_rows = sweep.run_sweep(exp, out=tmp_path / "local", workers=2).rows
 
     def comparable(rs):
-        drop = {"wall_time_s", "out_dir"}
+        drop = {*sweep.WALL_TIME_COLUMNS, "out_dir"}  # wall_time_s and stage_ms.*
         return sorted(tuple(sorted((k, str(v)) for k, v in r.items() if k not in drop)) for r in rs)
 
     assert comparable(dask_rows) == comparable(local_rows)

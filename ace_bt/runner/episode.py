@@ -28,6 +28,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import py_trees
 from py_trees.blackboard import Blackboard
 
@@ -45,10 +46,11 @@ from ace_bt.messages import (
 from ace_bt.plugins import PluginFailure, Selection
 from ace_bt.robot import RobotSpec
 from ace_bt.runner.events import EventLog, Events
-from ace_bt.runner.metrics import EpisodeMetrics
+from ace_bt.runner.metrics import EpisodeMetrics, StageClock
 from ace_bt.runner.navigation import Navigator, NavigatorParams
 from ace_bt.runner.pipeline import NAV_STAGES, Perception, build_stages
 from ace_bt.runner.summary import SUMMARY_FIELDS, build_summary, rounded, write_outputs
+from ace_bt.runner.trav_truth import TravAccuracy, label_cloud
 from ace_bt.sim import wall
 
 __all__ = ["SUMMARY_FIELDS", "Episode", "EpisodeConfig", "EpisodeResult", "run_episode"]
@@ -62,6 +64,10 @@ COURSE_GOAL_RADIUS_M = 1.0
 """A course run succeeds only this close (true distance) to the course's last waypoint."""
 MISSION_GOAL_RADIUS_M = 3.0
 """A mission succeeds only this close (true distance) to the goal place's approach point."""
+TRAV_SCORE_EVERY = 2
+"""trav_accuracy scores every second classified cloud (10 Hz): labelling one costs ~1.5 ms
+(211 points, munich_mini), ~15 ms per simulated second at 10 Hz; a 900 s course still scores
+about 1.9 million points."""
 _Behaviour = py_trees.behaviour.Behaviour
 
 
@@ -162,6 +168,10 @@ class Episode:
             with wall.measuring():  # SPEC's one hand-over: ground_truth plugins get an oracle
                 oracle = self.sim.oracle
         stages = build_stages(config.selections, config.seed, config.robot, oracle)
+        self.clock = StageClock()  # summary.json's stage_ms (wall time; never read by logic)
+        stages.clock = self.clock
+        self.trav_accuracy = TravAccuracy()
+        self._clouds = 0
         self.perception = Perception(stages)
         self.navigator = Navigator(stages, config.navigator, config.robot)
         self.names = dict(stages.names)
@@ -318,12 +328,14 @@ class Episode:
     def step(self) -> bool:
         """One control step; returns True when the episode has ended."""
         sim, log = self.sim, self.log
+        t0 = time.perf_counter()
         frame = sim.step(self.command)
         self._frame = frame
         t = self.t = float(frame.stamp)
         self.steps += 1
         with wall.measuring():  # world-side events go to the log and observers only
             sim_events = sim.drain_events()
+        self.clock.add("simulator", time.perf_counter() - t0)
         for ev in sim_events:
             ev = dict(ev)
             kind = ev.pop("type", ev.pop("event", "sim"))
@@ -338,12 +350,16 @@ class Episode:
         nav_status = _STORAGE.get("/nav/status") or NavStatus(t, NavState.IDLE)
         if self.navigator.broken is not None:
             nav_status = NavStatus(t, NavState.FAILED, self.navigator.goal, "plugin_error")
+        self._score_traversability(frame)
         self._write_keys(t, error, nav_status)
+        t0 = time.perf_counter()
         try:
             self.tree.tick()
         except Exception as exc:  # a behaviour raised: report it, end cleanly
             self._behaviour_failure(t, exc)
             return True
+        finally:
+            self.clock.add("tree", time.perf_counter() - t0)
         self._log_status_changes(t)
         self._drain_mission_events(t)
         self._speak(t)
@@ -368,6 +384,21 @@ class Episode:
                 nav=self.navigator.state,
             )
         return False
+
+    def _score_traversability(self, frame: Any) -> None:
+        """summary.json's trav_accuracy: every :data:`TRAV_SCORE_EVERY`-th cloud the
+        traversability stage classified this step, against the simulator's labels."""
+        trav, cloud = self.perception.trav, frame.cloud
+        if cloud is None or trav is None or trav.stamp != cloud.stamp:
+            return
+        if not hasattr(self.sim, "ground"):  # a stand-in simulator without a world's ground
+            return
+        self._clouds += 1
+        if (self._clouds - 1) % TRAV_SCORE_EVERY or len(trav.traversable) != len(cloud.points):
+            return
+        with wall.measuring():  # the labels are truth; only the tally keeps them
+            labels = label_cloud(self.sim, cloud, self.config.shaking)
+        self.trav_accuracy.add(labels, np.asarray(trav.traversable, dtype=bool))
 
     def _navigate(self, t: float) -> VelocityCommand:
         goal = _STORAGE.get("/nav/goal")

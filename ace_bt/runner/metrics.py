@@ -3,8 +3,10 @@
 What it is: :class:`EpisodeMetrics`, accumulated step by step by the runner (path length on
 the true trajectory, SLAM absolute trajectory error, least clearance and least person
 distance), and :func:`map_metrics`, the comparison of the thresholded fused grid with the
-simulator's truth raster. What it is not: anything a plugin or behaviour sees — these numbers
-are computed outside the information wall, after the fact, from the simulator's own truth.
+simulator's truth raster, and :class:`StageClock`, the wall time of each stage, the tree and
+the simulator (summary.json's ``stage_ms``). What it is not: anything a plugin or behaviour
+sees — these numbers are computed outside the information wall, after the fact, from the
+simulator's own truth (and the clock's from the wall clock, read by no decision).
 
 Map metrics (SPEC summary.json): a fused cell is *occupied* when p >= ``p_occ``
 (:data:`ace_bt.grid.P_OCC`), else free. Both grids are in the map frame (the robot's true start
@@ -18,7 +20,7 @@ None when no cell was observed.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -97,3 +99,56 @@ class EpisodeMetrics:
             "min_person_distance_m": finite(self.min_person_distance_m),
             "slam_ate_m": self.slam_ate_m,
         }
+
+
+STAGE_MS_KEYS = (
+    "slam",
+    "traversability",
+    "fusion",
+    "tracking",
+    "roadmap",
+    "exploration",
+    "tree",
+    "planner",
+    "local",
+    "simulator",
+    "other",
+)
+"""summary.json's ``stage_ms`` keys (SPEC): the stages, the tree's ticks, the simulator's
+steps and the rest of the runner (its measuring side included)."""
+
+
+@dataclass
+class StageClock:
+    """Wall seconds of every call, per ``stage_ms`` key (measurement only: no decision of
+    the episode reads it, so the wall clock never reaches its logic)."""
+
+    calls: dict[str, list[float]] = field(default_factory=dict)
+
+    def add(self, key: str, seconds: float) -> None:
+        """One call of ``key`` that took ``seconds``."""
+        self.calls.setdefault(key, []).append(seconds)
+
+    def ms_per_sim_s(self, wall_s: float, sim_s: float) -> dict[str, float] | None:
+        """SPEC's ``stage_ms``: wall ms per simulated second, every key; ``other`` is the
+        wall time no timed call took, so the keys sum to ``wall_s`` (None when no
+        simulated time passed)."""
+        if sim_s <= 0:
+            return None
+        timed = {k: sum(self.calls.get(k, ())) for k in STAGE_MS_KEYS if k != "other"}
+        timed["other"] = max(0.0, wall_s - sum(timed.values()))
+        return {k: round(1000.0 * timed[k] / sim_s, 3) for k in STAGE_MS_KEYS}
+
+    def per_call_ms(self) -> dict[str, dict[str, float]]:
+        """key → calls, mean and 95th-percentile wall ms of one call (keys called at all)."""
+        out = {}
+        for key in STAGE_MS_KEYS:
+            times = self.calls.get(key)
+            if times:
+                ms = 1000.0 * np.asarray(times)
+                out[key] = {
+                    "calls": len(times),
+                    "mean_ms": round(float(ms.mean()), 3),
+                    "p95_ms": round(float(np.percentile(ms, 95)), 3),
+                }
+        return out

@@ -11,7 +11,8 @@ import json
 from typing import Any
 
 from ace_bt.runner.events import jsonable
-from ace_bt.runner.metrics import map_metrics
+from ace_bt.runner.metrics import STAGE_MS_KEYS, map_metrics
+from ace_bt.runner.trav_truth import SCORED
 from ace_bt.sim import wall
 
 SUMMARY_FIELDS = (
@@ -33,8 +34,36 @@ SUMMARY_FIELDS = (
     "oracles",
     "goal_distance_m",
     "carriageway_unled_s",
+    "stage_ms",
+    "trav_accuracy",
 )
-"""The fields SPEC requires in summary.json (more follow them)."""
+"""The fields SPEC requires in summary.json (more follow them), and trav_accuracy (issue 16)."""
+
+KEYED_FIELDS = {"stage_ms": STAGE_MS_KEYS, "trav_accuracy": tuple(SCORED)}
+"""Fields that are a mapping with fixed keys: a results.csv column per key (``stage_ms.slam``)."""
+
+
+def flat_columns() -> tuple[str, ...]:
+    """SUMMARY_FIELDS as results.csv columns: a keyed field becomes ``field.key`` columns."""
+    out: list[str] = []
+    for name in SUMMARY_FIELDS:
+        keys = KEYED_FIELDS.get(name)
+        out.extend(f"{name}.{k}" for k in keys) if keys else out.append(name)
+    return tuple(out)
+
+
+def flatten(summary: dict[str, Any]) -> dict[str, Any]:
+    """The summary's values under :func:`flat_columns` names (a missing value is None)."""
+    out: dict[str, Any] = {}
+    for name in SUMMARY_FIELDS:
+        value = summary.get(name)
+        keys = KEYED_FIELDS.get(name)
+        if keys:
+            for k in keys:
+                out[f"{name}.{k}"] = value.get(k) if isinstance(value, dict) else None
+        else:
+            out[name] = value
+    return out
 
 
 @wall.measuring()  # the runner's measurement side: the outcome and metrics read the truth
@@ -66,11 +95,16 @@ def build_summary(ep: Any, wall_time_s: float) -> dict[str, Any]:
         "oracles": [f"{s}:{n}" for s, n in ep.names.items() if n == "ground_truth"],
         "goal_distance_m": rounded(ep.goal_distance_m),
         "carriageway_unled_s": round(float(stats.get("carriageway_unled_s", 0.0)), 3),
+        "stage_ms": ep.clock.ms_per_sim_s(wall_time_s, ep.t),
+        "trav_accuracy": ep.trav_accuracy.fractions() if "traversability" in ep.names else None,
         "seed": ep.config.seed,
         "course": ep.config.course,
         "stages": dict(ep.names),
         "plugin_errors": ep.plugin_errors,
         "steps": ep.steps,
+        "shaking": ep.config.shaking,
+        "stage_call_ms": ep.clock.per_call_ms(),
+        "trav_points": dict(ep.trav_accuracy.total),
     }
     for key, value in ep.config.meta.items():
         summary.setdefault(key, value)

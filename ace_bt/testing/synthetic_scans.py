@@ -17,10 +17,7 @@ import numpy as np
 
 from ace_bt.geometry import Pose2D, Pose3D
 from ace_bt.messages import PointCloud
-
-LABELS = ("level", "ramp", "lower", "upper", "face", "face_edge", "obstacle")
-STEP = 0.03
-"""Height jump (m) above which the ground is a curb (SPEC): also the labels' tolerance."""
+from ace_bt.runner.trav_truth import LABELS, STEP  # one definition for both label makers
 
 
 @dataclass(frozen=True)

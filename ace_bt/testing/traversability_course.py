@@ -9,9 +9,8 @@ estimate, never the truth), and labels every point from the simulator's ground t
 3 cm from both its levels, "face_edge": within 3 cm of one, "obstacle"). No plugin imports
 it. What it is not: the episode runner (no SLAM, planner or tree) or a plugin.
 
-Labels use the true hit point: the sensor-frame point put through the true pose and the
-deterministic part of the shaking (1°·sin(2π·1 Hz·t)); the per-scan 0.05° jitter is unknown
-here (≈ 2.5 mm of height at 2.8 m).
+The labels are :func:`ace_bt.runner.trav_truth.label_cloud`'s, the ones summary.json's
+``trav_accuracy`` is scored on.
 """
 
 from __future__ import annotations
@@ -22,10 +21,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ace_bt.messages import PointCloud
+from ace_bt.runner.trav_truth import label_cloud
 
 from .course_driver import drive_true_course
-from .synthetic_scans import LABELS, STEP
+from .synthetic_scans import LABELS
 
 Stage = object  # anything with update(cloud, pose) -> TraversabilityEstimate
 
@@ -50,41 +49,6 @@ class Tally:
         """Share of the label's points classified traversable (NaN when none)."""
         n = self.total[label]
         return self.trav[label] / n if n else math.nan
-
-
-def label_cloud(sim, cloud: PointCloud, shaking: bool) -> np.ndarray:
-    """Ground-truth label per point (see the module docstring); "none" for NaN rows."""
-    m = cloud.mount
-    pitch = m.pitch + (math.radians(1.0) * math.sin(2 * math.pi * cloud.stamp) if shaking else 0)
-    true_mount = m._replace(pitch=pitch)
-    pose = sim.true_pose_world()
-    ground = float(sim.ground.height_at(np.array([[pose.x, pose.y]]))[0])
-    pts = pose.transform_points(true_mount.to_robot(cloud.points)) + np.array([0, 0, ground])
-    out = np.full(len(pts), "none", dtype=object)
-    ok = ~np.isnan(pts).any(axis=1)
-    q = pts[ok]
-    sensor = pose.transform_points(np.array([[m.x, m.y, 0.0]]))[0, :2]
-    u = q[:, :2] - sensor
-    u /= np.maximum(np.linalg.norm(u, axis=1, keepdims=True), 1e-9)
-    heights = [sim.ground.height_at(q[:, :2] + s * u) for s in (-0.03, -0.015, 0.0, 0.015, 0.03)]
-    h = heights[2]
-    h_lo, h_hi = np.min(heights, axis=0), np.max(heights, axis=0)
-    z = q[:, 2]
-    jump = h_hi - h_lo > STEP
-    face = jump & (z > h_lo + 0.005) & (z < h_hi - 0.005)
-    edge = face & ((z - h_lo < STEP) | (h_hi - z < STEP))
-    obstacle = ~face & (z - h_hi > STEP)
-    _, top = sim.ground.compose(q[:, :2])
-    kinds = np.array([a.kind for a in sim.ground.areas] + ["none"], dtype=object)
-    ramp = kinds[top] == "ramp"
-    level = np.abs(h - ground) < STEP
-    lab = np.where(level, "level", np.where(h < ground, "lower", "upper")).astype(object)
-    lab[ramp] = "ramp"
-    lab[face] = "face"
-    lab[edge] = "face_edge"
-    lab[obstacle] = "obstacle"
-    out[ok] = lab
-    return out
 
 
 def drive_course(
