@@ -61,7 +61,10 @@ def wilson_interval(successes: int, n: int, z: float = Z_95) -> tuple[float, flo
     denom = 1.0 + z * z / n
     centre = (p + z * z / (2 * n)) / denom
     half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / denom
-    return (max(0.0, centre - half), min(1.0, centre + half))
+    # at 0 or n successes the bound is exactly 0 or 1 (rounding would leave 1e-17 off it)
+    lo = 0.0 if successes <= 0 else max(0.0, centre - half)
+    hi = 1.0 if successes >= n else min(1.0, centre + half)
+    return (lo, hi)
 
 
 @dataclass(frozen=True)
@@ -144,12 +147,16 @@ def spread(values: list[float]) -> Spread:
     n = len(values)
     mean = sum(values) / n
     var = sum((v - mean) ** 2 for v in values) / (n - 1) if n > 1 else 0.0
+    if min(values) == max(values):  # equal values: no spread (not a rounding residue)
+        mean, var = values[0], 0.0
     return Spread(mean, math.sqrt(var), n)
 
 
-def group_rows(rows: list[dict[str, str]]) -> list[Group]:
-    """Groups by variant, or by variant and world when the rows span several worlds."""
-    by_world = len({r.get("world") for r in rows}) > 1
+def group_rows(rows: list[dict[str, str]], by_world: bool | None = None) -> list[Group]:
+    """Groups by variant, or by variant and world (default: when the rows span several
+    worlds)."""
+    if by_world is None:
+        by_world = len({r.get("world") for r in rows}) > 1
     columns = metric_columns(rows)
     members: dict[str, list[dict[str, str]]] = {}
     for r in rows:
@@ -183,6 +190,11 @@ def _table(groups: list[Group], columns: list[str], markdown: bool) -> list[str]
     return lines + [fmt.format(*row) for row in body]
 
 
+def markdown_table(groups: list[Group], columns: list[str]) -> str:
+    """The report's table in Markdown: success [Wilson 95%], then ``columns``, groups across."""
+    return "\n".join(_table(groups, columns, markdown=True))
+
+
 def write_report(csv_path: str | Path, title: str | None = None) -> Report:
     """The tables (returned as text, and written to ``results.md``) and ``comparison.png``
     beside the CSV."""
@@ -208,11 +220,12 @@ def write_report(csv_path: str | Path, title: str | None = None) -> Report:
         encoding="utf-8",
     )
     png = path.parent / "comparison.png"
-    _plot(groups, columns, png, title)
+    plot_groups(groups, columns, png, title)
     return Report(text, md, png, groups)
 
 
-def _plot(groups: list[Group], columns: list[str], png: Path, title: str) -> None:
+def plot_groups(groups: list[Group], columns: list[str], png: Path, title: str) -> None:
+    """comparison.png's plot: a success panel (Wilson whiskers), then one per column."""
     import matplotlib
 
     matplotlib.use("Agg", force=False)
@@ -230,8 +243,9 @@ def _plot(groups: list[Group], columns: list[str], png: Path, title: str) -> Non
         for ax, col in zip(axes.ravel(), panels, strict=False):
             if col == "success":
                 values = [g.success_rate for g in groups]
-                lo = [g.success_rate - g.success_interval[0] for g in groups]
-                hi = [g.success_interval[1] - g.success_rate for g in groups]
+                # clipped: at 0/n or n/n the bound equals the rate up to rounding
+                lo = [max(0.0, g.success_rate - g.success_interval[0]) for g in groups]
+                hi = [max(0.0, g.success_interval[1] - g.success_rate) for g in groups]
                 ax.bar(x, values, yerr=[lo, hi], capsize=3, color="tab:green")
                 ax.set_ylim(0, 1.05)
                 ax.set_title("success rate (95% Wilson)", fontsize=9)
