@@ -313,6 +313,7 @@ def run_set(
     sr.load()
     print(f"results: {page.name} / {set_name} -> {sr.csv}", file=sys.stderr)
     started = datetime.now(timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
+    commit = git_commit()  # the code the episodes start from
     t0 = time.monotonic()
     result = run_sweep(
         exp_path,
@@ -323,7 +324,7 @@ def run_set(
         episode_timeout_s=episode_timeout_s,
     )
     sr.record(
-        commit=git_commit(),
+        commit=commit,
         started=started,
         wall_s=round(time.monotonic() - t0, 1),
         episodes=len(result.rows),

@@ -101,3 +101,31 @@ def test_a_shaken_course_reports_stage_ms_and_trav_accuracy(tmp_path) -> None:
     assert summary["trav_points"]["level"] > 10_000
     assert 0.9 <= summary["trav_accuracy"]["level"] <= 1.0
     assert row["trav_accuracy.level"] == summary["trav_accuracy"]["level"]
+
+
+def test_ace_bt_run_shakes_the_lms400_when_the_variant_says_so(tmp_path, capsys) -> None:
+    from ace_bt import cli
+
+    exp = tmp_path / "e.yaml"
+    exp.write_text(
+        textwrap.dedent(
+            f"""\
+            experiment: shake-run
+            world: {data_dir("worlds") / "tiny.yaml"}
+            course: true
+            stages: {{slam: ground_truth, traversability: ground_truth, fusion: ace_max,
+                      tracking: null, roadmap: null, exploration: null, planner: grid_astar,
+                      local: pure_pursuit}}
+            variants:
+              - {{name: still}}
+              - {{name: shaken, shaking: true}}
+            """
+        )
+    )
+    out = tmp_path / "out"
+    args = ["run", "--experiment", str(exp), "--variant", "shaken", "--time-limit", "1"]
+    assert cli.main([*args, "--out", str(out)]) == 1  # the time limit
+    assert any(
+        " on tiny, " in x and "LMS400 shaking" in x for x in capsys.readouterr().out.split("\n")
+    )
+    assert json.loads((out / "summary.json").read_text())["shaking"] is True
