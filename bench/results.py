@@ -241,7 +241,8 @@ def page_experiment(
 
 
 def git_commit(root: Path = ROOT) -> str:
-    """The checkout's short commit, with ``+dirty`` when tracked files changed."""
+    """The checkout's short commit, with ``+dirty`` when tracked files other than the
+    pages (docs/results/) changed."""
     try:
         head = subprocess.run(
             ["git", "-C", str(root), "rev-parse", "--short", "HEAD"],
@@ -250,7 +251,11 @@ def git_commit(root: Path = ROOT) -> str:
             check=True,
         ).stdout.strip()
         dirty = subprocess.run(
-            ["git", "-C", str(root), "status", "--porcelain", "--untracked-files=no"],
+            # the pages themselves are what a run rewrites: they do not make the code dirty
+            [
+                *("git", "-C", str(root), "status", "--porcelain", "--untracked-files=no"),
+                *("--", ".", ":!docs/results"),
+            ],
             capture_output=True,
             text=True,
             check=True,
@@ -356,7 +361,7 @@ def _success_finding(groups: list[Any]) -> str:
     ranked = sorted(groups, key=lambda g: g.success_rate)
     worst, best = ranked[0], ranked[-1]
     if best.success_rate == worst.success_rate:
-        return f"every variant succeeds at the same rate ({best.successes}/{best.n} each)."
+        return f"every variant has the same success rate ({best.successes}/{best.n} each)."
     overlap = best.success_interval[0] <= worst.success_interval[1]
     verdict = (
         "their 95% intervals overlap, so these runs do not tell them apart"
@@ -463,10 +468,11 @@ def _set_section(
     lines += ["</details>", ""]
     if experiment:
         lines += [
-            "<details><summary>The experiment that ran (for <code>ace-bt sweep</code>)</summary>",
+            "<details><summary>The experiment that ran (world paths relative to the "
+            "checkout's root: saved there, <code>ace-bt sweep FILE</code> runs it)</summary>",
             "",
             "```yaml",
-            experiment.rstrip(),
+            experiment.replace(f"{ROOT}/", "").rstrip(),
             "```",
             "",
             "</details>",
@@ -531,9 +537,9 @@ def write_page(
         + (f", {dates[0]}" if dates else "")
         + (f" – {dates[-1]}" if len(dates) > 1 else "")
         + f" ({counts} episodes).",
-        f"- **Wall time**: {_duration(wall)} over {len(runs)} invocation"
-        f"{'s' * (len(runs) != 1)} with {'/'.join(map(str, workers)) or '?'} worker(s); the "
-        f"episodes' own wall time sums to {_duration(own)}.",
+        f"- **Wall time**: {_duration(wall)} in {len(runs)} sweep{'s' * (len(runs) != 1)} "
+        f"with {'/'.join(map(str, workers)) or '?'} worker(s); the episodes' own wall time "
+        f"sums to {_duration(own)}.",
         "",
         "## What it compares",
         "",

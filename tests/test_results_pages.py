@@ -98,7 +98,9 @@ def test_the_page_has_command_commit_wall_time_table_plots_and_findings(results,
         sr = results.SetRun(name, out / page.name / name)
         _write_csv(sr.csv, rows)
         sr.record(commit="abc1234", started="2026-12-21 20:00 UTC", wall_s=5400, workers=2)
-        (sr.folder / "experiment.yaml").write_text("experiment: x\n")
+        (sr.folder / "experiment.yaml").write_text(
+            f"experiment: x\nworld: [{ROOT}/worlds/a.yaml]\n"
+        )
         sets[name] = results.SetRun(name, sr.folder).load()
     command = results.page_command("traversability", cities=10)
     md = results.write_page(page, sets, docs, command)
@@ -107,7 +109,7 @@ def test_the_page_has_command_commit_wall_time_table_plots_and_findings(results,
     assert f"```bash\n{command}\n```" in text
     assert command == ".venv/bin/python bench/results.py --pages traversability --cities 10"
     assert "`abc1234`" in text and "2026-12-21 20:00 UTC" in text
-    assert "**Wall time**: 3.0 h over 2 invocations" in text  # 2 × 5400 s
+    assert "**Wall time**: 3.0 h in 2 sweeps" in text  # 2 × 5400 s
     assert "episodes' own wall time sums to 28.0 min" in text  # 14 rows × 120 s
     for name in ("shipped", "unseen"):
         png = docs / f"traversability-{name}.png"
@@ -123,7 +125,8 @@ def test_the_page_has_command_commit_wall_time_table_plots_and_findings(results,
     assert "best ace-neighbours 0.99 ± 0, worst height-threshold 0.4 ± 0" in shows
     assert "ace-neighbours 5/5 vs 2/2; height-threshold 0/5 vs 1/2" in shows
     assert page.not_shown in text
-    assert "```yaml\nexperiment: x\n```" in text
+    assert "```yaml\nexperiment: x\nworld: [worlds/a.yaml]\n```" in text  # no local paths
+    assert str(ROOT) not in text
     index = results.write_index(docs).read_text()
     assert "](traversability.md)" in index and "`abc1234`" in index
 
@@ -139,5 +142,5 @@ def test_a_quick_page_says_so(results, tmp_path):
     text = text.read_text()
     assert "**Quick run**" in text and "`def5678+dirty`" in text
     assert "diffusion succeeds in 1/1" in text
-    assert "**Wall time**: 0.5 min over 1 invocation with 1 worker(s)" in text
+    assert "**Wall time**: 0.5 min in 1 sweep with 1 worker(s)" in text
     assert "*(quick run, not the figures)*" in results.write_index(tmp_path / "d").read_text()

@@ -66,7 +66,7 @@ MISSION_GOAL_RADIUS_M = 3.0
 """A mission succeeds only this close (true distance) to the goal place's approach point."""
 TRAV_SCORE_EVERY = 2
 """trav_accuracy scores every second classified cloud (10 Hz): labelling one costs ~1.5 ms
-(211 points, munich_mini), ~15 ms per simulated second at 10 Hz; a 900 s course still scores
+(211 points, munich_mini), ~15 ms per simulated second at 10 Hz; a 900 s course still labels
 about 1.9 million points."""
 _Behaviour = py_trees.behaviour.Behaviour
 

@@ -47,8 +47,8 @@ def flat_columns() -> tuple[str, ...]:
     """SUMMARY_FIELDS as results.csv columns: a keyed field becomes ``field.key`` columns."""
     out: list[str] = []
     for name in SUMMARY_FIELDS:
-        keys = KEYED_FIELDS.get(name)
-        out.extend(f"{name}.{k}" for k in keys) if keys else out.append(name)
+        keys = KEYED_FIELDS.get(name, ())
+        out.extend([f"{name}.{k}" for k in keys] or [name])
     return tuple(out)
 
 
