@@ -291,6 +291,76 @@ class SetRun:
         self.log.write_text(json.dumps(self.runs, indent=1) + "\n", encoding="utf-8")
 
 
+def variant_config(experiment: Mapping[str, Any], variant: Mapping[str, Any]) -> str:
+    """What decides a variant's episodes, canonically (JSON): every stage's plugin (defaults
+    filled in), the merged parameters, the shaking and the time limit. Two variants with the
+    same config give the same rows for the same world and seed (names only label them)."""
+    from ace_bt.stages import DEFAULT_PLUGINS
+
+    stages = {**DEFAULT_PLUGINS, **(experiment.get("stages") or {})}
+    stages.update(variant.get("stages") or {})
+    params = {k: dict(v or {}) for k, v in (experiment.get("params") or {}).items()}
+    for key, value in (variant.get("params") or {}).items():
+        params.setdefault(key, {}).update(value or {})
+    shaking = variant.get("shaking", experiment.get("shaking", False))
+    return json.dumps(
+        [stages, params, bool(shaking), experiment.get("time_limit_s")], sort_keys=True
+    )
+
+
+def share_rows(
+    page: Page, set_name: str, out: Path, experiment: Mapping[str, Any], commit: str
+) -> int:
+    """Copy into this set's results.csv the rows other pages already ran with an identical
+    variant config (:func:`variant_config`) on the same world and seed — SPEC's defaults are
+    a variant of every page — renamed to this page's variant; only from a set whose every
+    sweep ran at ``commit`` (clean), so a page never mixes in rows of other code. Failed rows
+    (errors, timeouts) are not shared. Returns how many rows were copied."""
+    import yaml
+
+    from ace_bt.report import read_results
+    from ace_bt.sweep import COLUMNS
+
+    mine = {variant_config(experiment, v): v["name"] for v in experiment["variants"]}
+    csv_path = out / page.name / set_name / "results.csv"
+    have = {(r["variant"], r["world"], r["seed"]) for r in _rows(csv_path)}
+    borrowed = []
+    for other in PAGES:
+        folder = out / other / set_name
+        if other == page.name or not (folder / "experiment.yaml").is_file():
+            continue
+        commits = {r["commit"] for r in SetRun(set_name, folder).load().runs}
+        if commits != {commit} or commit.endswith("+dirty") or commit == "unknown":
+            continue
+        theirs = yaml.safe_load((folder / "experiment.yaml").read_text(encoding="utf-8"))
+        if (theirs.get("world"), theirs.get("seeds")) != (
+            experiment.get("world"),
+            experiment.get("seeds"),
+        ):
+            continue
+        names = {v["name"]: mine.get(variant_config(theirs, v)) for v in theirs["variants"]}
+        for row in (
+            read_results(folder / "results.csv") if (folder / "results.csv").is_file() else []
+        ):
+            name = names.get(row["variant"])
+            key = (name, row["world"], row["seed"])
+            reason = row.get("reason") or ""
+            if name and key not in have and not reason.startswith(("error", "timeout")):
+                borrowed.append({**row, "variant": name})
+                have.add(key)
+    if borrowed:
+        import csv
+
+        new = not csv_path.is_file()
+        csv_path.parent.mkdir(parents=True, exist_ok=True)
+        with open(csv_path, "a", newline="", encoding="utf-8") as fh:
+            writer = csv.DictWriter(fh, fieldnames=COLUMNS, extrasaction="ignore")
+            if new:
+                writer.writeheader()
+            writer.writerows(borrowed)
+    return len(borrowed)
+
+
 def run_set(
     page: Page,
     set_name: str,
@@ -316,9 +386,14 @@ def run_set(
         for stale in (sr.csv, sr.log):
             stale.unlink(missing_ok=True)
     sr.load()
-    print(f"results: {page.name} / {set_name} -> {sr.csv}", file=sys.stderr)
-    started = datetime.now(timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
     commit = git_commit()  # the code the episodes start from
+    shared = share_rows(page, set_name, out, experiment, commit)
+    print(
+        f"results: {page.name} / {set_name} -> {sr.csv}"
+        + (f" ({shared} rows shared from other pages)" if shared else ""),
+        file=sys.stderr,
+    )
+    started = datetime.now(timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
     t0 = time.monotonic()
     result = run_sweep(
         exp_path,
@@ -333,6 +408,7 @@ def run_set(
         started=started,
         wall_s=round(time.monotonic() - t0, 1),
         episodes=len(result.rows),
+        shared=shared,
         workers=workers,
     )
     return sr
@@ -540,6 +616,15 @@ def write_page(
         f"- **Wall time**: {_duration(wall)} in {len(runs)} sweep{'s' * (len(runs) != 1)} "
         f"with {'/'.join(map(str, workers)) or '?'} worker(s); the episodes' own wall time "
         f"sums to {_duration(own)}.",
+    ]
+    shared = sum(int(r.get("shared", 0)) for r in runs)
+    if shared:
+        lines.append(
+            f"- **Shared rows**: {shared} episodes come from the other pages' sweeps of the "
+            "same configuration at the same commit (SPEC's defaults are a variant of every "
+            "page), not run again."
+        )
+    lines += [
         "",
         "## What it compares",
         "",

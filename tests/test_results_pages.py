@@ -144,3 +144,46 @@ def test_a_quick_page_says_so(results, tmp_path):
     assert "diffusion succeeds in 1/1" in text
     assert "**Wall time**: 0.5 min in 1 sweep with 1 worker(s)" in text
     assert "*(quick run, not the figures)*" in results.write_index(tmp_path / "d").read_text()
+
+
+def test_the_defaults_run_once_for_every_page_at_one_commit(results, tmp_path):
+    """SPEC's defaults are a variant of all three pages: rows one page ran are shared with
+    the others, renamed, but only from sweeps at the same clean commit."""
+    pages = results.PAGES
+    exps = {n: results.page_experiment(pages[n], "unseen", quick=True) for n in pages}
+    config = {
+        (n, v["name"]): results.variant_config(exps[n], v)
+        for n in pages
+        for v in exps[n]["variants"]
+    }
+    defaults = {
+        config["planners", "visibility-voronoi"],
+        config["slam", "rbpf-grid"],
+        config["traversability", "ace-neighbours"],
+    }
+    assert len(defaults) == 1
+    assert config["traversability", "ace-neighbours-shaking"] not in defaults
+    assert config["planners", "diffusion"] not in defaults
+    assert config["slam", "rbpf-grid-coarse"] not in defaults
+
+    sr = results.SetRun("unseen", tmp_path / "planners" / "unseen")
+    city = exps["planners"]["world"][0]["generate"]["seed"]
+    world = f"gen3x3s{city}"
+    _write_csv(
+        sr.csv,
+        [
+            _row("visibility-voronoi", world, 1, True, slam_ate_m=0.2),
+            _row("diffusion", world, 1, False),
+        ],
+    )
+    (sr.folder / "experiment.yaml").write_text(yaml.safe_dump(exps["planners"]))
+    sr.record(commit="abc1234", started="s", wall_s=1, workers=1)
+    exp = exps["slam"]
+    assert results.share_rows(pages["slam"], "unseen", tmp_path, exp, "abd0000") == 0
+    assert results.share_rows(pages["slam"], "unseen", tmp_path, exp, "abc1234+dirty") == 0
+    assert results.share_rows(pages["slam"], "unseen", tmp_path, exp, "abc1234") == 1
+    with open(tmp_path / "slam" / "unseen" / "results.csv", newline="") as fh:
+        (row,) = list(csv.DictReader(fh))
+    assert (row["variant"], row["world"], row["slam_ate_m"]) == ("rbpf-grid", world, "0.2")
+    # already there: not copied twice
+    assert results.share_rows(pages["slam"], "unseen", tmp_path, exp, "abc1234") == 0
