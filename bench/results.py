@@ -462,9 +462,12 @@ def _metric_finding(groups: list[Any], metric: str, better: str) -> str | None:
     unit = unit_of(metric)
     unit = f" {unit}" if unit and unit != "fraction" else ""
     if b.mean == w.mean:
-        return f"`{metric}`: the same mean in every variant ({b.mean:.3g}{unit})."
+        which = "every variant" if len(have) == len(groups) else f"the {len(have)} that report it"
+        return f"`{metric}`: the same mean in {which} ({b.mean:.3g}{unit})."
     apart = abs(b.mean - w.mean) > b.std + w.std
     spread = "apart by more than their spreads" if apart else "within their spreads"
+    if min(b.n, w.n) < 2:
+        spread = "too few episodes for a spread"
     return (
         f"`{metric}` ({better} is better): best {best.label} {b.text()}{unit}, worst "
         f"{worst.label} {w.text()}{unit} ({spread})."
@@ -585,7 +588,8 @@ def write_page(
     docs.mkdir(parents=True, exist_ok=True)
     rows = {s: _rows(sr.csv) for s, sr in sets.items()}
     runs = [r for sr in sets.values() for r in sr.runs]
-    commits = sorted({r["commit"] for r in runs}) or ["unknown"]
+    by_start = sorted(runs, key=lambda r: r["started"])
+    commits = list(dict.fromkeys(r["commit"] for r in by_start)) or ["unknown"]
     wall = sum(float(r["wall_s"]) for r in runs)
     own = sum(
         x for rs in rows.values() for r in rs if (x := _float(r.get("wall_time_s"))) is not None
