@@ -164,6 +164,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         time_limit_s=float(limit),
         out_dir=out,
         gif=args.gif,
+        shaking=exp.shaking_for(args.variant),
         record=record,
         observers=observers,
         meta=meta,
@@ -172,6 +173,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     print(
         f"ace-bt: {'course' if course else tree.name} on {world.name}, seed {seed}, "
         f"stages {_stage_list(selections, episode.skip_reasons())}"
+        + (", LMS400 shaking" if config.shaking else "")
     )
     result = episode.run()
     _print_summary(result.summary, out)
@@ -189,6 +191,10 @@ def _print_summary(summary: dict[str, Any], out: Path) -> None:
         value = summary.get(key)
         if isinstance(value, float):
             value = f"{value:.3f}"
+        elif isinstance(value, dict):  # stage_ms, trav_accuracy: one line, key value pairs
+            value = ", ".join(
+                f"{k} {v:.3g}" if isinstance(v, float) else f"{k} {v}" for k, v in value.items()
+            )
         print(f"  {key:<22} {value}")
     print(f"  outputs in {out}/ (summary.json, events.jsonl, map.png)")
 

@@ -38,6 +38,14 @@ UNITS = {
 }
 """Units for the axis labels; a ``stage_ms.*`` column is ms per simulated second."""
 
+
+def unit_of(column: str) -> str:
+    """A column's unit ("" for counts): its own, its keyed field's (``trav_accuracy.curb``)."""
+    if column.startswith("stage_ms"):
+        return "ms/sim s"
+    return UNITS.get(column, UNITS.get(column.split(".", 1)[0], ""))
+
+
 Z_95 = 1.959963984540054
 
 
@@ -53,7 +61,10 @@ def wilson_interval(successes: int, n: int, z: float = Z_95) -> tuple[float, flo
     denom = 1.0 + z * z / n
     centre = (p + z * z / (2 * n)) / denom
     half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / denom
-    return (max(0.0, centre - half), min(1.0, centre + half))
+    # at 0 or n successes the bound is exactly 0 or 1 (rounding would leave 1e-17 off it)
+    lo = 0.0 if successes <= 0 else max(0.0, centre - half)
+    hi = 1.0 if successes >= n else min(1.0, centre + half)
+    return (lo, hi)
 
 
 @dataclass(frozen=True)
@@ -136,12 +147,16 @@ def spread(values: list[float]) -> Spread:
     n = len(values)
     mean = sum(values) / n
     var = sum((v - mean) ** 2 for v in values) / (n - 1) if n > 1 else 0.0
+    if min(values) == max(values):  # equal values: no spread (not a rounding residue)
+        mean, var = values[0], 0.0
     return Spread(mean, math.sqrt(var), n)
 
 
-def group_rows(rows: list[dict[str, str]]) -> list[Group]:
-    """Groups by variant, or by variant and world when the rows span several worlds."""
-    by_world = len({r.get("world") for r in rows}) > 1
+def group_rows(rows: list[dict[str, str]], by_world: bool | None = None) -> list[Group]:
+    """Groups by variant, or by variant and world (default: when the rows span several
+    worlds)."""
+    if by_world is None:
+        by_world = len({r.get("world") for r in rows}) > 1
     columns = metric_columns(rows)
     members: dict[str, list[dict[str, str]]] = {}
     for r in rows:
@@ -163,7 +178,7 @@ def _table(groups: list[Group], columns: list[str], markdown: bool) -> list[str]
     head = ["metric", *(g.label for g in groups)]
     body = [["success [95% Wilson]", *(g.success_text() for g in groups)]]
     for c in columns:
-        unit = UNITS.get(c, "ms/sim s" if c.startswith("stage_ms") else "")
+        unit = unit_of(c)
         name = f"{c} ({unit})" if unit and unit != "fraction" else c
         body.append([name, *(g.metrics[c].text() if c in g.metrics else "-" for g in groups)])
     if markdown:
@@ -173,6 +188,11 @@ def _table(groups: list[Group], columns: list[str], markdown: bool) -> list[str]
     fmt = "  ".join(f"{{:<{w}}}" if i == 0 else f"{{:>{w}}}" for i, w in enumerate(widths))
     lines = [fmt.format(*head), "-" * (sum(widths) + 2 * (len(widths) - 1))]
     return lines + [fmt.format(*row) for row in body]
+
+
+def markdown_table(groups: list[Group], columns: list[str]) -> str:
+    """The report's table in Markdown: success [Wilson 95%], then ``columns``, groups across."""
+    return "\n".join(_table(groups, columns, markdown=True))
 
 
 def write_report(csv_path: str | Path, title: str | None = None) -> Report:
@@ -200,11 +220,12 @@ def write_report(csv_path: str | Path, title: str | None = None) -> Report:
         encoding="utf-8",
     )
     png = path.parent / "comparison.png"
-    _plot(groups, columns, png, title)
+    plot_groups(groups, columns, png, title)
     return Report(text, md, png, groups)
 
 
-def _plot(groups: list[Group], columns: list[str], png: Path, title: str) -> None:
+def plot_groups(groups: list[Group], columns: list[str], png: Path, title: str) -> None:
+    """comparison.png's plot: a success panel (Wilson whiskers), then one per column."""
     import matplotlib
 
     matplotlib.use("Agg", force=False)
@@ -222,8 +243,9 @@ def _plot(groups: list[Group], columns: list[str], png: Path, title: str) -> Non
         for ax, col in zip(axes.ravel(), panels, strict=False):
             if col == "success":
                 values = [g.success_rate for g in groups]
-                lo = [g.success_rate - g.success_interval[0] for g in groups]
-                hi = [g.success_interval[1] - g.success_rate for g in groups]
+                # clipped: at 0/n or n/n the bound equals the rate up to rounding
+                lo = [max(0.0, g.success_rate - g.success_interval[0]) for g in groups]
+                hi = [max(0.0, g.success_interval[1] - g.success_rate) for g in groups]
                 ax.bar(x, values, yerr=[lo, hi], capsize=3, color="tab:green")
                 ax.set_ylim(0, 1.05)
                 ax.set_title("success rate (95% Wilson)", fontsize=9)
@@ -232,7 +254,7 @@ def _plot(groups: list[Group], columns: list[str], png: Path, title: str) -> Non
                 values = [s.mean if s else 0.0 for s in spreads]
                 errs = [s.std if s else 0.0 for s in spreads]
                 ax.bar(x, values, yerr=errs, capsize=3, color="tab:blue")
-                unit = UNITS.get(col, "ms per sim s" if col.startswith("stage_ms") else "")
+                unit = unit_of(col)
                 ax.set_title(col, fontsize=9)
                 if unit:
                     ax.set_ylabel(unit, fontsize=8)
