@@ -126,6 +126,9 @@ class Question(str, Enum):
     CROSS_STREET ("would you lead me across the street at this bearing?", with
     :attr:`Utterance.bearing`), THANKS ("thank you": no reply; the conversation ends).
     CONFIRM ("are you sure?") follows an answer that conflicts with the route graph.
+    EXCUSE_ME ("excuse me", to a person standing in the robot's way) is no step of the
+    protocol: it gets no reply over the channel (a person who hears it may step aside, which
+    the robot sees), opens no conversation and is not a request for help.
 
     A DIRECTION reply also carries the fine bearing and the route (the whole answer, for
     trees that ask once); PICK and ROUTE repeat those parts of the same answer as their own
@@ -139,6 +142,7 @@ class Question(str, Enum):
     CONFIRM = "confirm"
     CROSS_STREET = "cross_street"
     THANKS = "thanks"
+    EXCUSE_ME = "excuse_me"
 
 
 class ReplyKind(str, Enum):

@@ -62,6 +62,9 @@ COURSE_GOAL_RADIUS_M = 1.0
 """A course run succeeds only this close (true distance) to the course's last waypoint."""
 MISSION_GOAL_RADIUS_M = 3.0
 """A mission succeeds only this close (true distance) to the goal place's approach point."""
+PERSON_CAUSE_M = 0.6
+"""A replaced path counts against a pedestrian (``replans_per_person``) when what invalidated
+it lay this close to their centre: their track, or their legs in the fused grid."""
 _Behaviour = py_trees.behaviour.Behaviour
 
 
@@ -383,6 +386,8 @@ class Episode:
         )  # fmt: skip
         for ev in res.events:
             self.log.emit(t, "nav", **ev)
+            if ev.get("event") == "path_invalid":
+                self._path_replaced(ev.get("at"))
         self._pending_error = res.status.error if res.error is not None else None
         if res.error is not None and hasattr(res.error, "plugin"):
             self._plugin_failure(t, res.error)  # type: ignore[arg-type]
@@ -392,6 +397,15 @@ class Episode:
         if _STORAGE.get("/stop"):
             v, omega = 0.0, 0.0
         return VelocityCommand(v, omega, float(_STORAGE.get("/head_pan") or 0.0))
+
+    def _path_replaced(self, at: Any) -> None:
+        """Count a replaced path against the pedestrian whose body caused it, if any (the
+        measuring side: whose it was is the simulator's truth)."""
+        pedestrian = None
+        if at is not None:
+            with wall.measuring():
+                pedestrian = self.sim.pedestrian_near((float(at[0]), float(at[1])), PERSON_CAUSE_M)
+        self.metrics.path_replaced(pedestrian)
 
     def _plugin_failure(self, t: float, failure: Any) -> None:
         entry = {"stage": failure.stage, "plugin": failure.plugin, "message": str(failure)}
@@ -435,7 +449,9 @@ class Episode:
             return
         _STORAGE.pop("/hri/say", None)
         if isinstance(say, Utterance):
-            self._awaiting = None if say.question is Question.THANKS else say
+            # "thank you" and "excuse me" expect no reply: nothing is awaited
+            no_reply = say.question in (Question.THANKS, Question.EXCUSE_ME)
+            self._awaiting = None if no_reply else say
             self.sim.say(say)
             bearing = {} if say.bearing is None else {"bearing": say.bearing}
             self.log.emit(

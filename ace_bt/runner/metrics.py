@@ -2,7 +2,8 @@
 
 What it is: :class:`EpisodeMetrics`, accumulated step by step by the runner (path length on
 the true trajectory, SLAM absolute trajectory error, least clearance and least person
-distance), and :func:`map_metrics`, the comparison of the thresholded fused grid with the
+distance, and the paths navigation replaced because of each pedestrian), and
+:func:`map_metrics`, the comparison of the thresholded fused grid with the
 simulator's truth raster. What it is not: anything a plugin or behaviour sees — these numbers
 are computed outside the information wall, after the fact, from the simulator's own truth.
 
@@ -18,7 +19,8 @@ None when no cell was observed.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -52,6 +54,9 @@ class EpisodeMetrics:
     path_length_m: float = 0.0
     min_clearance_m: float = math.inf
     min_person_distance_m: float = math.inf
+    replans_per_person: dict[str, int] = field(default_factory=dict)
+    """Pedestrian id → paths replaced because of them (``path_invalid`` whose cause lay on
+    their body: a standing person's track on the path, or occupied cells of their legs)."""
     _ate_sq: float = 0.0
     _ate_n: int = 0
     _last: tuple[float, float] | None = None
@@ -78,6 +83,11 @@ class EpisodeMetrics:
         if person_distance is not None and person_distance < self.min_person_distance_m:
             self.min_person_distance_m = person_distance
 
+    def path_replaced(self, pedestrian: str | None) -> None:
+        """A path was replaced; ``pedestrian``: the one whose body caused it (None: no one)."""
+        if pedestrian is not None:
+            self.replans_per_person[pedestrian] = self.replans_per_person.get(pedestrian, 0) + 1
+
     @property
     def slam_ate_m(self) -> float | None:
         """RMS position error of the SLAM estimate over every step (None: no estimate)."""
@@ -85,7 +95,7 @@ class EpisodeMetrics:
             return None
         return math.sqrt(self._ate_sq / self._ate_n)
 
-    def as_dict(self) -> dict[str, float | None]:
+    def as_dict(self) -> dict[str, Any]:
         """The trajectory fields of summary.json (inf → None: nothing measured)."""
 
         def finite(x: float) -> float | None:
@@ -96,4 +106,6 @@ class EpisodeMetrics:
             "min_clearance_m": finite(self.min_clearance_m),
             "min_person_distance_m": finite(self.min_person_distance_m),
             "slam_ate_m": self.slam_ate_m,
+            "replans_per_person_max": max(self.replans_per_person.values(), default=0),
+            "replans_per_person": dict(sorted(self.replans_per_person.items())),
         }

@@ -66,6 +66,8 @@ def build_summary(ep: Any, wall_time_s: float) -> dict[str, Any]:
         "oracles": [f"{s}:{n}" for s, n in ep.names.items() if n == "ground_truth"],
         "goal_distance_m": rounded(ep.goal_distance_m),
         "carriageway_unled_s": round(float(stats.get("carriageway_unled_s", 0.0)), 3),
+        "replans_per_person_max": m["replans_per_person_max"],
+        "replans_per_person": m["replans_per_person"],
         "seed": ep.config.seed,
         "course": ep.config.course,
         "stages": dict(ep.names),

@@ -17,7 +17,12 @@ times out, :data:`~ace_bt.messages.HRI_REPLY_TIMEOUT_S`); "thank you" needs none
 conversation. A person leads the robot across at most once per episode: a second
 ``cross_street`` request to someone who led already is refused. ``interactions`` counts the
 distinct people who heard a request for help (:attr:`~ace_bt.messages.Question.HELP`; other
-questions, or hearing the same person again, add nothing). What it is not: the pedestrians'
+questions, or hearing the same person again, add nothing). "Excuse me"
+(:attr:`~ace_bt.messages.Question.EXCUSE_ME`) is heard under the same rule but is no step of
+the protocol: no reply, no conversation, not counted in ``interactions``; a standing person
+who hears it and is willing (drawn once per person from the seed, or the world's
+``steps_aside``) steps aside (:func:`~ace_bt.sim.pedestrians.step_aside_target`, where
+``standable`` allows), once per episode. What it is not: the pedestrians'
 motion (it only tells :mod:`ace_bt.sim.pedestrians` to stop, walk away or lead), nor the
 robot's side of the protocol (the mission's behaviours).
 """
@@ -32,7 +37,17 @@ import numpy as np
 
 from ace_bt.geometry import wrap_angle
 from ace_bt.messages import HriReply, Question, ReplyKind, Turn, Utterance
-from ace_bt.sim.pedestrians import IDLE, LEADING, LEAVING, TALKING, WAITING, Crowd, Pedestrian
+from ace_bt.sim.pedestrians import (
+    ASIDE,
+    IDLE,
+    LEADING,
+    LEAVING,
+    TALKING,
+    WAITING,
+    Crowd,
+    Pedestrian,
+    step_aside_target,
+)
 from ace_bt.sim.spec import Answer
 from ace_bt.sim.streets import Crossing, GeneratedAnswer, StreetGraph
 
@@ -115,9 +130,11 @@ class Hri:
         rng: np.random.Generator,
         walkable: Callable[[np.ndarray], np.ndarray] | None = None,
         places: dict[str, tuple[float, float]] | None = None,
+        standable: Callable[[np.ndarray], np.ndarray] | None = None,
     ) -> None:
         self.p = params
         self.walkable = walkable
+        self.standable = standable  # where a person may step aside to (None: nowhere)
         self.crowd = crowd
         self.graph = graph
         self.goal_xy = place_xy
@@ -171,6 +188,9 @@ class Hri:
             return
         if q == Question.THANKS:
             self._thank(t, ped)
+            return
+        if q == Question.EXCUSE_ME:
+            self._excused(t, ped, np.array(pose[:2]))
             return
         if not ped.speaking:  # a new conversation: nothing said before it counts
             ped.speaking = True
@@ -335,6 +355,58 @@ class Hri:
             self.wrong_answers += 1
             if talk is not None:
                 talk.wrong = True
+
+    def _excused(self, t: float, ped: Pedestrian, robot_xy: np.ndarray) -> None:
+        """ "Excuse me": a standing, willing person who has not stepped aside yet steps aside
+        if there is room; nobody replies (module docstring)."""
+        self.events.append(
+            {"t": t, "event": "pedestrian_heard", "pedestrian": ped.id, "question": "excuse_me"}
+        )
+        why, to = None, None
+        if not ped.standing:
+            why = "busy"
+        elif ped.stepped_aside:
+            why = "stepped_aside_already"
+        elif not ped.steps_aside:
+            why = "unwilling"
+        elif self.standable is not None:
+            cp = self.crowd.p
+            to = step_aside_target(ped.xy, robot_xy, self._standable_for(ped), cp.step_aside_m)
+            why = None if to is not None else "no_room"
+        else:
+            why = "no_room"
+        if to is None:
+            self.events.append(
+                {"t": t, "event": "pedestrian_stayed", "pedestrian": ped.id, "why": why}
+            )
+            return
+        ped.targets = [to]
+        ped.stepped_aside = True
+        ped.set_state(ASIDE, t)
+        self.events.append(
+            {
+                "t": t,
+                "event": "pedestrian_stepping_aside",
+                "pedestrian": ped.id,
+                "to": [round(to[0], 3), round(to[1], 3)],
+            }
+        )
+
+    def _standable_for(self, ped: Pedestrian) -> Callable[[np.ndarray], np.ndarray]:
+        """``standable`` and clear of the other people (a gap of 0.1 m)."""
+        others = np.array([p.xy for p in self.crowd.peds if p is not ped]).reshape(-1, 2)
+        reach = 2.0 * self.crowd.p.radius + 0.1
+        assert self.standable is not None
+        standable = self.standable
+
+        def ok(pts: np.ndarray) -> np.ndarray:
+            free = np.asarray(standable(pts), dtype=bool)
+            if others.shape[0]:
+                d = np.hypot(*(pts[:, None, :] - others[None, :, :]).transpose(2, 0, 1))
+                free &= d.min(axis=1) > reach
+            return free
+
+        return ok
 
     def _thank(self, t: float, ped: Pedestrian) -> None:
         """ "Thank you": no reply; the conversation ends and the person goes on (a person who

@@ -272,7 +272,7 @@ def _pedestrians(
         w = f"pedestrians[{i}]"
         if not isinstance(p, dict):
             raise c.error(f"expected a mapping, got {p!r}", seq, i, w)
-        c.keys(p, w, ("id", "at"), ("walk", "knows", "misleads", "dialogue"))
+        c.keys(p, w, ("id", "at"), ("walk", "knows", "misleads", "dialogue", "steps_aside"))
         pid = c.string(p, "id", f"{w}.id")
         if pid in seen:
             raise c.error(f"duplicate pedestrian id {pid!r}", p, "id", f"{w}.id")
@@ -324,8 +324,29 @@ def _pedestrians(
                     f"{w}.dialogue",
                 )
             _check_point_to(dialogue, inters, dfile, f"{w}.dialogue" if isinstance(d, dict) else "")
-        out.append(PedestrianSpec(pid, at, walk, knows, dialogue, legs, misleads))
+        aside = _steps_aside(c, p, w) if p.get("steps_aside") is not None else None
+        out.append(PedestrianSpec(pid, at, walk, knows, dialogue, legs, misleads, aside))
     return tuple(out)
+
+
+def _steps_aside(c: Reader, p: dict, w: str) -> float:
+    """``steps_aside: true | false | p`` as a probability (true 1, false 0, p in [0, 1])."""
+    v = p["steps_aside"]
+    if isinstance(v, bool):
+        return 1.0 if v else 0.0
+    if not isinstance(v, (int, float)):
+        raise c.error(
+            f"expected true, false or a probability in [0, 1], got {v!r}",
+            p,
+            "steps_aside",
+            f"{w}.steps_aside",
+        )
+    prob = c.number(p, "steps_aside", f"{w}.steps_aside")
+    if not 0.0 <= prob <= 1.0:
+        raise c.error(
+            f"a probability lies in [0, 1], got {prob:g}", p, "steps_aside", f"{w}.steps_aside"
+        )
+    return prob
 
 
 def _knows(c: Reader, p: dict, w: str) -> tuple[bool, int | None]:

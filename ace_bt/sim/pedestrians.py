@@ -1,15 +1,20 @@
-"""Pedestrians' motion: standing, walking their path, stopping to talk, walking away, leading.
+"""Pedestrians' motion: standing, walking their path, stopping to talk, walking away, leading,
+stepping aside.
 
 What it is: :class:`Pedestrian`, one person's state machine and kinematics (a kinematic pymunk
 disc moved by its velocity), keeping clear of the robot and of each other by waiting; and
 :class:`Crowd`, stepping them all. Leading walks the robot across at a crossing: to the near
 ramp's top, down, across, up the far ramp, at a pace the robot can follow (waiting when it falls
-behind), then waiting on the far side. What it is not: the dialogue (:mod:`ace_bt.sim.hri`).
+behind), then waiting on the far side. Stepping aside (a standing person who heard "excuse
+me" and is willing): after ``step_aside_delay`` they walk at most ``step_aside_m`` across the
+robot's way, to the side with more room (:func:`step_aside_target`), and stand there. What it
+is not: the dialogue (:mod:`ace_bt.sim.hri`).
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -18,6 +23,7 @@ import pymunk
 from ace_bt.sim.spec import PedestrianSpec
 
 IDLE, TALKING, LEAVING, LEADING, WAITING = "idle", "talking", "leaving", "leading", "waiting"
+ASIDE = "stepping_aside"
 LOOK_AHEAD = 6.0  # steps
 SWERVE = math.radians(50.0)  # how far people bear right to pass each other
 
@@ -35,6 +41,11 @@ class CrowdParams:
     wait_timeout: float = 60.0
     walk_away_distance: float = 8.0
     walk_away_speed: float = 1.3
+    step_aside_p: float = 0.7  # a standing person steps aside for "excuse me" with this
+    # probability (drawn once per person from the seed; a world's ``steps_aside`` overrides)
+    step_aside_m: float = 0.6  # at most this far (m)
+    step_aside_speed: float = 0.5  # m/s: 0.6 m within 3 s of hearing, delay included
+    step_aside_delay: float = 0.5  # s: they react on a later tick, as replies arrive
 
 
 class Pedestrian:
@@ -54,6 +65,8 @@ class Pedestrian:
         self.used = [False] * (len(spec.dialogue.answers) if spec.dialogue else 0)
         self.speaking = False  # in a conversation right now
         self.crossing = None  # (Crossing, from side B) while leading across, and after
+        self.steps_aside = False  # willing to step aside for "excuse me" (drawn per episode)
+        self.stepped_aside = False  # did so once already (a person steps aside once)
 
     @property
     def xy(self) -> np.ndarray:
@@ -68,6 +81,50 @@ class Pedestrian:
         d = xy - self.xy
         if np.hypot(*d) > 1e-6:
             self.heading = math.atan2(d[1], d[0])
+
+    @property
+    def standing(self) -> bool:
+        """Idle with no walk to go on with (a person standing on the sidewalk)."""
+        return self.state == IDLE and not self.speaking and not self.path
+
+
+def step_aside_target(
+    xy: np.ndarray,
+    robot_xy: np.ndarray,
+    standable: Callable[[np.ndarray], np.ndarray],
+    max_step: float = 0.6,
+    probe: float = 2.0,
+    resolution: float = 0.05,
+    min_step: float = 0.1,
+) -> tuple[float, float] | None:
+    """Where a person at ``xy`` steps aside for a robot at ``robot_xy``, or None.
+
+    Across the robot's way (perpendicular to robot → person), towards the side with more room:
+    a side's room is how far, in ``resolution`` steps up to ``probe``, every point along it is
+    ``standable`` (e.g. on the sidewalk and clear of obstacles); the step is the lesser of
+    ``max_step`` and that room, so the whole way there is standable too (to ``resolution``).
+    Ties go to the robot's left. None when neither side has ``min_step`` of room, or the
+    robot stands on the person's spot.
+    """
+    xy = np.asarray(xy, dtype=float)
+    u = xy - np.asarray(robot_xy, dtype=float)
+    norm = float(np.hypot(*u))
+    if norm < 1e-9:
+        return None
+    left = np.array([-u[1], u[0]]) / norm
+    s = np.arange(1, math.floor(probe / resolution + 1e-9) + 1) * resolution
+    best_room, best_side = 0.0, 0.0
+    for side in (1.0, -1.0):
+        ok = np.asarray(standable(xy[None, :] + side * s[:, None] * left[None, :]), dtype=bool)
+        bad = np.nonzero(~ok)[0]
+        room = float(s[bad[0] - 1]) if len(bad) and bad[0] > 0 else (0.0 if len(bad) else probe)
+        if room > best_room:
+            best_room, best_side = room, side
+    step = min(max_step, best_room)
+    if step < min_step:
+        return None
+    to = xy + best_side * step * left
+    return float(to[0]), float(to[1])
 
 
 class Crowd:
@@ -112,7 +169,7 @@ class Crowd:
                 v = min(speed * dt, dist) / dt
                 vel[k] = (dx / dist * v, dy / dist * v)
                 ped.heading = math.atan2(dy, dx)
-                free[k] = ped.state in (LEADING, LEAVING)  # their path keeps clear already
+                free[k] = ped.state in (LEADING, LEAVING, ASIDE)  # their way keeps clear already
             else:
                 self._arrived(ped, t)
         moving = np.any(vel != 0.0, axis=1) & ~free
@@ -168,14 +225,25 @@ class Crowd:
                 ped.set_state(IDLE, t)
                 return None, 0.0
             return ped.targets[0], p.walk_away_speed
+        if ped.state == ASIDE:
+            if not ped.targets:
+                ped.set_state(IDLE, t)
+                return None, 0.0
+            if t - ped.state_since < p.step_aside_delay:  # heard it; reacts a moment later
+                return None, 0.0
+            return ped.targets[0], p.step_aside_speed
         if ped.path and ped.spec.walk is not None:
             return ped.path[ped.path_i], ped.spec.walk.speed
         return None, 0.0
 
     def _arrived(self, ped: Pedestrian, t: float) -> None:
-        if ped.state in (LEADING, LEAVING) and ped.targets:
+        if ped.state in (LEADING, LEAVING, ASIDE) and ped.targets:
             ped.targets.pop(0)
-            if not ped.targets and ped.state == LEAVING:
+            if not ped.targets and ped.state in (LEAVING, ASIDE):
+                if ped.state == ASIDE:
+                    self.events.append(
+                        {"t": t, "event": "pedestrian_stood_aside", "pedestrian": ped.id}
+                    )
                 ped.set_state(IDLE, t)
             return
         if ped.path and ped.spec.walk is not None:

@@ -35,7 +35,9 @@ from ace_bt.sim.streets import Crossing, StreetGraph, find_crossings
 from ace_bt.sim.wall import inside, truth
 
 _ROBOT = RobotSpec()
-STREAMS = ("odometry", "lms200", "lms400", "vision", "hri", "crowd")
+STREAMS = ("odometry", "lms200", "lms400", "vision", "hri", "crowd", "aside")
+"""One generator each, spawned from the episode seed in this order (a stream added at the end
+leaves the earlier ones' draws as they were)."""
 
 
 @dataclass(frozen=True)
@@ -101,6 +103,11 @@ class Simulator:
         )
         peds = [Pedestrian(p, self.physics.add_pedestrian(p.id, *p.at)) for p in spec.pedestrians]
         self.crowd = Crowd(peds, params.crowd, robot.radius)
+        # who steps aside for "excuse me": one draw per person, whatever the world forces
+        draws = self._rng["aside"].random(len(peds))
+        for ped, u in zip(peds, draws, strict=True):
+            p_aside = ped.spec.steps_aside
+            ped.steps_aside = bool(u < (params.crowd.step_aside_p if p_aside is None else p_aside))
         self.graph = StreetGraph(spec.intersections, spec.streets)
         self.crossings_geom = find_crossings(spec.areas)
         self.hri = Hri(
@@ -113,6 +120,7 @@ class Simulator:
             self._rng["hri"],
             self._walkable,
             dict(spec.places),
+            self._standable,
         )
         self.start = Pose2D(*spec.robot_start)
         self._collisions: list[dict] = []
@@ -188,6 +196,16 @@ class Simulator:
     def _walkable(self, pts: np.ndarray) -> np.ndarray:
         """Where a pedestrian may walk: off the carriageway, 0.35 m clear of what blocks."""
         ok = ~self.ground.is_carriageway(pts)
+        for k in np.nonzero(ok)[0]:
+            ok[k] = _nearest_block(self, float(pts[k, 0]), float(pts[k, 1])) > 0.35
+        return ok
+
+    def _standable(self, pts: np.ndarray) -> np.ndarray:
+        """Where a person may step aside to: on a sidewalk (the top area), 0.35 m clear of
+        what blocks (a person's 0.25 m and 0.1 m)."""
+        _, top = self.ground.compose(pts)
+        kinds = np.array([a.kind == "sidewalk" for a in self.ground.areas] + [False])
+        ok = kinds[top]
         for k in np.nonzero(ok)[0]:
             ok[k] = _nearest_block(self, float(pts[k, 0]), float(pts[k, 1])) > 0.35
         return ok
@@ -337,6 +355,18 @@ class Simulator:
 
             self._oracle = SimOracle(self)
         return self._oracle
+
+    @truth
+    def pedestrian_near(self, xy_map: tuple[float, float], within: float) -> str | None:
+        """The id of the pedestrian whose centre lies nearest a map-frame point, within
+        ``within`` (m), or None (the runner's metrics: whose body invalidated a path)."""
+        if not self.crowd.peds:
+            return None
+        w = self.start.transform_points(np.array([xy_map], dtype=float))[0]
+        peds = self.crowd.states()
+        d = np.hypot(peds[:, 0] - w[0], peds[:, 1] - w[1])
+        k = int(np.argmin(d))
+        return self.crowd.peds[k].id if d[k] <= within else None
 
     @truth
     def pedestrian_poses_world(self) -> dict[str, tuple[float, float, float]]:

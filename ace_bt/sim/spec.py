@@ -117,7 +117,9 @@ class PedestrianSpec:
 
     ``knows`` False: "I don't know"; True: answers from the street graph, the whole route, or
     only its next ``legs`` legs (``knows: {legs: N}``: the pointed leg and N - 1 turns).
-    ``misleads``: every directions answer has one wrong leg or turn."""
+    ``misleads``: every directions answer has one wrong leg or turn. ``steps_aside``: the
+    probability that the person, standing, steps aside for "excuse me" (1.0 always, 0.0
+    never; None: the simulator's default, below 1)."""
 
     id: str
     at: tuple[float, float]
@@ -126,6 +128,7 @@ class PedestrianSpec:
     dialogue: Dialogue | None = None
     legs: int | None = None
     misleads: bool = False
+    steps_aside: float | None = None
 
 
 def _guarded(name: str) -> property:
