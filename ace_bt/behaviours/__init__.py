@@ -2,14 +2,15 @@
 
 What it is: the ``ace_behaviours`` hook implementation collecting the classes listed by the
 modules of this package (``generic``: blackboard and timing utilities; ``navigation``: course
-following and navigation conditions; ``safety``: the mission's safety guard). What it is not:
+following and navigation conditions; ``safety``: the mission's safety guard; ``passing``:
+"excuse me" to a person in the way on a narrow sidewalk). What it is not:
 the tree machinery (:mod:`ace_bt.tree`) or the runner.
 """
 
 from __future__ import annotations
 
 from ace_bt import hookimpl
-from ace_bt.behaviours import dialogue, generic, mission, navigation, safety
+from ace_bt.behaviours import dialogue, generic, mission, navigation, passing, safety
 
 
 @hookimpl
@@ -21,4 +22,5 @@ def ace_behaviours() -> list[type]:
         *safety.BEHAVIOURS,
         *mission.BEHAVIOURS,
         *dialogue.BEHAVIOURS,
+        *passing.BEHAVIOURS,
     ]

@@ -13,7 +13,8 @@ broke); other navigation errors are left to the runner's retries (and the stuck 
 except ``goal_occupied`` on an intermediate waypoint, which skips that waypoint.
 
 :class:`PersonGuard` is the course tree's safety guard: ``/stop`` while a tracked person is
-within stopping distance ahead (a give-way that times out).
+within stopping distance ahead (a give-way that times out), except the person on
+``/mission/engaged_track`` (the one ``excuse_me`` is passing).
 """
 
 from __future__ import annotations
@@ -130,6 +131,9 @@ class PersonGuardParams:
     max_wait_s: float = 8.0
     """Give way at most this long per encounter (a person standing on the path does not
     hold the robot for ever; navigation then plans around what the map shows)."""
+    rearm_s: float = 1.0
+    """An encounter ends once nobody has been close ahead for this long (s): a track whose
+    noisy distance flickers across ``distance`` does not restart the wait."""
 
 
 class PersonGuard(AceBehaviour):
@@ -142,6 +146,9 @@ class PersonGuard(AceBehaviour):
         "tracks": PortInformation(tuple, description="tracked people, map frame"),
         "pose": PortInformation(Pose2D, description="pose estimate"),
         "time": PortInformation(float, description="simulated time"),
+        "engaged": PortInformation(
+            object, required=False, description="track id of a person excepted (excuse_me)"
+        ),
     }
     OUTPUT_PORTS: ClassVar[dict[str, PortInformation]] = {
         "stop": PortInformation(bool, description="hold the robot still"),
@@ -150,12 +157,14 @@ class PersonGuard(AceBehaviour):
         "tracks": "/tracks",
         "pose": "/pose",
         "time": "/time",
+        "engaged": "/mission/engaged_track",
         "stop": "/stop",
     }
 
     def initialise(self) -> None:
         """No encounter yet."""
         self._since: float | None = None
+        self._clear_since: float | None = None
         self._stopped = False
 
     def update(self) -> Status:
@@ -165,14 +174,19 @@ class PersonGuard(AceBehaviour):
             close = False
             if tracks:  # the usual case costs one port read
                 pose = self.get_input("pose")
-                close = any(self._ahead(pose, tr) for tr in tracks)
+                engaged = self.read("engaged")
+                close = any(self._ahead(pose, tr) for tr in tracks if tr.id != engaged)
             t = self.get_input("time") if close or self._since is not None else 0.0
         except py_trees.ports.NoDataAvailable:
             return Status.RUNNING
-        if not close:
-            self._since = None
-        elif self._since is None:
-            self._since = t
+        if close:
+            self._clear_since = None
+            if self._since is None:
+                self._since = t
+        elif self._since is not None:
+            self._clear_since = t if self._clear_since is None else self._clear_since
+            if t - self._clear_since >= self.params.rearm_s:
+                self._since = self._clear_since = None
         stop = close and t - (self._since or t) < self.params.max_wait_s
         if stop != self._stopped:
             self._set_output("stop", stop)

@@ -12,7 +12,11 @@ People who stand are planned around: the planner gets a copy of the fused grid w
 fresh track slower than ``standing_speed`` stamped as an occupied disc of
 ``person_keepout_m`` (a person's body and the local stage's gap to people; the planner adds
 the robot's radius), shrunk so the robot's own position stays free and left out near the
-goal (a person standing on the goal is the local stage's to handle). A path that passes that
+goal (a person standing on the goal is the local stage's to handle). Where the way beside a
+person is narrow (a 3 m sidewalk with someone in its middle) the disc shrinks with the room
+the fused grid leaves beside them, down to the person and ``person_pass.min_gap``
+(:func:`ace_bt.passing.person_gap`): people pass each other there closer than on a square,
+and the long way round the block is no way past a person. A path that passes that
 close to a standing person it was not planned around is replaced ("person"). Without this a
 person standing at a corner, whose legs the map shows only as a few cells, left the planner's
 path within the local stage's margin of them, and the robot turned on the spot until the
@@ -41,7 +45,7 @@ from __future__ import annotations
 import functools
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -59,6 +63,7 @@ from ace_bt.messages import (
     Path,
     Track,
 )
+from ace_bt.passing import PassParams, person_gap
 from ace_bt.plugins import PluginFailure, Stages
 from ace_bt.robot import RobotSpec
 
@@ -80,6 +85,9 @@ class NavigatorParams:
     standing_speed: float = 0.3  # a track slower than this stands (m/s; walkers: 1-1.4)
     track_fresh_s: float = 1.0  # only tracks seen this recently are planned around (s)
     moved_m: float = 0.5  # a person planned around who moved this far counts as new (m)
+    person_pass: PassParams = field(default_factory=lambda: PassParams(side_margin=0.2))
+    # how the stamp shrinks where the way beside a person is narrow (ace_bt.passing); its
+    # comfort gap is person_keepout_m's, less the person
 
 
 @dataclass
@@ -112,7 +120,9 @@ class Navigator:
         self._next_check = 0.0
         self._progress = 0  # index of the waypoint the robot is heading for
         self._observed: FusedGrid | None = None  # the fused grid last handed to the local stage
-        self._planned_around: dict[int, tuple[float, float]] = {}  # track id -> where it stood
+        # track id -> (x, y, disc radius) of the people the current path was planned with
+        self._planned_around: dict[int, tuple[float, float, float]] = {}
+        self._cause: tuple[float, float] | None = None  # where the path was found invalid
 
     # ------------------------------------------------------------------------------
     def fail_for_good(self, failure: PluginFailure) -> None:
@@ -159,13 +169,15 @@ class Navigator:
         standing = self._standing(t, tracks)
         if self.path is not None and t >= self._next_check:
             self._next_check = t + self.params.check_period_s
+            self._cause = None
             why = (
                 self._invalid(pose, fused)
-                or self._person_on_path(pose, standing)
+                or self._person_on_path(pose, standing, fused)
                 or self._on_carriageway(pose, goal, carriageway)
             )
             if why:
-                events.append({"event": "path_invalid", "why": why})
+                at = {} if self._cause is None else {"at": [*map(float, self._cause)]}
+                events.append({"event": "path_invalid", "why": why, **at})
                 self.path = None
                 self._retry_at = -math.inf
         if self.path is None and fused is not None and t >= self._retry_at:
@@ -243,14 +255,15 @@ class Navigator:
         """The grid the planner gets: ``fused``, or a copy with the standing people stamped
         (see the module docstring); remembers whom the new path was planned with, stamped or
         deliberately not (on the goal, or too close to the robot for a disc)."""
-        p, res = self.params, fused.grid.resolution
-        self._planned_around = {tr.id: (tr.x, tr.y) for tr in standing}
+        res = fused.grid.resolution
+        keepout = {tr.id: self._keepout(tr, pose, fused) for tr in standing}
+        self._planned_around = {tr.id: (tr.x, tr.y, keepout[tr.id]) for tr in standing}
         discs = []
         for tr in standing:
-            if math.hypot(tr.x - goal.x, tr.y - goal.y) < p.person_keepout_m + self.robot.radius:
+            if math.hypot(tr.x - goal.x, tr.y - goal.y) < keepout[tr.id] + self.robot.radius:
                 continue  # on the goal: the local stage's
             gap = math.hypot(tr.x - pose.x, tr.y - pose.y) - self.robot.radius - 2.0 * res
-            radius = min(p.person_keepout_m, gap)
+            radius = min(keepout[tr.id], gap)
             if radius > res:
                 discs.append((tr.x, tr.y, radius))
         if not discs:
@@ -262,6 +275,19 @@ class Navigator:
             grid.prob[rc[:, 0], rc[:, 1]] = 1.0
             grid.observed[rc[:, 0], rc[:, 1]] = True
         return FusedGrid(fused.stamp, grid, None, fused.shift)
+
+    def _keepout(self, tr: Track, pose: Pose2D, fused: FusedGrid | None) -> float:
+        """The disc a standing person is planned around: ``person_keepout_m``, shrunk where
+        the fused grid leaves little room beside them across the robot's way (module
+        docstring)."""
+        p = self.params
+        if fused is None:
+            return p.person_keepout_m
+        pp = p.person_pass
+        pts = _occupied_near(fused.grid, tr.x, tr.y, pp.probe + pp.band)
+        toward = np.array([tr.x - pose.x, tr.y - pose.y])
+        gap = person_gap(pts, np.array([tr.x, tr.y]), toward, pp)
+        return min(p.person_keepout_m, pp.person_radius + gap)
 
     def _keep_off_carriageway(
         self, seen: FusedGrid, pose: Pose2D, goal: NavGoal, carriageway: CarriagewayMap | None
@@ -314,7 +340,9 @@ class Navigator:
         )
         return "carriageway" if carriageway.at(pts).any() else None
 
-    def _person_on_path(self, pose: Pose2D, standing: Sequence[Track]) -> str | None:
+    def _person_on_path(
+        self, pose: Pose2D, standing: Sequence[Track], fused: FusedGrid | None = None
+    ) -> str | None:
         """ "person" when the path ahead passes within the keep-out of a standing person it
         was not planned around (or who has moved since)."""
         p = self.params
@@ -322,7 +350,7 @@ class Navigator:
             tr
             for tr in standing
             if tr.id not in self._planned_around
-            or math.dist(self._planned_around[tr.id], (tr.x, tr.y)) > p.moved_m
+            or math.dist(self._planned_around[tr.id][:2], (tr.x, tr.y)) > p.moved_m
         ]
         if not new or self.path is None or len(self.path.waypoints) < 2:
             return None
@@ -330,9 +358,10 @@ class Navigator:
         ahead = self._ahead(seg, foot, 0.1)
         if len(ahead) == 0:
             return None
-        reach = p.person_keepout_m + self.robot.radius - 0.1  # the stamp's, less a cell
         for tr in new:
+            reach = self._keepout(tr, pose, fused) + self.robot.radius - 0.1  # less a cell
             if np.min(np.hypot(ahead[:, 0] - tr.x, ahead[:, 1] - tr.y)) < reach:
+                self._cause = (tr.x, tr.y)
                 return "person"
         return None
 
@@ -370,8 +399,28 @@ class Navigator:
         if len(hit) == 0:
             return None
         xy = grid.cell_to_world(hit)  # what lies near the robot is the local stage's
-        away = np.hypot(xy[:, 0] - pose.x, xy[:, 1] - pose.y) > self.params.near_m
-        return "blocked" if np.any(away) else None
+        dist = np.hypot(xy[:, 0] - pose.x, xy[:, 1] - pose.y)
+        away = dist > self.params.near_m
+        if not np.any(away):
+            return None
+        k = int(np.argmin(np.where(away, dist, np.inf)))  # the nearest blocking cell
+        self._cause = (float(xy[k, 0]), float(xy[k, 1]))
+        return "blocked"
+
+
+def _occupied_near(grid: Any, x: float, y: float, radius: float) -> np.ndarray:
+    """(N, 2) centres of the occupied cells (p >= P_OCC) within a square of ``radius``."""
+    lo = grid.world_to_cell(np.array([x - radius, y - radius]))
+    hi = grid.world_to_cell(np.array([x + radius, y + radius])) + 1
+    ny, nx = grid.shape
+    r0, c0 = max(0, int(lo[0])), max(0, int(lo[1]))
+    r1, c1 = min(ny, int(hi[0])), min(nx, int(hi[1]))
+    if r0 >= r1 or c0 >= c1:
+        return np.zeros((0, 2))
+    rr, cc = np.nonzero(grid.prob[r0:r1, c0:c1] >= P_OCC)
+    if len(rr) == 0:
+        return np.zeros((0, 2))
+    return grid.cell_to_world(np.stack([rr + r0, cc + c0], axis=1))
 
 
 @functools.lru_cache(maxsize=8)

@@ -47,7 +47,10 @@ narrow goal, 0, 0.125 m (0.124), 218 s (331); munich_mini goal, 0, 0.166 m (0.05
 come closer than ``radius + obstacle_margin`` to a laser point (map cells ``map_margin``
 farther) or ``radius + person_radius + person_margin`` to a tracked person predicted at
 constant velocity, and scores the rest on progress and heading towards a lookahead point on
-the path, the largest distance from the path over the horizon, clearance and speed; with
+the path, the largest distance from the path over the horizon, clearance and speed (the
+person margin shrinks where the way beside a person is narrow, :func:`ace_bt.passing.
+person_gap` over the points and cells either side of them, down to ``person_margin_min``, and
+such a person is passed at most ``narrow_speed`` fast); with
 eight special cases grown round its local minima: rotate-in-place hysteresis
 (``rotate_threshold``), an escape turn on the spot when every forward arc is blocked (latched
 until done; also from standstill), a squeeze/creep through gaps narrower than the margins
@@ -84,6 +87,7 @@ from ace_bt.errors import InputError
 from ace_bt.geometry import Pose2D, wrap_angle
 from ace_bt.grid import P_OCC, OccupancyGrid
 from ace_bt.messages import FusedGrid, LaserScan, Path, Track
+from ace_bt.passing import PassParams, person_gap
 from ace_bt.robot import RobotSpec
 from ace_bt.stages import StageContext
 
@@ -103,7 +107,11 @@ class DynamicWindowParams:
     lookahead: float = 1.8  # lookahead along the path (m)
     obstacle_margin: float = 0.2  # least gap to any laser point (m, edge of the robot)
     person_radius: float = 0.25  # a tracked person's disc (m)
-    person_margin: float = 0.5  # least gap to a person, edge to edge (m)
+    person_margin: float = 0.5  # least gap to a person, edge to edge (m) ...
+    person_margin_min: float = 0.15  # ... shrinking to this where the way beside them is
+    # narrow (legacy; ace_bt.passing.person_gap over the obstacles either side of them) (m)
+    narrow_speed: float = 0.4  # a person within 2.5 m with a shrunk margin is passed at most
+    # this fast (legacy; m/s)
     buffer: float = 0.01  # added to both margins for roll-out and scan discretisation (m)
     person_horizon_s: float = 3.5  # constant-velocity prediction is held after this (s)
     clearance_cap: float = 0.3  # obstacle gaps beyond this score no better (m)
@@ -306,9 +314,14 @@ class DynamicWindow:
         v_limit = self.corner_limit(local, la.along)
         since = self._stalled_since
         wriggle = since is not None and stamp - since >= self.params.wriggle_after_s
+        margins = self.person_margins(ppos, points, mapped)
+        near = np.hypot(ppos[:, 0], ppos[:, 1]) < 2.5
+        if (near & (margins < self.params.person_margin - 1e-9)).any():
+            v_limit = min(v_limit, self.params.narrow_speed)
         cmd = self.choose(
-            v0, w0, la.point, remaining, points, ppos, pvel, near_path, mapped, v_limit, wriggle
-        )
+            v0, w0, la.point, remaining, points, ppos, pvel, near_path, mapped, v_limit, wriggle,
+            margins,
+        )  # fmt: skip
         if not self._stalled or wriggle:
             self._stalled_since = None
         elif since is None:
@@ -523,6 +536,7 @@ class DynamicWindow:
         mapped: np.ndarray | None = None,
         v_limit: float = math.inf,
         wriggle: bool = False,
+        person_margins: np.ndarray | None = None,
     ) -> tuple[float, float]:
         """Score the window against scan points and people (all robot frame); return the
         first step of the best admissible roll-out (or of the least bad one). ``near_path``
@@ -530,7 +544,8 @@ class DynamicWindow:
         are occupied map cells (robot frame), kept ``map_margin`` farther than scan points;
         ``v_limit`` caps the sampled speeds (a corner ahead); ``wriggle`` (the caller has
         been stalled for ``wriggle_after_s``) lets a robot that the obstacles leave no roomy
-        progress turn on the spot towards a direction a creep with ``squeeze_margin`` keeps.
+        progress turn on the spot towards a direction a creep with ``squeeze_margin`` keeps;
+        ``person_margins`` (J,) each person's margin (default ``person_margin``).
         Sets ``_stalled`` when standing with no roomy progress for the obstacles."""
         p, r = self.params, self.robot
         self._stalled = False
@@ -539,7 +554,7 @@ class DynamicWindow:
         obs_ok, obs_score = self._obstacles(ro, points, mapped)
         if mapped is not None and len(mapped):
             points = np.concatenate([points, mapped])  # the escape turn regards both alike
-        per_ok, per_score, per_gap = self._people(ro, ppos, pvel)
+        per_ok, per_score, per_gap = self._people(ro, ppos, pvel, person_margins)
         score = self._progress(ro, target) + p.w_clearance * obs_score + p.w_person * per_score
         if near_path is not None and len(near_path) and p.w_path > 0.0:
             score -= p.w_path * self._path_deviation(ro, near_path)
@@ -682,14 +697,36 @@ class DynamicWindow:
         d, _ = cKDTree(near).query(traj, distance_upper_bound=upper)
         return d.reshape(ro.x.shape).min(axis=1), d_now
 
+    def person_margins(
+        self, ppos: np.ndarray, points: np.ndarray, mapped: np.ndarray | None
+    ) -> np.ndarray:
+        """(J,) the margin kept from each person (robot frame): ``person_margin``, shrunk
+        with the room beside them across the robot's heading (both sides' points and cells;
+        the robot keeps its obstacle and map margins on the side it passes)."""
+        p = self.params
+        if len(ppos) == 0 or p.person_margin_min >= p.person_margin:
+            return np.full(len(ppos), p.person_margin)
+        obstacles = points if mapped is None or not len(mapped) else np.vstack([points, mapped])
+        side = p.obstacle_margin + p.buffer + (p.map_margin if mapped is not None else 0.0)
+        pp = PassParams(
+            self.robot.radius, p.person_radius, p.person_margin, p.person_margin_min, side
+        )
+        heading = np.array([1.0, 0.0])
+        return np.array([person_gap(obstacles, q, heading, pp) for q in ppos])
+
     def _people(
-        self, ro: Rollouts, ppos: np.ndarray, pvel: np.ndarray
+        self,
+        ro: Rollouts,
+        ppos: np.ndarray,
+        pvel: np.ndarray,
+        margins: np.ndarray | None = None,
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         p, r = self.params, self.robot
         s = ro.x.shape[0]
         if len(ppos) == 0:
             return np.ones(s, dtype=bool), np.ones(s), np.full(s, np.inf)
-        need = r.radius + p.person_radius + p.person_margin + p.buffer
+        margin = p.person_margin if margins is None else np.asarray(margins, dtype=float)
+        need = r.radius + p.person_radius + margin + p.buffer
         tp = np.minimum(ro.t, p.person_horizon_s)
         pred = ppos[None, :, :] + tp[:, None, None] * pvel[None, :, :]  # (K, J, 2)
         dx = ro.x[:, :, None] - pred[None, :, :, 0]
