@@ -2,7 +2,9 @@
 
 What it is: :class:`ExcuseMe`. When a tracked person has stood for a while ahead and the path
 navigation follows passes them closer than ``narrow_gap`` (edge to edge: the navigator has
-shrunk their disc because the sidewalk leaves no room for the comfortable gap), the robot
+shrunk their disc because the sidewalk leaves no room for the comfortable gap), or they stand
+on the straight way to the goal while there is no path or the path takes a long way round
+(``detour``: even the smallest gap does not fit beside them), the robot
 drives to talking distance on its side of them, stops facing them, says "excuse me"
 (:attr:`~ace_bt.messages.Question.EXCUSE_ME`, which gets no reply), waits ``wait_s`` — a
 person who steps aside does so within 3 s — and then lets navigation pass them, with the
@@ -50,7 +52,12 @@ class ExcuseMeParams:
     """... and within this bearing of the robot's heading (either side, degrees) ..."""
     narrow_gap: float = 0.35
     """... when the path passes them closer than this, edge to edge (m): below the
-    comfortable 0.5 the navigator keeps where there is room, less a cell or so of slack."""
+    comfortable 0.5 the navigator keeps where there is room, less a cell or so of slack;
+    or the straight way to the goal does, while the path ... """
+    detour: float = 1.5
+    """... is longer than this times that straight way plus ``detour_m`` (or missing)."""
+    detour_m: float = 3.0
+    """m."""
     standing_s: float = 1.5
     """Tracked slower than ``standing_speed`` this long (s): a walker who waits a moment for
     the robot is not excused."""
@@ -150,12 +157,20 @@ class ExcuseMe(AceBehaviour):
 
     # -- the states ---------------------------------------------------------------------
     def _watch(self, t: float, pose: Pose2D, tracks: list[Track]) -> None:
-        path = self.read("path")
-        if path is None or len(path.waypoints) == 0:
-            self.feedback_message = "clear"
-            return
+        path, goal = self.read("path"), self.read("goal_in")
+        wp = None if path is None else np.asarray(path.waypoints, dtype=float).reshape(-1, 2)
+        if wp is not None and len(wp) == 0:
+            wp = None
+        straight = None  # the straight way to the goal, while the path does not take it
+        if goal is not None:
+            line = np.array([[pose.x, pose.y], [goal.x, goal.y]])
+            direct = math.hypot(goal.x - pose.x, goal.y - pose.y)
+            if wp is None or _remaining(wp, (pose.x, pose.y)) > (
+                self.params.detour * direct + self.params.detour_m
+            ):
+                straight = line
         for tr in sorted(tracks, key=lambda tr: math.hypot(tr.x - pose.x, tr.y - pose.y)):
-            if self._blocks(t, pose, tr, np.asarray(path.waypoints, dtype=float)):
+            if self._blocks(t, pose, tr, wp, straight):
                 self._person, self._since, self._seen = tr.id, t, t
                 self._state = APPROACH
                 self._set_output("engaged", int(tr.id))
@@ -225,9 +240,11 @@ class ExcuseMe(AceBehaviour):
         for k in slow:
             self._standing.setdefault(k, t)
 
-    def _blocks(self, t: float, pose: Pose2D, tr: Track, wp: np.ndarray) -> bool:
+    def _blocks(
+        self, t: float, pose: Pose2D, tr: Track, wp: np.ndarray | None, straight: np.ndarray | None
+    ) -> bool:
         """A person standing long enough, near and ahead, not excused yet, whom the path
-        passes closer than ``narrow_gap``."""
+        passes closer than ``narrow_gap`` (or the straight way, when the path detours)."""
         p = self.params
         since = self._standing.get(tr.id)
         if since is None or t - since < p.standing_s or t - tr.last_seen > p.track_fresh_s:
@@ -241,7 +258,11 @@ class ExcuseMe(AceBehaviour):
             math.hypot(tr.x - x, tr.y - y) < p.forget_m for x, y in self._excused_at
         ):
             return False
-        return _path_distance(wp, (tr.x, tr.y)) < ROBOT_RADIUS + PERSON_RADIUS + p.narrow_gap
+        reach = ROBOT_RADIUS + PERSON_RADIUS + p.narrow_gap
+        return any(
+            line is not None and _path_distance(line, (tr.x, tr.y)) < reach
+            for line in (wp, straight)
+        )
 
     def _remember(self, tr: Track) -> None:
         self._excused.add(tr.id)
@@ -286,6 +307,19 @@ def _path_distance(wp: np.ndarray, xy: tuple[float, float]) -> float:
     s = np.clip(((np.asarray(xy) - a) * ab).sum(axis=1) / denom, 0.0, 1.0)
     feet = a + s[:, None] * ab
     return float(np.hypot(feet[:, 0] - xy[0], feet[:, 1] - xy[1]).min())
+
+
+def _remaining(wp: np.ndarray, xy: tuple[float, float]) -> float:
+    """Length of a polyline from the point on it nearest ``xy`` to its end."""
+    if len(wp) < 2:
+        return float(math.hypot(wp[0, 0] - xy[0], wp[0, 1] - xy[1])) if len(wp) else 0.0
+    a, b = wp[:-1], wp[1:]
+    ab = b - a
+    seg = np.hypot(ab[:, 0], ab[:, 1])
+    s = np.clip(((np.asarray(xy) - a) * ab).sum(axis=1) / np.maximum(seg**2, 1e-12), 0.0, 1.0)
+    feet = a + s[:, None] * ab
+    i = int(np.argmin(np.hypot(feet[:, 0] - xy[0], feet[:, 1] - xy[1])))
+    return float((1.0 - s[i]) * seg[i] + seg[i + 1 :].sum())
 
 
 BEHAVIOURS: list[type] = [ExcuseMe]

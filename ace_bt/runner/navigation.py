@@ -85,9 +85,11 @@ class NavigatorParams:
     standing_speed: float = 0.3  # a track slower than this stands (m/s; walkers: 1-1.4)
     track_fresh_s: float = 1.0  # only tracks seen this recently are planned around (s)
     moved_m: float = 0.5  # a person planned around who moved this far counts as new (m)
-    person_pass: PassParams = field(default_factory=lambda: PassParams(side_margin=0.2))
+    person_pass: PassParams = field(default_factory=lambda: PassParams(side_margin=0.2, band=1.5))
     # how the stamp shrinks where the way beside a person is narrow (ace_bt.passing); its
-    # comfort gap is person_keepout_m's, less the person
+    # comfort gap is person_keepout_m's, less the person. Cells within 1.5 m along the way
+    # count: a curb beside the person is seen (by the LMS400, 2-3 m ahead) only late, the
+    # curb just before them earlier
 
 
 @dataclass
