@@ -4,10 +4,10 @@ other) on the course (issue 14, item 4), written the way a user would (ace_bt.te
 Before: the navigator planned round every standing person with a 0.75 m disc, which leaves no
 way past on a 3 m sidewalk: `path_invalid: person`, the long way round, lost sight of the
 person, back again (this world, the code before, seeds 1 and 2: time_limit at 60 s with 10
-and 11 paths replaced, never nearer the person than 2.3 m). Now the robot stops at talking distance facing
-them, says "excuse me", waits, and passes: with the comfortable gap when they stepped aside,
-else slower and closer (the gap shrinks with the room beside them, never to contact). A
-person is never the cause of more than two replaced paths (no back and forth).
+and 11 paths replaced, never nearer the person than 2.3 m). Now the robot stops at talking
+distance facing them, says "excuse me", waits, and passes: with the comfortable gap when they
+stepped aside, else slower and closer (the gap shrinks with the room beside them, never to
+contact). A person is never the cause of more than two replaced paths (no back and forth).
 
 The course tree and the default plugins, except SLAM (ground_truth: this is about people,
 not the map), with the traversability stage finding the curb.

@@ -136,3 +136,44 @@ def test_a_person_standing_on_the_goal_does_not_make_it_replan_again_and_again()
         nav.step(0.5 * k, Pose2D(0.1 * k, 0, 0), (0, 0), goal, fused, None, None,
                  (person(9.6, 0.0, seen=0.5 * k),))  # fmt: skip
     assert len(st.seen) == 1 and not occupied_at(st.seen[0], 9.6, 0.0)
+
+
+def sidewalk(width: float) -> FusedGrid:
+    """A free, observed 20 m sidewalk of ``width`` (y from 0) with walls along both sides
+    (the building's facade, the curb as the traversability stage marks it)."""
+    g = OccupancyGrid.empty(-5, -1, 15, width + 1, 0.1)
+    g.prob[:] = 0.1
+    ys = g.cell_to_world(np.stack([np.arange(g.shape[0]), np.zeros(g.shape[0], int)], 1))[:, 1]
+    g.prob[(ys < 0.0) | (ys > width), :] = 1.0
+    g.observed[:] = True
+    return FusedGrid(0.0, g, None)
+
+
+def test_a_person_mid_3m_sidewalk_is_passed_closer_not_the_long_way_round():
+    """Issue 14: with a 0.75 m disc for everyone standing there was no way past a person in
+    the middle of a 3 m sidewalk; the disc now shrinks with the room beside them."""
+    st = AStar()
+    nav = Navigator(st)
+    res = nav.step(0.0, Pose2D(0, 1.5, 0), (0, 0), NavGoal(10, 1.5), sidewalk(3.0), None, None,
+                   (person(5.0, 1.5),))  # fmt: skip
+    assert res.path is not None, res.status
+    wp = res.path.waypoints
+    dense = np.concatenate([np.linspace(a, b, 50) for a, b in itertools.pairwise(wp)])
+    gap = np.min(np.hypot(dense[:, 0] - 5.0, dense[:, 1] - 1.5)) - 0.4 - 0.25
+    assert 0.15 - 0.1 <= gap < 0.5, "closer than the comfortable gap, never to contact"
+    assert res.path.length < 12.0
+    assert occupied_at(st.seen[0], 5.0, 1.5 + 0.4) and not occupied_at(st.seen[0], 5.0, 1.5 + 0.6)
+    # on a wide sidewalk the comfortable disc stays
+    st = AStar()
+    Navigator(st).step(0.0, Pose2D(0, 3, 0), (0, 0), NavGoal(10, 3), sidewalk(6.0), None, None,
+                       (person(5.0, 3.0),))  # fmt: skip
+    assert occupied_at(st.seen[0], 5.0, 3.0 + NavigatorParams().person_keepout_m - 0.05)
+
+
+def test_a_replaced_path_says_where_the_person_stood():
+    st, fused, goal = Recording(), street(), NavGoal(10, 0)
+    nav = Navigator(st)
+    nav.step(0.0, Pose2D(0, 0, 0), (0, 0), goal, fused, None, None, ())
+    res = nav.step(1.0, Pose2D(1.0, 0, 0), (0, 0), goal, fused, None, None, (person(5, 0.1),))
+    (ev,) = [e for e in res.events if e["event"] == "path_invalid"]
+    assert ev["why"] == "person" and ev["at"] == [5.0, 0.1]

@@ -187,7 +187,8 @@ class PersonGuard(AceBehaviour):
             self._clear_since = t if self._clear_since is None else self._clear_since
             if t - self._clear_since >= self.params.rearm_s:
                 self._since = self._clear_since = None
-        stop = close and t - (self._since or t) < self.params.max_wait_s
+        since = t if self._since is None else self._since  # (0.0 is a time, not "none")
+        stop = close and t - since < self.params.max_wait_s
         if stop != self._stopped:
             self._set_output("stop", stop)
             self._stopped = stop
