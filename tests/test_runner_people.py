@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import itertools
+import math
 
 import numpy as np
 import pytest
@@ -177,3 +178,27 @@ def test_a_replaced_path_says_where_the_person_stood():
     res = nav.step(1.0, Pose2D(1.0, 0, 0), (0, 0), goal, fused, None, None, (person(5, 0.1),))
     (ev,) = [e for e in res.events if e["event"] == "path_invalid"]
     assert ev["why"] == "person" and ev["at"] == [5.0, 0.1]
+
+
+def test_a_person_out_of_sight_is_remembered_so_the_path_does_not_swing_back_through_them():
+    """Issue 14's back and forth: the robot turned away, the track went stale, the next path
+    went through the person again. A person seen standing is planned around out of sight
+    until the robot looks at the spot and nobody is there."""
+    st, fused, goal = Recording(), street(), NavGoal(10, 0)
+    nav = Navigator(st)
+    nav.step(0.0, Pose2D(0, 0, 0), (0, 0), goal, fused, None, None, (person(5.0, 0.0, seen=0.0),))
+    assert occupied_at(st.seen[-1], 5.0, 0.0)
+    # turned away (the track is stale), a new goal: still planned around
+    nav.step(10.0, Pose2D(0, 0, math.pi), (0, 0), NavGoal(10, 0.5), fused, None, None,
+             (person(5.0, 0.0, seen=0.0),))  # fmt: skip
+    assert occupied_at(st.seen[-1], 5.0, 0.0)
+    # facing the spot from 4 m with nobody tracked there: forgotten
+    nav.step(11.0, Pose2D(1, 0, 0), (0, 0), NavGoal(10, 0.0), fused, None, None, ())
+    assert not occupied_at(st.seen[-1], 5.0, 0.0)
+    # and forgotten when they walk off
+    nav = Navigator(st)
+    nav.step(0.0, Pose2D(0, 0, 0), (0, 0), goal, fused, None, None, (person(5.0, 0.0),))
+    nav.step(1.0, Pose2D(0, 0, 0), (0, 0), NavGoal(10, 0.5), fused, None, None,
+             (person(5.3, 0.0, speed=1.2, seen=1.0),))  # fmt: skip
+    nav.step(20.0, Pose2D(0, 0, math.pi), (0, 0), goal, fused, None, None, ())
+    assert not occupied_at(st.seen[-1], 5.0, 0.0)

@@ -16,12 +16,14 @@ goal (a person standing on the goal is the local stage's to handle). Where the w
 person is narrow (a 3 m sidewalk with someone in its middle) the disc shrinks with the room
 the fused grid leaves beside them, down to the person and ``person_pass.min_gap``
 (:func:`ace_bt.passing.person_gap`): people pass each other there closer than on a square,
-and the long way round the block is no way past a person. A path that passes that
-close to a standing person it was not planned around is replaced ("person"). Without this a
-person standing at a corner, whose legs the map shows only as a few cells, left the planner's
-path within the local stage's margin of them, and the robot turned on the spot until the
-stuck detector ended the run (munich_mini, seed 1, diffusion). Walking people are the local
-stage's alone: their stamp would be stale by the time the path gets there.
+and the long way round the block is no way past a person. Where even that minimum does not
+fit (:func:`ace_bt.passing.passable`) the disc stays whole: the robot does not squeeze past
+with its body against the curb (a person who steps aside when asked makes room). A path that
+passes that close to a standing person it was not planned around is replaced ("person").
+Without this a person standing at a corner, whose legs the map shows only as a few cells,
+left the planner's path within the local stage's margin of them, and the robot turned on the
+spot until the stuck detector ended the run (munich_mini, seed 1, diffusion). Walking people
+are the local stage's alone: their stamp would be stale by the time the path gets there.
 The carriageway (SPEC "The mission tree") is kept out of unless the goal allows it: without
 ``NavGoal.allow_carriageway`` the planner's grid also gets the perceived carriageway
 (:class:`ace_bt.messages.CarriagewayMap`, a layer of its own, not cells of g^f) stamped as
@@ -51,7 +53,7 @@ from typing import Any
 import numpy as np
 
 from ace_bt.errors import ErrorCode, GoalOccupied, StageError, StartOccupied
-from ace_bt.geometry import Pose2D
+from ace_bt.geometry import Pose2D, wrap_angle
 from ace_bt.grid import P_OCC
 from ace_bt.messages import (
     CarriagewayMap,
@@ -63,7 +65,7 @@ from ace_bt.messages import (
     Path,
     Track,
 )
-from ace_bt.passing import PassParams, person_gap
+from ace_bt.passing import PassParams, passable, person_gap, side_room
 from ace_bt.plugins import PluginFailure, Stages
 from ace_bt.robot import RobotSpec
 
@@ -85,11 +87,16 @@ class NavigatorParams:
     standing_speed: float = 0.3  # a track slower than this stands (m/s; walkers: 1-1.4)
     track_fresh_s: float = 1.0  # only tracks seen this recently are planned around (s)
     moved_m: float = 0.5  # a person planned around who moved this far counts as new (m)
-    person_pass: PassParams = field(default_factory=lambda: PassParams(side_margin=0.2, band=1.5))
-    # how the stamp shrinks where the way beside a person is narrow (ace_bt.passing); its
-    # comfort gap is person_keepout_m's, less the person. Cells within 1.5 m along the way
-    # count: a curb beside the person is seen (by the LMS400, 2-3 m ahead) only late, the
-    # curb just before them earlier
+    person_memory_s: float = 60.0  # a person seen standing is planned around this long out of
+    # sight (s) ...
+    person_forget_m: float = 6.0  # ... unless the robot faces the spot from this near and
+    # nobody is tracked there (m)
+    person_pass: PassParams = field(
+        default_factory=lambda: PassParams(side_margin=0.2, squeeze_margin=0.2)
+    )  # how the stamp shrinks where the way beside a person is narrow (ace_bt.passing); its
+    # comfort gap is person_keepout_m's, less the person; passable with 0.2 m to the side:
+    # the traversability stage marks the cells below a curb, up to 0.15 m beyond its edge
+    # (a 2.4 m sidewalk read 1.37 m from a person in its middle to the curb cells)
 
 
 @dataclass
@@ -125,6 +132,10 @@ class Navigator:
         # track id -> (x, y, disc radius) of the people the current path was planned with
         self._planned_around: dict[int, tuple[float, float, float]] = {}
         self._cause: tuple[float, float] | None = None  # where the path was found invalid
+        self._memory: dict[int, tuple[float, float, float]] = {}  # id -> x, y, last seen
+        # where people stood whom there was no contact-free way past (their track's noise
+        # would otherwise flip the judgement, and the plan, back and forth)
+        self._impassable: list[tuple[float, float]] = []
 
     # ------------------------------------------------------------------------------
     def fail_for_good(self, failure: PluginFailure) -> None:
@@ -168,7 +179,7 @@ class Navigator:
                 events.append({"event": "reached", "x": goal.x, "y": goal.y})
             self.state, self.error = NavState.REACHED, None
             return self._result(0.0, 0.0, t, None, events)
-        standing = self._standing(t, tracks)
+        standing = self._standing(t, tracks, pose)
         if self.path is not None and t >= self._next_check:
             self._next_check = t + self.params.check_period_s
             self._cause = None
@@ -242,14 +253,49 @@ class Navigator:
         status = NavStatus(t, self.state, self.goal, self.error)
         return NavResult(v, omega, status, self.path, error, tuple(events))
 
-    def _standing(self, t: float, tracks: Sequence[Track]) -> list[Track]:
-        """The fresh tracks of people standing (or nearly)."""
+    def _standing(self, t: float, tracks: Sequence[Track], pose: Pose2D) -> list[Track]:
+        """The fresh tracks of people standing (or nearly), and the people remembered standing
+        out of sight (see :meth:`_remember`)."""
         p = self.params
-        return [
-            tr
-            for tr in tracks
-            if t - tr.last_seen <= p.track_fresh_s and math.hypot(tr.vx, tr.vy) < p.standing_speed
+        fresh = [tr for tr in tracks if t - tr.last_seen <= p.track_fresh_s]
+        standing = [tr for tr in fresh if math.hypot(tr.vx, tr.vy) < p.standing_speed]
+        standing += self._remember(t, fresh, standing, pose)
+        here = [(tr.x, tr.y) for tr in standing]  # a spot nobody stands on is passable again
+        self._impassable = [
+            q for q in self._impassable if any(math.dist(q, h) < p.moved_m for h in here)
         ]
+        return standing
+
+    def _remember(
+        self, t: float, fresh: list[Track], standing: list[Track], pose: Pose2D
+    ) -> list[Track]:
+        """People seen standing who are out of sight now, for ``person_memory_s``: a person
+        standing in the way does not vanish when the robot turns away, so the path does not
+        swing back through them (then the long way again: issue 14's back and forth). A
+        memory ends when a fresh track near it walks, when the robot looks at the spot from
+        within ``person_forget_m`` and sees nobody there, or when it is old."""
+        p = self.params
+        memory = self._memory
+        for tr in standing:
+            for k in [k for k, m in memory.items() if math.dist(m[:2], (tr.x, tr.y)) < p.moved_m]:
+                del memory[k]
+            memory[tr.id] = (tr.x, tr.y, t)
+        out = []
+        for k, (x, y, seen) in list(memory.items()):
+            near = [tr for tr in fresh if math.hypot(tr.x - x, tr.y - y) < 1.0]
+            if any(tr in standing for tr in near):
+                continue  # seen standing now: the fresh track stands for them
+            bearing = abs(float(wrap_angle(math.atan2(y - pose.y, x - pose.x) - pose.theta)))
+            looked = (
+                math.hypot(x - pose.x, y - pose.y) < p.person_forget_m
+                and bearing < math.radians(20.0)
+                and not near
+            )
+            if near or looked or t - seen > p.person_memory_s:
+                del memory[k]
+                continue
+            out.append(Track(k, x, y, 0.0, 0.0, seen))
+        return out
 
     def _with_people(
         self, fused: FusedGrid, pose: Pose2D, goal: NavGoal, standing: Sequence[Track]
@@ -288,8 +334,14 @@ class Navigator:
         pp = p.person_pass
         pts = _occupied_near(fused.grid, tr.x, tr.y, pp.probe + pp.band)
         toward = np.array([tr.x - pose.x, tr.y - pose.y])
-        gap = person_gap(pts, np.array([tr.x, tr.y]), toward, pp)
-        return min(p.person_keepout_m, pp.person_radius + gap)
+        xy = np.array([tr.x, tr.y])
+        if any(math.dist(q, (tr.x, tr.y)) < p.moved_m for q in self._impassable):
+            return p.person_keepout_m  # judged so once where they stand: no flip-flop
+        if not passable(pts, xy, toward, pp):  # no contact-free way past: plan round them
+            if max(side_room(pts, xy, toward, pp)) < pp.probe:  # both sides seen: for good
+                self._impassable.append((tr.x, tr.y))
+            return p.person_keepout_m
+        return min(p.person_keepout_m, pp.person_radius + person_gap(pts, xy, toward, pp))
 
     def _keep_off_carriageway(
         self, seen: FusedGrid, pose: Pose2D, goal: NavGoal, carriageway: CarriagewayMap | None
