@@ -25,24 +25,26 @@ PERSON = (13.0, 3.5)  # the middle of the sidewalk (y 2-5)
 COURSE_END = 25.0
 
 
-def narrow_sidewalk(steps_aside: bool) -> dict:
+def narrow_sidewalk(steps_aside: bool, width: float = 3.0) -> dict:
+    top = 2.0 + width
+    mid = 2.0 + width / 2.0
     return {
         "world": "narrow-sidewalk",
         "bounds": [0, 0, 30, 10],
         "areas": [
             {"kind": "street", "height": 0.0, "polygon": [[0, 0], [30, 0], [30, 10], [0, 10]]},
-            {"kind": "sidewalk", "height": 0.12, "polygon": [[0, 2], [30, 2], [30, 5], [0, 5]]},
+            {"kind": "sidewalk", "height": 0.12, "polygon": [[0, 2], [30, 2], [30, top], [0, top]]},
         ],
         "obstacles": [
-            {"kind": "building", "polygon": [[0, 5], [30, 5], [30, 9], [0, 9]], "z": [0, 10]},
+            {"kind": "building", "polygon": [[0, top], [30, top], [30, 9], [0, 9]], "z": [0, 10]},
         ],
         "intersections": {"W": [1, 1], "E": [29, 1]},
         "streets": [["W", "E"]],
-        "places": {"Cafe": [COURSE_END, 3.5]},
-        "robot": {"start": [3, 3.5, 0], "goal": "Cafe"},
-        "course": [[3, 3.5], [COURSE_END, 3.5]],
+        "places": {"Cafe": [COURSE_END, mid]},
+        "robot": {"start": [3, mid, 0], "goal": "Cafe"},
+        "course": [[3, mid], [COURSE_END, mid]],
         "pedestrians": [
-            {"id": "p", "at": list(PERSON), "knows": False, "steps_aside": steps_aside}
+            {"id": "p", "at": [PERSON[0], mid], "knows": False, "steps_aside": steps_aside}
         ],
     }
 
@@ -101,3 +103,21 @@ def test_a_person_who_does_not_step_aside_is_passed_slower_and_closer(ace_world,
     assert res.summary["min_person_distance_m"] < 0.45, "closer than where there is room"
     beside = speeds_on_the_way_past(res, PERSON, 1.5)
     assert beside and max(beside) <= 0.45, beside
+
+
+@pytest.mark.slow
+def test_no_way_past_a_person_who_stays_on_a_2_4m_sidewalk_and_no_squeezing(ace_world, ace_episode):
+    """The documented outcome where passing is impossible: 2.4 m leave 0.95 m beside a person
+    in the middle, less than the robot's 0.8 m with the least gap to them and to the curb. It
+    asks, they stay; navigation keeps planning round them (this world has no other way: the
+    robot tries the way back, finds the sidewalk's end and stops; in a city, the long way round
+    the block). It never squeezes past against the curb (before this rule: a curb contact), and
+    they cause at most two replaced paths."""
+    world = ace_world(narrow_sidewalk(False, width=2.4))
+    res = ace_episode(world, course=True, stages=STAGES, time_limit_s=45.0, seed=1)
+    s = res.summary
+    assert not s["success"] and s["reason"] in ("time_limit", "stuck")
+    assert s["collisions"] == 0
+    assert s["min_person_distance_m"] > 0.5
+    assert s["replans_per_person_max"] <= 2, s["replans_per_person"]
+    assert res.events.of("sim", event="pedestrian_stayed")
