@@ -191,6 +191,7 @@ class ExcuseMe(AceBehaviour):
         gap = dist - ROBOT_RADIUS - PERSON_RADIUS
         facing = abs(float(wrap_angle(math.atan2(dy, dx) - pose.theta)))
         v, w = self.read("velocity", (0.0, 0.0))
+        self._head_for(pose, person, dx, dy, dist)
         if (
             gap <= p.talk_gap + 0.2
             and facing <= 2.0 * p.heading_tolerance
@@ -200,8 +201,12 @@ class ExcuseMe(AceBehaviour):
             self._set_output("say", Utterance(t, Question.EXCUSE_ME))
             self._said_at, self._state = t, WAIT
             self.feedback_message = f'"excuse me" to person {person.id}'
-            self._overlay(self._mine)
-            return
+        else:
+            self.feedback_message = f"approaching person {person.id} to say excuse me"
+
+    def _head_for(self, pose: Pose2D, person: Track, dx: float, dy: float, dist: float) -> None:
+        """Overlay the talking spot: on the robot's side of the person, facing them."""
+        p = self.params
         stand = p.talk_gap + ROBOT_RADIUS + PERSON_RADIUS
         if dist > stand:  # on the robot's side of them, at talking distance
             gx, gy = person.x - stand * dx / dist, person.y - stand * dy / dist
@@ -212,11 +217,13 @@ class ExcuseMe(AceBehaviour):
         if mine is None or math.hypot(gx - mine.x, gy - mine.y) > 0.3:
             mine = NavGoal(gx, gy, 0.2, heading=heading, heading_tolerance=p.heading_tolerance)
         self._overlay(mine)
-        self.feedback_message = f"approaching person {person.id} to say excuse me"
 
     def _wait(self, t: float, pose: Pose2D, person: Track | None) -> None:
         self._overlay(self._mine)
-        if self._said_at is not None and t - self._said_at >= self.params.wait_s:
+        gone = person is None or t - person.last_seen > self.params.track_fresh_s
+        if gone:  # facing them, and nobody there: gone (the way is free)
+            self._release(t, "gone")
+        elif self._said_at is not None and t - self._said_at >= self.params.wait_s:
             self._release(t, "waited")
         else:
             self.feedback_message = "waiting for them to step aside"

@@ -402,9 +402,10 @@ class Episode:
         """Count a replaced path against the pedestrian whose body caused it, if any (the
         measuring side: whose it was is the simulator's truth)."""
         pedestrian = None
-        if at is not None:
+        near = getattr(self.sim, "pedestrian_near", None)  # stand-in simulators may lack it
+        if at is not None and near is not None:
             with wall.measuring():
-                pedestrian = self.sim.pedestrian_near((float(at[0]), float(at[1])), PERSON_CAUSE_M)
+                pedestrian = near((float(at[0]), float(at[1])), PERSON_CAUSE_M)
         self.metrics.path_replaced(pedestrian)
 
     def _plugin_failure(self, t: float, failure: Any) -> None:
