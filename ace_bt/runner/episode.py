@@ -68,6 +68,9 @@ TRAV_SCORE_EVERY = 2
 """trav_accuracy scores every second classified cloud (10 Hz): labelling one costs ~1.5 ms
 (211 points, munich_mini), ~15 ms per simulated second at 10 Hz; a 900 s course still labels
 about 1.9 million points."""
+PERSON_CAUSE_M = 0.6
+"""A replaced path counts against a pedestrian (``replans_per_person``) when what invalidated
+it lay this close to their centre: their track, or their legs in the fused grid."""
 _Behaviour = py_trees.behaviour.Behaviour
 
 
@@ -414,6 +417,8 @@ class Episode:
         )  # fmt: skip
         for ev in res.events:
             self.log.emit(t, "nav", **ev)
+            if ev.get("event") == "path_invalid":
+                self._path_replaced(ev.get("at"))
         self._pending_error = res.status.error if res.error is not None else None
         if res.error is not None and hasattr(res.error, "plugin"):
             self._plugin_failure(t, res.error)  # type: ignore[arg-type]
@@ -423,6 +428,16 @@ class Episode:
         if _STORAGE.get("/stop"):
             v, omega = 0.0, 0.0
         return VelocityCommand(v, omega, float(_STORAGE.get("/head_pan") or 0.0))
+
+    def _path_replaced(self, at: Any) -> None:
+        """Count a replaced path against the pedestrian whose body caused it, if any (the
+        measuring side: whose it was is the simulator's truth)."""
+        pedestrian = None
+        near = getattr(self.sim, "pedestrian_near", None)  # stand-in simulators may lack it
+        if at is not None and near is not None:
+            with wall.measuring():
+                pedestrian = near((float(at[0]), float(at[1])), PERSON_CAUSE_M)
+        self.metrics.path_replaced(pedestrian)
 
     def _plugin_failure(self, t: float, failure: Any) -> None:
         entry = {"stage": failure.stage, "plugin": failure.plugin, "message": str(failure)}
@@ -466,7 +481,9 @@ class Episode:
             return
         _STORAGE.pop("/hri/say", None)
         if isinstance(say, Utterance):
-            self._awaiting = None if say.question is Question.THANKS else say
+            # "thank you" and "excuse me" expect no reply: nothing is awaited
+            no_reply = say.question in (Question.THANKS, Question.EXCUSE_ME)
+            self._awaiting = None if no_reply else say
             self.sim.say(say)
             bearing = {} if say.bearing is None else {"bearing": say.bearing}
             self.log.emit(

@@ -12,12 +12,18 @@ People who stand are planned around: the planner gets a copy of the fused grid w
 fresh track slower than ``standing_speed`` stamped as an occupied disc of
 ``person_keepout_m`` (a person's body and the local stage's gap to people; the planner adds
 the robot's radius), shrunk so the robot's own position stays free and left out near the
-goal (a person standing on the goal is the local stage's to handle). A path that passes that
-close to a standing person it was not planned around is replaced ("person"). Without this a
-person standing at a corner, whose legs the map shows only as a few cells, left the planner's
-path within the local stage's margin of them, and the robot turned on the spot until the
-stuck detector ended the run (munich_mini, seed 1, diffusion). Walking people are the local
-stage's alone: their stamp would be stale by the time the path gets there.
+goal (a person standing on the goal is the local stage's to handle). Where the way beside a
+person is narrow (a 3 m sidewalk with someone in its middle) the disc shrinks with the room
+the fused grid leaves beside them, down to the person and ``person_pass.min_gap``
+(:func:`ace_bt.passing.person_gap`): people pass each other there closer than on a square,
+and the long way round the block is no way past a person. Where even that minimum does not
+fit (:func:`ace_bt.passing.passable`) the disc stays whole: the robot does not squeeze past
+with its body against the curb (a person who steps aside when asked makes room). A path that
+passes that close to a standing person it was not planned around is replaced ("person").
+Without this a person standing at a corner, whose legs the map shows only as a few cells,
+left the planner's path within the local stage's margin of them, and the robot turned on the
+spot until the stuck detector ended the run (munich_mini, seed 1, diffusion). Walking people
+are the local stage's alone: their stamp would be stale by the time the path gets there.
 The carriageway (SPEC "The mission tree") is kept out of unless the goal allows it: without
 ``NavGoal.allow_carriageway`` the planner's grid also gets the perceived carriageway
 (:class:`ace_bt.messages.CarriagewayMap`, a layer of its own, not cells of g^f) stamped as
@@ -41,13 +47,13 @@ from __future__ import annotations
 import functools
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
 from ace_bt.errors import ErrorCode, GoalOccupied, StageError, StartOccupied
-from ace_bt.geometry import Pose2D
+from ace_bt.geometry import Pose2D, wrap_angle
 from ace_bt.grid import P_OCC
 from ace_bt.messages import (
     CarriagewayMap,
@@ -59,6 +65,7 @@ from ace_bt.messages import (
     Path,
     Track,
 )
+from ace_bt.passing import PassParams, passable, person_gap, side_room
 from ace_bt.plugins import PluginFailure, Stages
 from ace_bt.robot import RobotSpec
 
@@ -80,6 +87,16 @@ class NavigatorParams:
     standing_speed: float = 0.3  # a track slower than this stands (m/s; walkers: 1-1.4)
     track_fresh_s: float = 1.0  # only tracks seen this recently are planned around (s)
     moved_m: float = 0.5  # a person planned around who moved this far counts as new (m)
+    person_memory_s: float = 60.0  # a person seen standing is planned around this long out of
+    # sight (s) ...
+    person_forget_m: float = 6.0  # ... unless the robot faces the spot from this near and
+    # nobody is tracked there (m)
+    person_pass: PassParams = field(
+        default_factory=lambda: PassParams(side_margin=0.2, squeeze_margin=0.2)
+    )  # how the stamp shrinks where the way beside a person is narrow (ace_bt.passing); its
+    # comfort gap is person_keepout_m's, less the person; passable with 0.2 m to the side:
+    # the traversability stage marks the cells below a curb, up to 0.15 m beyond its edge
+    # (a 2.4 m sidewalk read 1.37 m from a person in its middle to the curb cells)
 
 
 @dataclass
@@ -112,7 +129,13 @@ class Navigator:
         self._next_check = 0.0
         self._progress = 0  # index of the waypoint the robot is heading for
         self._observed: FusedGrid | None = None  # the fused grid last handed to the local stage
-        self._planned_around: dict[int, tuple[float, float]] = {}  # track id -> where it stood
+        # track id -> (x, y, disc radius) of the people the current path was planned with
+        self._planned_around: dict[int, tuple[float, float, float]] = {}
+        self._cause: tuple[float, float] | None = None  # where the path was found invalid
+        self._memory: dict[int, tuple[float, float, float]] = {}  # id -> x, y, last seen
+        # where people stood whom there was no contact-free way past (their track's noise
+        # would otherwise flip the judgement, and the plan, back and forth)
+        self._impassable: list[tuple[float, float]] = []
 
     # ------------------------------------------------------------------------------
     def fail_for_good(self, failure: PluginFailure) -> None:
@@ -156,16 +179,18 @@ class Navigator:
                 events.append({"event": "reached", "x": goal.x, "y": goal.y})
             self.state, self.error = NavState.REACHED, None
             return self._result(0.0, 0.0, t, None, events)
-        standing = self._standing(t, tracks)
+        standing = self._standing(t, tracks, pose)
         if self.path is not None and t >= self._next_check:
             self._next_check = t + self.params.check_period_s
+            self._cause = None
             why = (
                 self._invalid(pose, fused)
-                or self._person_on_path(pose, standing)
+                or self._person_on_path(pose, standing, fused)
                 or self._on_carriageway(pose, goal, carriageway)
             )
             if why:
-                events.append({"event": "path_invalid", "why": why})
+                at = {} if self._cause is None else {"at": [*map(float, self._cause)]}
+                events.append({"event": "path_invalid", "why": why, **at})
                 self.path = None
                 self._retry_at = -math.inf
         if self.path is None and fused is not None and t >= self._retry_at:
@@ -228,14 +253,49 @@ class Navigator:
         status = NavStatus(t, self.state, self.goal, self.error)
         return NavResult(v, omega, status, self.path, error, tuple(events))
 
-    def _standing(self, t: float, tracks: Sequence[Track]) -> list[Track]:
-        """The fresh tracks of people standing (or nearly)."""
+    def _standing(self, t: float, tracks: Sequence[Track], pose: Pose2D) -> list[Track]:
+        """The fresh tracks of people standing (or nearly), and the people remembered standing
+        out of sight (see :meth:`_remember`)."""
         p = self.params
-        return [
-            tr
-            for tr in tracks
-            if t - tr.last_seen <= p.track_fresh_s and math.hypot(tr.vx, tr.vy) < p.standing_speed
+        fresh = [tr for tr in tracks if t - tr.last_seen <= p.track_fresh_s]
+        standing = [tr for tr in fresh if math.hypot(tr.vx, tr.vy) < p.standing_speed]
+        standing += self._remember(t, fresh, standing, pose)
+        here = [(tr.x, tr.y) for tr in standing]  # a spot nobody stands on is passable again
+        self._impassable = [
+            q for q in self._impassable if any(math.dist(q, h) < p.moved_m for h in here)
         ]
+        return standing
+
+    def _remember(
+        self, t: float, fresh: list[Track], standing: list[Track], pose: Pose2D
+    ) -> list[Track]:
+        """People seen standing who are out of sight now, for ``person_memory_s``: a person
+        standing in the way does not vanish when the robot turns away, so the path does not
+        swing back through them (then the long way again: issue 14's back and forth). A
+        memory ends when a fresh track near it walks, when the robot looks at the spot from
+        within ``person_forget_m`` and sees nobody there, or when it is old."""
+        p = self.params
+        memory = self._memory
+        for tr in standing:
+            for k in [k for k, m in memory.items() if math.dist(m[:2], (tr.x, tr.y)) < p.moved_m]:
+                del memory[k]
+            memory[tr.id] = (tr.x, tr.y, t)
+        out = []
+        for k, (x, y, seen) in list(memory.items()):
+            near = [tr for tr in fresh if math.hypot(tr.x - x, tr.y - y) < 1.0]
+            if any(tr in standing for tr in near):
+                continue  # seen standing now: the fresh track stands for them
+            bearing = abs(float(wrap_angle(math.atan2(y - pose.y, x - pose.x) - pose.theta)))
+            looked = (
+                math.hypot(x - pose.x, y - pose.y) < p.person_forget_m
+                and bearing < math.radians(20.0)
+                and not near
+            )
+            if near or looked or t - seen > p.person_memory_s:
+                del memory[k]
+                continue
+            out.append(Track(k, x, y, 0.0, 0.0, seen))
+        return out
 
     def _with_people(
         self, fused: FusedGrid, pose: Pose2D, goal: NavGoal, standing: Sequence[Track]
@@ -243,14 +303,15 @@ class Navigator:
         """The grid the planner gets: ``fused``, or a copy with the standing people stamped
         (see the module docstring); remembers whom the new path was planned with, stamped or
         deliberately not (on the goal, or too close to the robot for a disc)."""
-        p, res = self.params, fused.grid.resolution
-        self._planned_around = {tr.id: (tr.x, tr.y) for tr in standing}
+        res = fused.grid.resolution
+        keepout = {tr.id: self._keepout(tr, pose, fused) for tr in standing}
+        self._planned_around = {tr.id: (tr.x, tr.y, keepout[tr.id]) for tr in standing}
         discs = []
         for tr in standing:
-            if math.hypot(tr.x - goal.x, tr.y - goal.y) < p.person_keepout_m + self.robot.radius:
+            if math.hypot(tr.x - goal.x, tr.y - goal.y) < keepout[tr.id] + self.robot.radius:
                 continue  # on the goal: the local stage's
             gap = math.hypot(tr.x - pose.x, tr.y - pose.y) - self.robot.radius - 2.0 * res
-            radius = min(p.person_keepout_m, gap)
+            radius = min(keepout[tr.id], gap)
             if radius > res:
                 discs.append((tr.x, tr.y, radius))
         if not discs:
@@ -262,6 +323,25 @@ class Navigator:
             grid.prob[rc[:, 0], rc[:, 1]] = 1.0
             grid.observed[rc[:, 0], rc[:, 1]] = True
         return FusedGrid(fused.stamp, grid, None, fused.shift)
+
+    def _keepout(self, tr: Track, pose: Pose2D, fused: FusedGrid | None) -> float:
+        """The disc a standing person is planned around: ``person_keepout_m``, shrunk where
+        the fused grid leaves little room beside them across the robot's way (module
+        docstring)."""
+        p = self.params
+        if fused is None:
+            return p.person_keepout_m
+        pp = p.person_pass
+        pts = _occupied_near(fused.grid, tr.x, tr.y, pp.probe + pp.band)
+        toward = np.array([tr.x - pose.x, tr.y - pose.y])
+        xy = np.array([tr.x, tr.y])
+        if any(math.dist(q, (tr.x, tr.y)) < p.moved_m for q in self._impassable):
+            return p.person_keepout_m  # judged so once where they stand: no flip-flop
+        if not passable(pts, xy, toward, pp):  # no contact-free way past: plan round them
+            if max(side_room(pts, xy, toward, pp)) < pp.probe:  # both sides seen: for good
+                self._impassable.append((tr.x, tr.y))
+            return p.person_keepout_m
+        return min(p.person_keepout_m, pp.person_radius + person_gap(pts, xy, toward, pp))
 
     def _keep_off_carriageway(
         self, seen: FusedGrid, pose: Pose2D, goal: NavGoal, carriageway: CarriagewayMap | None
@@ -314,7 +394,9 @@ class Navigator:
         )
         return "carriageway" if carriageway.at(pts).any() else None
 
-    def _person_on_path(self, pose: Pose2D, standing: Sequence[Track]) -> str | None:
+    def _person_on_path(
+        self, pose: Pose2D, standing: Sequence[Track], fused: FusedGrid | None = None
+    ) -> str | None:
         """ "person" when the path ahead passes within the keep-out of a standing person it
         was not planned around (or who has moved since)."""
         p = self.params
@@ -322,7 +404,7 @@ class Navigator:
             tr
             for tr in standing
             if tr.id not in self._planned_around
-            or math.dist(self._planned_around[tr.id], (tr.x, tr.y)) > p.moved_m
+            or math.dist(self._planned_around[tr.id][:2], (tr.x, tr.y)) > p.moved_m
         ]
         if not new or self.path is None or len(self.path.waypoints) < 2:
             return None
@@ -330,9 +412,10 @@ class Navigator:
         ahead = self._ahead(seg, foot, 0.1)
         if len(ahead) == 0:
             return None
-        reach = p.person_keepout_m + self.robot.radius - 0.1  # the stamp's, less a cell
         for tr in new:
+            reach = self._keepout(tr, pose, fused) + self.robot.radius - 0.1  # less a cell
             if np.min(np.hypot(ahead[:, 0] - tr.x, ahead[:, 1] - tr.y)) < reach:
+                self._cause = (tr.x, tr.y)
                 return "person"
         return None
 
@@ -370,8 +453,28 @@ class Navigator:
         if len(hit) == 0:
             return None
         xy = grid.cell_to_world(hit)  # what lies near the robot is the local stage's
-        away = np.hypot(xy[:, 0] - pose.x, xy[:, 1] - pose.y) > self.params.near_m
-        return "blocked" if np.any(away) else None
+        dist = np.hypot(xy[:, 0] - pose.x, xy[:, 1] - pose.y)
+        away = dist > self.params.near_m
+        if not np.any(away):
+            return None
+        k = int(np.argmin(np.where(away, dist, np.inf)))  # the nearest blocking cell
+        self._cause = (float(xy[k, 0]), float(xy[k, 1]))
+        return "blocked"
+
+
+def _occupied_near(grid: Any, x: float, y: float, radius: float) -> np.ndarray:
+    """(N, 2) centres of the occupied cells (p >= P_OCC) within a square of ``radius``."""
+    lo = grid.world_to_cell(np.array([x - radius, y - radius]))
+    hi = grid.world_to_cell(np.array([x + radius, y + radius])) + 1
+    ny, nx = grid.shape
+    r0, c0 = max(0, int(lo[0])), max(0, int(lo[1]))
+    r1, c1 = min(ny, int(hi[0])), min(nx, int(hi[1]))
+    if r0 >= r1 or c0 >= c1:
+        return np.zeros((0, 2))
+    rr, cc = np.nonzero(grid.prob[r0:r1, c0:c1] >= P_OCC)
+    if len(rr) == 0:
+        return np.zeros((0, 2))
+    return grid.cell_to_world(np.stack([rr + r0, cc + c0], axis=1))
 
 
 @functools.lru_cache(maxsize=8)

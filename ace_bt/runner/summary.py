@@ -97,6 +97,8 @@ def build_summary(ep: Any, wall_time_s: float) -> dict[str, Any]:
         "carriageway_unled_s": round(float(stats.get("carriageway_unled_s", 0.0)), 3),
         "stage_ms": ep.clock.ms_per_sim_s(wall_time_s, ep.t),
         "trav_accuracy": ep.trav_accuracy.fractions() if "traversability" in ep.names else None,
+        "replans_per_person_max": m["replans_per_person_max"],
+        "replans_per_person": m["replans_per_person"],
         "seed": ep.config.seed,
         "course": ep.config.course,
         "stages": dict(ep.names),
