@@ -13,6 +13,7 @@ What it is not: part of any SLAM plugin (no plugin imports it), nor the simulato
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
@@ -297,3 +298,64 @@ class ReplayOracle:
     def true_pose(self) -> Pose2D:
         """The true map-frame pose at step ``k``."""
         return self.truth[self.k]
+
+
+# ------------------------------------------------------- generated cities, loops of one block --
+
+PLAIN_CITY = {
+    "furniture": (),
+    "cars": False,
+    "walkers": False,
+    "fences": (0, 0),
+    "standing": (0, 0),
+    "block_w": (38.0, 54.0),
+    "block_h": (28.0, 40.0),
+}
+"""Generator options for a city of plain facades: no furniture, cars, fences or people, and
+blocks whose sidewalk loop is about 150 m (120-180 m)."""
+
+
+def loop_city(seed: int, loops: int = 3, blocks: tuple[int, int] = (2, 2)):
+    """A generated city (:func:`ace_bt.sim.generate.generate_world`, :data:`PLAIN_CITY`)
+    whose course is its first block loop driven ``loops`` times; no pedestrians.
+
+    Returns:
+        (world spec, the loop's length in metres).
+    """
+    from ace_bt.sim import load_world
+    from ace_bt.sim.generate import GenParams, generate_world
+
+    doc = generate_world(blocks, seed, params=GenParams(**PLAIN_CITY))
+    course = doc["course"]
+    back = next(i for i in range(2, len(course)) if course[i] == course[0])
+    loop = course[: back + 1]
+    length = float(sum(math.dist(a, b) for a, b in itertools.pairwise(loop)))
+    doc["course"] = loop + loop[1:] * (loops - 1)
+    doc["pedestrians"] = []
+    return load_world(doc, source=f"loop city {seed}"), length
+
+
+def drive_loops(seed: int, loops: int = 3, speed: float = 0.8, sim_seed: int = 1):
+    """:func:`loop_city` driven on the TRUE pose (the LMS400 off: SLAM reads the LMS200 and
+    the odometry). Returns (sensor frames, true map-frame poses, loop length)."""
+    from ace_bt.sim import Simulator
+    from ace_bt.sim.simulator import SimParams
+
+    from .course_driver import drive_true_course
+
+    spec, length = loop_city(seed, loops)
+    sim = Simulator(spec, sim_seed, params=SimParams(lms400_every=10**9))
+    steps = list(drive_true_course(sim, speed=speed, time_limit=math.inf))
+    return [s.frame for s in steps], [s.true_map for s in steps], length
+
+
+def loop_end_errors(errors: Sequence[float], truth: Sequence[Pose2D], loops: int) -> list[float]:
+    """The error where each loop ends: at the step of each loop's second half closest to the
+    start (the map frame's origin)."""
+    n = len(truth)
+    dist = np.array([math.hypot(t.x, t.y) for t in truth])
+    out = []
+    for k in range(loops):
+        a, b = int(n * (k + 0.5) / loops), int(n * (k + 1) / loops) if k < loops - 1 else n
+        out.append(float(errors[a + int(np.argmin(dist[a:b]))]))
+    return out

@@ -234,14 +234,26 @@ def place(store: TileStore, samples: ScanSamples, poses: np.ndarray, res: float)
     return flat
 
 
-def integrate(store: TileStore, flat: np.ndarray, samples: ScanSamples, model: MapModel) -> None:
-    """Add the scan's log-odds to every grid at its pose (``flat`` from :func:`place`)."""
+def integrate(
+    store: TileStore,
+    flat: np.ndarray,
+    samples: ScanSamples,
+    model: MapModel,
+    stamp: float | None = None,
+) -> None:
+    """Add the scan's log-odds to every grid at its pose (``flat`` from :func:`place`); with
+    ``stamp`` and a stamped store, every cell the scan observes keeps the least stamp it was
+    observed at (when the cell was first seen, free or occupied)."""
     pool = store.pool.reshape(-1)
     new = np.take(pool, flat)
     new += samples.delta[None, :]
     np.clip(new, model.l_min, model.l_max, out=new)
     # duplicates: the last write wins, and occupied samples come last
     pool[flat.ravel()] = new.ravel()
+    if stamp is not None and store.stamps is not None:
+        stamps = store.stamps.reshape(-1)
+        cells = flat.ravel()
+        stamps[cells] = np.minimum(np.take(stamps, cells), np.float32(stamp))
 
 
 def map_correlation(

@@ -208,6 +208,7 @@ from ace_bt.stages import StageContext
 from .mapping import MapModel, integrate, map_correlation, place, scan_samples
 from .motion import Trigger, as_pose, sample_motion
 from .proposal import ProposalParams, improved_proposal, odometry_precision
+from .revisit import Drift, RevisitParams, Trail, match_old, old_log_likelihood
 from .scanmatch import MatchParams, match, refine_poses
 from .tiles import TileStore
 
@@ -292,6 +293,14 @@ class RbpfGridParams:
     odom_scale_sd: float = 0.005  # improved: spread of the particles' odometry distance scales
     # at the start (a wheel-radius error: SPEC's right wheel is 0.5% large, 0.25% of distance)
     odom_scale_walk: float = 1e-4  # improved: random walk of those scales per update
+    revisits: bool = True  # on a revisit, match the scan against the old part of the best
+    # particle's map over a window scaled by the drift since it was last matched there, and
+    # weigh every particle by its own old map (revisit.py; False: the filter before issue 14
+    # item 2)
+    revisit_age: float = 50.0  # cells first hit more than this many metres ago are old
+    revisit_var_along: float = 1e-3  # drift variance growth along the motion (m² per m)
+    revisit_info_scale: float = 0.05  # the old-map fit's information times this
+    revisit_temperature: float = 20.0  # the particles' old-map log-likelihood over this
     heading_margin: float = 0.03  # score gain by which a fit with the heading pull released
     # overrules the pulled fit (scanmatch.MatchParams.heading_margin); 0: off (an odometry
     # heading excursion of 1.65° over one update, kept by the firm pull, then turned every
@@ -312,6 +321,13 @@ class RbpfGridParams:
             temperature=self.proposal_temperature, spread=self.proposal_spread,
             point_sigma=self.proposal_point_sigma,
             odom_var_xy=self.odom_var_xy, odom_var_theta=self.odom_var_theta,
+        )  # fmt: skip
+
+    def revisit_params(self) -> RevisitParams:
+        """The revisit match's settings."""
+        return RevisitParams(
+            age=self.revisit_age, var_along=self.revisit_var_along,
+            info_scale=self.revisit_info_scale, temperature=self.revisit_temperature,
         )  # fmt: skip
 
     def match_params(self) -> MatchParams:
@@ -338,6 +354,10 @@ class FilterDiagnostics:
     spread_theta: list[float] = field(default_factory=list)
     n_eff: list[float] = field(default_factory=list)
     resampled: list[bool] = field(default_factory=list)
+    revisit: list[bool] = field(default_factory=list)  # the update found a revisit
+    revisit_fixes: int = 0  # old-map fits that passed the gate and moved the pose
+    last_old_loglik: np.ndarray | None = None  # on a revisit, each particle's log-likelihood
+    # on its own old map (before resampling; None: no revisit)
     last_poses: np.ndarray | None = None  # the particles' poses of the last update, before
     # resampling
     last_ancestors: np.ndarray | None = None  # the particles kept by its resampling (None: it
@@ -346,6 +366,7 @@ class FilterDiagnostics:
     def record(self, poses: np.ndarray, n_eff: float, resampled: bool) -> None:
         """Append one update's figures (``poses`` before resampling)."""
         self.last_poses, self.last_ancestors = poses.copy(), None
+        self.revisit.append(self.last_old_loglik is not None)
         xy = poses[:, :2] - poses[:, :2].mean(axis=0)
         dth = np.asarray(wrap_angle(poses[:, 2] - poses[0, 2]), dtype=float)
         self.spread_xy.append(float(np.sqrt(np.mean(np.sum(xy * xy, axis=1)))))
@@ -363,6 +384,7 @@ class FilterDiagnostics:
             "spread_theta_median": float(np.median(th)), "spread_theta_max": float(th.max()),
             "n_eff_median": float(np.median(ne)), "n_eff_min": float(ne.min()),
             "resamplings": float(sum(self.resampled)), "updates": float(len(ne)),
+            "revisits": float(sum(self.revisit)), "revisit_fixes": float(self.revisit_fixes),
         }  # fmt: skip
 
 
@@ -389,9 +411,14 @@ class RbpfGrid:
         self.model = params.map_model()
         self.match_params = params.match_params()
         self.proposal_params = params.proposal_params()
+        self.revisit_params = params.revisit_params()
+        self.drift = Drift(self.revisit_params)
+        self.trail = Trail()
+        self.old_before: float | None = None  # this update's old part: stamps up to this
+        self.travelled = 0.0  # odometry distance so far (m): the map's stamps
         self.diagnostics = FilterDiagnostics()
         n = params.particles
-        self.store = TileStore(n)
+        self.store = TileStore(n, stamped=params.revisits)
         self.poses = np.zeros((n, 3))
         self.logw = np.zeros(n)
         # improved: every particle's own odometry distance scale (a wheel-radius hypothesis,
@@ -479,7 +506,7 @@ class RbpfGrid:
         moved = odom.pose.relative_to(self.last_odom)
         now = np.array([as_pose(q).compose(moved) for q in self.poses], dtype=float)
         flat = place(self.store, samples, now, self.params.resolution)
-        integrate(self.store, flat, samples, self.model)
+        integrate(self.store, flat, samples, self.model, self.travelled)
         self._render(odom.stamp)
         self._integrated_at = odom.stamp
         self.refreshes += 1
@@ -493,9 +520,9 @@ class RbpfGrid:
     # -- parts of an update -----------------------------------------------------------
     def _first(self, samples) -> None:
         # every particle starts at the origin: integrate once and share the tiles
-        one = TileStore(1)
+        one = TileStore(1, stamped=self.params.revisits)
         flat = place(one, samples, self.poses[:1], self.params.resolution)
-        integrate(one, flat, samples, self.model)
+        integrate(one, flat, samples, self.model, 0.0)
         self.store = one.broadcast(self.params.particles)
 
     def _step(self, odom: Pose2D, samples) -> None:
@@ -520,6 +547,12 @@ class RbpfGrid:
                 matched = self.last_match.pose.relative_to(best_prev)
                 self._learn_turn_bias(matched, motion, trans)
                 motion = matched
+        self.travelled += trans
+        old_fit, revisit = None, False
+        if p.revisits:
+            self.drift.grow(best_prev.theta, trans, abs(raw.theta))
+            old_fit, revisit, motion = self._revisit(samples, best_prev, motion)
+        self.diagnostics.last_old_loglik = None
         t1 = time.perf_counter()
         log_eta = None
         if p.proposal == "improved":
@@ -531,9 +564,11 @@ class RbpfGrid:
             )
             t_sampled = time.perf_counter()
             m = self.last_match
-            if p.particle_refine > 0 and m is not None and m.field is not None:
+            # on a revisit the particles are refined on the old cells the pose was fused with
+            fit = old_fit or (m if m is not None and m.field is not None else None)
+            if p.particle_refine > 0 and fit is not None:
                 self.poses = refine_poses(
-                    m.field, m.points, self.poses, self.match_params, p.particle_refine
+                    fit.field, fit.points, self.poses, self.match_params, p.particle_refine
                 )
         t2 = time.perf_counter()
         flat = place(self.store, samples, self.poses, p.resolution)
@@ -544,8 +579,15 @@ class RbpfGrid:
             )
         else:
             self._add_log_weights(log_eta)
+        if revisit:
+            old = old_log_likelihood(
+                self.store, p.resolution, samples.hits, self.poses, self.old_before,
+                self.revisit_params, self.match_params,
+            )  # fmt: skip
+            self.diagnostics.last_old_loglik = old
+            self._add_log_weights(old)
         t4 = time.perf_counter()
-        integrate(self.store, flat, samples, self.model)
+        integrate(self.store, flat, samples, self.model, self.travelled)
         t5 = time.perf_counter()
         self._maybe_resample()
         t6 = time.perf_counter()
@@ -557,6 +599,28 @@ class RbpfGrid:
         t.update(tracing=self._tracing, placing=t3 - t2)
         self.timings = t
         self.updates += 1
+
+    def _revisit(self, samples, best_prev: Pose2D, motion: Pose2D):
+        """The old-map fit of a revisit fused with the matched motion (:mod:`revisit`).
+        Returns (the fit if it moved the pose, whether this is a revisit, the motion)."""
+        x_loc = np.array(best_prev.compose(motion), dtype=float)
+        rp = self.revisit_params
+        passed = self.trail.revisits(x_loc[0], x_loc[1], self.travelled, rp)
+        self.trail.add(x_loc[0], x_loc[1], self.travelled)
+        self.old_before = None if passed is None else passed + rp.after
+        if self.old_before is None:
+            return None, False, motion
+        fit = match_old(
+            self.store, self.best, self.params.resolution, samples.hits, x_loc, self.old_before,
+            self.drift, rp, self.match_params,
+        )  # fmt: skip
+        if fit is None:
+            return None, False, motion
+        fused = self.drift.fuse(x_loc, fit)
+        if fused is None:
+            return None, True, motion
+        self.diagnostics.revisit_fixes += 1
+        return fit, True, as_pose(fused).relative_to(best_prev)
 
     def _improved(
         self, samples, matched: Pose2D, odom_motion: Pose2D, jumped: bool, trans: float

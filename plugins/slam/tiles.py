@@ -8,6 +8,9 @@ recomputed from the tables, so resampling is just an index into the tables). Cel
 addressed globally in the map frame: cell ``(r, c)`` covers
 ``[c*res, (c+1)*res) x [r*res, (r+1)*res)``; the tables grow in whole chunks of tiles as the
 explored area widens. Slot 0 is a permanent all-zero tile: unknown (log-odds 0) everywhere.
+A store made ``stamped`` keeps a second pool of the same layout, a per-cell stamp (rbpf_grid
+writes the distance travelled when a cell was first hit), copied on write with its tile, so
+every lineage knows how old each part of its map is (``inf``: never hit).
 
 What it is not: a mapping algorithm (log-odds increments and ray tracing are in
 :mod:`mapping`), nor an :class:`ace_bt.grid.OccupancyGrid` (:meth:`TileStore.render` fills
@@ -34,10 +37,12 @@ class TileStore:
     Args:
         n: number of grids (particles).
         capacity: initial pool size in tiles (grows by doubling).
+        stamped: keep the per-cell stamp pool ``stamps`` (float32, ``inf`` where never set).
     """
 
-    def __init__(self, n: int, capacity: int = 64) -> None:
+    def __init__(self, n: int, capacity: int = 64, stamped: bool = False) -> None:
         self.pool = np.zeros((max(2, capacity), TILE, TILE), dtype=np.float32)
+        self.stamps = np.full(self.pool.shape, np.inf, np.float32) if stamped else None
         self.table = np.zeros((n, 0, 0), dtype=np.int32)
         self.tile_origin = (0, 0)  # global (tile_row, tile_col) of table[:, 0, 0]
         self.refcount = np.zeros(self.pool.shape[0], dtype=np.int64)
@@ -90,6 +95,10 @@ class TileStore:
         pool = np.zeros((new_cap, TILE, TILE), dtype=np.float32)
         pool[:cap] = self.pool
         self.pool = pool
+        if self.stamps is not None:
+            stamps = np.full(pool.shape, np.inf, np.float32)
+            stamps[:cap] = self.stamps
+            self.stamps = stamps
         self.refcount = np.concatenate([self.refcount, np.zeros(new_cap - cap, np.int64)])
         self._free.extend(range(new_cap - 1, cap - 1, -1))
 
@@ -146,6 +155,11 @@ class TileStore:
         return np.take_along_axis(self.table.reshape(self.n, -1), tiles, axis=1)
 
     # -- copy on write ----------------------------------------------------------------
+    def _copy(self, new: np.ndarray, old: np.ndarray) -> None:
+        self.pool[new] = self.pool[old]
+        if self.stamps is not None:
+            self.stamps[new] = self.stamps[old]
+
     def make_writable(self, tiles: np.ndarray) -> None:
         """Give every grid its own copy of the tiles it is about to write.
 
@@ -162,7 +176,7 @@ class TileStore:
         if np.any(shared):
             p, t, old = p[shared], t[shared], slots[shared]
             new = self._allocate(old.shape[0])
-            self.pool[new] = self.pool[old]
+            self._copy(new, old)
             flat_tab[p, t] = new
             self.recount()
             self.written.update(new.tolist())
@@ -185,7 +199,7 @@ class TileStore:
         if np.any(shared):
             where, old = touched[shared], slots[shared]
             new = self._allocate(old.shape[0])
-            self.pool[new] = self.pool[old]
+            self._copy(new, old)
             flat_tab[where] = new
             self.recount()
             self.written.update(new.tolist())
@@ -197,13 +211,19 @@ class TileStore:
         self.recount()
 
     # -- reading ----------------------------------------------------------------------
-    def gather(self, rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
-        """Log-odds of global cells (P, M) of grids 0..P-1 (row i: grid i), read only; cells
-        outside the tables are unknown (0)."""
+    def _source(self, stamps: bool) -> np.ndarray:
+        if stamps and self.stamps is None:
+            raise ValueError("this TileStore keeps no stamps (make it stamped=True)")
+        return self.stamps if stamps else self.pool
+
+    def gather(self, rows: np.ndarray, cols: np.ndarray, stamps: bool = False) -> np.ndarray:
+        """Log-odds (``stamps``: the stamps) of global cells (P, M) of grids 0..P-1 (row i:
+        grid i), read only; cells outside the tables are unknown (0; stamps ``inf``)."""
+        src = self._source(stamps)
         tr0, tc0 = self.tile_origin
         _, nr, nc = self.table.shape
         if not (nr and nc):
-            return np.zeros(rows.shape, dtype=self.pool.dtype)
+            return np.full(rows.shape, np.inf if stamps else 0.0, dtype=src.dtype)
         tr, tc = (rows >> TILE_BITS) - tr0, (cols >> TILE_BITS) - tc0
         inside = (tr >= 0) & (tr < nr) & (tc >= 0) & (tc < nc)
         tr, tc = np.where(inside, tr, 0), np.where(inside, tc, 0)
@@ -211,13 +231,17 @@ class TileStore:
         slots = self.table[grid, tr, tc]
         slots = np.where(inside, slots, 0)  # slot 0: the all-zero tile
         flat = self.flat_index(slots, rows, cols)
-        return np.take(self.pool.reshape(-1), flat)
+        return np.take(src.reshape(-1), flat)
 
-    def window(self, i: int, rmin: int, rmax: int, cmin: int, cmax: int) -> np.ndarray:
-        """Log-odds of grid ``i`` over global cells [rmin, rmax] x [cmin, cmax] (inclusive)."""
+    def window(
+        self, i: int, rmin: int, rmax: int, cmin: int, cmax: int, stamps: bool = False
+    ) -> np.ndarray:
+        """Log-odds (``stamps``: the stamps) of grid ``i`` over global cells [rmin, rmax] x
+        [cmin, cmax] (inclusive)."""
+        src = self._source(stamps)
         rr = np.arange(rmin, rmax + 1)
         cc = np.arange(cmin, cmax + 1)
-        out = np.zeros((rr.size, cc.size), dtype=np.float32)
+        out = np.full((rr.size, cc.size), np.inf if stamps else 0.0, dtype=np.float32)
         tr0, tc0 = self.tile_origin
         _, nr, nc = self.table.shape
         tr = (rr >> TILE_BITS) - tr0
@@ -227,7 +251,7 @@ class TileStore:
         if not (okr.any() and okc.any()):
             return out
         sub = self.table[i][np.ix_(tr[okr], tc[okc])]
-        vals = self.pool[sub, (rr[okr] & TILE_MASK)[:, None], (cc[okc] & TILE_MASK)[None, :]]
+        vals = src[sub, (rr[okr] & TILE_MASK)[:, None], (cc[okc] & TILE_MASK)[None, :]]
         out[np.ix_(okr, okc)] = vals
         return out
 
