@@ -272,6 +272,7 @@ class RbpfGridParams:
     match_min_score: float = 0.3  # below this the match is rejected
     match_window_xy: float = 0.7  # wide search half-width (m)
     match_window_theta: float = 0.26  # wide search half-angle (rad)
+    match_wide_margin: float = 0.0  # the wide search's fit wins only by this score margin
     match_prior_xy: float = 0.02  # pull of the matcher towards the odometry (m; larger: weaker)
     match_prior_theta: float = 0.01  # the same for heading (rad): the scan's heading is set by
     # the cells to about 0.2° an update, the odometry's over 0.3 m straight to about 0.5°
@@ -293,7 +294,7 @@ class RbpfGridParams:
     odom_scale_sd: float = 0.005  # improved: spread of the particles' odometry distance scales
     # at the start (a wheel-radius error: SPEC's right wheel is 0.5% large, 0.25% of distance)
     odom_scale_walk: float = 1e-4  # improved: random walk of those scales per update
-    revisits: bool = True  # on a revisit, match the scan against the old part of the best
+    revisits: bool = False  # on a revisit, match the scan against the old part of the best
     # particle's map over a window scaled by the drift since it was last matched there, and
     # weigh every particle by its own old map (revisit.py; False: the filter before issue 14
     # item 2)
@@ -338,6 +339,7 @@ class RbpfGridParams:
             window_theta=self.match_window_theta, prior_xy=self.match_prior_xy,
             prior_theta=self.match_prior_theta, heading_margin=self.heading_margin,
             fault_margin=math.inf if self.fault_margin is None else self.fault_margin,
+            wide_margin=self.match_wide_margin,
         )  # fmt: skip
 
 

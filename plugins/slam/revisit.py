@@ -42,12 +42,17 @@ what a revisit corrects is the pose from there on), nor the local scan matcher
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
+from scipy.ndimage import distance_transform_edt
 
-from .scanmatch import MatchParams, _Field, _refine
+from .scanmatch import MatchParams, _Field
 from .tiles import TileStore
+
+PRE_POINTS = 4
+"""Points checked on each beam before its return (at 1..4 times ``pre`` off the surface): a
+beam that passed an old wall ends behind it for any shift up to the window's."""
 
 
 @dataclass(frozen=True)
@@ -75,15 +80,19 @@ class RevisitParams:
     sigma: float = 0.1  # fine field width (m)
     sigma_coarse: float = 0.2  # search field width (m)
     outlier: float = 0.05  # ε of the per-beam likelihood log(ε + (1 - ε) f)
-    on_wall: float = 0.9  # field values above this count as on a wall (f = 1), and so does a
-    # return in a cell the old part never observed: then the end of the old part of a plain
-    # facade does not pull the scan along it (unobserved cells at 0.5 gained 15 nats a metre
-    # sliding the returns beyond its end onto observed wall; at 0.95, below a wall's 0.96-1,
-    # still 1 nat a metre, and fused every update that carried the pose 1.4 m along)
+    on_wall: float = 0.07  # a return this close to an old wall cell's centre is on it (f = 1),
+    # and so is a return in a cell the old part never observed: then the end of the old part
+    # of a plain facade does not pull the scan along it (unobserved cells at f 0.5 gained 15
+    # nats a metre sliding the returns beyond its end onto observed wall; at 0.95, below a
+    # Gaussian wall's 0.96-1, still 1 nat a metre, and fused every update that carried the
+    # pose 1.4 m along; above it, the pull reversed)
     info_scale: float = 0.05  # the returns' information times this (they are not independent)
     min_inliers: float = 0.3  # the fit needs this share of returns on old cells (f > 0.5)
     gate: float = 16.3  # Mahalanobis gate of the innovation (χ², 3 dof, 99.9%)
     temperature: float = 20.0  # the particles' old-map log-likelihood over this joins weights
+    pre: float = 0.5  # a return whose beam, this far before it, is on an old wall went through
+    # the wall: disagreement (behind a wall is never observed, so the unobserved-is-on-a-wall
+    # rule alone would let a scan slide through a cross wall ahead)
 
 
 @dataclass(frozen=True)
@@ -176,36 +185,113 @@ def _world(pts: np.ndarray, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return c * pts[:, 0] - s * pts[:, 1] + x[0], s * pts[:, 0] + c * pts[:, 1] + x[1]
 
 
-def _loglik(field: _Field, pts: np.ndarray, x: np.ndarray, eps: float) -> float:
-    f = field.sample(*_world(pts, x))[0]
-    return float(np.log(eps + (1.0 - eps) * f).sum())
+class _OldField:
+    """The likelihood of returns on the old part: ``field.fine`` / ``.coarse`` are the old
+    walls' fields with 1 on a wall and in cells the old part never observed; ``wall`` is the
+    fine field of the old walls alone, read just before each return (a beam that ends behind
+    an old wall passed through it)."""
+
+    def __init__(self, field: _Field, wall: np.ndarray, pre: float) -> None:
+        self.field, self.wall, self.pre = field, wall, pre
+
+    def before(self, pts: np.ndarray) -> np.ndarray:
+        """(PRE_POINTS, K, 2): points 1, 2, ... times ``pre`` metres off the surface before
+        each return, towards the robot (robot frame): along the beam by that over the sine of
+        its incidence (from the neighbouring returns), so that a beam grazing a wall is not
+        read as passing it."""
+        r = np.hypot(pts[:, 0], pts[:, 1])
+        # no surface known (an end of the scan, or neighbours far apart): no check (the
+        # point is put at the robot, which is never in a wall)
+        sin = np.zeros(r.shape)
+        if pts.shape[0] >= 3:
+            tangent = pts[2:] - pts[:-2]
+            length = np.hypot(tangent[:, 0], tangent[:, 1])
+            ok = (length > 1e-6) & (length < 1.0 + 0.2 * r[1:-1])
+            cross = np.abs(pts[1:-1, 0] * tangent[:, 1] - pts[1:-1, 1] * tangent[:, 0])
+            sin[1:-1] = np.where(ok, cross / np.maximum(length * r[1:-1], 1e-9), 0.0)
+        out = []
+        for k in range(1, PRE_POINTS + 1):
+            back = np.where(sin > 0.05, k * self.pre / np.maximum(sin, 0.05), r)
+            out.append(pts * (np.maximum(r - back, 0.0) / np.maximum(r, 1e-9))[:, None])
+        return np.stack(out)
+
+    def _cells(self, wx: np.ndarray, wy: np.ndarray, shape) -> tuple[np.ndarray, ...]:
+        f = self.field
+        rows = np.floor(wy / f.res).astype(np.int64) - f.r0
+        cols = np.floor(wx / f.res).astype(np.int64) - f.c0
+        ok = (rows >= 0) & (cols >= 0) & (rows < shape[0]) & (cols < shape[1])
+        return np.where(ok, rows, 0), np.where(ok, cols, 0), ok
+
+    def values(self, pts: np.ndarray, pre: np.ndarray, x: np.ndarray) -> np.ndarray:
+        """v per return at pose ``x``: the fine field at the return times one minus the old
+        walls' field just before it."""
+        on = self.field.sample(*_world(pts, x))[0]
+        through = np.zeros(on.shape)
+        for q in pre:
+            r, c, ok = self._cells(*_world(q, x), self.wall.shape)
+            through = np.maximum(through, np.where(ok, self.wall[r, c], 0.0))
+        return on * (1.0 - through)
+
+    def loglik(self, pts: np.ndarray, pre: np.ndarray, x: np.ndarray, eps: float) -> float:
+        """Σ log(ε + (1 - ε) v) at pose ``x``."""
+        return float(np.log(eps + (1.0 - eps) * self.values(pts, pre, x)).sum())
 
 
-def _information(field: _Field, pts: np.ndarray, x: np.ndarray, p: RevisitParams) -> np.ndarray:
+def _information(
+    of: _OldField, pts: np.ndarray, pre: np.ndarray, x: np.ndarray, p: RevisitParams
+) -> np.ndarray:
     """The negative Hessian of the per-beam log-likelihood at ``x`` (central differences),
     its negative eigenvalues dropped, times ``info_scale``."""
     h = np.array([0.1, 0.1, 0.01])  # a cell: the field is flat on a wall
+
+    def ll(y: np.ndarray) -> float:
+        return of.loglik(pts, pre, y, p.outlier)
+
     hess = np.zeros((3, 3))
-    f0 = _loglik(field, pts, x, p.outlier)
+    f0 = ll(x)
     e = np.eye(3) * h
     for i in range(3):
-        fp = _loglik(field, pts, x + e[i], p.outlier)
-        fm = _loglik(field, pts, x - e[i], p.outlier)
-        hess[i, i] = (fp - 2 * f0 + fm) / h[i] ** 2
+        hess[i, i] = (ll(x + e[i]) - 2 * f0 + ll(x - e[i])) / h[i] ** 2
         for j in range(i + 1, 3):
-            fpp = _loglik(field, pts, x + e[i] + e[j], p.outlier)
-            fmm = _loglik(field, pts, x - e[i] - e[j], p.outlier)
-            fpm = _loglik(field, pts, x + e[i] - e[j], p.outlier)
-            fmp = _loglik(field, pts, x - e[i] + e[j], p.outlier)
-            hess[i, j] = hess[j, i] = (fpp - fpm - fmp + fmm) / (4 * h[i] * h[j])
+            num = ll(x + e[i] + e[j]) - ll(x + e[i] - e[j]) - ll(x - e[i] + e[j])
+            hess[i, j] = hess[j, i] = (num + ll(x - e[i] - e[j])) / (4 * h[i] * h[j])
     val, vec = np.linalg.eigh(-hess)
     return (vec * np.maximum(val, 0.0)) @ vec.T * p.info_scale
 
 
+def _grid_scores(
+    of: _OldField, pts, pre, x0, off, thetas, raster: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Mean v (nearest cells of ``raster`` at the returns) over offsets (M, 2) x headings:
+    (scores (T, M))."""
+    out = np.empty((thetas.size, off.shape[0]))
+    for i, th in enumerate(thetas):
+        x = np.array([x0[0], x0[1], th])
+        wx, wy = _world(pts, x)
+        r, c, ok = of._cells(wx[None, :] + off[:, 0:1], wy[None, :] + off[:, 1:2], raster.shape)
+        on = np.where(ok, raster[r, c], 0.0)
+        through = np.zeros(on.shape)
+        for q in pre:
+            bx, by = _world(q, x)
+            r, c, ok = of._cells(
+                bx[None, :] + off[:, 0:1], by[None, :] + off[:, 1:2], of.wall.shape
+            )
+            through = np.maximum(through, np.where(ok, of.wall[r, c], 0.0))
+        out[i] = (on * (1.0 - through)).mean(axis=1)
+    return out, thetas
+
+
 def _search(
-    field: _Field, pts: np.ndarray, x0: np.ndarray, drift: Drift, p: RevisitParams
+    of: _OldField,
+    pts: np.ndarray,
+    pre: np.ndarray,
+    x0: np.ndarray,
+    drift: Drift,
+    p: RevisitParams,
 ) -> np.ndarray:
-    """Correlative search on the coarse field over the drift's window (nearest cells)."""
+    """Correlative search on the coarse field over the drift's window, then on the fine one
+    over a step around the best (nearest cells; ties, along a plain wall, go to the
+    prediction)."""
     axes, half, th_half = drift.window()
     ka = np.arange(-math.floor(half[0] / p.step_xy), math.floor(half[0] / p.step_xy) + 1)
     kb = np.arange(-math.floor(half[1] / p.step_xy), math.floor(half[1] / p.step_xy) + 1)
@@ -213,21 +299,35 @@ def _search(
     off = a[:, None] * axes[:, 0] + b[:, None] * axes[:, 1]  # (M, 2)
     kt = math.floor(th_half / p.step_theta)
     thetas = x0[2] + np.arange(-kt, kt + 1) * p.step_theta
-    fc, res = field.coarse, field.res
-    best, best_pose = -np.inf, x0
-    for th in thetas:
-        wx, wy = _world(pts, np.array([x0[0], x0[1], th]))
-        cols = np.floor((wx[None, :] + off[:, 0:1]) / res).astype(np.int64) - field.c0
-        rows = np.floor((wy[None, :] + off[:, 1:2]) / res).astype(np.int64) - field.r0
-        ok = (rows >= 0) & (cols >= 0) & (rows < fc.shape[0]) & (cols < fc.shape[1])
-        vals = np.where(ok, fc[np.where(ok, rows, 0), np.where(ok, cols, 0)], 0.0)
-        scores = vals.mean(axis=1)
-        # ties (along a plain wall) go to the prediction
-        scores -= 1e-3 * (np.hypot(a / half[0], b / half[1]) + abs(th - x0[2]) / th_half)
-        m = int(np.argmax(scores))
-        if scores[m] > best:
-            best, best_pose = float(scores[m]), np.array([x0[0] + off[m, 0], x0[1] + off[m, 1], th])
-    return best_pose
+    scores, _ = _grid_scores(of, pts, pre, x0, off, thetas, of.field.coarse)
+    scores -= 1e-3 * (np.hypot(a / half[0], b / half[1])[None, :]
+                      + (np.abs(thetas - x0[2]) / th_half)[:, None])  # fmt: skip
+    t, m = np.unravel_index(int(np.argmax(scores)), scores.shape)
+    best = np.array([x0[0] + off[m, 0], x0[1] + off[m, 1], thetas[t]])
+    fine = np.arange(-2, 3) * (p.step_xy / 4)
+    fx, fy = (g.ravel() for g in np.meshgrid(fine, fine))
+    f_off = np.stack([fx, fy], axis=1)
+    f_th = best[2] + np.arange(-2, 3) * (p.step_theta / 4)
+    scores, _ = _grid_scores(of, pts, pre, best, f_off, f_th, of.field.fine)
+    scores -= 1e-4 * (np.hypot(fx, fy)[None, :] + np.abs(f_th - best[2])[:, None] * 10.0)
+    t, m = np.unravel_index(int(np.argmax(scores)), scores.shape)
+    return np.array([best[0] + f_off[m, 0], best[1] + f_off[m, 1], f_th[t]])
+
+
+def _old_field(
+    old: np.ndarray, seen: np.ndarray, r0: int, c0: int, res: float, p: RevisitParams
+) -> tuple[_Field, np.ndarray]:
+    """The fields of the old walls, flat (1) within ``on_wall`` of a wall and in cells the old
+    part never observed, falling off as Gaussians beyond (fine, coarse); and the fine one
+    without the unobserved cells (the walls alone)."""
+    d = np.maximum(distance_transform_edt(~old) * res - p.on_wall, 0.0)
+    wall = np.exp(-(d * d) / (2.0 * p.sigma**2)).astype(np.float32)
+    field = _Field.__new__(_Field)
+    field.r0, field.c0, field.res = r0, c0, res
+    field.fine = np.where(seen, wall, np.float32(1.0))
+    coarse = np.exp(-(d * d) / (2.0 * p.sigma_coarse**2)).astype(np.float32)
+    field.coarse = np.where(seen, coarse, np.float32(1.0))
+    return field, wall
 
 
 def match_old(
@@ -272,12 +372,8 @@ def match_old(
     old = (lo > mp.occ_logodds) & seen
     if np.count_nonzero(old) < p.min_cells:
         return None
-    fp = replace(mp, sigma=p.sigma, sigma_coarse=p.sigma_coarse)
-    field = _Field(np.where(old, 1.0, 0.0), r0, c0, res, replace(fp, occ_logodds=0.5), True)
-    # on a wall, or in a cell the old part never observed: 1
-    for name in ("fine", "coarse"):
-        v = np.minimum(getattr(field, name) / np.float32(p.on_wall), np.float32(1.0))
-        setattr(field, name, np.where(seen, v, np.float32(1.0)))
+    field, wall = _old_field(old, seen, r0, c0, res, p)
+    of = _OldField(field, wall, p.pre)
     # a revisit: returns within the window of old cells (the coarse field there is above
     # exp(-d²/2σc²) at d = window + near)
     d = float(half.max()) + p.near
@@ -289,13 +385,11 @@ def match_old(
     fraction = float(np.mean(near))
     if fraction < p.min_fraction:
         return None
-    start = _search(field, pts, predicted, drift, p)
-    free = replace(fp, prior_xy=1e3, prior_theta=1e3)
-    fit = _refine(field, pts, start, free, start)
-    f = field.sample(*_world(pts, fit))[0]
-    if np.mean(f > 0.5) < p.min_inliers:
+    pre = of.before(pts)
+    fit = _search(of, pts, pre, predicted, drift, p)
+    if np.mean(of.values(pts, pre, fit) > 0.5) < p.min_inliers:
         return None
-    return OldMatch(fit, _information(field, pts, fit, p), fraction, field, pts)
+    return OldMatch(fit, _information(of, pts, pre, fit, p), fraction, field, pts)
 
 
 def old_log_likelihood(
@@ -331,7 +425,7 @@ def old_log_likelihood(
     g = np.exp(-(ex * ex + ey * ey) / (2.0 * p.sigma**2)) * old
     f = 1.0 - np.exp(-g.sum(axis=2))
     # on a wall, or in a cell the old part never observed: 1 (as in match_old)
-    f = np.where(seen[:, :, dr.size // 2], np.minimum(f / p.on_wall, 1.0), 1.0)
+    f = np.where(seen[:, :, dr.size // 2], np.minimum(f / 0.9, 1.0), 1.0)
     # returns with no old cell near them at any particle's pose say nothing: left out (for
     # every particle alike, so that missing the old map is not free)
     seen = old.any(axis=2).any(axis=0)

@@ -69,6 +69,8 @@ class MatchParams:
     # position pull kept) overrules the pulled fit; 0: off. A firm heading pull otherwise keeps
     # an excursion of the odometry's heading noise (SPEC's α2 δtrans is about 0.15° per 20 Hz
     # step and rotation) in the pose, and the map is built turned from there on
+    wide_margin: float = 0.0  # the wide search's fit replaces the local one only when it
+    # scores this much better
     trim: float = 0.0  # from the third Gauss-Newton iteration on, returns whose field value is
     # below this are left out (outliers: a pedestrian's legs), if at least half remain; 0: off
 
@@ -296,7 +298,7 @@ def match(
             start = _wide(wfield, near, x0, params)
             wide = _refine(wfield, near, start, free, start)
             wide_score = _score(wfield, near, wide)
-            if wide_score > score:
+            if wide_score > score + params.wide_margin:
                 local, score, method = wide, wide_score, "wide"
     if score < params.min_score:
         return None
