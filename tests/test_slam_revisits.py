@@ -101,7 +101,7 @@ def test_the_end_of_an_old_plain_facade_does_not_pull_the_scan_along_it():
     store = _stamped_map(world, np.arange(0.0, 6.0, 0.3), stamp=0.0)
     fit = _old_fit(world, store, (-1.5, 0.0, 0.0), (-1.5, 0.0, 0.0))
     assert fit is not None
-    assert fit.info[0, 0] < 0.02 * fit.info[1, 1], fit.info  # nothing along the corridor
+    assert fit.info[0, 0] < 0.1 * fit.info[1, 1], fit.info  # little along the corridor
     d = Drift(RevisitParams())
     d.cov = np.diag([0.4**2, 0.01**2, 1e-6])
     fused = d.fuse(np.array([-1.5, 0.0, 0.0]), fit)

@@ -299,6 +299,9 @@ class RbpfGridParams:
     # weigh every particle by its own old map (revisit.py; False: the filter before issue 14
     # item 2)
     revisit_age: float = 50.0  # cells first hit more than this many metres ago are old
+    revisit_every: int = 2  # on a revisit, match the old part every this many updates
+    revisit_stamp_every: int = 3  # stamp the cells a scan observes every this many updates (a
+    # cell is seen by many scans in a row: its stamp is at most two updates late)
     revisit_var_along: float = 1e-3  # drift variance growth along the motion (m² per m)
     revisit_info_scale: float = 0.05  # the old-map fit's information times this
     revisit_temperature: float = 20.0  # the particles' old-map log-likelihood over this
@@ -589,7 +592,8 @@ class RbpfGrid:
             self.diagnostics.last_old_loglik = old
             self._add_log_weights(old)
         t4 = time.perf_counter()
-        integrate(self.store, flat, samples, self.model, self.travelled)
+        stamp = self.travelled if self.updates % p.revisit_stamp_every == 0 else None
+        integrate(self.store, flat, samples, self.model, stamp)
         t5 = time.perf_counter()
         self._maybe_resample()
         t6 = time.perf_counter()
@@ -610,7 +614,7 @@ class RbpfGrid:
         passed = self.trail.revisits(x_loc[0], x_loc[1], self.travelled, rp)
         self.trail.add(x_loc[0], x_loc[1], self.travelled)
         self.old_before = None if passed is None else passed + rp.after
-        if self.old_before is None:
+        if self.old_before is None or self.updates % self.params.revisit_every:
             return None, False, motion
         fit = match_old(
             self.store, self.best, self.params.resolution, samples.hits, x_loc, self.old_before,

@@ -55,12 +55,18 @@ PRE_POINTS = 4
 beam that passed an old wall ends behind it for any shift up to the window's."""
 
 
+HESSIAN_POINTS = 60
+"""Returns the information is computed on."""
+
+
 @dataclass(frozen=True)
 class RevisitParams:
     """Settings of the revisit match."""
 
     age: float = 50.0  # cells first hit more than this many metres of travel ago are old
     # (more than the LMS200 sees ahead along one street, so a street being explored is new)
+    match_range: float = 30.0  # returns closer than this are matched (m): the LMS200's whole
+    # reach, so that a cross street's facades at a plain street's end count
     radius: float = 3.0  # a revisit: the robot within this of where it was ``age`` metres ago
     after: float = 5.0  # the old part: cells first hit up to this far past the earliest pass
     # within ``radius`` (m of travel); later cells, seen from afar on the way back, carry the
@@ -173,8 +179,8 @@ class Drift:
         return out
 
 
-def _returns(hits: np.ndarray, mp: MatchParams) -> np.ndarray:
-    near = hits[np.hypot(hits[:, 0], hits[:, 1]) < mp.match_range]
+def _returns(hits: np.ndarray, mp: MatchParams, reach: float) -> np.ndarray:
+    near = hits[np.hypot(hits[:, 0], hits[:, 1]) < reach]
     if near.shape[0] > mp.max_points:
         near = near[np.linspace(0, near.shape[0] - 1, mp.max_points).astype(int)]
     return near
@@ -243,6 +249,10 @@ def _information(
     """The negative Hessian of the per-beam log-likelihood at ``x`` (central differences),
     its negative eigenvalues dropped, times ``info_scale``."""
     h = np.array([0.1, 0.1, 0.01])  # a cell: the field is flat on a wall
+    if pts.shape[0] > HESSIAN_POINTS:  # 19 evaluations: on evenly spread returns, rescaled
+        idx = np.linspace(0, pts.shape[0] - 1, HESSIAN_POINTS).astype(int)
+        scale = pts.shape[0] / HESSIAN_POINTS
+        return scale * _information(of, pts[idx], pre[:, idx], x, p)
 
     def ll(y: np.ndarray) -> float:
         return of.loglik(pts, pre, y, p.outlier)
@@ -358,7 +368,7 @@ def match_old(
         The fit, or None when this is no revisit (too few returns near old cells) or the fit
         is poor.
     """
-    pts = _returns(hits, mp)
+    pts = _returns(hits, mp, p.match_range)
     if pts.shape[0] < mp.min_points:
         return None
     _, half, th_half = drift.window()
@@ -405,7 +415,7 @@ def old_log_likelihood(
     """Every particle's per-beam log-likelihood of the scan on its OWN old cells, over the
     temperature (P,): the likelihood field with outliers, Σ log(ε + (1 - ε) f), f from the
     occupied cells first hit at or before ``before`` (nearest 5 x 5 cells)."""
-    pts = _returns(hits, mp)
+    pts = _returns(hits, mp, p.match_range)
     if pts.shape[0] > points:
         pts = pts[np.linspace(0, pts.shape[0] - 1, points).astype(int)]
     n, k = poses.shape[0], pts.shape[0]
