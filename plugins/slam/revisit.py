@@ -55,7 +55,7 @@ PRE_POINTS = 4
 beam that passed an old wall ends behind it for any shift up to the window's."""
 
 
-HESSIAN_POINTS = 60
+HESSIAN_POINTS = 150
 """Returns the information is computed on."""
 
 
@@ -65,8 +65,9 @@ class RevisitParams:
 
     age: float = 50.0  # cells first hit more than this many metres of travel ago are old
     # (more than the LMS200 sees ahead along one street, so a street being explored is new)
-    match_range: float = 30.0  # returns closer than this are matched (m): the LMS200's whole
-    # reach, so that a cross street's facades at a plain street's end count
+    match_range: float = 20.0  # returns closer than this are matched (m); 30 (a cross
+    # street's facades at a plain street's end) gave a plain corridor's end a pull along it
+    # (grazing returns: their points before the return are placed from a noisy incidence)
     radius: float = 3.0  # a revisit: the robot within this of where it was ``age`` metres ago
     after: float = 5.0  # the old part: cells first hit up to this far past the earliest pass
     # within ``radius`` (m of travel); later cells, seen from afar on the way back, carry the
