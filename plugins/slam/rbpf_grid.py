@@ -185,9 +185,32 @@ Scaled to the refined 12.6 ms unloaded, improved costs about 24 ms at 30 particl
 times an update, so fewer returns or a 5 x 5 patch would buy most of that back (not measured
 for accuracy).
 
+Revisits (``revisits``, issue 14 item 2; off by default, :mod:`revisit`). With it the tile
+store keeps a per-cell stamp (the distance travelled when each cell was first observed, copied
+on write with its tile, so every lineage has its own). When the robot comes within 3 m of where
+it was 50 m of travel or more ago (the filter's own trail), the scan is matched against the OLD
+part of the best particle's map only (cells first observed up to 5 m past that earliest pass),
+over a window of 3 standard deviations of a drift covariance grown by odometry noise since the
+last such fit (long along a plain facade, narrow across); cells the old part never observed
+count as on a wall and beams that pass through an old wall disagree, so an old map's edge does
+not pull the scan along a facade. The fit's information (the negative Hessian of its per-beam
+log-likelihood, tempered) is fused with the local match in information form behind a
+Mahalanobis gate, the particles are refined on the old field, and every particle's
+log-likelihood on its OWN old map joins its weight, so that lineages whose first-pass map
+disagrees with the revisited part lose weight and are dropped at the next resampling
+(tests/test_slam_revisits.py). ``match_wide_margin`` (off by default) makes the wide search's
+fit beat the local one by a score margin before it wins.
+
+Measured on three loops of one block of generated plain-facade cities
+(bench/bench_slam_loops.py; figures in its module docstring): the error where a loop ends is
+set by the first loop — along a plain street only corners correct the odometry's distance
+scale, and a revisit can only bring the pose back to the first loop's map — so revisits alone
+hardly move the loop ends; a bad wide match at a corner (a 0.3 m jump on city 1) is what
+``match_wide_margin`` 0.1 removes. Cost: about twice the update time on revisit updates.
+
 What it is not: a loop-closure back end (no graph optimisation: a map distorted on the first
-loop stays so), nor matching against older map parts over a wider window. It never reads the
-world: only odometry and scans.
+loop stays so; revisits correct the pose against it, not the map). It never reads the world:
+only odometry and scans.
 """
 
 from __future__ import annotations
