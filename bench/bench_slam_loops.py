@@ -10,8 +10,10 @@ and dropped particles' mean old-map log-likelihood and true error (whether parti
 disagrees with the revisited part die out), and milliseconds per update (median).
 
 Usage: ``.venv/bin/python bench/bench_slam_loops.py --seeds 0,1,2 [--variants refined,improved]
-[--particles 30] [--cache DIR]``; ``--cache`` keeps each drive in DIR (a pickle per seed, a
-trusted file) and reuses it. Held-out cities: seeds 100000 and up.
+[--particles 30] [--cache DIR] [--timing]``; ``--cache`` keeps each drive in DIR (a pickle per
+seed, a trusted file) and reuses it; ``--timing`` steps the variants in lockstep over the first
+seed's drive and prints milliseconds per update (the same load for each). Held-out cities:
+seeds 100000 and up.
 """
 
 from __future__ import annotations
@@ -92,13 +94,49 @@ def replay(params: RbpfGridParams, frames, truth, seed: int) -> dict[str, float]
     }  # fmt: skip
 
 
+def lockstep_timing(frames, names: list[str], particles: int, seed: int) -> None:
+    """Milliseconds per update of the variants stepped in lockstep over one drive (each update
+    of every variant under the same load): the median over all updates and over revisit
+    updates (those with an old-map fit)."""
+
+    def make(name: str) -> RbpfGrid:
+        params = replace(VARIANTS[name], particles=particles)
+        return RbpfGrid(params, StageContext(rng=np.random.default_rng(seed)))
+
+    filters = {n: make(n) for n in names}
+    ms: dict[str, list[float]] = {n: [] for n in names}
+    rev: dict[str, list[float]] = {n: [] for n in names}
+    for fr in frames:
+        for n, f in filters.items():
+            fixes = f.diagnostics.revisit_fixes
+            t0 = time.perf_counter()
+            out = f.update(fr.odometry, fr.scan)
+            if out.updated:
+                ms[n].append(1000 * (time.perf_counter() - t0))
+                if f.diagnostics.revisit_fixes > fixes:
+                    rev[n].append(ms[n][-1])
+    print(f"\n== ms per update, variants in lockstep ({particles} particles)")
+    for n in names:
+        r = f"{np.median(rev[n]):.1f}" if rev[n] else "-"
+        print(
+            f"{n:<18} all {np.median(ms[n]):6.1f}   revisit updates {r:>6}   "
+            f"mean {np.mean(ms[n]):6.1f}"
+        )
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", default="0,1,2", help="city seeds, comma-separated")
     ap.add_argument("--variants", default="refined,refined-wide-rev", help=", ".join(VARIANTS))
     ap.add_argument("--particles", type=int, default=30)
     ap.add_argument("--cache", type=Path, default=None)
+    ap.add_argument("--timing", action="store_true", help="only the lockstep timing")
     args = ap.parse_args()
+    if args.timing:
+        seed = int(args.seeds.split(",")[0])
+        frames, _, _ = drive(seed, args.cache)
+        lockstep_timing(frames, args.variants.split(","), args.particles, seed)
+        return
     head = (f"{'seed':>7} {'loop m':>6} {'variant':<15} {'end1':>6} {'end2':>6} {'end3':>6} "
             f"{'ok':>3} {'ATE':>6} {'spr mm':>6} {'Neff':>5} {'least':>5} {'res':>4} "
             f"{'revis':>5} {'fixes':>5} {'kept/dead ll':>13} {'kept/dead e':>12} "
