@@ -9,6 +9,30 @@ resamplings, revisit updates and old-map fixes, and at the resamplings during re
 and dropped particles' mean old-map log-likelihood and true error (whether particles whose map
 disagrees with the revisited part die out), and milliseconds per update (median).
 
+Measured on 2026-12-21 (30 particles, filter seed = city seed; one draw each; the machine at
+a load of about 6, so the milliseconds are several times the unloaded ones: compare them only
+within ``--timing``). Loop ends in metres, ok = both bounds; "wide" is ``match_wide_margin``
+0.1, "rev" ``revisits``:
+
+    city      loop m  refined (defaults)      refined-wide            refined-wide-rev
+    0 (dev)   153     0.136 0.106 0.105 ok    0.136 0.106 0.105 ok    0.136 0.110 0.097 ok
+    1 (dev)   139     0.660 0.725 0.739 NO    0.327 0.345 0.386 NO    0.333 0.345 0.416 NO
+    2 (dev)   135     0.318 0.308 0.302 NO    0.318 0.308 0.302 NO    0.318 0.304 0.282 NO
+    100000    139     0.236 0.215 0.201 NO                            0.049 0.181 0.179 NO
+    100001    162     0.407 0.389 0.904 NO                            0.407 0.417 0.811 NO
+    100002    132     0.060 0.065 0.121 NO                            0.060 0.066 0.114 NO
+    100003    164     0.025 0.033 0.036 ok                            0.126 0.041 0.050 ok
+    100004    150     0.387 0.468 0.435 NO                            0.391 0.493 0.412 NO
+
+The first loop sets the loop ends: along plain streets only corners correct the odometry's
+distance scale (SPEC's right wheel is 0.5% large), and a revisit brings the pose back to the
+first loop's map, not to the truth. ``match_wide_margin`` removed city 1's 0.3 m jump (a wide
+search at a corner that slid along the new street); revisits moved loop ends by a few
+centimetres either way. No resampling happened with the refined proposal (N_eff median
+27-29 of 30): its particles are a millimetre apart (spread median 1.5-2.2 mm), so their old
+maps agree; tests/test_slam_revisits.py shows the selection where lineages' first-pass maps do
+differ.
+
 Usage: ``.venv/bin/python bench/bench_slam_loops.py --seeds 0,1,2 [--variants refined,improved]
 [--particles 30] [--cache DIR] [--timing]``; ``--cache`` keeps each drive in DIR (a pickle per
 seed, a trusted file) and reuses it; ``--timing`` steps the variants in lockstep over the first
