@@ -205,7 +205,6 @@ def _loops(seed: int, params: RbpfGridParams) -> dict:
             if gone.size:
                 kept.append(float(d.last_old_loglik[d.last_ancestors].mean()))
                 dead.append(float(d.last_old_loglik[gone].mean()))
-    print(syn.loop_end_errors(errors, truth, 3), d.summary())
     return {"ends": syn.loop_end_errors(errors, truth, 3), "kept": kept, "dead": dead,
             "summary": d.summary()}  # fmt: skip
 
@@ -214,8 +213,10 @@ def _loops(seed: int, params: RbpfGridParams) -> dict:
 def test_three_loops_of_a_generated_plain_block_end_where_they_started():
     """Generated city 0 (2 x 2 blocks, plain facades, a 153 m loop) driven three times round
     its block with revisits on: every loop ends within 0.2 m and the third within the first +
-    0.05 m (without revisits: 0.136 / 0.106 / 0.105 m), and the old-map fits run on the
-    revisits (every 2nd update there). About 40 s of CPU (drive and replay)."""
+    0.05 m (measured 0.136 / 0.110 / 0.097 m; without revisits 0.136 / 0.106 / 0.105), and the
+    old-map fits run on the revisits (every 2nd update there: 452 of 1426 updates). A dev city
+    where the bounds hold: on 4 of the 5 held-out cities they do not (bench/bench_slam_loops.py).
+    About 40-60 s of CPU (drive and replay)."""
     run = _loops(0, RbpfGridParams(revisits=True))
     ends = run["ends"]
     assert max(ends) < 0.2, ends
