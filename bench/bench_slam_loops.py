@@ -25,13 +25,14 @@ within ``--timing``). Loop ends in metres, ok = both bounds; "wide" is ``match_w
     100004    150     0.387 0.468 0.435 NO                            0.391 0.493 0.412 NO
 
 The improved proposal (``proposal: improved``), held-out cities: improved (defaults) 100000
-0.501 0.501 0.497 NO (33 resamplings); improved-wide-rev 100000 0.125 0.105 0.135 ok (38
-resamplings), 100001 0.420 0.449 0.411 NO (43), 100004 0.078 0.133 0.169 NO (30; every loop
-within 0.2 m, the third not within the first + 0.05). At its resamplings on revisits the kept
-particles' mean old-map log-likelihood was above the dropped ones' (-0.02 against -0.03,
--0.07 against -0.08, -0.02 against -0.02), but their true errors were the same (0.149 against
-0.150 m, 0.362 / 0.363, 0.068 / 0.068): the lineages a few millimetres apart have the same
-first-pass map.
+0.501 0.501 0.497 NO (33 resamplings); improved-wide 100000 0.073 0.110 0.112 ok (35: the wide
+margin, not the revisits, made the difference there); improved-wide-rev 100000 0.125 0.105
+0.135 ok (38 resamplings), 100001 0.420 0.449 0.411 NO (43), 100004 0.078 0.133 0.169 NO (30;
+every loop within 0.2 m, the third not within the first + 0.05). At its resamplings on revisits
+the kept particles' mean old-map log-likelihood was above the dropped ones' (-0.02 against
+-0.03, -0.07 against -0.08, -0.02 against -0.02), but their true errors were the same (0.149
+against 0.150 m, 0.362 / 0.363, 0.068 / 0.068): the lineages a few millimetres apart have the
+same first-pass map.
 
 Milliseconds per update in lockstep (``--timing``, city 0, 30 particles, load about 6):
 refined 80.7 (median), refined-wide-rev 106.0 over all updates and 128.8 over the revisit
