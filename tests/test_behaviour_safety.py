@@ -168,8 +168,11 @@ def test_the_arc_decides_not_the_heading(omega, holds):
 )
 def test_footprint_of_a_straight_sweep_is_the_swept_disc_ahead(v, fwd, left, x, theta):
     """ω = 0: a standing person is in the way iff within contact of the segment the robot
-    sweeps in its direction of motion, and not behind it."""
+    sweeps in its direction of motion, and not behind it (below the standstill speed the
+    robot stands: the footprint lies along its heading)."""
     pose = Pose2D(x, -x / 3.0, theta)
+    if abs(v) < SafetyGuardParams().standstill_speed:
+        v = 0.0
     along = fwd if v >= 0.0 else -fwd  # in the direction of motion
     s = stopping(v)
     gap = math.hypot(along - min(max(along, 0.0), s), left)
@@ -540,3 +543,146 @@ def test_closed_loop_the_guard_keeps_a_blind_follower_off_an_oncoming_walker(
     holds = [(t0, t1) for (t0, st), (t1, _) in itertools.pairwise(changes) if st == "RUNNING"]
     assert holds, f"the guard never held: {changes}"
     assert all(t1 - t0 < 8.0 for t0, t1 in holds)
+
+
+# ================================================= pre-emption in the mission tree ==
+
+
+def _mission_tree():
+    registry = Registry.collect(make_plugin_manager())
+    tree = build_tree(load_tree(data_dir("trees") / "ace_mission.yaml", registry.behaviours))
+    tree.setup()
+    return tree, {n.name: n for n in tree.root.iterate()}
+
+
+def _route_to_the_goal(tree) -> None:
+    from ace_bt.mission.route_graph import Answer
+
+    BB.get("/route").add_answer(Answer(IDENTITY, 0.0, (), 0.0, person=42))
+
+
+def _place_ahead(tree) -> None:
+    from ace_bt.mission.memory import PlaceEstimate
+
+    place = PlaceEstimate()
+    place.add((20.0, 0.0), 0.0)
+    BB.get("/mission/state").place = place
+
+
+def _stuck(tree) -> None:
+    BB.set("/mission/error", "stuck")
+
+
+LEADER = person(2.5, 0.0, vx=0.6, pid=7)
+ASKED = person(6.0, 0.0, pid=5)
+
+
+def _leading(tree) -> None:
+    mem = BB.get("/mission/state")
+    mem.leader, mem.cross_from, mem.cross_bearing = 7, (0.0, 0.0), 0.0
+    BB.set("/mission/leader", 7)
+    BB.set("/mission/engaged_track", 7)
+
+
+@pytest.mark.parametrize(
+    ("prepare", "people", "leaf"),
+    [
+        pytest.param(_stuck, (), "recoveries/BackOff", id="recovery"),
+        pytest.param(_leading, (LEADER,), "FollowLeader", id="crossing"),
+        pytest.param(_place_ahead, (), "GoToPlace", id="to-the-place"),
+        pytest.param(_route_to_the_goal, (), "travel/FollowSidewalk", id="travel"),
+        pytest.param(None, (ASKED,), "ask/Approach", id="ask"),
+        # nobody in sight: explore, then (the error written) the recovery's own explore
+        pytest.param(None, (), "Explore", id="explore"),
+    ],
+)
+def test_the_guard_preempts_each_branch_of_the_mission_tree(prepare, people, leaf):
+    """trees/ace_mission.yaml itself: each branch of its priorities running in turn, a
+    passer-by (not the person engaged with) stepping into the robot's way makes the guard
+    hold the robot and stop that branch (INVALID, terminated); once the way is clear the
+    branch runs again."""
+    tree, nodes = _mission_tree()
+    engaged = 7 if prepare is _leading else None
+    grid = FusedGrid(0.0, free_grid(), None)
+
+    def step(t: float, v: float, tracks: tuple[Track, ...]) -> None:
+        scene(v=v, t=t, tracks=tracks, grid=grid, engaged=BB.get("/mission/engaged_track"))
+        tree.tick()
+
+    scene(t=0.0, grid=grid, engaged=engaged)
+    tree.tick()  # update_route creates the route graph and the memory
+    BB.unset("/mission/error")  # nobody was in sight on that tick
+    if prepare is not None:
+        prepare(tree)
+    people = tuple(person(p.x, p.y, p.vx, p.vy, p.id, 0.1) for p in people)
+    step(0.1, 0.0, people)
+    guard, work = nodes["SafetyGuard"], nodes[leaf]
+    assert guard.status is Status.FAILURE and work.status is Status.RUNNING, leaf
+
+    passer_by = person(1.2, 0.1, pid=99, seen=0.2)
+    step(0.2, 0.8, (*people, passer_by))
+    assert guard.status is Status.RUNNING and BB.get("/stop") is True
+    assert work.status is Status.INVALID
+    assert nodes["Work"].status is Status.INVALID
+    if engaged is not None:  # the one engaged with is never the reason to hold
+        assert "person 99" in guard.feedback_message
+
+    step(0.3, 0.0, tuple(person(p.x, p.y, p.vx, p.vy, p.id, 0.3) for p in people))
+    assert guard.status is Status.FAILURE and BB.get("/stop") is False
+    again = "recoveries/SearchPeople" if leaf == "Explore" else leaf
+    assert nodes[again].status is Status.RUNNING
+
+
+def test_the_engaged_person_and_where_they_just_stood_do_not_hold_the_robot():
+    """The leader sets off from beside the robot: the laser-built grid still shows them
+    where they stood, in the robot's way; those cells are theirs, not an obstacle."""
+    g = guard()
+    ghost = grid_with((1.0, 0.0), (1.0, 0.1))
+    scene(v=0.0, t=0.0, tracks=(person(1.0, 0.05, pid=7),), grid=ghost, engaged=7)
+    assert tick(g) is Status.FAILURE
+    # 3 s later the leader is 2 m on, the cells are still there: still theirs
+    walked_on = (person(3.0, 0.05, 0.6, 0.0, pid=7, seen=3.0),)
+    scene(v=0.9, t=3.0, tracks=walked_on, grid=ghost, engaged=7)
+    assert tick(g) is Status.FAILURE
+    # the same cells with nobody engaged are an obstacle (0.6 m ahead, inside 0.91 m)
+    h = guard()
+    scene(v=0.9, t=3.0, tracks=walked_on, grid=ghost)
+    assert tick(h) is Status.RUNNING and "occupied cell" in h.feedback_message
+
+
+# ====================================================== the recovery of stuck ==
+
+
+def test_back_off_drives_away_from_what_blocked_and_clears_stuck():
+    """The robot held facing a wall 0.41 m ahead (its centre to the cells): back_off
+    drives 1 m the other way, then clears /mission/error for the branch to plan again."""
+    from ace_bt.behaviours.mission import BackOff
+    from ace_bt.messages import NavState, NavStatus
+
+    node = BackOff("BackOff", BackOff.Params())
+    node.setup_ports(port_remappings=dict(BackOff.DEFAULT_KEYS), subtree_namespace="/")
+    wall = grid_with(*[(0.4, y / 10.0) for y in range(-20, 21)])
+    scene(t=0.0, grid=wall)
+    BB.set("/mission/error", "stuck")
+    node.tick_once()
+    goal = BB.get("/nav/goal")
+    assert node.status is Status.RUNNING
+    assert goal.x == pytest.approx(-1.0, abs=0.05) and abs(goal.y) < 0.3  # straight back
+    assert not goal.allow_carriageway and BB.get("/mission/error") == "stuck"
+    BB.set("/nav/status", NavStatus(2.0, NavState.REACHED, goal))
+    scene(t=2.0, pose=Pose2D(goal.x, goal.y, math.pi), grid=wall)
+    node.tick_once()
+    assert "/mission/error" not in BB.storage and "/nav/goal" not in BB.storage
+
+
+def test_back_off_turns_on_the_spot_when_boxed_in():
+    from ace_bt.behaviours.mission import BackOff
+
+    node = BackOff("BackOff", BackOff.Params())
+    node.setup_ports(port_remappings=dict(BackOff.DEFAULT_KEYS), subtree_namespace="/")
+    ring = [(0.45 * math.cos(a), 0.45 * math.sin(a)) for a in np.linspace(0, 2 * math.pi, 60)]
+    scene(t=0.0, grid=grid_with(*ring))
+    BB.set("/mission/error", "stuck")
+    node.tick_once()
+    goal = BB.get("/nav/goal")
+    assert (goal.x, goal.y) == (0.0, 0.0) and abs(goal.heading) == pytest.approx(math.pi)

@@ -3,7 +3,7 @@ description: >
   The ACE mission (SPEC "The mission tree", ALGORITHMS §5 and §6): reach the named goal place
   in a city the robot has never seen, by asking pedestrians. Each tick update_route keeps the
   route graph (/route) and the mission's memory (/mission/state); then a priority selector,
-  re-evaluated every tick, picks the most relevant branch: goal completion, the recoveries of
+  re-evaluated every tick, picks the most relevant branch: the safety guard, goal completion, the recoveries of
   the mission's error codes (/mission/error), a crossing led by a person, driving to the goal
   place once recognised, following the route along the sidewalk (asking someone to lead at an
   intersection where a street must be crossed), asking a pedestrian for directions, and, with
@@ -20,11 +20,10 @@ root:
       name: Priorities
       memory: false
       children:
-        # safety first (SPEC): safety_guard belongs here, but with it two scripted scenarios
-        # (tests/test_mission_dialogues.py: the truthful person, the answer sending the robot
-        # back) stall: it holds, gives up after 8 s with /mission/error = stuck, and no
-        # recovery handles stuck yet. Until that recovery exists it stays out:
-        #   - {type: safety_guard, name: SafetyGuard}
+        # safety first (SPEC): holds the robot while a person or an occupied cell lies in its
+        # swept footprint (the person engaged with excepted), at most 8 s; then
+        # /mission/error = stuck, and the recoveries' Unstick backs off
+        - {type: safety_guard, name: SafetyGuard}
         - {type: goal_reached, name: GoalReached, params: {radius: 1.5}}
         - type: success_is_running
           name: KeepGoing

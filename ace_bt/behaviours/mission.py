@@ -21,12 +21,14 @@ import math
 from dataclasses import dataclass
 from typing import Any, ClassVar
 
+import numpy as np
 import py_trees
 from py_trees.common import Status
 
 from ace_bt.errors import ErrorCode
 from ace_bt.geometry import Pose2D, wrap_angle
 from ace_bt.messages import (
+    CarriagewayMap,
     ExplorationGoal,
     FusedGrid,
     IntersectionDetection,
@@ -60,6 +62,7 @@ _IN: dict[str, PortInformation] = {
     "nav_status": _opt(NavStatus, "navigation's report"),
     "error": _opt(object, "the mission's error code, if any"),
     "velocity": _opt(tuple, "measured (v, omega)"),
+    "carriageway": _opt(CarriagewayMap, "the perceived carriageway (kept out of)"),
 }
 _OUT: dict[str, PortInformation] = {
     "goal": P(NavGoal, description="where navigation should go"),
@@ -78,6 +81,7 @@ _KEYS: dict[str, str] = {
     "nav_status": "/nav/status",
     "error": "/mission/error",
     "velocity": "/velocity",
+    "carriageway": "/carriageway",
     "goal": "/nav/goal",
     "head_pan": "/head_pan",
     "set_error": "/mission/error",
@@ -438,11 +442,16 @@ class FollowSidewalkParams:
     """The head is reached when its metric position lies at most this far (m) ahead along
     the edge (the robot stands at the corner of the intersection's carriageway square)."""
     arrive_radius: float = 10.0
-    """... and at most this far away (m)."""
+    """... and at most this far away (m); or, however far along, when the sidewalk ends
+    within ``arrive_blocked`` towards the head (the robot stands at its corner of a wide
+    junction: people point at its centre, diagonally across)."""
+    arrive_blocked: float = 1.5
+    """See ``arrive_radius`` (m)."""
     head_pan_deg: float = 40.0
     """Pan towards the street side by this much (degrees) to see the next intersection."""
     stall_s: float = 4.0
-    """No way forward for this long (s) starts the dead-end test."""
+    """No way forward for this long (s) starts the dead-end test; with the way ahead open
+    the robot is too close to something to set off (``stuck``: the recovery backs off)."""
     swerve_deg: tuple[float, ...] = (0.0, 15.0, -15.0, 30.0, -30.0)
     """Directions tried (degrees off the edge's) when the way straight on is blocked."""
 
@@ -459,16 +468,19 @@ class FollowSidewalk(MissionBehaviour):
     intersection matcher made it so). FAILURE without an error when a street must be crossed
     first (the crossing branch's); with ``route_exhausted`` when no plan is left; with
     ``dead_end`` when the way ahead is blocked and the fused grid, with its observed blocking
-    cells, has no path along the edge's direction to a frontier or far enough ahead.
+    cells, has no path along the edge's direction to a frontier or far enough ahead; with
+    ``stuck`` when it has found no direction to drive in for ``stall_s`` while the way ahead
+    is open (it stands too close to something to set off). Its goals keep off the perceived
+    carriageway (``/carriageway``).
 
-    Ports: in ``pose``, ``time``, ``route``, ``grid``, ``nav_status``, ``memory``; out
-    ``goal``, ``head_pan``, ``set_error``.
+    Ports: in ``pose``, ``time``, ``route``, ``grid``, ``nav_status``, ``memory``,
+    ``carriageway``; out ``goal``, ``head_pan``, ``set_error``.
     """
 
     NAME = "follow_sidewalk"
     Params = FollowSidewalkParams
     INPUT_PORTS, OUTPUT_PORTS, DEFAULT_KEYS = ports(
-        ("pose", "time", "route", "grid", "nav_status", "memory", "error"),
+        ("pose", "time", "route", "grid", "nav_status", "memory", "error", "carriageway"),
         ("goal", "head_pan", "set_error"),
     )
 
@@ -497,11 +509,7 @@ class FollowSidewalk(MissionBehaviour):
         head = g.nodes[edge.head]
         if edge.head != GOAL and head.metric and head.xy is not None:
             dx, dy = head.xy[0] - pose.x, head.xy[1] - pose.y
-            along = dx * math.cos(edge.bearing) + dy * math.sin(edge.bearing)
-            if (
-                along <= self.params.arrive_along
-                and math.hypot(dx, dy) <= self.params.arrive_radius
-            ):
+            if self._arrived(pose, dx, dy, edge.bearing):
                 g.mark_traversed(t, pose)
                 self.set_goal(None)
                 self._set_output("head_pan", 0.0)
@@ -509,6 +517,21 @@ class FollowSidewalk(MissionBehaviour):
                 return Status.RUNNING
         self._pan(g, edge, pose)
         return self._drive(g, edge, pose, t)
+
+    def _arrived(self, pose: Pose2D, dx: float, dy: float, bearing: float) -> bool:
+        """At the metric head (``dx``, ``dy`` from the robot): near enough along the edge,
+        or at the end of the sidewalk towards it."""
+        p, dist = self.params, math.hypot(dx, dy)
+        if dist > p.arrive_radius:
+            return False
+        if dx * math.cos(bearing) + dy * math.sin(bearing) <= p.arrive_along:
+            return True
+        toward, cw = math.atan2(dy, dx), self._cw()
+        free = free_ray(self.grid(), pose.x, pose.y, toward, p.arrive_blocked, carriageway=cw)
+        return free < p.arrive_blocked
+
+    def _cw(self) -> CarriagewayMap | None:
+        return self.value("carriageway")
 
     def _pan(self, g: RouteGraph, edge: Any, pose: Pose2D) -> None:
         """Look where the next intersection will appear: towards the street the edge runs
@@ -525,13 +548,13 @@ class FollowSidewalk(MissionBehaviour):
         self._set_output("head_pan", float(max(-lim, min(lim, pan))))
 
     def _drive(self, g: RouteGraph, edge: Any, pose: Pose2D, t: float) -> Status:
-        grid = self.grid()
+        grid, cw = self.grid(), self._cw()
         p = self.params
         best, best_gain, best_off = None, 0.0, None
         kept = None
         for off in p.swerve_deg:
             phi = edge.bearing + math.radians(off)
-            free = free_ray(grid, pose.x, pose.y, phi, p.lookahead)
+            free = free_ray(grid, pose.x, pose.y, phi, p.lookahead, carriageway=cw)
             gain = free * math.cos(math.radians(off))
             if off == self._off:
                 kept = (phi, free, gain)
@@ -549,9 +572,10 @@ class FollowSidewalk(MissionBehaviour):
                 self._stalled_since = t
             if t - self._stalled_since >= p.stall_s:
                 self._stalled_since = t
+                self.set_goal(None)
                 if not way_ahead(grid, pose, edge.bearing):
-                    self.set_goal(None)
                     return self.fail(ErrorCode.DEAD_END, "no way on along the edge")
+                return self.fail(ErrorCode.STUCK, "no direction to set off in")
         else:
             self._stalled_since = None
         if best is None:
@@ -787,6 +811,123 @@ class ReturnToSidewalk(MissionBehaviour):
         return Status.RUNNING
 
 
+@dataclass(frozen=True)
+class BackOffParams:
+    """Parameters of :class:`BackOff`."""
+
+    distance: float = 1.0
+    """Drive this far (m) away from what blocked the robot."""
+    step_deg: float = 15.0
+    """Directions tried round the robot, this far apart (degrees)."""
+    clearance: float = 0.42
+    """A direction is open while nothing in g^f lies within this of its line (m): the robot's
+    radius and a little, less than the planners' margin, since the robot stands close."""
+    person_clearance: float = 0.9
+    """... and no tracked person within this of it (m)."""
+    timeout_s: float = 10.0
+    """Give up backing off after this long (s) and let the branch try again."""
+
+
+class BackOff(MissionBehaviour):
+    """Recovery of stuck (the safety guard held the robot its 8 s, or follow_sidewalk found
+    no direction to set off in): back away from what is in the way, then let the branch that
+    was running plan again from there.
+
+    What blocked lies ahead (the guard's footprint runs along the direction of motion), so
+    it drives ``distance`` along the most open direction, preferring those pointing back:
+    each direction every ``step_deg`` round the robot scores its free length in g^f (and
+    clear of tracked people; off the perceived carriageway unless the robot stands on it or
+    a person is leading it across) weighted from 0.25 (straight on) to 1 (straight back).
+    With no open direction it turns on the spot to face away. It clears the error once there,
+    when navigation fails, or after ``timeout_s``: the tree's branches run again and their
+    goals are planned afresh (navigation plans round standing people and what the map
+    shows). Why not "excuse me": the simulated pedestrians do not make way when asked, and a
+    person who keeps standing is planned round after a step back. RUNNING throughout.
+
+    Ports: in ``pose``, ``time``, ``grid``, ``tracks``, ``nav_status``, ``memory``,
+    ``carriageway``; out ``goal``, ``set_error``, ``head_pan``.
+    """
+
+    NAME = "back_off"
+    Params = BackOffParams
+    INPUT_PORTS, OUTPUT_PORTS, DEFAULT_KEYS = ports(
+        ("pose", "time", "grid", "tracks", "nav_status", "memory", "carriageway"),
+        ("goal", "set_error", "head_pan"),
+    )
+
+    def initialise(self) -> None:
+        self._since: float | None = None
+        self._last_goal = None
+        self._target: NavGoal | None = None
+
+    def update(self) -> Status:
+        pose, t = self.pose(), self.now()
+        if pose is None:
+            return Status.RUNNING
+        if self._since is None:
+            self._since = t
+            self._target = self.retreat(pose)
+            self.set_goal(self._target)
+            self._set_output("head_pan", 0.0)
+            self.log_event(
+                "back_off",
+                to=[round(self._target.x, 2), round(self._target.y, 2)],
+                heading=self._target.heading,
+            )
+        nav = self.value("nav_status")
+        state = nav.state if nav is not None and nav.goal == self._target else None
+        if state in (NavState.REACHED, NavState.FAILED) or t - self._since >= self.params.timeout_s:
+            self.set_goal(None)
+            self.clear_error()
+            self.log_event("backed_off", how=state.value if state else "timeout")
+            return Status.RUNNING
+        self.feedback_message = "backing off"
+        return Status.RUNNING
+
+    def retreat(self, pose: Pose2D) -> NavGoal:
+        """The goal to back off to (see the class docstring)."""
+        p = self.params
+        mem, cw = self.memory(), self.value("carriageway")
+        on_road = cw is not None and bool(cw.at(np.array([[pose.x, pose.y]]))[0])
+        allow = on_road or (mem is not None and mem.leader is not None)
+        people = [(tr.x, tr.y) for tr in self.fresh_tracks()]
+        best, best_score = None, 0.0
+        for k in range(round(360.0 / p.step_deg)):
+            phi = pose.theta + math.pi + math.radians(k * p.step_deg)
+            free = free_ray(
+                self.grid(), pose.x, pose.y, phi, p.distance, p.clearance, None if allow else cw
+            )
+            free = min(free, self._clear_of(people, pose, phi, free))
+            back = 0.5 * (1.0 - math.cos(phi - pose.theta))
+            score = free * (0.25 + 0.75 * back)
+            if score > best_score + 1e-9:
+                best, best_score = (phi, free), score
+        if best is None or best[1] < 0.3:
+            return NavGoal(
+                pose.x, pose.y, 0.3, allow_carriageway=allow,
+                heading=float(wrap_angle(pose.theta + math.pi)), heading_tolerance=0.3,
+            )  # fmt: skip
+        phi, free = best
+        x, y = pose.x + free * math.cos(phi), pose.y + free * math.sin(phi)
+        return NavGoal(x, y, 0.25, allow_carriageway=allow)
+
+    def _clear_of(
+        self, people: list[tuple[float, float]], pose: Pose2D, phi: float, length: float
+    ) -> float:
+        """How far along ``phi`` (up to ``length``) the line keeps ``person_clearance`` from
+        every tracked person."""
+        ux, uy = math.cos(phi), math.sin(phi)
+        out = length
+        for x, y in people:
+            along = (x - pose.x) * ux + (y - pose.y) * uy
+            side = abs(-(x - pose.x) * uy + (y - pose.y) * ux)
+            if along <= 0.0 or side >= self.params.person_clearance:
+                continue
+            reach = along - math.sqrt(self.params.person_clearance**2 - side**2)
+            out = min(out, max(reach, 0.0))
+        return out
+
+
 BEHAVIOURS: list[type] = [
     UpdateRoute,
     GoalReached,
@@ -802,5 +943,6 @@ BEHAVIOURS: list[type] = [
     NextPerson,
     DeleteConnection,
     ReturnToSidewalk,
+    BackOff,
 ]
 """Collected by :mod:`ace_bt.behaviours`."""

@@ -14,8 +14,9 @@ selector (``memory: false``). Each tick it sweeps the robot's footprint — the 
 
 The person whose track id is on ``/mission/engaged_track`` — the one being approached,
 addressed or leading, which the mission behaviours set — is excepted, together with the grid
-cells their body occupies: talking needs the robot within 1.0 m edge to edge, closer than its
-stopping distance from walking speed.
+cells their body occupies or occupied in the last ``engaged_trail_s`` (the laser-built grid
+lags behind a person who walks on): talking needs the robot within 1.0 m edge to edge, closer
+than its stopping distance from walking speed.
 
 A hold lasts at most ``hold_s`` (8 s) per encounter: then the guard writes ``/mission/error``
 = ``stuck`` (SPEC "Error codes": the robot cannot make progress; not ``dead_end``, which
@@ -59,7 +60,7 @@ from py_trees.common import Status
 from ace_bt.errors import ErrorCode
 from ace_bt.geometry import Pose2D
 from ace_bt.grid import P_OCC
-from ace_bt.messages import FusedGrid, Track
+from ace_bt.messages import FusedGrid
 from ace_bt.robot import RobotSpec
 from ace_bt.tree.behaviour import AceBehaviour, PortInformation
 
@@ -98,6 +99,10 @@ class SafetyGuardParams:
     laser-built grid still shows a person who stands), s."""
     engaged_keepout: float = 0.5
     """Grid cells within this of the engaged person's centre are that person's body, m."""
+    engaged_trail_s: float = 10.0
+    """... and within it of where the engaged person's track was in this last while, s: the
+    laser-built grid keeps a person's cells occupied after they walked on (a leader setting
+    off from beside the robot leaves them in its way)."""
     step_s: float = 0.05
     """Time step of the prediction while braking (one control period), s."""
     error_code: str = ErrorCode.STUCK.value
@@ -116,6 +121,7 @@ class SafetyGuardParams:
             "person_radius",
             "track_fresh_s",
             "engaged_keepout",
+            "engaged_trail_s",
         ):
             if getattr(self, name) < 0.0:
                 raise ValueError(f"{name} must not be negative")
@@ -316,6 +322,8 @@ class SafetyGuard(AceBehaviour):
         self._clear_t: float | None = None
         self._released = False
         self._stopped: bool | None = None
+        self._trail: list[tuple[float, float, float]] = []  # the engaged track's (t, x, y)
+        self._trail_id: object = None
 
     def update(self) -> Status:
         """Judge the footprint, then hold (RUNNING), release or let the tree run (FAILURE)."""
@@ -370,6 +378,10 @@ class SafetyGuard(AceBehaviour):
         at time ``now`` (a short description), or None when it is clear."""
         p = self.params
         v, omega = velocity
+        if abs(v) < p.standstill_speed:
+            # standing, or turning on the spot: odometry's few mm/s either way must not flip
+            # the footprint behind the robot
+            v, omega = 0.0, 0.0
         sweep = braking_sweep(pose, v, omega, p.decel, p.margin, p.step_s)
         engaged = self.read("engaged_track")
         tracks = [
@@ -384,7 +396,7 @@ class SafetyGuard(AceBehaviour):
             if hit.any():
                 tr = tracks[int(np.argmax(hit))]
                 return f"person {tr.id} within {sweep.stopping_distance:.2f} m of the path"
-        cells = self._occupied_cells(pose, sweep, self._engaged(engaged))
+        cells = self._occupied_cells(pose, sweep, self._engaged_trail(engaged, now))
         if cells.shape[0]:
             hit = in_footprint(sweep, cells, p.robot_radius)
             if hit.any():
@@ -399,13 +411,23 @@ class SafetyGuard(AceBehaviour):
             return 0.0, 0.0
         return float(vel[0]), float(vel[1])
 
-    def _engaged(self, engaged: object) -> Track | None:
+    def _engaged_trail(self, engaged: object, now: float) -> np.ndarray:
+        """(K, 2) where the engaged person's track was over the last ``engaged_trail_s``
+        (empty with nobody engaged)."""
+        if engaged != self._trail_id:
+            self._trail, self._trail_id = [], engaged
         if engaged is None:
-            return None
-        return next((tr for tr in self.read("tracks", ()) or () if tr.id == engaged), None)
+            return np.zeros((0, 2))
+        tr = next((tr for tr in self.read("tracks", ()) or () if tr.id == engaged), None)
+        if tr is not None and (not self._trail or self._trail[-1][1:] != (tr.x, tr.y)):
+            self._trail.append((now, tr.x, tr.y))
+        keep = now - self.params.engaged_trail_s
+        self._trail = [p for p in self._trail if p[0] >= keep] or self._trail[-1:]
+        return np.array([(x, y) for _, x, y in self._trail]).reshape(-1, 2)
 
-    def _occupied_cells(self, pose: Pose2D, sweep: Sweep, engaged: Track | None) -> np.ndarray:
-        """Centres (N, 2) of occupied cells near enough to be in the footprint."""
+    def _occupied_cells(self, pose: Pose2D, sweep: Sweep, engaged: np.ndarray) -> np.ndarray:
+        """Centres (N, 2) of occupied cells near enough to be in the footprint, less those
+        within ``engaged_keepout`` of the engaged person's trail ``engaged``."""
         fused = self.read("grid")
         if fused is None:
             return np.zeros((0, 2))
@@ -420,9 +442,11 @@ class SafetyGuard(AceBehaviour):
             return np.zeros((0, 2))
         rr, cc = np.nonzero(grid.prob[r0:r1, c0:c1] >= self.params.p_occ)
         centres = grid.cell_to_world(np.stack([rr + r0, cc + c0], axis=1))
-        if engaged is not None and centres.shape[0]:
-            keep = np.hypot(centres[:, 0] - engaged.x, centres[:, 1] - engaged.y)
-            centres = centres[keep > self.params.engaged_keepout]
+        if engaged.shape[0] and centres.shape[0]:
+            d = np.hypot(
+                centres[:, None, 0] - engaged[None, :, 0], centres[:, None, 1] - engaged[None, :, 1]
+            )
+            centres = centres[d.min(axis=1) > self.params.engaged_keepout]
         return centres
 
     def _set_stop(self, stop: bool) -> None:

@@ -58,6 +58,10 @@ class MatchParams:
     drift: float = 0.02  # σ of the pose estimate per metre driven along the edge
     arrival_min_deg: float = 15.0  # the arrival street's tolerance, clipped to this range
     arrival_max_deg: float = 45.0
+    # People point at a junction's centre; asked near its corner, their bearing is off the
+    # street the robot arrives by (along its sidewalk) by up to atan(corner_offset / along):
+    # half a carriageway and a sidewalk (m). It widens the arrival tolerance of short legs.
+    corner_offset: float = 8.0
     turn_tolerance_deg: float = 45.0  # a button's turn against the street taken
     # A node lies at least this far (m) along its edge from where the edge starts: the tail, or
     # where the person pointed (asked within a few metres of an intersection, people describe
@@ -230,15 +234,22 @@ class IntersectionMatcher:
         # carriageway square, so the one just turned at is seen a few metres along the edge.
         if along <= p.min_leg + p.gate * math.hypot(p.detection_sigma, p.pose_sigma):
             return "behind"
-        if not self._has_street(bearings, edge.bearing + math.pi, self._arrival_tolerance(edge)):
+        if not self._has_street(
+            bearings, edge.bearing + math.pi, self._arrival_tolerance(edge, along)
+        ):
             return "arrival_bearing"
         if not self._turn_has_street(edge, bearings):
             return "turn_bearing"
         return None
 
-    def _arrival_tolerance(self, edge: RouteEdge) -> float:
+    def _arrival_tolerance(self, edge: RouteEdge, along: float | None = None) -> float:
+        """How far off the edge's reversed bearing the arrival street may be: the bearings'
+        noise, and for a leg of length ``along`` pointed at from beside a corner, the
+        corner's offset (MatchParams.corner_offset)."""
         p = self.params
         tol = p.gate * math.hypot(math.radians(p.bearing_sigma_deg), edge.sigma)
+        if along is not None and edge.origin is not None and along > 0.0:
+            tol = math.hypot(tol, math.atan2(p.corner_offset, along))
         return float(np.clip(tol, math.radians(p.arrival_min_deg), math.radians(p.arrival_max_deg)))
 
     @staticmethod

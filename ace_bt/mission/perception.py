@@ -19,6 +19,7 @@ from scipy import ndimage
 
 from ace_bt.geometry import Pose2D
 from ace_bt.grid import P_OCC, OccupancyGrid
+from ace_bt.messages import CarriagewayMap
 from ace_bt.mission.route_graph import GOAL, START, RouteEdge, RouteGraph
 
 
@@ -53,10 +54,13 @@ def free_ray(
     phi: float,
     max_len: float,
     clearance: float = 0.45,
+    carriageway: CarriagewayMap | None = None,
 ) -> float:
     """How far (m, up to ``max_len``) the robot can drive from (x, y) along ``phi`` before a
-    cell of g^f within ``clearance`` of its centre line is occupied. Unknown cells count as
-    free (they are the explorer's); with no grid the whole length is free."""
+    cell of g^f within ``clearance`` of its centre line is occupied, or (given the perceived
+    ``carriageway``) lies on the carriageway, which the sidewalk behaviours keep out of.
+    Unknown cells count as free (they are the explorer's); with no grid the whole length is
+    free."""
     if grid is None:
         return max_len
     step = grid.resolution
@@ -69,6 +73,10 @@ def free_ray(
     inside = grid.in_bounds(cells)
     hit = np.zeros(len(cells), dtype=bool)
     hit[inside] = grid.prob[cells[inside, 0], cells[inside, 1]] >= P_OCC
+    if carriageway is not None and carriageway.mask.any():
+        # the same disc round each sample, in metres (rows are y, columns x)
+        around = (pts[:, None, :] + off[None, :, ::-1] * step).reshape(-1, 2)
+        hit |= carriageway.at(around)
     hit = hit.reshape(len(s), -1).any(axis=1)
     if not hit.any():
         return max_len

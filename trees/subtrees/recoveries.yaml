@@ -4,12 +4,20 @@ description: >
   guarded sequence: "are you sure?" on route_conflict; on a dead end the connection is deleted
   and another person asked; a person who refused, did not know, walked away or ignored the
   robot is not asked again (another person is); route_exhausted asks again; a leader lost on
-  the carriageway sends the robot back to the sidewalk to ask again; nobody in sight: explore.
+  the carriageway sends the robot back to the sidewalk to ask again; nobody in sight: explore;
+  stuck (the safety guard held the robot 8 s, or there was no direction to set off in): back
+  off from what is in the way, and the branch that was running plans again.
 root:
   type: selector
   name: Recover
   memory: false
   children:
+    - type: sequence
+      name: Unstick
+      memory: false
+      children:
+        - {type: error_is, name: IsStuck, params: {codes: [stuck]}, remap: {error: "{/mission/error}"}}
+        - {type: back_off, name: BackOff}
     - type: sequence
       name: AreYouSure
       memory: false
