@@ -77,6 +77,10 @@ class WorldSource:
     path: Path | None = None
     blocks: tuple[int, int] | None = None
     seed: int = 0
+    knowledge: bool = False
+    """Generated: people's knowledge drawn by ace_bt.sim.knowledge (issue 15's rates)."""
+    goal_hops: tuple[int, int] | None = None
+    """Generated: the goal this many intersections from the start."""
 
     @property
     def name(self) -> str:
@@ -97,7 +101,20 @@ class WorldSource:
 
         if self.path is not None:
             return load_world(self.path)
-        return load_world(generate_world(self.blocks, self.seed), source=self.label)
+        return load_world(
+            generate_world(self.blocks, self.seed, params=self.gen_params()), source=self.label
+        )
+
+    def gen_params(self) -> Any:
+        """The generator's options this source asks for (None: its defaults)."""
+        if not self.knowledge and self.goal_hops is None:
+            return None
+        from ace_bt.sim.generate import GenParams
+        from ace_bt.sim.knowledge import KnowledgeRates
+
+        return GenParams(
+            knowledge=KnowledgeRates() if self.knowledge else None, goal_hops=self.goal_hops
+        )
 
 
 @dataclass(frozen=True)
@@ -274,7 +291,11 @@ def _worlds(doc: Any, file: str | None) -> tuple[WorldSource, ...]:
         elif isinstance(item, dict) and set(item) == {"generate"}:
             gen = item["generate"]
             expect_keys(
-                gen, required=("seed",), optional=("blocks",), file=file, where=f"{where}.generate"
+                gen,
+                required=("seed",),
+                optional=("blocks", "knowledge", "goal_hops"),
+                file=file,
+                where=f"{where}.generate",
             )
             blocks, seed = gen.get("blocks", [3, 3]), gen["seed"]
             if not (
@@ -293,7 +314,36 @@ def _worlds(doc: Any, file: str | None) -> tuple[WorldSource, ...]:
                 raise _err(
                     f"{SEED_RULE}, got {seed!r}", file, gen, "seed", f"{where}.generate.seed"
                 )
-            out.append(WorldSource(blocks=(blocks[0], blocks[1]), seed=seed))
+            knowledge, hops = gen.get("knowledge", False), gen.get("goal_hops")
+            if not isinstance(knowledge, bool):
+                raise _err(
+                    "knowledge is true or false (people's knowledge drawn from the seed)",
+                    file,
+                    gen,
+                    "knowledge",
+                    f"{where}.generate.knowledge",
+                )
+            if hops is not None and not (
+                isinstance(hops, list)
+                and len(hops) == 2
+                and all(isinstance(h, int) and not isinstance(h, bool) for h in hops)
+                and 0 <= hops[0] <= hops[1]
+            ):
+                raise _err(
+                    "goal_hops is [low, high] intersections, 0 <= low <= high, e.g. [4, 8]",
+                    file,
+                    gen,
+                    "goal_hops",
+                    f"{where}.generate.goal_hops",
+                )
+            out.append(
+                WorldSource(
+                    blocks=(blocks[0], blocks[1]),
+                    seed=seed,
+                    knowledge=knowledge,
+                    goal_hops=(hops[0], hops[1]) if hops is not None else None,
+                )
+            )
         else:
             raise _err(
                 "a world is a file path or {generate: {blocks: [N, M], seed: S}}",

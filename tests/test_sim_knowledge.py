@@ -84,3 +84,44 @@ def test_drawn_people_load_into_a_world_and_answer_as_drawn():
     sim.say(Utterance(sim.time, Question.HELP, "Cafe"))
     replies = [r for _ in range(20) for r in sim.step(VelocityCommand(0.0, 0.0)).replies]
     assert [r.kind for r in replies] == [ReplyKind.REFUSE]
+
+
+# ======================================================= wired into the generator ==
+
+
+def test_the_generator_draws_people_s_knowledge_from_the_seed_and_the_goal_hops_away():
+    """GenParams.knowledge: every person's knows / misleads / dialogue drawn from its own
+    stream of the seed, after every other draw (the city itself is the same as without);
+    GenParams.goal_hops: the goal that many streets from the start."""
+    from ace_bt.sim.generate import GenParams, generate_world
+
+    opts = GenParams(knowledge=KnowledgeRates(), goal_hops=(4, 8))
+    plain = generate_world((3, 3), 200001)
+    city = generate_world((3, 3), 200001, params=opts)
+    again = generate_world((3, 3), 200001, params=opts)
+    assert city == again  # seeded
+    assert city["areas"] == plain["areas"] and city["obstacles"] == plain["obstacles"]
+    assert [p["at"] for p in city["pedestrians"]] == [p["at"] for p in plain["pedestrians"]]
+    knows = [p["knows"] for p in city["pedestrians"]]
+    assert all(k is False or (isinstance(k, dict) and 1 <= k["legs"] <= 3) for k in knows)
+    assert any(k is not False for k in knows)
+    xs = sorted({v[0] for v in city["intersections"].values()})
+    ys = sorted({v[1] for v in city["intersections"].values()})
+
+    def nearest(pt):
+        return (
+            min(range(len(xs)), key=lambda i: abs(xs[i] - pt[0])),
+            min(range(len(ys)), key=lambda j: abs(ys[j] - pt[1])),
+        )
+
+    (si, sj) = nearest(city["robot"]["start"])
+    (gi, gj) = nearest(next(iter(city["places"].values())))
+    assert 4 <= abs(si - gi) + abs(sj - gj) <= 8
+    load_world(city)  # a valid world
+
+
+def test_goal_hops_a_city_cannot_meet_is_named():
+    from ace_bt.sim.generate import GenerationError, GenParams, generate_world
+
+    with pytest.raises(GenerationError, match="goal_hops"):
+        generate_world((1, 1), 0, params=GenParams(goal_hops=(5, 8)))

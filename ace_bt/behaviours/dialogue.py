@@ -163,9 +163,10 @@ class ApproachPedestrian(TalkingBehaviour):
                 self.log_event("person_lost", track=self._target)
                 self.done_with(self._target, None)
                 return self._give_up()
+            lead = self._crossing(pose) is not None
             found = self._this_side(
                 candidates(
-                    self.fresh_tracks(self.params.max_age), pose, mem, self.params.max_range
+                    self.fresh_tracks(self.params.max_age), pose, mem, self.params.max_range, lead
                 ),
                 pose,
             )
@@ -310,6 +311,16 @@ class AskDirections(TalkingBehaviour):
         self._pose_asked: Pose2D | None = None
         self._person: int | None = self.value("engaged_in")
         self._where: Track | None = None
+        mem, g, pose = self.memory(), self.route(), self.pose()
+        # someone who told the way before, met again where the street must be crossed, is
+        # only asked to lead
+        self._lead_only = (
+            mem is not None
+            and self._person in mem.told
+            and g is not None
+            and pose is not None
+            and crossing_bearing(g, pose) is not None
+        )
 
     def update(self) -> Status:
         pose = self.pose()
@@ -340,6 +351,9 @@ class AskDirections(TalkingBehaviour):
         if kind in _FAILURES:
             return self._end(_FAILURES[kind], f"{kind.value} to {step.value}", thank=True)
         if step == Question.HELP:
+            if self._lead_only:
+                self.log_event("ask_to_lead", track=self._person)
+                return self.after_answer(pose)
             return self._ask(Question.DIRECTION)
         if step == Question.DIRECTION:
             if reply.coarse_bearing is None:
@@ -401,6 +415,7 @@ class AskDirections(TalkingBehaviour):
             self._set_output("set_error", ErrorCode.ROUTE_CONFLICT.value)
             self.feedback_message = "the answer conflicts with the route graph"
             return Status.FAILURE
+        mem.told.add(int(self._person))  # type: ignore[arg-type]
         return self.after_answer(pose)
 
     def _here_first(self, answer: Answer) -> Answer:
@@ -432,6 +447,9 @@ class AskDirections(TalkingBehaviour):
         g = self.route()
         across = crossing_bearing(g, pose) if g is not None else None
         if across is not None and self.params.ask_crossing:
+            mem = self.memory()
+            if mem is not None and self._person is not None:
+                mem.lead_asked.add(int(self._person))
             return self._ask(Question.CROSS_STREET, float(wrap_angle(across - pose.theta)))
         return self._thank_and_succeed()
 
@@ -488,6 +506,9 @@ class ConfirmAnswer(AskDirections):
             return Status.RUNNING
         if ReplyKind(reply.kind) is ReplyKind.YES:
             result = g.confirm(self.now())
+            mem = self.memory()
+            if mem is not None:
+                mem.told.add(int(self._person))
             self.log_event(
                 "confirmed", track=self._person, lowered=[list(e) for e in result.lowered]
             )

@@ -380,16 +380,23 @@ class PersonVisibleParams:
 
 
 def candidates(
-    tracks: list[Track], pose: Pose2D, mem: MissionMemory, max_range: float
+    tracks: list[Track], pose: Pose2D, mem: MissionMemory, max_range: float, lead: bool = False
 ) -> list[Track]:
     """The tracked people the robot may still ask, nearest first: within ``max_range``, not
-    asked before (by track id, nor standing where someone was asked), not the leader."""
+    asked before (by track id, nor standing where someone was asked), not the leader. With
+    ``lead`` (a street to cross here) also those who told the way and were not yet asked to
+    lead (:attr:`MissionMemory.told`)."""
     out = []
     for tr in tracks:
-        if tr.id in mem.asked or tr.id == mem.leader:
+        if tr.id == mem.leader or tr.id in mem.lead_asked:
             continue
-        if math.hypot(tr.vx, tr.vy) < 0.3 and any(
-            math.hypot(tr.x - ax, tr.y - ay) < 1.2 for ax, ay in mem.asked_at
+        may_lead = lead and tr.id in mem.told
+        if tr.id in mem.asked and not may_lead:
+            continue
+        if (
+            not may_lead
+            and math.hypot(tr.vx, tr.vy) < 0.3
+            and any(math.hypot(tr.x - ax, tr.y - ay) < 1.2 for ax, ay in mem.asked_at)
         ):
             continue
         d = math.hypot(tr.x - pose.x, tr.y - pose.y)

@@ -77,6 +77,11 @@ class MissionMemory:
     asked_at: list[tuple[float, float]] = field(default_factory=list)
     """Where they stood when asked (a person standing there again under a new track id is
     the same person)."""
+    told: set[int] = field(default_factory=set)
+    """Track ids of the people who told the way: still asked to lead across, once, when the
+    robot reached the street they sent it over (they stand near; SPEC: one lead each)."""
+    lead_asked: set[int] = field(default_factory=set)
+    """Track ids of the people already asked to lead across."""
     leader: int | None = None
     """Track id of the person who agreed to lead the robot across, while they do."""
     cross_from: tuple[float, float] | None = None

@@ -31,6 +31,7 @@ import numpy as np
 from ace_bt.errors import InputError
 from ace_bt.robot import RobotSpec
 from ace_bt.sim.geom import polygon_distance, segment_distance
+from ace_bt.sim.knowledge import KnowledgeRates, draw_knowledge
 from ace_bt.sim.spec import box_polygon, circle_polygon
 
 DEFAULT_BLOCKS = (3, 3)
@@ -90,6 +91,13 @@ class GenParams:
     standing: tuple[int, int] = (6, 12)  # standing people besides the one on the course
     course_length: tuple[float, float] = (200.0, 400.0)  # the loop-and-revisit is cut to this
     tries: int = 12  # redraws before giving up
+    # People's knowledge and manners (ace_bt.sim.knowledge, issue 15's rates): None keeps
+    # the plain rule (80% know the whole way); given, every person's knows / misleads /
+    # dialogue is drawn from its own stream of the seed, after every other draw.
+    knowledge: KnowledgeRates | None = None
+    # The goal place this many intersections from the start (streets walked between the
+    # nearest intersections, inclusive range); None: anywhere far from the start.
+    goal_hops: tuple[int, int] | None = None
 
 
 def _r(v: float) -> float:
@@ -759,11 +767,49 @@ class _City:
                 pt = ring.point(t)
                 if self._clear_of_crossings(pt, 1.0) and all(abs(t - c) > 4.0 for c in ring.cuts):
                     cands.append(pt)
+        hops = self.p.goal_hops
+        if hops is not None:
+            cands = [q for q in cands if hops[0] <= self.hops(a_far_from, q) <= hops[1]]
+            if not cands:  # drawn afresh, since the city's other draws are done
+                for _ in range(200):
+                    key = keys[int(rng.integers(0, len(keys)))]
+                    ring = self.rings[key]
+                    t = float(rng.uniform(0.0, ring.perimeter()))
+                    pt = ring.point(t)
+                    if (
+                        hops[0] <= self.hops(a_far_from, pt) <= hops[1]
+                        and self._clear_of_crossings(pt, 1.0)
+                        and all(abs(t - c) > 4.0 for c in ring.cuts)
+                    ):
+                        cands.append(pt)
         if not cands:
             cands = [self.rings[keys[0]].point(0.0)]
         far = sorted(cands, key=lambda q: -float(np.hypot(*(q - a_far_from))))
         pick = far[int(rng.integers(0, max(1, len(far) // 4)))]
         return name, [_r(pick[0]), _r(pick[1])]
+
+    def nearest_intersection(self, pt: np.ndarray) -> tuple[int, int]:
+        """(i, j) of the intersection nearest ``pt``."""
+        i = int(np.argmin([abs(pt[0] - x) for x in self.X]))
+        j = int(np.argmin([abs(pt[1] - y) for y in self.Y]))
+        return i, j
+
+    def hops(self, a: np.ndarray, b: np.ndarray) -> int:
+        """Streets walked between the intersections nearest ``a`` and ``b`` (the grid's
+        Manhattan distance)."""
+        (ia, ja), (ib, jb) = self.nearest_intersection(a), self.nearest_intersection(b)
+        return abs(ia - ib) + abs(ja - jb)
+
+    def knowledge(self) -> None:
+        """Every person's knows / misleads / dialogue drawn by :func:`draw_knowledge` from a
+        stream of its own (GenParams.knowledge), replacing the plain rule's ``knows``."""
+        rates = self.p.knowledge
+        if rates is None:
+            return
+        krng = np.random.default_rng(self.rng.integers(0, 2**63))
+        for q in self.people:
+            q.pop("knows", None)
+            q.update(draw_knowledge(krng, rates))
 
 
 def _length(pts: list[np.ndarray]) -> float:
@@ -805,6 +851,12 @@ def _check_params(p: GenParams, nx: int, ny: int) -> None:
         raise bad("course_length", "a course shorter than 50 m cannot loop round a block")
     if p.tries < 1:
         raise bad("tries", "at least one try")
+    if p.goal_hops is not None:
+        lo, hi = p.goal_hops
+        if not (isinstance(lo, int) and isinstance(hi, int) and 0 <= lo <= hi):
+            raise bad("goal_hops", "goal_hops is (low, high) intersections, 0 <= low <= high")
+        if lo > nx + ny:
+            raise bad("goal_hops", f"a {nx} x {ny} city has no two intersections {lo} apart")
     unknown = [k for k in p.furniture if k not in FURNITURE_KINDS]
     if unknown:
         raise bad(
@@ -838,6 +890,11 @@ def _draw(nx: int, ny: int, p: GenParams, rng: np.random.Generator, name: str) -
         city.walkers()
     # without ramps no street can be crossed: the goal lies on the start's block
     goal, goal_xy = city.goal(start, list(city.rings) if p.ramps else [a_key])
+    if p.goal_hops is not None and not (
+        p.goal_hops[0] <= city.hops(start, np.asarray(goal_xy)) <= p.goal_hops[1]
+    ):
+        return f"no goal {p.goal_hops[0]}-{p.goal_hops[1]} intersections from the start"
+    city.knowledge()
     yaw = math.degrees(math.atan2(pts[1][1] - start[1], pts[1][0] - start[0]))
     inters = {
         city.iid(i, j): [_r(city.X[i]), _r(city.Y[j])] for i in range(nx + 1) for j in range(ny + 1)
