@@ -20,6 +20,7 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
+import numpy as np
 from py_trees.common import Status
 
 from ace_bt.behaviours.mission import _IN, _KEYS, MissionBehaviour, candidates, ports
@@ -56,6 +57,7 @@ def _talk_ports() -> tuple[dict[str, PortInformation], dict[str, PortInformation
         "replies": PortInformation(tuple, required=False, description="this tick's HRI replies"),
         "goal_name": PortInformation(str, required=False, description="the place to reach"),
         "engaged_in": PortInformation(int, required=False, description="the person engaged"),
+        "carriageway": _IN["carriageway"],
     }
     outs = {**outs, "say": PortInformation(Utterance, description="what to say")}
     keys = {
@@ -63,6 +65,7 @@ def _talk_ports() -> tuple[dict[str, PortInformation], dict[str, PortInformation
         "replies": "/hri/replies",
         "goal_name": "/goal_name",
         "engaged_in": "/mission/engaged_track",
+        "carriageway": "/carriageway",
         "say": "/hri/say",
     }
     return ins, outs, keys
@@ -151,7 +154,6 @@ class ApproachPedestrian(TalkingBehaviour):
         self._since = self.now()
         self._last_goal = None
         self._aim: tuple[float, float] | None = None
-        self._chosen_at: tuple[float, float] | None = None
 
     def update(self) -> Status:
         pose, mem, t = self.pose(), self.memory(), self.now()
@@ -174,7 +176,6 @@ class ApproachPedestrian(TalkingBehaviour):
                 return self.fail(ErrorCode.NO_PERSON_FOUND, "nobody in sight")
             person = found[0]
             self._target, self._since = person.id, t
-            self._chosen_at = (pose.x, pose.y)
             self.engage(person.id)
             self.log_event("approach", track=person.id, at=[person.x, person.y])
         if t - self._since > self.params.timeout_s:
@@ -214,25 +215,23 @@ class ApproachPedestrian(TalkingBehaviour):
 
     def _spot(self, person: Track, pose: Pose2D, stand: float) -> tuple[float, float]:
         """Where to stand to talk: on the robot's side of the person; but when they will be
-        asked to lead across, beside them, off their way to the crossing — which starts about
-        where the robot stood when it chose them (it had walked to the end of the sidewalk):
-        they then walk past the robot, not through it. A spot the robot does not fit in (in
-        the fused grid) is not taken."""
+        asked to lead across, beside them, off their way: they walk the direction across (to
+        the ramp, then over the street), so the robot stands to one side of that line (the
+        side nearer the robot, of those it fits in, in the fused grid and off the perceived
+        carriageway): they then walk past the robot, not through it."""
         crossing = self._crossing(pose)
-        start = self._chosen_at or (pose.x, pose.y)
         if crossing is not None:
-            ax, ay = start[0] - person.x, start[1] - person.y
-            d = math.hypot(ax, ay)
-            if d > 0.5:
-                spots = []
-                for sign in (1.0, -1.0):  # either side of the person's way to the crossing
-                    bx = person.x - sign * stand * ay / d
-                    by = person.y + sign * stand * ax / d
-                    fx, fy = nearest_free(self.grid(), bx, by)
-                    if math.hypot(fx - bx, fy - by) < 0.2:
-                        spots.append((math.hypot(bx - start[0], by - start[1]), (bx, by)))
-                if spots:
-                    return max(spots)[1]
+            ux, uy = math.cos(crossing[0]), math.sin(crossing[0])
+            cw = self.value("carriageway")
+            spots = []
+            for sign in (1.0, -1.0):  # either side of the person's way across
+                bx, by = person.x - sign * stand * uy, person.y + sign * stand * ux
+                fx, fy = nearest_free(self.grid(), bx, by)
+                on_road = cw is not None and bool(cw.at(np.array([[bx, by]]))[0])
+                if math.hypot(fx - bx, fy - by) < 0.2 and not on_road:
+                    spots.append((math.hypot(bx - pose.x, by - pose.y), (bx, by)))
+            if spots:
+                return min(spots)[1]
         dx, dy = pose.x - person.x, pose.y - person.y
         d = max(math.hypot(dx, dy), 1e-6)
         if d < stand:  # already closer than the spot: stay, only turn
@@ -608,8 +607,15 @@ class FollowPersonAcrossStreet(TalkingBehaviour):
         else:
             gx = leader.x - self.params.distance * dx / d
             gy = leader.y - self.params.distance * dy / d
+        # a point behind the leader may lie on a ramp's side curb (occupied in g^f): the
+        # nearest cell the robot fits in instead (the leader waits there for the robot)
+        gx, gy = nearest_free(self.grid(), gx, gy, search=1.5)
         last = self._last_goal
-        if last is None or math.hypot(last.x - gx, last.y - gy) > 0.4:
+        if (
+            last is None
+            or math.hypot(last.x - gx, last.y - gy) > 0.4
+            or nearest_free(self.grid(), last.x, last.y, search=1.5) != (last.x, last.y)
+        ):  # moved on, or what was free when chosen is seen occupied now
             self.set_goal(NavGoal(gx, gy, 0.3, allow_carriageway=True))
         self.feedback_message = f"following person {leader.id} across"
 
