@@ -30,6 +30,7 @@ from ace_bt.messages import (
     HRI_REPLY_TIMEOUT_S,
     HriReply,
     NavGoal,
+    NavState,
     Question,
     ReplyKind,
     Track,
@@ -240,9 +241,17 @@ class ApproachPedestrian(TalkingBehaviour):
 
     def _head_for(self, person: Track, pose: Pose2D) -> None:
         """Talking distance from the person (see :meth:`_spot`), facing them; the spot is
-        kept while they stand (re-aimed when they moved)."""
+        kept while they stand (re-aimed when they moved, or when navigation reached it and
+        the robot is still out of hearing: the spot was chosen from afar, where the track's
+        position and the pose estimate are less sure)."""
         stand = self.params.gap + ROBOT_RADIUS + PERSON_RADIUS
-        if self._aim is None or math.hypot(person.x - self._aim[0], person.y - self._aim[1]) > 0.4:
+        nav = self.value("nav_status")
+        there = nav is not None and nav.state is NavState.REACHED and nav.goal == self._last_goal
+        if (
+            self._aim is None
+            or math.hypot(person.x - self._aim[0], person.y - self._aim[1]) > 0.4
+            or there
+        ):
             self._aim = (person.x, person.y)
             gx, gy = self._spot(person, pose, stand)
             heading = math.atan2(person.y - gy, person.x - gx)
@@ -560,6 +569,7 @@ class FollowPersonAcrossStreet(TalkingBehaviour):
         self._seen = self.now()
         self._still_since: float | None = None
         self._last_goal = None
+        self._trail: list[tuple[float, float]] = []  # where the leader walked
 
     def update(self) -> Status:
         pose, mem, t = self.pose(), self.memory(), self.now()
@@ -575,6 +585,9 @@ class FollowPersonAcrossStreet(TalkingBehaviour):
         if self._start is None:
             self._start = (leader.x, leader.y)
             self.log_event("crossing_begun", track=leader.id)
+        trail = self._trail
+        if not trail or math.hypot(leader.x - trail[-1][0], leader.y - trail[-1][1]) >= 0.2:
+            trail.append((leader.x, leader.y))
         if t - self._since > self.params.timeout_s:
             return self._lost(mem, "the crossing takes too long")
         travelled = math.hypot(leader.x - self._start[0], leader.y - self._start[1])
@@ -587,8 +600,9 @@ class FollowPersonAcrossStreet(TalkingBehaviour):
         return Status.RUNNING
 
     def _follow(self, leader: Track, pose: Pose2D) -> None:
-        """``distance`` behind the leader along the direction across (their way over the
-        street), stepping aside when they walk at the robot."""
+        """``distance`` behind the leader along the way they walked (in their footsteps: over
+        the middle of the ramps, not across a ramp's side curb), or along the direction
+        across while they have hardly set off; stepping aside when they walk at the robot."""
         dx, dy = leader.x - pose.x, leader.y - pose.y
         d = max(math.hypot(dx, dy), 1e-6)
         bearing = float(wrap_angle(math.atan2(dy, dx) - pose.theta))
@@ -596,8 +610,14 @@ class FollowPersonAcrossStreet(TalkingBehaviour):
         mem = self.memory()
         across = mem.cross_bearing if mem is not None else None
         coming = (leader.vx * -dx + leader.vy * -dy) / d > 0.2
+        behind = self._behind_on_trail(self.params.distance)
         if d < 1.5 and coming:  # they walk at the robot: out of their way
             gx, gy = pose.x - 1.2 * dx / d, pose.y - 1.2 * dy / d
+        elif behind is not None:
+            if math.hypot(behind[0] - pose.x, behind[1] - pose.y) < 0.3 and d <= 2.5:
+                self.set_goal(None)  # in their footsteps, close enough: wait
+                return
+            gx, gy = behind
         elif across is not None:
             gx = leader.x - self.params.distance * math.cos(across)
             gy = leader.y - self.params.distance * math.sin(across)
@@ -618,6 +638,19 @@ class FollowPersonAcrossStreet(TalkingBehaviour):
         ):  # moved on, or what was free when chosen is seen occupied now
             self.set_goal(NavGoal(gx, gy, 0.3, allow_carriageway=True))
         self.feedback_message = f"following person {leader.id} across"
+
+    def _behind_on_trail(self, back: float) -> tuple[float, float] | None:
+        """The point of the leader's trail ``back`` metres (walked) behind them, or None
+        while they have walked less than that."""
+        trail = self._trail
+        left = back
+        for (x1, y1), (x0, y0) in zip(reversed(trail), list(reversed(trail))[1:], strict=False):
+            seg = math.hypot(x1 - x0, y1 - y0)
+            if seg >= left:
+                f = left / seg
+                return (x1 + f * (x0 - x1), y1 + f * (y0 - y1))
+            left -= seg
+        return None
 
     def _crossed(self, mem: Any, leader: Track) -> Status:
         self.say(Question.THANKS)
