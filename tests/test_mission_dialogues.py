@@ -485,3 +485,54 @@ def test_way_ahead_tells_a_closed_sidewalk_from_an_open_one():
     gap = closed.copy()
     gap.prob[rows[0] + 5 : rows[0] + 15, col : col + 2] = 0.05  # a 1 m gap in the fence
     assert way_ahead(gap, pose, 0.0)
+
+
+def test_the_robot_follows_in_the_leader_s_footsteps(ace_blackboard):
+    """The leader walks 3 m east to a ramp, then north over the street: the robot's goal is
+    1.6 m behind them along the way they walked (on the ramp's line), not 1.6 m behind them
+    along the direction across (beside the ramp, where its side curb is)."""
+    from ace_bt.behaviours.dialogue import FollowPersonAcrossStreet
+    from ace_bt.geometry import Pose2D
+    from ace_bt.messages import Track
+    from ace_bt.mission import IntersectionMatcher, RouteGraph
+    from ace_bt.mission.memory import MissionEvents, MissionMemory
+
+    bb = ace_blackboard.storage
+    graph = RouteGraph()
+    mem = MissionMemory(IntersectionMatcher(graph), MissionEvents())
+    mem.leader, mem.cross_from, mem.cross_bearing = 7, (0.0, 0.0), 1.5708  # across: north
+    bb.update({"/route": graph, "/mission/state": mem, "/mission/leader": 7})
+    follow = _wired(FollowPersonAcrossStreet)
+    walk = [(1.0 + 0.25 * k, 0.0) for k in range(13)] + [(4.0, 0.25 * k) for k in range(1, 5)]
+    for k, (x, y) in enumerate(walk):
+        t = 0.25 * k
+        vx, vy = (1.0, 0.0) if y == 0.0 else (0.0, 1.0)
+        bb.update(
+            {"/time": t, "/pose": Pose2D(0.0, 0.0, 0.0), "/tracks": (Track(7, x, y, vx, vy, t),)}
+        )
+        follow.tick_once()
+    goal = bb["/nav/goal"]
+    # the leader at (4, 1): 1.6 m back along the walk is (3.4, 0), on the eastward leg
+    assert goal.allow_carriageway
+    assert goal.x == pytest.approx(3.4, abs=0.45) and goal.y == pytest.approx(0.0, abs=0.3)
+
+
+def test_someone_who_told_the_way_is_asked_to_lead_but_not_asked_again():
+    """candidates(): a person who answered (MissionMemory.told) is a candidate again only
+    where a street must be crossed (lead=True), and only until asked to lead."""
+    from ace_bt.behaviours.mission import candidates
+    from ace_bt.geometry import Pose2D
+    from ace_bt.messages import Track
+    from ace_bt.mission import IntersectionMatcher, RouteGraph
+    from ace_bt.mission.memory import MissionMemory
+
+    mem = MissionMemory(IntersectionMatcher(RouteGraph()))
+    anna, bob = Track(1, 2.0, 0.0, 0.0, 0.0, 0.0), Track(2, 3.0, 0.0, 0.0, 0.0, 0.0)
+    mem.asked |= {1, 2}
+    mem.asked_at += [(2.0, 0.0), (3.0, 0.0)]
+    mem.told.add(1)  # anna told the way; bob refused
+    here = Pose2D(0.0, 0.0, 0.0)
+    assert candidates([anna, bob], here, mem, 15.0) == []
+    assert candidates([anna, bob], here, mem, 15.0, lead=True) == [anna]
+    mem.lead_asked.add(1)
+    assert candidates([anna, bob], here, mem, 15.0, lead=True) == []

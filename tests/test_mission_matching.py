@@ -312,3 +312,20 @@ def test_the_tail_just_turned_at_is_made_metric_not_the_head():
         assert {r.reason for r in results[5:]} == {"merged"}
         assert g.nodes["N1"].metric and math.dist(g.nodes["N1"].xy, (30.0, 0.0)) < 0.6
         assert not g.nodes["G"].metric
+
+
+@pytest.mark.parametrize(("leg", "accepted"), [(11.0, True), (50.0, False)])
+def test_a_junction_pointed_at_diagonally_from_its_corner_is_accepted_on_a_short_leg(leg, accepted):
+    """Asked beside a corner, people point at the junction's centre, 36 degrees off the
+    street the robot will arrive by (munich_mini's first answer): on an 11 m leg that is
+    the corner's geometry (MatchParams.corner_offset), on a 50 m leg a wrong junction."""
+    off = math.radians(-36.0)
+    g = RouteGraph()
+    g.add_answer(Answer(Pose2D(0, 0, 0), off, (Turn.STRAIGHT,), 0.0))
+    g.begin_edge(("S", "N1"), Pose2D(0, 0, 0), 0.0)
+    m = IntersectionMatcher(g)
+    xy = (leg * math.cos(off), leg * math.sin(off))
+    rs = detections(g, m, xy, CROSS, n=5)
+    assert g.nodes["N1"].metric is accepted
+    if not accepted:
+        assert {r.reason for r in rs} == {"arrival_bearing"}
