@@ -20,6 +20,7 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
+import numpy as np
 from py_trees.common import Status
 
 from ace_bt.behaviours.mission import _IN, _KEYS, MissionBehaviour, candidates, ports
@@ -29,6 +30,7 @@ from ace_bt.messages import (
     HRI_REPLY_TIMEOUT_S,
     HriReply,
     NavGoal,
+    NavState,
     Question,
     ReplyKind,
     Track,
@@ -56,6 +58,7 @@ def _talk_ports() -> tuple[dict[str, PortInformation], dict[str, PortInformation
         "replies": PortInformation(tuple, required=False, description="this tick's HRI replies"),
         "goal_name": PortInformation(str, required=False, description="the place to reach"),
         "engaged_in": PortInformation(int, required=False, description="the person engaged"),
+        "carriageway": _IN["carriageway"],
     }
     outs = {**outs, "say": PortInformation(Utterance, description="what to say")}
     keys = {
@@ -63,6 +66,7 @@ def _talk_ports() -> tuple[dict[str, PortInformation], dict[str, PortInformation
         "replies": "/hri/replies",
         "goal_name": "/goal_name",
         "engaged_in": "/mission/engaged_track",
+        "carriageway": "/carriageway",
         "say": "/hri/say",
     }
     return ins, outs, keys
@@ -151,7 +155,6 @@ class ApproachPedestrian(TalkingBehaviour):
         self._since = self.now()
         self._last_goal = None
         self._aim: tuple[float, float] | None = None
-        self._chosen_at: tuple[float, float] | None = None
 
     def update(self) -> Status:
         pose, mem, t = self.pose(), self.memory(), self.now()
@@ -163,9 +166,10 @@ class ApproachPedestrian(TalkingBehaviour):
                 self.log_event("person_lost", track=self._target)
                 self.done_with(self._target, None)
                 return self._give_up()
+            lead = self._crossing(pose) is not None
             found = self._this_side(
                 candidates(
-                    self.fresh_tracks(self.params.max_age), pose, mem, self.params.max_range
+                    self.fresh_tracks(self.params.max_age), pose, mem, self.params.max_range, lead
                 ),
                 pose,
             )
@@ -173,7 +177,6 @@ class ApproachPedestrian(TalkingBehaviour):
                 return self.fail(ErrorCode.NO_PERSON_FOUND, "nobody in sight")
             person = found[0]
             self._target, self._since = person.id, t
-            self._chosen_at = (pose.x, pose.y)
             self.engage(person.id)
             self.log_event("approach", track=person.id, at=[person.x, person.y])
         if t - self._since > self.params.timeout_s:
@@ -213,25 +216,23 @@ class ApproachPedestrian(TalkingBehaviour):
 
     def _spot(self, person: Track, pose: Pose2D, stand: float) -> tuple[float, float]:
         """Where to stand to talk: on the robot's side of the person; but when they will be
-        asked to lead across, beside them, off their way to the crossing — which starts about
-        where the robot stood when it chose them (it had walked to the end of the sidewalk):
-        they then walk past the robot, not through it. A spot the robot does not fit in (in
-        the fused grid) is not taken."""
+        asked to lead across, beside them, off their way: they walk the direction across (to
+        the ramp, then over the street), so the robot stands to one side of that line (the
+        side nearer the robot, of those it fits in, in the fused grid and off the perceived
+        carriageway): they then walk past the robot, not through it."""
         crossing = self._crossing(pose)
-        start = self._chosen_at or (pose.x, pose.y)
         if crossing is not None:
-            ax, ay = start[0] - person.x, start[1] - person.y
-            d = math.hypot(ax, ay)
-            if d > 0.5:
-                spots = []
-                for sign in (1.0, -1.0):  # either side of the person's way to the crossing
-                    bx = person.x - sign * stand * ay / d
-                    by = person.y + sign * stand * ax / d
-                    fx, fy = nearest_free(self.grid(), bx, by)
-                    if math.hypot(fx - bx, fy - by) < 0.2:
-                        spots.append((math.hypot(bx - start[0], by - start[1]), (bx, by)))
-                if spots:
-                    return max(spots)[1]
+            ux, uy = math.cos(crossing[0]), math.sin(crossing[0])
+            cw = self.value("carriageway")
+            spots = []
+            for sign in (1.0, -1.0):  # either side of the person's way across
+                bx, by = person.x - sign * stand * uy, person.y + sign * stand * ux
+                fx, fy = nearest_free(self.grid(), bx, by)
+                on_road = cw is not None and bool(cw.at(np.array([[bx, by]]))[0])
+                if math.hypot(fx - bx, fy - by) < 0.2 and not on_road:
+                    spots.append((math.hypot(bx - pose.x, by - pose.y), (bx, by)))
+            if spots:
+                return min(spots)[1]
         dx, dy = pose.x - person.x, pose.y - person.y
         d = max(math.hypot(dx, dy), 1e-6)
         if d < stand:  # already closer than the spot: stay, only turn
@@ -240,9 +241,17 @@ class ApproachPedestrian(TalkingBehaviour):
 
     def _head_for(self, person: Track, pose: Pose2D) -> None:
         """Talking distance from the person (see :meth:`_spot`), facing them; the spot is
-        kept while they stand (re-aimed when they moved)."""
+        kept while they stand (re-aimed when they moved, or when navigation reached it and
+        the robot is still out of hearing: the spot was chosen from afar, where the track's
+        position and the pose estimate are less sure)."""
         stand = self.params.gap + ROBOT_RADIUS + PERSON_RADIUS
-        if self._aim is None or math.hypot(person.x - self._aim[0], person.y - self._aim[1]) > 0.4:
+        nav = self.value("nav_status")
+        there = nav is not None and nav.state is NavState.REACHED and nav.goal == self._last_goal
+        if (
+            self._aim is None
+            or math.hypot(person.x - self._aim[0], person.y - self._aim[1]) > 0.4
+            or there
+        ):
             self._aim = (person.x, person.y)
             gx, gy = self._spot(person, pose, stand)
             heading = math.atan2(person.y - gy, person.x - gx)
@@ -310,6 +319,16 @@ class AskDirections(TalkingBehaviour):
         self._pose_asked: Pose2D | None = None
         self._person: int | None = self.value("engaged_in")
         self._where: Track | None = None
+        mem, g, pose = self.memory(), self.route(), self.pose()
+        # someone who told the way before, met again where the street must be crossed, is
+        # only asked to lead
+        self._lead_only = (
+            mem is not None
+            and self._person in mem.told
+            and g is not None
+            and pose is not None
+            and crossing_bearing(g, pose) is not None
+        )
 
     def update(self) -> Status:
         pose = self.pose()
@@ -340,6 +359,9 @@ class AskDirections(TalkingBehaviour):
         if kind in _FAILURES:
             return self._end(_FAILURES[kind], f"{kind.value} to {step.value}", thank=True)
         if step == Question.HELP:
+            if self._lead_only:
+                self.log_event("ask_to_lead", track=self._person)
+                return self.after_answer(pose)
             return self._ask(Question.DIRECTION)
         if step == Question.DIRECTION:
             if reply.coarse_bearing is None:
@@ -401,6 +423,7 @@ class AskDirections(TalkingBehaviour):
             self._set_output("set_error", ErrorCode.ROUTE_CONFLICT.value)
             self.feedback_message = "the answer conflicts with the route graph"
             return Status.FAILURE
+        mem.told.add(int(self._person))  # type: ignore[arg-type]
         return self.after_answer(pose)
 
     def _here_first(self, answer: Answer) -> Answer:
@@ -432,6 +455,9 @@ class AskDirections(TalkingBehaviour):
         g = self.route()
         across = crossing_bearing(g, pose) if g is not None else None
         if across is not None and self.params.ask_crossing:
+            mem = self.memory()
+            if mem is not None and self._person is not None:
+                mem.lead_asked.add(int(self._person))
             return self._ask(Question.CROSS_STREET, float(wrap_angle(across - pose.theta)))
         return self._thank_and_succeed()
 
@@ -488,6 +514,9 @@ class ConfirmAnswer(AskDirections):
             return Status.RUNNING
         if ReplyKind(reply.kind) is ReplyKind.YES:
             result = g.confirm(self.now())
+            mem = self.memory()
+            if mem is not None:
+                mem.told.add(int(self._person))
             self.log_event(
                 "confirmed", track=self._person, lowered=[list(e) for e in result.lowered]
             )
@@ -540,6 +569,7 @@ class FollowPersonAcrossStreet(TalkingBehaviour):
         self._seen = self.now()
         self._still_since: float | None = None
         self._last_goal = None
+        self._trail: list[tuple[float, float]] = []  # where the leader walked
 
     def update(self) -> Status:
         pose, mem, t = self.pose(), self.memory(), self.now()
@@ -555,6 +585,9 @@ class FollowPersonAcrossStreet(TalkingBehaviour):
         if self._start is None:
             self._start = (leader.x, leader.y)
             self.log_event("crossing_begun", track=leader.id)
+        trail = self._trail
+        if not trail or math.hypot(leader.x - trail[-1][0], leader.y - trail[-1][1]) >= 0.2:
+            trail.append((leader.x, leader.y))
         if t - self._since > self.params.timeout_s:
             return self._lost(mem, "the crossing takes too long")
         travelled = math.hypot(leader.x - self._start[0], leader.y - self._start[1])
@@ -567,8 +600,9 @@ class FollowPersonAcrossStreet(TalkingBehaviour):
         return Status.RUNNING
 
     def _follow(self, leader: Track, pose: Pose2D) -> None:
-        """``distance`` behind the leader along the direction across (their way over the
-        street), stepping aside when they walk at the robot."""
+        """``distance`` behind the leader along the way they walked (in their footsteps: over
+        the middle of the ramps, not across a ramp's side curb), or along the direction
+        across while they have hardly set off; stepping aside when they walk at the robot."""
         dx, dy = leader.x - pose.x, leader.y - pose.y
         d = max(math.hypot(dx, dy), 1e-6)
         bearing = float(wrap_angle(math.atan2(dy, dx) - pose.theta))
@@ -576,8 +610,14 @@ class FollowPersonAcrossStreet(TalkingBehaviour):
         mem = self.memory()
         across = mem.cross_bearing if mem is not None else None
         coming = (leader.vx * -dx + leader.vy * -dy) / d > 0.2
+        behind = self._behind_on_trail(self.params.distance)
         if d < 1.5 and coming:  # they walk at the robot: out of their way
             gx, gy = pose.x - 1.2 * dx / d, pose.y - 1.2 * dy / d
+        elif behind is not None:
+            if math.hypot(behind[0] - pose.x, behind[1] - pose.y) < 0.3 and d <= 2.5:
+                self.set_goal(None)  # in their footsteps, close enough: wait
+                return
+            gx, gy = behind
         elif across is not None:
             gx = leader.x - self.params.distance * math.cos(across)
             gy = leader.y - self.params.distance * math.sin(across)
@@ -587,10 +627,30 @@ class FollowPersonAcrossStreet(TalkingBehaviour):
         else:
             gx = leader.x - self.params.distance * dx / d
             gy = leader.y - self.params.distance * dy / d
+        # a point behind the leader may lie on a ramp's side curb (occupied in g^f): the
+        # nearest cell the robot fits in instead (the leader waits there for the robot)
+        gx, gy = nearest_free(self.grid(), gx, gy, search=1.5)
         last = self._last_goal
-        if last is None or math.hypot(last.x - gx, last.y - gy) > 0.4:
+        if (
+            last is None
+            or math.hypot(last.x - gx, last.y - gy) > 0.4
+            or nearest_free(self.grid(), last.x, last.y, search=1.5) != (last.x, last.y)
+        ):  # moved on, or what was free when chosen is seen occupied now
             self.set_goal(NavGoal(gx, gy, 0.3, allow_carriageway=True))
         self.feedback_message = f"following person {leader.id} across"
+
+    def _behind_on_trail(self, back: float) -> tuple[float, float] | None:
+        """The point of the leader's trail ``back`` metres (walked) behind them, or None
+        while they have walked less than that."""
+        trail = self._trail
+        left = back
+        for (x1, y1), (x0, y0) in zip(reversed(trail), list(reversed(trail))[1:], strict=False):
+            seg = math.hypot(x1 - x0, y1 - y0)
+            if seg >= left:
+                f = left / seg
+                return (x1 + f * (x0 - x1), y1 + f * (y0 - y1))
+            left -= seg
+        return None
 
     def _crossed(self, mem: Any, leader: Track) -> Status:
         self.say(Question.THANKS)
