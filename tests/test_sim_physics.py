@@ -223,3 +223,17 @@ def test_nobody_drives_off_the_map():
     drive(sim, 1.0, 6.0)
     assert sim.true_pose_world().y <= 30.0 - 0.4 + 0.03
     assert [c["with"] for c in sim.collisions] == ["bounds"]
+
+
+def test_a_curb_collision_says_where_robot_pose_and_contact_point():
+    sim = sim_at((5, 12, -90))  # on the street facing the curb (y = 10) 2 m away
+    drive(sim, 0.8, 6.0)
+    events = [e for e in sim.drain_events() if e["event"] == "collision"]
+    assert len(events) == 1 and len(sim.collisions) == 1
+    ev, c = events[0], sim.collisions[0]
+    assert ev["with"] == c["with"] == "curb" and ev["t"] == c["t"]
+    # the robot's centre one radius (+ the curb segment's 0.02 m) north of the curb, heading south
+    assert ev["x"] == pytest.approx(5.0, abs=0.02)
+    assert ev["y"] == pytest.approx(10.0 + 0.4 + 0.02, abs=0.06)
+    assert ev["heading"] == pytest.approx(-np.pi / 2, abs=0.01)
+    assert ev["contact"] == pytest.approx([5.0, 10.0], abs=0.06)  # on the curb line

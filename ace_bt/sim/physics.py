@@ -10,6 +10,7 @@ is not: sensing (the lasers cast their own rays in :mod:`ace_bt.sim.lasers`) or 
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import pymunk
 
@@ -24,6 +25,25 @@ PEDESTRIAN_TYPE = 3
 CURB_RADIUS = 0.02
 EDGE_RADIUS = 0.01
 PEDESTRIAN_RADIUS = 0.25
+
+
+@dataclass(frozen=True)
+class Contact:
+    """One contact start: what was hit, the robot's true pose then (world frame) and, when
+    pymunk reports one, the contact point on the other shape (world frame). Truth, for the
+    simulator's collision events only."""
+
+    label: str
+    pose: tuple[float, float, float]
+    point: tuple[float, float] | None
+
+    def event_fields(self) -> dict:
+        """The keys a collision event adds beside ``with`` (rounded to the millimetre)."""
+        x, y, th = self.pose
+        out: dict = {"x": round(x, 3), "y": round(y, 3), "heading": round(th, 4)}
+        if self.point is not None:
+            out["contact"] = [round(self.point[0], 3), round(self.point[1], 3)]
+        return out
 
 
 class Physics:
@@ -41,7 +61,7 @@ class Physics:
         self.space.iterations = 10
         self.labels: dict[int, tuple[str, str]] = {}  # shape id -> (object key, label)
         self.touching: dict[str, int] = {}  # object key -> shapes of it in contact
-        self.contacts: list[str] = []
+        self.contacts: list[Contact] = []
         static = self.space.static_body
         for i, ob in enumerate(obstacles):
             if not ground.blocks(ob):
@@ -101,7 +121,7 @@ class Physics:
         key, label = self._other(arbiter)
         n = self.touching.get(key, 0)
         if n == 0:
-            self.contacts.append(label)
+            self.contacts.append(Contact(label, self.pose, _contact_point(arbiter)))
         self.touching[key] = n + 1
 
     def _separate(self, arbiter: pymunk.Arbiter, space: pymunk.Space, data: object) -> None:
@@ -121,8 +141,8 @@ class Physics:
         """Command the robot's forward speed and turn rate (differential drive)."""
         self._target = (v, omega)
 
-    def step(self, dt: float, substeps: int = 2) -> list[str]:
-        """Advance the space by dt; returns the labels of contacts that started."""
+    def step(self, dt: float, substeps: int = 2) -> list[Contact]:
+        """Advance the space by dt; returns the contacts that started (see :class:`Contact`)."""
         self.contacts = []
         for _ in range(substeps):
             self.space.step(dt / substeps)
@@ -133,3 +153,15 @@ class Physics:
         """The robot's true (x, y, theta), world frame."""
         p = self.robot.position
         return (float(p.x), float(p.y), float(wrap_angle(self.robot.angle)))
+
+
+def _contact_point(arbiter: pymunk.Arbiter) -> tuple[float, float] | None:
+    """The first contact point on the shape the robot touched, or None when pymunk gives no
+    point (a sensor-like begin without points)."""
+    pts = arbiter.contact_point_set.points
+    if not pts:
+        return None
+    a, _ = arbiter.shapes
+    # point_a lies on the arbiter's first shape, point_b on the second: take the other's
+    p = pts[0].point_b if a.collision_type == ROBOT_TYPE else pts[0].point_a
+    return (float(p.x), float(p.y))

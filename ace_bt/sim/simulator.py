@@ -153,8 +153,8 @@ class Simulator:
         self.time = self.steps * self.dt
         t = self.time
         for h in hits:
-            self._collisions.append({"t": t, "with": h})
-            self._events.append({"t": t, "event": "collision", "with": h})
+            self._collisions.append({"t": t, "with": h.label, **h.event_fields()})
+            self._events.append({"t": t, "event": "collision", "with": h.label, **h.event_fields()})
         pose = self.physics.pose
         c, s = math.cos(th0), math.sin(th0)
         dxw, dyw = pose[0] - x0, pose[1] - y0
@@ -237,7 +237,9 @@ class Simulator:
     @property
     @truth
     def collisions(self) -> list[dict]:
-        """Every collision so far: ``{"t": time, "with": what}`` (the list itself)."""
+        """Every collision so far: ``{"t": time, "with": what, "x", "y", "heading": the robot's
+        true pose then, "contact": [x, y] on what was hit when pymunk gives it}`` (the list
+        itself; world frame)."""
         return self._collisions
 
     @truth
