@@ -6,7 +6,9 @@ the previous scan and the short height memory of the last scans (:mod:`.ace_memo
 the column test that finds curb faces), and counted into the grid g^t
 (:mod:`.counting_grid`), which here forgets people who walked by (bounded evidence, and the
 cloud's rays clear tall evidence they pass through; ``max_hits``/``tall_z`` = inf: §2's
-count for ever). What it is not: the rule itself (documented, with its open choices
+count for ever), and counts the lips of height steps along the scan line as blocked
+(:func:`.ace_core.step_lips`: a drop seen from above has no face to hit). What it is not:
+the rule itself (documented, with its open choices
 and measured effects, in :mod:`.ace_core`).
 """
 
@@ -16,7 +18,7 @@ from collections import deque
 from dataclasses import dataclass, fields
 
 import numpy as np
-from ace_bt_plugins.traversability.ace_core import AceRule, classify_scan_offset
+from ace_bt_plugins.traversability.ace_core import AceRule, classify_scan_offset, step_lips
 from ace_bt_plugins.traversability.ace_memory import HeightMemory
 from ace_bt_plugins.traversability.counting_grid import CountingGrid
 from ace_bt_plugins.traversability.stage_base import PointClassifierStage
@@ -76,6 +78,14 @@ class AceNeighboursParams:
             robot driving closer sees a cell's object at rising heights (the sensor is 1 m
             up, people 1.7 m tall); a false clearing needs an object whose top was seen and
             lies within this below the ray (a bench seat's top).
+        lip_dz: a step along the scan line higher than this (m) ...
+        lip_slope: ... and steeper than this (height per metre between the two points) has
+            its upper point, the step's lip, non-traversable (:func:`.ace_core.step_lips`: a
+            drop seen from above, e.g. a ramp's side edge from the sidewalk); inf: off ...
+        lip_band: ... with the points of its level within this (m) horizontally ...
+        lip_beams: ... and this many beams of it. The points keep their class (ground is
+            ground, and the next scan inherits from it); g^t counts them as blocked hits,
+            since the step's edge lies in their cells.
     """
 
     k: int = AceRule.k
@@ -100,6 +110,10 @@ class AceNeighboursParams:
     column_dz: float = AceRule.column_dz
     column_overrides_a: bool = AceRule.column_overrides_a
     column_same_beam: bool = AceRule.column_same_beam
+    lip_dz: float = AceRule.lip_dz
+    lip_slope: float = AceRule.lip_slope
+    lip_band: float = AceRule.lip_band
+    lip_beams: int = AceRule.lip_beams
     resolution: float = 0.1
     max_hits: float = 40.0
     tall_z: float = 0.2
@@ -125,7 +139,7 @@ class AceNeighbours:
             params.resolution, max_hits=params.max_hits, tall_z=params.tall_z,
             carve_up=params.tall_up,
         )  # fmt: skip
-        self._stage = PointClassifierStage(self._classify, counts)
+        self._stage = PointClassifierStage(self._classify, counts, self._lips)
 
     def _classify(self, points: np.ndarray) -> np.ndarray:
         prev_pts, prev_trav = self._prev if self._prev is not None else (None, None)
@@ -137,6 +151,9 @@ class AceNeighbours:
         self._prev = (points, trav)
         self._older.append(points)
         return trav
+
+    def _lips(self, points: np.ndarray) -> np.ndarray:
+        return step_lips(points, self.rule)
 
     def update(self, cloud: PointCloud, pose: Pose2D) -> TraversabilityEstimate:
         """Classify one cloud against the previous one and count it into g^t; its rays then

@@ -3,7 +3,8 @@
 What it is: :class:`PointClassifierStage`, which turns each LMS400 cloud into map-frame
 points with the pose estimate, asks a ``classify(points) -> bool array`` function for their
 classes, counts them into g^t (the plugin's :class:`.counting_grid.CountingGrid`; its rays then
-clear the tall evidence they pass through when the grid carves) and returns the
+clear the tall evidence they pass through when the grid carves; a plugin may name points
+whose cells hold an impassable edge, counted blocked whatever their class) and returns the
 :class:`ace_bt.messages.TraversabilityEstimate`.
 g^t is one :class:`.counting_grid.TrackedGrid` updated in place (the same object every call;
 consumers must not modify it; it reports where it changed, for fusion). What it is not: a
@@ -21,6 +22,7 @@ from ace_bt.geometry import Pose2D
 from ace_bt.messages import PointCloud, TraversabilityEstimate
 
 Classifier = Callable[[np.ndarray], np.ndarray]
+Edges = Callable[[np.ndarray], np.ndarray]
 
 
 class PointClassifierStage:
@@ -29,11 +31,15 @@ class PointClassifierStage:
     Args:
         classify: (N, 3) map-frame points (NaN rows possible) -> (N,) bool traversable.
         counts: g^t's counter (its resolution, evidence bound and carving).
+        edges: optional (N, 3) map-frame points -> (N,) bool: points that g^t counts as
+            blocked whatever their class, because an impassable edge lies in their cells
+            (the lip of a step: the ground there is ground, the step beside it is not).
     """
 
-    def __init__(self, classify: Classifier, counts: CountingGrid) -> None:
+    def __init__(self, classify: Classifier, counts: CountingGrid, edges: Edges | None = None):
         self._classify = classify
         self.counts = counts
+        self._edges = edges
 
     def update(self, cloud: PointCloud, pose: Pose2D) -> TraversabilityEstimate:
         """Classify one cloud with the pose estimate and count it into g^t."""
@@ -42,7 +48,8 @@ class PointClassifierStage:
         trav &= ~np.isnan(points).any(axis=1)
         here = np.array([pose.x, pose.y])
         self.counts.cover(here, here)
-        self.counts.add(points[:, :2], trav, cloud.stamp)
+        counted = trav if self._edges is None else trav & ~self._edges(points)
+        self.counts.add(points[:, :2], counted, cloud.stamp)
         self.counts.carve(sensor_in_map(cloud, pose), points, trav, cloud.stamp)
         assert self.counts.grid is not None
         return TraversabilityEstimate(cloud.stamp, points, trav, self.counts.grid)
