@@ -78,8 +78,8 @@ def _on_boundary(polygon: np.ndarray, p: np.ndarray, tol: float = 0.01) -> bool:
     return False
 
 
-def occupied_share(grid: OccupancyGrid, pts_map: np.ndarray, tol_m: float = 0.05) -> float:
-    """Share of map-frame points with an occupied g^t cell within ``tol_m`` of them."""
+def occupied_mask(grid: OccupancyGrid, pts_map: np.ndarray, tol_m: float = 0.05) -> np.ndarray:
+    """(N,) bool: map-frame points with an occupied g^t cell within ``tol_m`` of them."""
     occ = grid.prob >= P_OCC
     hit = np.zeros(len(pts_map), dtype=bool)
     for dx in (-tol_m, 0.0, tol_m):
@@ -88,7 +88,7 @@ def occupied_share(grid: OccupancyGrid, pts_map: np.ndarray, tol_m: float = 0.05
             ok = grid.in_bounds(rc)
             r, c = rc[ok, 0], rc[ok, 1]
             hit[np.nonzero(ok)[0]] |= occ[r, c]
-    return float(hit.mean()) if len(hit) else float("nan")
+    return hit
 
 
 @dataclass
@@ -97,6 +97,7 @@ class EdgeRecord:
 
     edge: SideEdge
     share: float | None = None  # occupied share when the robot's edge first came near
+    occupied: np.ndarray | None = None  # ... per sample (SideEdge.samples order)
     t_near: float | None = None
     least_gap: float = float("inf")  # least robot-edge distance over the episode (m)
 
@@ -107,7 +108,7 @@ class RampEdgeWatch:
 
     Args:
         near_m: the robot's edge within this of a side edge is "near" (issue 14: 0.6 m).
-        tol_m: see :func:`occupied_share`.
+        tol_m: see :func:`occupied_mask`.
         ramps: only side edges of these ramp areas (indices into the ground's areas); None:
             every ramp.
     """
@@ -141,10 +142,12 @@ class RampEdgeWatch:
             if rec.share is not None or gap > self.near_m:
                 continue
             rec.t_near = episode.t
+            samples = rec.edge.samples()
             if trav is None:
-                rec.share = 0.0
-                continue
-            # world -> true robot frame -> where the estimate puts the robot in the map
-            robot = true.inverse_transform_points(rec.edge.samples())
-            pts = episode.perception.pose.transform_points(robot)
-            rec.share = occupied_share(trav.grid, pts, self.tol_m)
+                rec.occupied = np.zeros(len(samples), dtype=bool)
+            else:
+                # world -> true robot frame -> where the estimate puts the robot in the map
+                robot = true.inverse_transform_points(samples)
+                pts = episode.perception.pose.transform_points(robot)
+                rec.occupied = occupied_mask(trav.grid, pts, self.tol_m)
+            rec.share = float(rec.occupied.mean())

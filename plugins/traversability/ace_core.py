@@ -82,11 +82,10 @@ switched off, which gives the paper's rule in its components form):
   cells hold a majority of blocked hits. Without it a drop is blocked only through its lower
   side being non-traversable, and a lower level joined to the robot's by a ramp is
   traversable (known limits, below): the ramp's own side edges (a step from 0 at its top to
-  the full curb
-  at its foot, between the ramp and the raised sidewalk beside it) and the curb next to a
-  ramp showed no occupied cells from the sidewalk, and the robot cut over them (issue 14,
-  item 5: generated cities, curb contacts of every planner). The lips keep their class (they
-  are ground, and the next scan inherits from them as before);
+  the full curb at its foot, between the ramp and the raised sidewalk beside it) and the
+  curb next to a ramp showed no occupied cells from the sidewalk, and the robot cut over
+  them (issue 14, item 5: generated cities, curb contacts of every planner). The lips keep
+  their class (they are ground, and the next scan inherits from them as before);
   :class:`.ace_neighbours.AceNeighbours` counts them into g^t as blocked hits, because the
   step's edge lies in their cells. Ramps climb at most 0.1 per metre; a drop's shadow is
   about range / sensor height ≈ 2.5 times its height long, a slope of 0.4. Measured on the
