@@ -17,6 +17,7 @@ import math
 import numpy as np
 import pytest
 from ace_bt_plugins.traversability.ace_core import AceRule, step_lips
+from ace_bt_plugins.traversability.counting_grid import CountingGrid
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -124,16 +125,19 @@ def _scan_line(z: np.ndarray, x: float = 2.8, spacing: float = 0.017) -> np.ndar
     return np.stack([np.full(len(z), x), (np.arange(len(z)) - len(z) / 2) * spacing, z], axis=1)
 
 
-def test_a_drop_marks_its_upper_side_within_the_band_only() -> None:
+def test_a_drop_marks_its_upper_point_and_g_t_its_cell() -> None:
     z = np.where(np.arange(120) < 60, 0.0, -0.12)
     pts = _scan_line(z)
     pts[60:, 1] += 0.25  # the step's shadow: the first lower point 0.25 m further on
     lips = step_lips(pts, AceRule())
-    y_lip = pts[59, 1]
-    assert lips[59] and not lips[60:].any()
-    assert (np.abs(pts[lips, 1] - y_lip) <= 0.1 + 1e-9).all()
-    assert lips.sum() == 1 + int(0.1 // 0.017)
+    assert np.nonzero(lips)[0].tolist() == [59]
     assert not step_lips(pts, AceRule(lip_dz=math.inf)).any()
+    counts = CountingGrid(0.1)
+    counts.cover(np.zeros(2), np.zeros(2))
+    cell = counts.in_cells_of(pts[:, :2], lips)
+    rc = counts.grid.world_to_cell(pts[:, :2])
+    assert (cell == (rc == rc[59]).all(axis=1)).all()  # the lip's cell, nothing else
+    assert 1 < cell.sum() <= 7
 
 
 def test_a_step_up_marks_its_top_and_nan_rows_are_skipped() -> None:
@@ -141,7 +145,7 @@ def test_a_step_up_marks_its_top_and_nan_rows_are_skipped() -> None:
     pts = _scan_line(z)
     pts[38:40] = np.nan  # beams without return just before the step
     lips = step_lips(pts, AceRule())
-    assert lips[40] and not lips[:40].any()
+    assert np.nonzero(lips)[0].tolist() == [40]
 
 
 @settings(max_examples=40, deadline=None)

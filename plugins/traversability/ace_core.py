@@ -72,26 +72,23 @@ switched off, which gives the paper's rule in its components form):
   (seed 2: 0.069 -> 0.000 and 0.664 -> 0.027); level 0.996 -> 0.995 and 0.992 -> 0.990,
   ramps unchanged within 0.001. Cost ~0.25 ms per 211-point scan (unloaded).
 
-- ``lip_dz`` (with ``lip_slope``, ``lip_band``, ``lip_beams``): the *lips* of height steps
-  along the scan line (:func:`step_lips`), for g^t rather than the classes. Where two
-  consecutive valid points differ in height by more than ``lip_dz`` and more steeply than
-  ``lip_slope`` per metre between them, the upper one lies at the step's edge (a drop seen
-  from above shows no face: the scan line jumps from the lip over the step's shadow to the
-  lower ground), and so do the points of the same level (within ``z_diff`` of it) within
-  ``lip_band`` horizontally of it, up to ``lip_beams`` beams away, so that the edge's g^t
-  cells hold a majority of blocked hits. Without it a drop is blocked only through its lower
+- ``lip_dz`` (with ``lip_slope``): the *lips* of height steps along the scan line
+  (:func:`step_lips`), for g^t rather than the classes. Where two consecutive valid points
+  differ in height by more than ``lip_dz`` and more steeply than ``lip_slope`` per metre
+  between them, the upper one lies at the step's edge (a drop seen from above shows no face:
+  the scan line jumps from the lip over the step's shadow to the lower ground; a step seen
+  from below, from its face to its top). Without it a drop is blocked only through its lower
   side being non-traversable, and a lower level joined to the robot's by a ramp is
   traversable (known limits, below): the ramp's own side edges (a step from 0 at its top to
   the full curb at its foot, between the ramp and the raised sidewalk beside it) and the
   curb next to a ramp showed no occupied cells from the sidewalk, and the robot cut over
   them (issue 14, item 5: generated cities, curb contacts of every planner). The lips keep
   their class (they are ground, and the next scan inherits from them as before);
-  :class:`.ace_neighbours.AceNeighbours` counts them into g^t as blocked hits, because the
-  step's edge lies in their cells. Ramps climb at most 0.1 per metre; a drop's shadow is
-  about range / sensor height ≈ 2.5 times its height long, a slope of 0.4. Measured on the
-  synthetic scenes of tests/test_traversability_ace.py (sidewalk with a bench and a car
-  body, crossing, drop; with and without shaking), every level point the lips add to g^t's
-  blocked hits lies within 0.15 m of a step.
+  :class:`.ace_neighbours.AceNeighbours` counts every point in a lip's g^t cell as blocked,
+  because the step's edge lies in that cell (one point among the cell's ~5 of a scan line
+  would not make it occupied; the cells beside it keep their counts). Ramps climb at most
+  0.1 per metre; a drop's shadow is about range / sensor height ≈ 2.5 times its height
+  long, a slope of 0.4.
 
 Known limits (measured): under shaking, the first scan or two that reach a face head-on
 can still be traversable (the shaking pitch puts them inside the band of (a) before the
@@ -171,8 +168,6 @@ class AceRule:
         lip_dz: consecutive valid points of a scan more than this apart in height (m) ...
         lip_slope: ... and more steeply than this (height / horizontal distance) mark a
             step; its upper point is a lip (see :func:`step_lips`); inf: off.
-        lip_band: points of the lip's level within this horizontal distance of it (m) ...
-        lip_beams: ... and this many beams are lips too.
         The "paper" rule uses k, z_lower, z_upper and z_diff only; the lips are not part of
         the classification (:func:`step_lips`, used by the stage for g^t).
     """
@@ -204,8 +199,6 @@ class AceRule:
     column_same_beam: bool = True
     lip_dz: float = 0.025
     lip_slope: float = 0.15
-    lip_band: float = 0.1
-    lip_beams: int = 12
 
     def __post_init__(self) -> None:
         if self.rule not in RULES:
@@ -271,17 +264,12 @@ def classify_scan_offset(
 
 
 def step_lips(points: np.ndarray, rule: AceRule) -> np.ndarray:
-    """(N,) bool: the lips of height steps along the scan line (module docstring, ``lip_dz``).
-
-    A step lies between consecutive valid points (NaN rows skipped) more than ``lip_dz``
-    apart in height and steeper than ``lip_slope``; its upper point is a lip, and so is
-    every valid point within ``lip_beams`` beams of it, within ``lip_band`` horizontally and
-    within ``z_diff`` in height (the lip's own level, never the lower side).
-    """
+    """(N,) bool: the lips of height steps along the scan line (module docstring, ``lip_dz``):
+    of two consecutive valid points (NaN rows skipped) more than ``lip_dz`` apart in height
+    and steeper than ``lip_slope``, the upper one."""
     points = np.asarray(points, dtype=float)
-    n = len(points)
-    out = np.zeros(n, dtype=bool)
-    if not math.isfinite(rule.lip_dz) or n < 2:
+    out = np.zeros(len(points), dtype=bool)
+    if not math.isfinite(rule.lip_dz) or len(points) < 2:
         return out
     idx = np.nonzero(~np.isnan(points).any(axis=1))[0]
     if len(idx) < 2:
@@ -289,22 +277,8 @@ def step_lips(points: np.ndarray, rule: AceRule) -> np.ndarray:
     p = points[idx]
     dz = np.diff(p[:, 2])
     dxy = np.hypot(np.diff(p[:, 0]), np.diff(p[:, 1]))
-    step = (np.abs(dz) > rule.lip_dz) & (np.abs(dz) > rule.lip_slope * dxy)
-    if not step.any():
-        return out
-    j = np.nonzero(step)[0]
-    upper = np.where(dz[j] < 0, j, j + 1)  # position in ``idx`` of the step's upper point
-    lip = np.zeros(len(idx), dtype=bool)
-    lip[upper] = True
-    seeds = np.nonzero(lip)[0]
-    for off in range(-rule.lip_beams, rule.lip_beams + 1):
-        q = seeds + off
-        ok = (q >= 0) & (q < len(idx))
-        s, q = seeds[ok], q[ok]
-        near = np.hypot(p[q, 0] - p[s, 0], p[q, 1] - p[s, 1]) <= rule.lip_band
-        level = np.abs(p[q, 2] - p[s, 2]) < rule.z_diff
-        lip[q[near & level]] = True
-    out[idx[lip]] = True
+    j = np.nonzero((np.abs(dz) > rule.lip_dz) & (np.abs(dz) > rule.lip_slope * dxy))[0]
+    out[idx[np.where(dz[j] < 0, j, j + 1)]] = True
     return out
 
 

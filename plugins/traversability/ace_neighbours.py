@@ -6,8 +6,8 @@ the previous scan and the short height memory of the last scans (:mod:`.ace_memo
 the column test that finds curb faces), and counted into the grid g^t
 (:mod:`.counting_grid`), which here forgets people who walked by (bounded evidence, and the
 cloud's rays clear tall evidence they pass through; ``max_hits``/``tall_z`` = inf: §2's
-count for ever), and counts the lips of height steps along the scan line as blocked
-(:func:`.ace_core.step_lips`: a drop seen from above has no face to hit). What it is not:
+count for ever), and counts the cells of the lips of height steps along the scan line as
+blocked (:func:`.ace_core.step_lips`: a drop seen from above has no face to hit). What it is not:
 the rule itself (documented, with its open choices
 and measured effects, in :mod:`.ace_core`).
 """
@@ -80,12 +80,13 @@ class AceNeighboursParams:
             lies within this below the ray (a bench seat's top).
         lip_dz: a step along the scan line higher than this (m) ...
         lip_slope: ... and steeper than this (height per metre between the two points) has
-            its upper point, the step's lip, non-traversable (:func:`.ace_core.step_lips`: a
-            drop seen from above, e.g. a ramp's side edge from the sidewalk); inf: off ...
-        lip_band: ... with the points of its level within this (m) horizontally ...
-        lip_beams: ... and this many beams of it. The points keep their class (ground is
-            ground, and the next scan inherits from it); g^t counts them as blocked hits,
-            since the step's edge lies in their cells.
+            its upper point, the step's lip when it is traversable ground
+            (:func:`.ace_core.step_lips`: a drop seen from above, e.g. a ramp's side edge
+            from the sidewalk), counted into g^t with every
+            point of its cell as blocked (the step's edge lies in that cell); the points
+            keep their class (the next scan inherits from them); inf: off ...
+        lip_weight: ... and each lip as this many further blocked hits of its cell (scan
+            lines that cross the edge's cell beside their lip count ground there).
     """
 
     k: int = AceRule.k
@@ -112,8 +113,7 @@ class AceNeighboursParams:
     column_same_beam: bool = AceRule.column_same_beam
     lip_dz: float = AceRule.lip_dz
     lip_slope: float = AceRule.lip_slope
-    lip_band: float = AceRule.lip_band
-    lip_beams: int = AceRule.lip_beams
+    lip_weight: float = 4.0
     resolution: float = 0.1
     max_hits: float = 40.0
     tall_z: float = 0.2
@@ -139,7 +139,7 @@ class AceNeighbours:
             params.resolution, max_hits=params.max_hits, tall_z=params.tall_z,
             carve_up=params.tall_up,
         )  # fmt: skip
-        self._stage = PointClassifierStage(self._classify, counts, self._lips)
+        self._stage = PointClassifierStage(self._classify, counts, self._lips, params.lip_weight)
 
     def _classify(self, points: np.ndarray) -> np.ndarray:
         prev_pts, prev_trav = self._prev if self._prev is not None else (None, None)
@@ -152,8 +152,10 @@ class AceNeighbours:
         self._older.append(points)
         return trav
 
-    def _lips(self, points: np.ndarray) -> np.ndarray:
-        return step_lips(points, self.rule)
+    def _lips(self, points: np.ndarray, traversable: np.ndarray) -> np.ndarray:
+        # ground only: a person's or an obstacle's edge is blocked already, and the ground
+        # round a walker's feet must stay free to be cleared by later rays
+        return step_lips(points, self.rule) & traversable
 
     def update(self, cloud: PointCloud, pose: Pose2D) -> TraversabilityEstimate:
         """Classify one cloud against the previous one and count it into g^t; its rays then

@@ -248,6 +248,21 @@ class CountingGrid:
         np.add.at(self.tall_sum[..., 2], idx, 1.0)
 
     # -- extent -------------------------------------------------------------------------
+    def in_cells_of(self, xy: np.ndarray, seeds: np.ndarray) -> np.ndarray:
+        """(N,) bool: which of the (N, 2) points (NaN rows never) share a cell with one of
+        the points ``seeds`` marks; works on the cell lattice before the grid exists too."""
+        xy = np.asarray(xy, dtype=float)
+        seeds = np.asarray(seeds, dtype=bool)
+        out = np.zeros(len(xy), dtype=bool)
+        ok = ~np.isnan(xy).any(axis=1)
+        if not (seeds & ok).any():
+            return out
+        origin = np.array(self.grid.origin) if self.grid is not None else np.zeros(2)
+        rc = np.floor((xy[ok] - origin) / self.resolution).astype(np.int64)
+        key = rc[:, 0] * 1_000_003 + rc[:, 1]  # more cells than any grid has in a row
+        out[ok] = np.isin(key, key[seeds[ok]])
+        return out
+
     def cover(self, lo: np.ndarray, hi: np.ndarray) -> None:
         """Create or grow the grid so the box from ``lo`` to ``hi`` (x, y) lies inside."""
         if self.grid is None:
