@@ -5,8 +5,8 @@ its two side edges is a step from 0 at the ramp's top to the full curb at its fo
 in the simulator wherever it exceeds 3 cm). Seen from the sidewalk it is a drop with no face
 to hit, and the ramp below it is traversable (the region grows down the ramp): before the
 lips of height steps counted in g^t (:func:`ace_bt_plugins.traversability.ace_core.step_lips`),
-no cell along a side edge was occupied and the robot cut over them (generated cities, all
-planners). The whole default pipeline drives the course here, from the sidewalk down the
+few cells along a side edge were occupied and the robot cut over them (generated cities,
+all planners). The whole default pipeline drives the course here, from the sidewalk down the
 ramp at 20-65° to its axis, over the crosswalk and up the ramp opposite.
 """
 
@@ -85,10 +85,10 @@ def _on_side_edge(contact, edges) -> bool:
 @pytest.mark.parametrize(("alpha", "side"), [(20, 1), (35, -1), (50, 1), (65, -1)])
 def test_corner_ramp_side_edges_occupied_when_near_and_kept_clear(alpha, side) -> None:
     """The side edge on the robot's approach side: at least 80% of its cells occupied in g^t
-    when the robot's edge first comes within 0.6 m of it (measured 1.0, 0.95, 1.0, 0.95 in
-    the order of the cases; with ``lip_dz = inf``, as before the lips: 0.55, 0.10, 0.0, 0.05,
+    when the robot's edge first comes within 0.6 m of it (measured 1.0, 1.0, 0.9, 0.9 in the
+    order of the cases; with ``lip_dz = inf``, as before the lips: 0.55, 0.10, 0.0, 0.05,
     and at 50° from the east the robot touched that edge); no side edge touched (least gap
-    > 0, measured 0.28-0.47 m); at 20-50° the course ends at the goal without any contact.
+    > 0, measured 0.33-0.37 m); at 20-50° the course ends at the goal without any contact.
 
     Not asserted (a limit of its own): at 65° (and 70°) the robot turns towards the ramp
     with the curb beside it less than the LMS400's reach (2.3 m) ahead, so g^t never sees
