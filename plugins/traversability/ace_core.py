@@ -84,11 +84,15 @@ switched off, which gives the paper's rule in its components form):
   curb next to a ramp showed no occupied cells from the sidewalk, and the robot cut over
   them (issue 14, item 5: generated cities, curb contacts of every planner). The lips keep
   their class (they are ground, and the next scan inherits from them as before);
-  :class:`.ace_neighbours.AceNeighbours` counts every point in a lip's g^t cell as blocked,
-  because the step's edge lies in that cell (one point among the cell's ~5 of a scan line
-  would not make it occupied; the cells beside it keep their counts). Ramps climb at most
-  0.1 per metre; a drop's shadow is about range / sensor height ≈ 2.5 times its height
-  long, a slope of 0.4.
+  :class:`.ace_neighbours.AceNeighbours` counts, for each traversable lip, every point in
+  its g^t cell as blocked and the lip as ``lip_weight`` further blocked hits, because the
+  step's edge lies in that cell (one point among the cell's ~5 of a scan line would not make
+  it occupied, nor would the lip's cell alone when other scan lines cross the edge's cell
+  beside their lips: measured on tests/test_traversability_ramp_edges.py's corner ramp,
+  0.6-1.0 of a side edge's cells occupied without the weight, 0.8-1.0 with 4; the cells
+  beside keep their counts: a band of the lip's level 0.1 m wide stopped the robot beside a
+  person on a 3 m sidewalk, generated city seed 1). Ramps climb at most 0.1 per metre; a
+  drop's shadow is about range / sensor height ≈ 2.5 times its height long, a slope of 0.4.
 
 Known limits (measured): under shaking, the first scan or two that reach a face head-on
 can still be traversable (the shaking pitch puts them inside the band of (a) before the
