@@ -90,9 +90,12 @@ switched off, which gives the paper's rule in its components form):
   it occupied, nor would the lip's cell alone when other scan lines cross the edge's cell
   beside their lips: measured on tests/test_traversability_ramp_edges.py's corner ramp,
   0.6-1.0 of a side edge's cells occupied without the weight, 0.8-1.0 with 4; the cells
-  beside keep their counts: a band of the lip's level 0.1 m wide stopped the robot beside a
-  person on a 3 m sidewalk, generated city seed 1). Ramps climb at most 0.1 per metre; a
-  drop's shadow is about range / sensor height ≈ 2.5 times its height long, a slope of 0.4.
+  beside keep their counts). The cost: the cell holding a curb's edge is now occupied from
+  the sidewalk too, so the sidewalk is up to one cell narrower in g^t than before (generated
+  city seed 1, course seed 1: the legacy dynamic_window no longer squeezes between the curb
+  and a person standing 1.55 m from it, and the run ends stuck at 40 s). Ramps climb at
+  most 0.1 per metre; a drop's shadow is about range / sensor height ≈ 2.5 times its height
+  long, a slope of 0.4.
 
 Known limits (measured): under shaking, the first scan or two that reach a face head-on
 can still be traversable (the shaking pitch puts them inside the band of (a) before the
