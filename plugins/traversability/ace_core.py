@@ -72,6 +72,31 @@ switched off, which gives the paper's rule in its components form):
   (seed 2: 0.069 -> 0.000 and 0.664 -> 0.027); level 0.996 -> 0.995 and 0.992 -> 0.990,
   ramps unchanged within 0.001. Cost ~0.25 ms per 211-point scan (unloaded).
 
+- ``lip_dz`` (with ``lip_slope``): the *lips* of height steps along the scan line
+  (:func:`step_lips`), for g^t rather than the classes. Where two consecutive valid points
+  differ in height by more than ``lip_dz`` and more steeply than ``lip_slope`` per metre
+  between them, the upper one lies at the step's edge (a drop seen from above shows no face:
+  the scan line jumps from the lip over the step's shadow to the lower ground; a step seen
+  from below, from its face to its top). Without it a drop is blocked only through its lower
+  side being non-traversable, and a lower level joined to the robot's by a ramp is
+  traversable (known limits, below): the ramp's own side edges (a step from 0 at its top to
+  the full curb at its foot, between the ramp and the raised sidewalk beside it) and the
+  curb next to a ramp showed no occupied cells from the sidewalk, and the robot cut over
+  them (issue 14, item 5: generated cities, curb contacts of every planner). The lips keep
+  their class (they are ground, and the next scan inherits from them as before);
+  :class:`.ace_neighbours.AceNeighbours` counts, for each traversable lip, every point in
+  its g^t cell as blocked and the lip as ``lip_weight`` further blocked hits, because the
+  step's edge lies in that cell (one point among the cell's ~5 of a scan line would not make
+  it occupied, nor would the lip's cell alone when other scan lines cross the edge's cell
+  beside their lips: measured on tests/test_traversability_ramp_edges.py's corner ramp,
+  0.6-1.0 of a side edge's cells occupied without the weight, 0.8-1.0 with 4; the cells
+  beside keep their counts). The cost: the cell holding a curb's edge is now occupied from
+  the sidewalk too, so the sidewalk is up to one cell narrower in g^t than before (generated
+  city seed 1, course seed 1: the legacy dynamic_window no longer squeezes between the curb
+  and a person standing 1.55 m from it, and the run ends stuck at 40 s). Ramps climb at
+  most 0.1 per metre; a drop's shadow is about range / sensor height ≈ 2.5 times its height
+  long, a slope of 0.4.
+
 Known limits (measured): under shaking, the first scan or two that reach a face head-on
 can still be traversable (the shaking pitch puts them inside the band of (a) before the
 column has formed: the remaining misses, 0.006 of face points on seed 1, 0.027 on seed 2);
@@ -147,7 +172,11 @@ class AceRule:
             condition (a) (shaking moves face points into it).
         column_same_beam: the memory's frame follows each beam's median height change
             (else the nearest-neighbour common mode of the links).
-        The "paper" rule uses k, z_lower, z_upper and z_diff only.
+        lip_dz: consecutive valid points of a scan more than this apart in height (m) ...
+        lip_slope: ... and more steeply than this (height / horizontal distance) mark a
+            step; its upper point is a lip (see :func:`step_lips`); inf: off.
+        The "paper" rule uses k, z_lower, z_upper and z_diff only; the lips are not part of
+        the classification (:func:`step_lips`, used by the stage for g^t).
     """
 
     k: int = 5
@@ -175,6 +204,8 @@ class AceRule:
     column_dz: float = 0.02
     column_overrides_a: bool = True
     column_same_beam: bool = True
+    lip_dz: float = 0.025
+    lip_slope: float = 0.15
 
     def __post_init__(self) -> None:
         if self.rule not in RULES:
@@ -237,6 +268,25 @@ def classify_scan_offset(
     if rule.rule == "paper":
         return _classify_paper(points, prev_points, prev_traversable, a, rule), 0.0
     return _classify_components(points, prev_points, prev_traversable, a, rule, older, memory)
+
+
+def step_lips(points: np.ndarray, rule: AceRule) -> np.ndarray:
+    """(N,) bool: the lips of height steps along the scan line (module docstring, ``lip_dz``):
+    of two consecutive valid points (NaN rows skipped) more than ``lip_dz`` apart in height
+    and steeper than ``lip_slope``, the upper one."""
+    points = np.asarray(points, dtype=float)
+    out = np.zeros(len(points), dtype=bool)
+    if not math.isfinite(rule.lip_dz) or len(points) < 2:
+        return out
+    idx = np.nonzero(~np.isnan(points).any(axis=1))[0]
+    if len(idx) < 2:
+        return out
+    p = points[idx]
+    dz = np.diff(p[:, 2])
+    dxy = np.hypot(np.diff(p[:, 0]), np.diff(p[:, 1]))
+    j = np.nonzero((np.abs(dz) > rule.lip_dz) & (np.abs(dz) > rule.lip_slope * dxy))[0]
+    out[idx[np.where(dz[j] < 0, j, j + 1)]] = True
+    return out
 
 
 # ------------------------------------------------------------------------ candidates --
