@@ -33,6 +33,7 @@ TRUTH = {
     "goal_point_world": (True,),
     "goal_distance": (False,),
     "pedestrian_poses_world": (),
+    "pedestrian_near": ((0.0, 0.0), 0.6),
     "stats": (),
     "drain_events": (),
     "collisions": None,  # properties
