@@ -24,6 +24,8 @@ import os
 import subprocess
 import sys
 import tempfile
+import threading
+import time
 from collections.abc import Iterable
 from concurrent.futures import ThreadPoolExecutor, as_completed
 from dataclasses import dataclass
@@ -158,7 +160,7 @@ def run_job_isolated(job: Job, timeout_s: float | None) -> dict[str, Any]:
     with tempfile.TemporaryDirectory(prefix="ace-bt-job-") as tmp:
         row_file = Path(tmp) / "row.json"
         cmd = [sys.executable, "-m", "ace_bt.sweep", "--job", json.dumps(dataclasses.asdict(job))]
-        cmd += ["--row", str(row_file)]
+        cmd += ["--row", str(row_file), "--parent", str(os.getpid())]
         try:
             proc = subprocess.run(
                 cmd, capture_output=True, text=True, timeout=timeout_s, check=False
@@ -310,6 +312,30 @@ def run_sweep(
     return SweepResult(rows, len(kept), csv_path, report)
 
 
+PARENT_POLL_S = 1.0
+"""How often an episode's child process checks that its sweep still runs."""
+
+
+def watch_parent(parent_pid: int, poll_s: float = PARENT_POLL_S) -> threading.Thread:
+    """End this process as soon as ``parent_pid`` is no longer its parent.
+
+    A sweep killed by a signal it cannot handle (``kill PID``: SIGTERM ends Python at once)
+    leaves its children running: orphans that burn the cores for hours and write rows nobody
+    reads. Each child therefore polls for its parent (a daemon thread; it reads the clock only
+    to sleep, never to decide anything about the episode) and exits with status 3 when it is
+    gone. Ctrl-C reaches the whole process group and needs none of this.
+    """
+
+    def watch() -> None:
+        while os.getppid() == parent_pid:
+            time.sleep(poll_s)
+        os._exit(3)
+
+    thread = threading.Thread(target=watch, name="ace-bt-parent-watch", daemon=True)
+    thread.start()
+    return thread
+
+
 def _child(argv: list[str]) -> int:
     """``python -m ace_bt.sweep --job JSON --row FILE``: one episode, its row to FILE."""
     import argparse
@@ -317,7 +343,10 @@ def _child(argv: list[str]) -> int:
     ap = argparse.ArgumentParser(prog="python -m ace_bt.sweep")
     ap.add_argument("--job", required=True, help="the Job as JSON")
     ap.add_argument("--row", required=True, help="where to write the row (JSON)")
+    ap.add_argument("--parent", type=int, help="end when this process (the sweep) is gone")
     args = ap.parse_args(argv)
+    if args.parent is not None:
+        watch_parent(args.parent)
     row = run_job(Job(**json.loads(args.job)))
     Path(args.row).write_text(json.dumps(row), encoding="utf-8")
     return 0

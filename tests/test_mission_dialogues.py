@@ -536,3 +536,30 @@ def test_someone_who_told_the_way_is_asked_to_lead_but_not_asked_again():
     assert candidates([anna, bob], here, mem, 15.0, lead=True) == [anna]
     mem.lead_asked.add(1)
     assert candidates([anna, bob], here, mem, 15.0, lead=True) == []
+
+
+def test_follow_sidewalk_waits_while_a_mission_error_awaits_its_recovery(ace_blackboard):
+    """The leader lost on the carriageway (lost_person written this tick): the travel branch
+    must not set off on the next edge before the recovery takes the robot back."""
+    from py_trees.common import Status
+
+    from ace_bt.behaviours.mission import FollowSidewalk
+    from ace_bt.geometry import Pose2D
+    from ace_bt.mission import IntersectionMatcher, RouteGraph
+    from ace_bt.mission.memory import MissionEvents, MissionMemory
+    from ace_bt.mission.route_graph import Answer
+
+    bb = ace_blackboard.storage
+    graph = RouteGraph()
+    graph.add_answer(Answer(Pose2D(0.0, 0.0, 0.0), 0.0, (), 0.0, person=42))
+    mem = MissionMemory(IntersectionMatcher(graph), MissionEvents())
+    bb.update({"/route": graph, "/mission/state": mem, "/time": 5.0})
+    bb.update({"/pose": Pose2D(0.0, 0.0, 0.0), "/mission/error": "lost_person"})
+    follow = _wired(FollowSidewalk)
+    follow.tick_once()
+    assert follow.status is Status.FAILURE
+    assert graph.following is None and bb.get("/nav/goal") is None
+    assert bb["/mission/error"] == "lost_person"  # left for its recovery
+    del bb["/mission/error"]  # recovered: now it sets off along the edge
+    follow.tick_once()
+    assert follow.status is Status.RUNNING and graph.following is not None

@@ -477,7 +477,8 @@ class FollowSidewalk(MissionBehaviour):
     ``dead_end`` when the way ahead is blocked and the fused grid, with its observed blocking
     cells, has no path along the edge's direction to a frontier or far enough ahead; with
     ``stuck`` when it has found no direction to drive in for ``stall_s`` while the way ahead
-    is open (it stands too close to something to set off). Its goals keep off the perceived
+    is open (it stands too close to something to set off). It does not begin an edge while
+    another mission error waits for its recovery (FAILURE). Its goals keep off the perceived
     carriageway (``/carriageway``).
 
     Ports: in ``pose``, ``time``, ``route``, ``grid``, ``nav_status``, ``memory``,
@@ -499,6 +500,11 @@ class FollowSidewalk(MissionBehaviour):
     def update(self) -> Status:
         g, pose, t = self.route(), self.pose(), self.now()
         if g is None or pose is None:
+            return Status.FAILURE
+        if g.following is None and self.value("error") is not None:
+            # an error written earlier this tick (the leader lost on the carriageway) waits
+            # for its recovery: setting off on the next edge first would drive away from it
+            self.feedback_message = "a mission error waits for its recovery"
             return Status.FAILURE
         if g.following is None:
             edge = g.next_edge()
