@@ -250,16 +250,19 @@ class CountingGrid:
     # -- extent -------------------------------------------------------------------------
     def in_cells_of(self, xy: np.ndarray, seeds: np.ndarray) -> np.ndarray:
         """(N,) bool: which of the (N, 2) points (NaN rows never) share a cell with one of
-        the points ``seeds`` marks; works on the cell lattice before the grid exists too."""
+        the points ``seeds`` marks. Grows the grid to hold the points, as :meth:`add` of the
+        same points would, so that cells are numbered as :meth:`add` numbers them."""
         xy = np.asarray(xy, dtype=float)
         seeds = np.asarray(seeds, dtype=bool)
         out = np.zeros(len(xy), dtype=bool)
         ok = ~np.isnan(xy).any(axis=1)
         if not (seeds & ok).any():
             return out
-        origin = np.array(self.grid.origin) if self.grid is not None else np.zeros(2)
-        rc = np.floor((xy[ok] - origin) / self.resolution).astype(np.int64)
-        key = rc[:, 0] * 1_000_003 + rc[:, 1]  # more cells than any grid has in a row
+        self.cover(xy[ok].min(axis=0), xy[ok].max(axis=0))
+        g = self.grid
+        assert g is not None
+        rc = g.world_to_cell(xy[ok])
+        key = rc[:, 0] * g.shape[1] + rc[:, 1]
         out[ok] = np.isin(key, key[seeds[ok]])
         return out
 
