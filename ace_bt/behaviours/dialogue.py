@@ -39,11 +39,13 @@ from ace_bt.messages import (
 )
 from ace_bt.mission.perception import crossing_bearing, nearest_free
 from ace_bt.mission.route_graph import GOAL, START, TURN_ANGLE, Answer
+from ace_bt.robot import RobotSpec
 from ace_bt.tree.behaviour import PortInformation
 
 PERSON_RADIUS = 0.25
 """A pedestrian's radius (SPEC), for edge-to-edge distances from track centres."""
-ROBOT_RADIUS = 0.4
+ROBOT_RADIUS = RobotSpec().radius
+"""The robot disc's radius (SPEC), for the same edge-to-edge distances."""
 HEAD_PAN_MAX = 1.55
 """The camera pans this far either side (rad; the robot's head reaches about 90°)."""
 

@@ -32,12 +32,10 @@ from typing import ClassVar
 import numpy as np
 from py_trees.common import Status
 
+from ace_bt.behaviours.dialogue import PERSON_RADIUS, ROBOT_RADIUS
 from ace_bt.geometry import Pose2D, wrap_angle
 from ace_bt.messages import NavGoal, Path, Question, Track, Utterance
 from ace_bt.tree.behaviour import AceBehaviour, PortInformation
-
-ROBOT_RADIUS = 0.4
-PERSON_RADIUS = 0.25
 
 WATCH, APPROACH, WAIT, PASS = "watch", "approach", "wait", "pass"
 
