@@ -108,15 +108,20 @@ def test_the_end_of_an_old_plain_facade_does_not_pull_the_scan_along_it():
     assert fused is not None and abs(fused[0] + 1.5) < 0.05, fused
 
 
-def test_an_old_corner_corrects_the_along_track_drift():
-    """A corridor that ends in a cross wall, mapped on the first pass: back there with the
-    pose 0.5 m off along the corridor, the old-map fit finds the truth."""
+def _closed_corridor() -> syn.World:
+    """A 5 m wide corridor along x whose end at x = 20 is closed by a cross wall."""
     walls = np.concatenate(
         [syn.polygon([(-40, 2.0), (20, 2.0), (20, 2.1), (-40, 2.1)]),
          syn.polygon([(-40, -3.0), (20, -3.0), (20, -3.1), (-40, -3.1)]),
          syn.polygon([(20, -3.1), (20.1, -3.1), (20.1, 2.1), (20, 2.1)])]
     )  # fmt: skip
-    world = syn.World(walls, rng=np.random.default_rng(0), p_max_range=0.0)
+    return syn.World(walls, rng=np.random.default_rng(0), p_max_range=0.0)
+
+
+def test_an_old_corner_corrects_the_along_track_drift():
+    """A corridor that ends in a cross wall, mapped on the first pass: back there with the
+    pose 0.5 m off along the corridor, the old-map fit finds the truth."""
+    world = _closed_corridor()
     store = _stamped_map(world, np.arange(0.0, 8.0, 0.3), stamp=0.0)
     # newer cells (stamp 100) mapped 0.5 m off do not count: only the old part is matched
     _stamped_map(world, np.arange(0.5, 6.5, 0.3), stamp=100.0, store=store)
@@ -134,12 +139,7 @@ def test_particles_whose_old_map_disagrees_with_the_revisited_part_die_out():
     from ace_bt_plugins.slam.rbpf_grid import low_variance_resample
     from ace_bt_plugins.slam.revisit import old_log_likelihood
 
-    walls = np.concatenate(
-        [syn.polygon([(-40, 2.0), (20, 2.0), (20, 2.1), (-40, 2.1)]),
-         syn.polygon([(-40, -3.0), (20, -3.0), (20, -3.1), (-40, -3.1)]),
-         syn.polygon([(20, -3.1), (20.1, -3.1), (20.1, 2.1), (20, 2.1)])]
-    )  # fmt: skip
-    world = syn.World(walls, rng=np.random.default_rng(0), p_max_range=0.0)
+    world = _closed_corridor()
     model = MapModel()
     store = TileStore(20, stamped=True)
     GOOD = 6  # particles with the right first-pass map
