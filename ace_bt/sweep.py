@@ -26,7 +26,7 @@ import sys
 import tempfile
 import threading
 import time
-from collections.abc import Iterable
+from collections.abc import Iterable, Mapping
 from concurrent.futures import ThreadPoolExecutor, as_completed
 from dataclasses import dataclass
 from pathlib import Path
@@ -150,6 +150,21 @@ def _failure_row(job: Job, reason: str, wall_time_s: float | None = None) -> dic
     return row
 
 
+_ONE_THREAD = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
+"""Thread pools of numpy's BLAS and OpenMP: one each per episode child."""
+
+
+def episode_env(environ: Mapping[str, str]) -> dict[str, str]:
+    """The environment an episode's child runs in: the sweep's, with one BLAS/OpenMP thread
+    unless the user set a number. A sweep already runs one episode per worker and core, so
+    more threads only contend; and a Dask LocalCluster's nanny writes ``=1`` into the process
+    that starts it, so without this the pool and Dask would run episodes differently."""
+    env = dict(environ)
+    for name in _ONE_THREAD:
+        env.setdefault(name, "1")
+    return env
+
+
 def run_job_isolated(job: Job, timeout_s: float | None) -> dict[str, Any]:
     """Run one job in a child process under a wall-clock limit; returns its row, never raises.
 
@@ -163,7 +178,12 @@ def run_job_isolated(job: Job, timeout_s: float | None) -> dict[str, Any]:
         cmd += ["--row", str(row_file), "--parent", str(os.getpid())]
         try:
             proc = subprocess.run(
-                cmd, capture_output=True, text=True, timeout=timeout_s, check=False
+                cmd,
+                capture_output=True,
+                text=True,
+                timeout=timeout_s,
+                check=False,
+                env=episode_env(os.environ),
             )
         except subprocess.TimeoutExpired:
             return _failure_row(job, "timeout", timeout_s)
