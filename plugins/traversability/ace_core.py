@@ -119,6 +119,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from ace_bt_plugins.traversability.ace_memory import column_faces
+from scipy.spatial import cKDTree
 
 RULES = ("components", "paper")
 
@@ -175,6 +176,9 @@ class AceRule:
         lip_dz: consecutive valid points of a scan more than this apart in height (m) ...
         lip_slope: ... and more steeply than this (height / horizontal distance) mark a
             step; its upper point is a lip (see :func:`step_lips`); inf: off.
+        lip_reach: between consecutive scans, a point's partner is its nearest point of
+            the previous scan within this horizontal distance (m; a full curb's shadow is
+            ~0.3 m long), see :func:`cross_scan_lips`.
         The "paper" rule uses k, z_lower, z_upper and z_diff only; the lips are not part of
         the classification (:func:`step_lips`, used by the stage for g^t).
     """
@@ -206,6 +210,7 @@ class AceRule:
     column_same_beam: bool = True
     lip_dz: float = 0.025
     lip_slope: float = 0.15
+    lip_reach: float = 0.4
 
     def __post_init__(self) -> None:
         if self.rule not in RULES:
@@ -287,6 +292,45 @@ def step_lips(points: np.ndarray, rule: AceRule) -> np.ndarray:
     j = np.nonzero((np.abs(dz) > rule.lip_dz) & (np.abs(dz) > rule.lip_slope * dxy))[0]
     out[idx[np.where(dz[j] < 0, j, j + 1)]] = True
     return out
+
+
+def cross_scan_lips(
+    points: np.ndarray,
+    prev_points: np.ndarray,
+    offset: float,
+    rule: AceRule,
+) -> tuple[np.ndarray, np.ndarray]:
+    """The lips of height steps *between* two consecutive scans: (N,) bool over ``points``
+    and (M,) bool over ``prev_points``.
+
+    :func:`step_lips` looks along the scan line, which runs across the robot's way: an edge
+    met head-on (a ramp's side edge as the robot drives along the sidewalk beside the curb)
+    lies along the scan line, and no two consecutive points of one scan straddle it. Between
+    scans they do: the last scan on the upper level and the first beyond the step's shadow.
+    So each valid point is paired with its nearest valid point of the previous scan
+    (horizontally, within ``lip_reach``); where their heights, the scan's common-mode change
+    ``offset`` taken out (the shaking pitch moves a whole scan), differ by more than
+    ``lip_dz`` and more steeply than ``lip_slope``, the upper one is a lip, in whichever
+    scan it lies."""
+    points = np.asarray(points, dtype=float)
+    prev_points = np.asarray(prev_points, dtype=float)
+    cur = np.zeros(len(points), dtype=bool)
+    prev = np.zeros(len(prev_points), dtype=bool)
+    if not math.isfinite(rule.lip_dz) or len(points) == 0 or len(prev_points) == 0:
+        return cur, prev
+    ok = np.nonzero(~np.isnan(points).any(axis=1))[0]
+    ok_prev = np.nonzero(~np.isnan(prev_points).any(axis=1))[0]
+    if len(ok) == 0 or len(ok_prev) == 0:
+        return cur, prev
+    tree = cKDTree(prev_points[ok_prev, :2])
+    dxy, j = tree.query(points[ok, :2], distance_upper_bound=rule.lip_reach)
+    found = np.isfinite(dxy)
+    i, j, dxy = ok[found], ok_prev[j[found]], dxy[found]
+    dz = points[i, 2] - offset - prev_points[j, 2]
+    step = (np.abs(dz) > rule.lip_dz) & (np.abs(dz) > rule.lip_slope * dxy)
+    cur[i[step & (dz > 0)]] = True
+    prev[j[step & (dz < 0)]] = True
+    return cur, prev
 
 
 # ------------------------------------------------------------------------ candidates --

@@ -6,8 +6,9 @@ the previous scan and the short height memory of the last scans (:mod:`.ace_memo
 the column test that finds curb faces), and counted into the grid g^t
 (:mod:`.counting_grid`), which here forgets people who walked by (bounded evidence, and the
 cloud's rays clear tall evidence they pass through; ``max_hits``/``tall_z`` = inf: §2's
-count for ever), and counts the cells of the lips of height steps along the scan line as
-blocked (:func:`.ace_core.step_lips`: a drop seen from above has no face to hit). What it is not:
+count for ever), and counts the cells of the lips of height steps as blocked, along the scan
+line (:func:`.ace_core.step_lips`: a drop seen from above has no face to hit) and between
+consecutive scans (:func:`.ace_core.cross_scan_lips`: an edge met head-on). What it is not:
 the rule itself (documented, with its open choices
 and measured effects, in :mod:`.ace_core`).
 """
@@ -18,7 +19,12 @@ from collections import deque
 from dataclasses import dataclass, fields
 
 import numpy as np
-from ace_bt_plugins.traversability.ace_core import AceRule, classify_scan_offset, step_lips
+from ace_bt_plugins.traversability.ace_core import (
+    AceRule,
+    classify_scan_offset,
+    cross_scan_lips,
+    step_lips,
+)
 from ace_bt_plugins.traversability.ace_memory import HeightMemory
 from ace_bt_plugins.traversability.counting_grid import CountingGrid
 from ace_bt_plugins.traversability.stage_base import PointClassifierStage
@@ -87,6 +93,9 @@ class AceNeighboursParams:
             keep their class (the next scan inherits from them); inf: off ...
         lip_weight: ... and each lip as this many further blocked hits of its cell (scan
             lines that cross the edge's cell beside their lip count ground there).
+        lip_reach: the same test between consecutive scans, each point against its nearest
+            point of the previous scan within this distance (m;
+            :func:`.ace_core.cross_scan_lips`: an edge met head-on lies along the scan line).
     """
 
     k: int = AceRule.k
@@ -113,6 +122,7 @@ class AceNeighboursParams:
     column_same_beam: bool = AceRule.column_same_beam
     lip_dz: float = AceRule.lip_dz
     lip_slope: float = AceRule.lip_slope
+    lip_reach: float = AceRule.lip_reach
     lip_weight: float = 4.0
     resolution: float = 0.1
     max_hits: float = 40.0
@@ -133,6 +143,9 @@ class AceNeighbours:
         self.params = params
         self.rule = params.to_rule()
         self._prev: tuple[np.ndarray, np.ndarray] | None = None
+        self._before: tuple[np.ndarray, np.ndarray, float] | None = None
+        """The scan before the one just classified, its classes and the common-mode height
+        change between them (for the cross-scan lips)."""
         self._older: deque[np.ndarray] = deque(maxlen=max(1, params.history))
         self._memory = HeightMemory(params.column)
         counts = CountingGrid(
@@ -148,14 +161,22 @@ class AceNeighbours:
         memory = self._memory.stack()
         trav, offset = classify_scan_offset(points, prev_pts, prev_trav, self.rule, older, memory)
         self._memory.push(points, offset)
+        self._before = None if prev_pts is None else (prev_pts, prev_trav, offset)
         self._prev = (points, trav)
         self._older.append(points)
         return trav
 
-    def _lips(self, points: np.ndarray, traversable: np.ndarray) -> np.ndarray:
+    def _lips(self, points: np.ndarray, traversable: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         # ground only: a person's or an obstacle's edge is blocked already, and the ground
         # round a walker's feet must stay free to be cleared by later rays
-        return step_lips(points, self.rule) & traversable
+        lips = step_lips(points, self.rule)
+        earlier = np.zeros((0, 2))
+        if self._before is not None:
+            prev_pts, prev_trav, offset = self._before
+            now, then = cross_scan_lips(points, prev_pts, offset, self.rule)
+            lips |= now
+            earlier = prev_pts[then & prev_trav, :2]
+        return lips & traversable, earlier
 
     def update(self, cloud: PointCloud, pose: Pose2D) -> TraversabilityEstimate:
         """Classify one cloud against the previous one and count it into g^t; its rays then

@@ -133,6 +133,26 @@ class CountingGrid:
         r, c = np.divmod(cells, nx)
         self._count(r, c, hits, blocked, stamp)
 
+    def mark_edges(self, xy: np.ndarray, weight: float, stamp: float = 0.0) -> None:
+        """The cells of (N, 2) points that lie beside an impassable edge seen only after they
+        were counted (a step between two scans, :func:`.ace_core.cross_scan_lips`): every hit
+        counted in them so far becomes blocked (it was ground beside the edge, no evidence
+        against it, as :class:`.stage_base.PointClassifierStage` counts the points of a lip's
+        cell in its own scan), and each point adds ``weight`` blocked hits."""
+        xy = np.asarray(xy, dtype=float).reshape(-1, 2)
+        xy = xy[~np.isnan(xy).any(axis=1)]
+        if len(xy) == 0:
+            return
+        self.cover(xy.min(axis=0), xy.max(axis=0))
+        g = self.grid
+        assert g is not None
+        rc = g.world_to_cell(xy)
+        cells, n = np.unique(rc[:, 0] * g.shape[1] + rc[:, 1], return_counts=True)
+        r, c = np.divmod(cells, g.shape[1])
+        self.blocked[r, c] = self.hits[r, c]
+        extra = n * float(weight)
+        self._count(r, c, extra, extra, stamp)
+
     def _count(
         self, r: np.ndarray, c: np.ndarray, hits: np.ndarray, blocked: np.ndarray, stamp: float
     ) -> None:

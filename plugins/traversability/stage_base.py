@@ -22,7 +22,7 @@ from ace_bt.geometry import Pose2D
 from ace_bt.messages import PointCloud, TraversabilityEstimate
 
 Classifier = Callable[[np.ndarray], np.ndarray]
-Edges = Callable[[np.ndarray, np.ndarray], np.ndarray]
+Edges = Callable[[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]]
 
 
 class PointClassifierStage:
@@ -31,9 +31,12 @@ class PointClassifierStage:
     Args:
         classify: (N, 3) map-frame points (NaN rows possible) -> (N,) bool traversable.
         counts: g^t's counter (its resolution, evidence bound and carving).
-        edges: optional (points, classes) -> (N,) bool: points beside an impassable
-            edge (the lip of a step: the ground there is ground, the step beside it is
-            not); g^t counts every point of their cells as blocked, whatever its class ...
+        edges: optional (points, classes) -> ((N,) bool, (M, 2) xy): points beside an
+            impassable edge (the lip of a step: the ground there is ground, the step beside
+            it is not), of this cloud and (xy) of earlier ones (a step between two scans
+            whose upper side the previous scan saw); g^t counts every point of their
+            cells as blocked, whatever its class (for earlier ones, every hit counted there
+            so far: :meth:`.CountingGrid.mark_edges`) ...
         edge_weight: ... and each edge point as this many further blocked hits (a scan
             line that crosses the edge's cell beside its lip counts its ground there).
     """
@@ -58,13 +61,16 @@ class PointClassifierStage:
         here = np.array([pose.x, pose.y])
         self.counts.cover(here, here)
         counted = trav
-        edges = self._edges(points, trav) if self._edges is not None else None
-        if edges is not None:
+        edges, earlier = None, np.zeros((0, 2))
+        if self._edges is not None:
+            edges, earlier = self._edges(points, trav)
             counted = trav & ~self.counts.in_cells_of(points[:, :2], edges)
         self.counts.add(points[:, :2], counted, cloud.stamp)
         if edges is not None and self._edge_weight > 0 and edges.any():
             extra = np.repeat(points[edges, :2], self._edge_weight, axis=0)
             self.counts.add(extra, np.zeros(len(extra), dtype=bool), cloud.stamp)
+        if len(earlier):
+            self.counts.mark_edges(earlier, self._edge_weight, cloud.stamp)
         self.counts.carve(sensor_in_map(cloud, pose), points, trav, cloud.stamp)
         assert self.counts.grid is not None
         return TraversabilityEstimate(cloud.stamp, points, trav, self.counts.grid)
