@@ -1,14 +1,15 @@
 """What the mission remembers between ticks, and the events its behaviours log.
 
 What it is: :class:`MissionMemory` (on ``/mission/state``): the people already asked (by
-track id, so that "another person" is a different pedestrian), the leader of a crossing and
-where the crossing started, the goal place as recognised (map frame, averaged over
-recognitions), and the matcher of intersection detections; :class:`MissionEvents` (on
-``/mission/events``), a queue of event dicts the runner drains into events.jsonl after every
-tick (the route graph's ``route`` events go there through its sink, the behaviours' own
-``mission`` events beside them). What it is not: the route graph
-(:mod:`ace_bt.mission.route_graph`) or the behaviours that use them
-(:mod:`ace_bt.behaviours.mission`, :mod:`ace_bt.behaviours.dialogue`).
+track id, so that "another person" is a different pedestrian; by where they stood; and, for
+one who walks on and is tracked again under a new id, by where their motion takes them:
+:func:`same_person`), the leader of a crossing and where the crossing started, the goal
+place as recognised (map frame, averaged over recognitions), and the matcher of
+intersection detections; :class:`MissionEvents` (on ``/mission/events``), a queue of event
+dicts the runner drains into events.jsonl after every tick (the route graph's ``route``
+events go there through its sink, the behaviours' own ``mission`` events beside them). What
+it is not: the route graph (:mod:`ace_bt.mission.route_graph`) or the behaviours that use
+them (:mod:`ace_bt.behaviours.mission`, :mod:`ace_bt.behaviours.dialogue`).
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ import math
 from dataclasses import dataclass, field
 from typing import Any
 
+from ace_bt.messages import Track
 from ace_bt.mission.matching import IntersectionMatcher
 
 
@@ -65,6 +67,81 @@ class PlaceEstimate:
         return (self.x, self.y)
 
 
+@dataclass(frozen=True)
+class Sighting:
+    """Where an addressed person was last detected (map frame), and how they moved then: their
+    track's state at its newest detection (``Track.last_seen``)."""
+
+    x: float
+    y: float
+    vx: float
+    vy: float
+    stamp: float
+
+    @classmethod
+    def of(cls, track: Track) -> Sighting:
+        return cls(track.x, track.y, track.vx, track.vy, track.last_seen)
+
+
+@dataclass(frozen=True)
+class SamePersonGate:
+    """How far from where their motion predicts a new track may appear and still be taken for
+    a person lost from sight (:func:`same_person` says why these values)."""
+
+    radius: float = 0.5
+    """At the moment they were lost (m)."""
+    growth: float = 0.5
+    """... growing by this much per second since (m/s)."""
+    max_radius: float = 3.0
+    """... up to this (m)."""
+    expiry_s: float = 20.0
+    """A person lost longer ago than this (s) is not looked for any more."""
+
+
+SAME_PERSON_GATE = SamePersonGate()
+"""The gate :class:`MissionMemory` uses."""
+
+
+def same_person(
+    seen: Sighting, track: Track, born: float, now: float, gate: SamePersonGate = SAME_PERSON_GATE
+) -> bool:
+    """Whether ``track`` (first reported at ``born``) is the person last detected as ``seen``,
+    tracked again under a new id: it appeared after their own track's last detection (two
+    tracks seen at once are two people), within ``expiry_s``, and at ``now`` it lies within
+    ``min(radius + growth·dt, max_radius)`` of where they would be walking on as they were
+    (``seen`` moved by its velocity for ``dt = now - seen.stamp``).
+
+    The gate's values (:data:`SAME_PERSON_GATE`) come from the tracking stage and from how
+    people move in the simulator (the errors quoted were measured with the default tracker on
+    a straight walk seen at 10 Hz):
+
+    - ``radius`` 0.5 m: both positions are filtered detections, with 0.1 m of noise
+      (``VisionParams.person_sigma``) plus the pose estimate's error; the tracker assumes
+      0.15 m for the two (``NearestNeighbourParams.meas_sigma``). At 0.1 m a walker's
+      filtered position is off by 0.12 m and a track three hits old (a new one) by 0.18 m
+      (95th percentiles): at 0.15 m that is 0.45 m for the two together. It stays below the
+      0.8 m two people's centres come to (``CrowdParams``: 0.25 m radius, 0.3 m gap).
+    - ``growth`` 0.5 m/s: the prediction drifts by the track's velocity error, 0.19 m/s at
+      0.1 m (95th percentile, once a walker has been tracked for a second or two; about
+      0.3 m/s at 0.15 m), with room left for slowing down, a 50° swerve round someone or a
+      short wait for the robot. It is under the slowest walking speed (0.8 m/s in generated
+      cities; walks default to 1.2, walking away is 1.3): someone standing where a walker was
+      lost is outside the gate within 2 s (standing still is not walking on).
+    - ``max_radius`` 3 m: about a sidewalk's width (2.5-4 m in generated cities), reached
+      5 s after; a wider gate would take in everyone on that stretch of sidewalk.
+    - ``expiry_s`` 20 s: an unseen track coasts 8 s before the tracker drops it
+      (``NearestNeighbourParams.coast_s``), so a person who left the camera's view gets a new
+      id only after that; 20 s leaves 12 s to see them again. By then the prediction has run
+      16-26 m on and the velocity error alone has moved it 4-6 m, more than the gate.
+    """
+    dt = now - seen.stamp
+    if born <= seen.stamp or dt > gate.expiry_s:
+        return False
+    radius = min(gate.radius + gate.growth * max(dt, 0.0), gate.max_radius)
+    px, py = seen.x + seen.vx * dt, seen.y + seen.vy * dt
+    return math.hypot(track.x - px, track.y - py) <= radius
+
+
 @dataclass
 class MissionMemory:
     """The mission's state between ticks (see the module docstring)."""
@@ -77,6 +154,14 @@ class MissionMemory:
     asked_at: list[tuple[float, float]] = field(default_factory=list)
     """Where they stood when asked (a person standing there again under a new track id is
     the same person)."""
+    sightings: dict[int, Sighting] = field(default_factory=dict)
+    """Track id → where each addressed person was last detected, kept up to date by
+    :meth:`observe` while their track lives (a new track where their motion takes them is
+    the same person: :func:`same_person`)."""
+    born: dict[int, float] = field(default_factory=dict)
+    """Track id → when each track in ``/tracks`` was first reported."""
+    gate: SamePersonGate = SAME_PERSON_GATE
+    """The gate of :func:`same_person`."""
     told: set[int] = field(default_factory=set)
     """Track ids of the people who told the way: still asked to lead across, once, when the
     robot reached the street they sent it over (they stand near; SPEC: one lead each)."""
@@ -93,3 +178,44 @@ class MissionMemory:
     last_detection: Any = None
     """The newest intersection detection taken (its stamp tells a new one apart)."""
     last_place_stamp: float = -math.inf
+
+    def addressed(self, track_id: int, where: Track | None = None) -> None:
+        """The person on ``track_id`` is not asked again: by id, by where they stand
+        (``where``, their track now), and by where they walk (:meth:`observe`)."""
+        self.asked.add(int(track_id))
+        if where is not None:
+            self.asked_at.append((where.x, where.y))
+            self.sightings[int(track_id)] = Sighting.of(where)
+
+    def observe(self, tracks: tuple[Track, ...], now: float) -> list[tuple[int, int]]:
+        """One tick's tracks: first the sightings of addressed people follow their tracks; then
+        a track not asked that :func:`same_person` takes for one of them stands for that person
+        from now on (asked; told or asked to lead if they were; their sighting moves to it).
+        Sightings whose track is gone are dropped after the gate's ``expiry_s``. Returns
+        the (new track id, old track id) pairs taken for the same person."""
+        self.born = {tr.id: self.born.get(tr.id, now) for tr in tracks}
+        expiry = self.gate.expiry_s
+        self.sightings = {
+            i: s for i, s in self.sightings.items() if i in self.born or now - s.stamp <= expiry
+        }
+        for tr in tracks:
+            seen = self.sightings.get(tr.id)
+            if seen is not None and tr.last_seen > seen.stamp:
+                self.sightings[tr.id] = Sighting.of(tr)
+        same = []
+        for tr in tracks:
+            if tr.id in self.asked:
+                continue
+            for old, seen in list(self.sightings.items()):
+                if same_person(seen, tr, self.born[tr.id], now, self.gate):
+                    self._same(old, tr)
+                    same.append((tr.id, old))
+                    break
+        return same
+
+    def _same(self, old: int, track: Track) -> None:
+        for ids in (self.asked, self.told, self.lead_asked):
+            if old in ids:
+                ids.add(track.id)
+        del self.sightings[old]
+        self.sightings[track.id] = Sighting.of(track)
