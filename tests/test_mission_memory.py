@@ -41,33 +41,51 @@ def at(seen: Sighting, dt: float, dx: float = 0.0, dy: float = 0.0) -> Track:
     vel=unit,
 )
 def test_a_walker_tracked_again_on_their_line_is_the_same_person(h, v, dt, pos, vel):
-    # the tracker's errors: 0.2 m in each position estimate, 0.2 m/s in the velocity
-    # (95th percentiles: ace_bt.mission.memory.same_person), here at most that
+    # errors the size of the tracker's (ace_bt.mission.memory.same_person): the velocity it
+    # had for them off by up to 0.14 m/s, the new track up to 0.28 m from where they are
     seen = walker(h, v)
-    err_v = (0.1 * vel[0], 0.1 * vel[1])  # |.| <= 0.14 m/s
+    err_v = (0.1 * vel[0], 0.1 * vel[1])
     true = Sighting(seen.x, seen.y, seen.vx + err_v[0], seen.vy + err_v[1], seen.stamp)
-    track = at(true, dt, 0.2 * pos[0], 0.2 * pos[1])  # |.| <= 0.28 m
+    track = at(true, dt, 0.2 * pos[0], 0.2 * pos[1])
     assert same_person(seen, track, born=10.0 + dt, now=10.0 + dt)
 
 
 @settings(max_examples=200, deadline=None)
-@given(h=heading, v=speed, dt=st.floats(0.0, 20.0), off=heading, far=st.floats(0.01, 10.0))
-def test_someone_beyond_the_gate_is_someone_else(h, v, dt, off, far):
+@given(
+    h=heading,
+    v=speed,
+    dt=st.floats(0.0, 20.0),
+    along=st.floats(0.0, 1.0),
+    far=st.floats(0.01, 10.0),
+)
+def test_someone_beside_their_way_beyond_the_gate_is_someone_else(h, v, dt, along, far):
     seen = walker(h, v)
     r = min(GATE.radius + GATE.growth * dt, GATE.max_radius) + far
-    track = at(seen, dt, r * math.cos(off), r * math.sin(off))
-    assert not same_person(seen, track, born=10.0 + dt, now=10.0 + dt)
+    side = at(seen, along * dt, -r * math.sin(h), r * math.cos(h))  # off the way, to the left
+    assert not same_person(seen, side, born=10.0 + dt, now=10.0 + dt)
+    ahead = at(seen, dt, r * math.cos(h), r * math.sin(h))  # further on than they could be
+    assert not same_person(seen, ahead, born=10.0 + dt, now=10.0 + dt)
 
 
 @settings(max_examples=100, deadline=None)
-@given(h=heading, v=speed, dt=st.floats(2.0, 20.0))
-def test_someone_standing_where_the_walker_was_lost_is_someone_else(h, v, dt):
-    # the walker would be v * dt further on by now: standing still is not walking on
+@given(h=heading, v=speed, dt=st.floats(0.5, 20.0), stop=st.floats(0.0, 1.0), pos=unit)
+def test_a_walker_who_stopped_on_their_way_is_the_same_person(h, v, dt, stop, pos):
+    # they walked on for a while (stop * dt), then stood: at the end of their walk, or waiting
     seen = walker(h, v)
-    track = Track(9, seen.x, seen.y, 0.0, 0.0, 10.0 + dt)
+    track = at(seen, stop * dt, 0.2 * pos[0], 0.2 * pos[1])
+    assert same_person(seen, track, born=10.0 + dt, now=10.0 + dt)
+
+
+@settings(max_examples=100, deadline=None)
+@given(h=heading, v=speed, dt=st.floats(0.0, 20.0), back=st.floats(0.01, 10.0))
+def test_someone_on_the_way_they_came_from_is_someone_else(h, v, dt, back):
+    seen = walker(h, v)
+    r = min(GATE.radius + GATE.growth * dt, GATE.max_radius) + back
+    track = Track(9, seen.x - r * math.cos(h), seen.y - r * math.sin(h), 0.0, 0.0, 10.0 + dt)
     assert not same_person(seen, track, born=10.0 + dt, now=10.0 + dt)
 
 
+@settings(deadline=None)
 @given(h=heading, v=speed, dt=st.floats(20.01, 600.0))
 def test_long_after_nobody_is_taken_for_them(h, v, dt):
     seen = walker(h, v)

@@ -108,8 +108,10 @@ def same_person(
     """Whether ``track`` (first reported at ``born``) is the person last detected as ``seen``,
     tracked again under a new id: it appeared after their own track's last detection (two
     tracks seen at once are two people), within ``expiry_s``, and at ``now`` it lies within
-    ``min(radius + growth·dt, max_radius)`` of where they would be walking on as they were
-    (``seen`` moved by its velocity for ``dt = now - seen.stamp``).
+    ``min(radius + growth·dt, max_radius)`` of the way they were walking, ``dt = now -
+    seen.stamp`` after: of the stretch from where they were last detected to where their
+    velocity would have taken them by now (people slow down and stop on the way, at the end
+    of their walk or to wait for someone; they seldom turn back).
 
     The gate's values (:data:`SAME_PERSON_GATE`) come from the tracking stage and from how
     people move in the simulator (the errors quoted were measured with the default tracker on
@@ -121,25 +123,28 @@ def same_person(
       filtered position is off by 0.12 m and a track three hits old (a new one) by 0.18 m
       (95th percentiles): at 0.15 m that is 0.45 m for the two together. It stays below the
       0.8 m two people's centres come to (``CrowdParams``: 0.25 m radius, 0.3 m gap).
-    - ``growth`` 0.5 m/s: the prediction drifts by the track's velocity error, 0.19 m/s at
-      0.1 m (95th percentile, once a walker has been tracked for a second or two; about
-      0.3 m/s at 0.15 m), with room left for slowing down, a 50° swerve round someone or a
-      short wait for the robot. It is under the slowest walking speed (0.8 m/s in generated
-      cities; walks default to 1.2, walking away is 1.3): someone standing where a walker was
-      lost is outside the gate within 2 s (standing still is not walking on).
+    - ``growth`` 0.5 m/s: the end of the stretch drifts from where they are by the track's
+      velocity error, 0.19 m/s at 0.1 m (95th percentile, once a walker has been tracked for
+      a second or two; about 0.3 m/s at 0.15 m; a younger track lags a walker who just set
+      off by a little more), with room left for a 50° swerve round someone (as the simulated
+      people do). It stays under walking speeds (0.8-1.3 m/s in generated cities, 1.2 by
+      default, 1.3 walking away): the gate grows more slowly than a walker walks on.
     - ``max_radius`` 3 m: about a sidewalk's width (2.5-4 m in generated cities), reached
       5 s after; a wider gate would take in everyone on that stretch of sidewalk.
     - ``expiry_s`` 20 s: an unseen track coasts 8 s before the tracker drops it
       (``NearestNeighbourParams.coast_s``), so a person who left the camera's view gets a new
-      id only after that; 20 s leaves 12 s to see them again. By then the prediction has run
-      16-26 m on and the velocity error alone has moved it 4-6 m, more than the gate.
+      id only after that; 20 s leaves 12 s to see them again. By then the stretch is 16-26 m
+      long and the velocity error alone has moved its end 4-6 m, more than the gate.
     """
     dt = now - seen.stamp
     if born <= seen.stamp or dt > gate.expiry_s:
         return False
     radius = min(gate.radius + gate.growth * max(dt, 0.0), gate.max_radius)
-    px, py = seen.x + seen.vx * dt, seen.y + seen.vy * dt
-    return math.hypot(track.x - px, track.y - py) <= radius
+    wx, wy = seen.vx * max(dt, 0.0), seen.vy * max(dt, 0.0)  # the way walked, if walked on
+    qx, qy = track.x - seen.x, track.y - seen.y
+    way = wx * wx + wy * wy
+    f = min(max((qx * wx + qy * wy) / way, 0.0), 1.0) if way > 0.0 else 0.0
+    return math.hypot(qx - f * wx, qy - f * wy) <= radius
 
 
 @dataclass
