@@ -106,13 +106,13 @@ class TalkingBehaviour(MissionBehaviour):
         return asked is not None and self.now() - asked.stamp >= HRI_REPLY_TIMEOUT_S
 
     def done_with(self, track_id: int | None, where: Track | None) -> None:
-        """The person is not asked again (by id, and by where they stand)."""
+        """The person is not asked again: by id, by where they stand, and, tracked again
+        under a new id after they walked on, by where they walk (``where``: their track now;
+        :meth:`ace_bt.mission.memory.MissionMemory.addressed`)."""
         mem = self.memory()
         if mem is None or track_id is None:
             return
-        mem.asked.add(int(track_id))
-        if where is not None:
-            mem.asked_at.append((where.x, where.y))
+        mem.addressed(int(track_id), where)
 
 
 # ================================================================ approach_pedestrian ==
@@ -657,7 +657,7 @@ class FollowPersonAcrossStreet(TalkingBehaviour):
     def _crossed(self, mem: Any, leader: Track) -> Status:
         self.say(Question.THANKS)
         self.log_event("crossed", track=leader.id)
-        self.done_with(leader.id, None)
+        self.done_with(leader.id, leader)
         self._release(mem)
         mem.cross_from = None
         return Status.SUCCESS

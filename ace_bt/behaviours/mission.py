@@ -180,12 +180,14 @@ class UpdateRoute(MissionBehaviour):
     """Keeps the route graph and the mission's memory up to date; always SUCCESS.
 
     On its first tick it creates the route graph (``/route``), the memory
-    (``/mission/state``) and the event queue (``/mission/events``). Every tick it gives each
+    (``/mission/state``) and the event queue (``/mission/events``). Every tick it gives the
+    tracks to the memory (a new track where someone asked has walked on to is that person,
+    asked already: a ``same_person`` event; :func:`ace_bt.mission.memory.same_person`), each
     new intersection detection to the matcher (nodes become metric), the pose to the edge
     being driven (its odometry), and each new recognition of the goal place to the graph (the
     goal node becomes metric) and to the memory (a running mean).
 
-    Ports: in ``pose``, ``time``, ``intersection`` (``/intersection``), ``place``
+    Ports: in ``pose``, ``time``, ``tracks``, ``intersection`` (``/intersection``), ``place``
     (``/place``); out ``route``, ``memory``, ``events``.
     """
 
@@ -193,6 +195,7 @@ class UpdateRoute(MissionBehaviour):
     INPUT_PORTS: ClassVar[dict[str, PortInformation]] = {
         "pose": _IN["pose"],
         "time": _IN["time"],
+        "tracks": _IN["tracks"],
         "intersection": _opt(IntersectionDetection, "newest intersection detection"),
         "place": _opt(PlaceRecognition, "newest goal-place recognition"),
     }
@@ -204,6 +207,7 @@ class UpdateRoute(MissionBehaviour):
     DEFAULT_KEYS: ClassVar[dict[str, str]] = {
         "pose": "/pose",
         "time": "/time",
+        "tracks": "/tracks",
         "intersection": "/intersection",
         "place": "/place",
         "route": "/route",
@@ -227,6 +231,8 @@ class UpdateRoute(MissionBehaviour):
             self._set_output("events", events)
         graph, mem = self._graph, self._memory
         assert graph is not None and mem is not None
+        for new, old in mem.observe(tuple(self.value("tracks") or ()), t):
+            self.log_event("same_person", track=new, was=old)
         if pose is None:
             return Status.SUCCESS
         det = self.value("intersection")
@@ -383,9 +389,10 @@ def candidates(
     tracks: list[Track], pose: Pose2D, mem: MissionMemory, max_range: float, lead: bool = False
 ) -> list[Track]:
     """The tracked people the robot may still ask, nearest first: within ``max_range``, not
-    asked before (by track id, nor standing where someone was asked), not the leader. With
-    ``lead`` (a street to cross here) also those who told the way and were not yet asked to
-    lead (:attr:`MissionMemory.told`)."""
+    asked before (by track id — a new track taken for someone asked who walked on is asked
+    too, :meth:`MissionMemory.observe` — nor standing where someone was asked), not the
+    leader. With ``lead`` (a street to cross here) also those who told the way and were not
+    yet asked to lead (:attr:`MissionMemory.told`)."""
     out = []
     for tr in tracks:
         if tr.id == mem.leader or tr.id in mem.lead_asked:
