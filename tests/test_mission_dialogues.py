@@ -205,6 +205,60 @@ def test_no_reply_is_person_ignored_after_ten_seconds(ace_world, ace_episode):
     assert [e["role"] for e in between] == ["robot"]
 
 
+def square_world(pedestrians: list[dict]) -> dict:
+    """STRIP with the west block's building moved back to y = 22 (the sidewalk a square 12 m
+    deep), a billboard standing on the square, and the Cafe on the east block, out of sight.
+    The robot starts at (20, 14.1) facing north; the billboard's 0.85 m face, about 1 m
+    north-west of it, hides from it a person walking west along y = 15.55 from x 18.9 to
+    16.9 (2 m, longer than the tracker keeps a person it should see but does not)."""
+    doc = world(pedestrians)
+    obstacles = copy.deepcopy(STRIP["obstacles"])
+    obstacles[0]["polygon"] = [[0, 22], [36, 22], [36, 34], [0, 34]]
+    obstacles.append({"kind": "billboard", "box": [18.825, 14.95, 0.85, 0.2, 0], "z": [0, 2.0]})
+    doc["obstacles"] = obstacles
+    doc["places"] = {"Cafe": [62.0, 12.0]}
+    doc["robot"] = {"start": [20.0, 14.1, 90.0], "goal": "Cafe"}
+    return doc
+
+
+def test_a_walker_tracked_again_under_a_new_id_is_not_asked_twice(ace_world, ace_episode):
+    """Issue 15: anna walks past the robot, is asked, does not know, and walks on; behind the
+    billboard the tracker loses her, and it reports her again under a new track id (and once
+    more after the robot looked away, when she has stopped). She is the same person: the
+    robot asks bob, standing behind it, instead (today's code asked anna again)."""
+    # anna passes 1.45 m in front of the robot (hearing distance) at the default 1.2 m/s
+    anna = person(
+        "anna",
+        [20.3, 15.55],
+        [{"ask": "direction", "reply": "dont_know"}],
+        walk={"path": [[15.0, 15.55]], "loop": False},
+    )
+    doc = square_world([anna, person("bob", [20.0, 11.0], [POINT_J])])
+    # the default local planner: pure_pursuit drives into the billboard when turning to anna
+    stages = {**STAGES, "local": "dynamic_window"}
+    result = run(ace_world, ace_episode, doc, stages=stages, until=answers_applied(1))
+    assert result.summary["reason"] == "until", result.summary
+    ev = result.events
+    helped = [e["pedestrian"] for e in ev.of("sim", event="pedestrian_heard", question="help")]
+    assert helped == ["anna", "bob"]  # by the simulator's ids: anna was asked once
+    first, second = approaches(result)
+    again = [e["track"] for e in ev.of("mission", event="same_person")]
+    assert again and second not in [first, *again]  # anna's tracks, and bob's
+    ev.assert_order(
+        mission("approach", track=first),
+        said("help"),
+        heard("direction", "dont_know"),
+        said("thanks"),
+        mission("explore"),  # nobody else in sight
+        mission("same_person", was=first),  # she walks on, tracked again under a new id
+        mission("person_found", track=second),
+        mission("approach", track=second),
+        said("help"),
+        heard("route", "answer"),
+        is_("route", change="connection_added"),
+    )
+
+
 # ============================================================ nobody in sight ========
 
 
