@@ -120,21 +120,24 @@ def same_person(
     - ``radius`` 0.5 m: both positions are filtered detections, with 0.1 m of noise
       (``VisionParams.person_sigma``) plus the pose estimate's error; the tracker assumes
       0.15 m for the two (``NearestNeighbourParams.meas_sigma``). At 0.1 m a walker's
-      filtered position is off by 0.12 m and a track three hits old (a new one) by 0.18 m
+      filtered position is off by 0.12 m and a track three hits old (a new one) by 0.19 m
       (95th percentiles): at 0.15 m that is 0.45 m for the two together. It stays below the
       0.8 m two people's centres come to (``CrowdParams``: 0.25 m radius, 0.3 m gap).
     - ``growth`` 0.5 m/s: the end of the stretch drifts from where they are by the track's
-      velocity error, 0.19 m/s at 0.1 m (95th percentile, once a walker has been tracked for
-      a second or two; about 0.3 m/s at 0.15 m; a younger track lags a walker who just set
-      off by a little more), with room left for a 50° swerve round someone (as the simulated
-      people do). It stays under walking speeds (0.8-1.3 m/s in generated cities, 1.2 by
-      default, 1.3 walking away): the gate grows more slowly than a walker walks on.
+      velocity error: 0.19 m/s at 0.1 m (95th percentile) for a walker tracked 2 s or more,
+      0.26 m/s one second after they set off from standing; about 0.3 m/s at 0.15 m. The
+      rest leaves room for a 50° swerve round someone (as the simulated people do). It stays
+      under walking speeds (0.8-1.3 m/s in generated cities, 1.2 by default, 1.3 walking
+      away): the gate grows more slowly than a walker walks on.
     - ``max_radius`` 3 m: about a sidewalk's width (2.5-4 m in generated cities), reached
       5 s after; a wider gate would take in everyone on that stretch of sidewalk.
     - ``expiry_s`` 20 s: an unseen track coasts 8 s before the tracker drops it
       (``NearestNeighbourParams.coast_s``), so a person who left the camera's view gets a new
       id only after that; 20 s leaves 12 s to see them again. By then the stretch is 16-26 m
       long and the velocity error alone has moved its end 4-6 m, more than the gate.
+
+    What it cannot tell: someone last detected standing (a walker waiting for the robot in
+    their way, say) who set off unseen: their velocity says nothing of where they went.
     """
     dt = now - seen.stamp
     if born <= seen.stamp or dt > gate.expiry_s:
