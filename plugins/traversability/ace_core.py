@@ -243,6 +243,7 @@ def classify_scan_offset(
     rule: AceRule,
     older: np.ndarray | None = None,
     memory: np.ndarray | None = None,
+    seed: np.ndarray | None = None,
 ) -> tuple[np.ndarray, float]:
     """Classify one scan.
 
@@ -254,6 +255,9 @@ def classify_scan_offset(
         older: (N, 3) the scan ``history`` scans back (same beams), for ``history_slope``.
         memory: (M, N, 3) earlier scans with heights in ``prev_points``' frame
             (:class:`.ace_memory.HeightMemory`), for the column test.
+        seed: (N,) bool: points at the height of remembered traversable ground beside them
+            (the "components" rule: they seed their component as condition (a) does,
+            unless steep; see ``remembered_dz`` in :mod:`.ace_neighbours`).
 
     Returns:
         (N,) bool: traversable (False for NaN rows); and the scan's common-mode height
@@ -267,7 +271,7 @@ def classify_scan_offset(
     prev_traversable = np.asarray(prev_traversable, dtype=bool)
     if rule.rule == "paper":
         return _classify_paper(points, prev_points, prev_traversable, a, rule), 0.0
-    return _classify_components(points, prev_points, prev_traversable, a, rule, older, memory)
+    return _classify_components(points, prev_points, prev_traversable, a, rule, older, memory, seed)
 
 
 def step_lips(points: np.ndarray, rule: AceRule) -> np.ndarray:
@@ -381,6 +385,7 @@ def _classify_components(
     rule: AceRule,
     older: np.ndarray | None = None,
     memory: np.ndarray | None = None,
+    seed: np.ndarray | None = None,
 ) -> tuple[np.ndarray, float]:
     n, k = len(points), rule.k
     valid = ~np.isnan(points).any(axis=1)
@@ -407,7 +412,8 @@ def _classify_components(
     keep = (np.abs(z[src] - z[dst]) < rule.z_diff) & ~steep[src] & ~steep[dst]
     src, dst = src[keep], dst[keep]
     ncomp, label = _components(n, src, dst)
-    seeded = np.bincount(label, weights=a, minlength=ncomp) > 0
+    seeds = a if seed is None else a | (np.asarray(seed, dtype=bool) & ~steep)
+    seeded = np.bincount(label, weights=seeds, minlength=ncomp) > 0
     n_has = np.bincount(label, weights=has, minlength=ncomp)
     n_link = np.bincount(label, weights=link, minlength=ncomp)
     linked = (n_link > 0) & (n_link >= rule.vote * n_has)  # vote 0: any one link

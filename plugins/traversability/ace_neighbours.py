@@ -14,6 +14,7 @@ and measured effects, in :mod:`.ace_core`).
 
 from __future__ import annotations
 
+import math
 from collections import deque
 from dataclasses import dataclass, fields
 
@@ -87,6 +88,18 @@ class AceNeighboursParams:
             keep their class (the next scan inherits from them); inf: off ...
         lip_weight: ... and each lip as this many further blocked hits of its cell (scan
             lines that cross the edge's cell beside their lip count ground there).
+        reclaim_dz: a g^t cell's blocked ground hits are dropped when a scan finds the cell
+            traversable within this (m) of their mean height and they spread by at most
+            ``reclaim_std`` (:mod:`.counting_grid`, "Reclaimed ground"); inf: off.
+        reclaim_std: see ``reclaim_dz``.
+        remembered_dz: a point within this (m) of the mean traversable height of a
+            traversable g^t cell beside it (within one cell, at least ``remembered_hits``
+            hits) seeds its in-scan component as condition (a) does: the ground there was
+            found reachable before (:meth:`.CountingGrid.ground_near`). The rule's chain
+            runs only from scan to scan, so a scan line whose first look at a ramp fell half
+            way down it (the robot turning to the ramp 2 m before its top, after talking to
+            a person there) never found the ramp, nor the street beyond its foot; inf: off.
+        remembered_hits: see ``remembered_dz``.
     """
 
     k: int = AceRule.k
@@ -118,6 +131,10 @@ class AceNeighboursParams:
     max_hits: float = 40.0
     tall_z: float = 0.2
     tall_up: float = 0.15
+    reclaim_dz: float = AceRule.z_diff
+    reclaim_std: float = 0.015
+    remembered_dz: float = AceRule.z_diff
+    remembered_hits: float = 3.0
 
     def to_rule(self) -> AceRule:
         """The :class:`AceRule` these parameters describe (the rule's own defaults for what
@@ -137,7 +154,8 @@ class AceNeighbours:
         self._memory = HeightMemory(params.column)
         counts = CountingGrid(
             params.resolution, max_hits=params.max_hits, tall_z=params.tall_z,
-            carve_up=params.tall_up,
+            carve_up=params.tall_up, reclaim_dz=params.reclaim_dz,
+            reclaim_std=params.reclaim_std,
         )  # fmt: skip
         self._stage = PointClassifierStage(self._classify, counts, self._lips, params.lip_weight)
 
@@ -146,7 +164,15 @@ class AceNeighbours:
         full = len(self._older) == self._older.maxlen
         older = self._older[0] if full and self.params.history > 0 else None
         memory = self._memory.stack()
-        trav, offset = classify_scan_offset(points, prev_pts, prev_trav, self.rule, older, memory)
+        seed = None
+        if math.isfinite(self.params.remembered_dz):
+            seed = self._stage.counts.ground_near(
+                points[:, :2], points[:, 2], self.params.remembered_dz,
+                self.params.remembered_hits,
+            )  # fmt: skip
+        trav, offset = classify_scan_offset(
+            points, prev_pts, prev_trav, self.rule, older, memory, seed
+        )
         self._memory.push(points, offset)
         self._prev = (points, trav)
         self._older.append(points)

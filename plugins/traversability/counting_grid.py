@@ -46,6 +46,20 @@ default here (``CountingGrid()`` is §2's model exactly) and on in ``ace_neighbo
   occupied cells stay occupied (tests/test_traversability_forgetting.py); over the whole
   munich_mini course 2129 of 2133 (shaking, seed 1) and 815 of 820 (no shaking), none of
   the lost ones within a cell of a blocking prism or curb.
+- **Reclaimed ground** (``reclaim_dz``, off by default here, on in ``ace_neighbours``). The
+  rule finds a lower level traversable only through a chain of links from the robot's own
+  level (down a ramp); ground seen before the chain reached it was counted blocked, and
+  bounded evidence then needs about as many traversable hits as it had blocked ones (a
+  scan line passes a cell once as the robot drives on: munich_mini's first crossing, seen
+  from the sidewalk while the robot talked to a person beside the ramp, stayed occupied at
+  the ramp's foot when the chain got there, and the robot lost its leader). So each cell
+  also keeps the heights of its blocked hits below ``tall_z``; a scan bringing at least
+  ``reclaim_min`` traversable hits whose mean lies within ``reclaim_dz`` of theirs, while
+  they spread by at most ``reclaim_std`` (ground, not a curb face) and the cell holds no
+  tall evidence and no step's edge (``add(edge=...)``: the lips, blocked on purpose), drops
+  them: the same ground, found reachable since. Heights are relative to the plane the robot
+  drove on, so after a change of level old heights do not match and nothing is dropped.
+  The cell's traversable heights are kept too, for :meth:`CountingGrid.ground_near`.
 """
 
 from __future__ import annotations
@@ -77,6 +91,12 @@ class CountingGrid:
         carve_radius: ... when it passes this near (m, horizontally) the centroid of the
             cell's tall hits: where the object was, not through the free part of a cell
             that an object's face merely reaches into.
+        reclaim_dz: a cell's blocked ground (non-traversable hits below ``tall_z`` whose
+            heights spread by at most ``reclaim_std``) is dropped when a scan brings at
+            least ``reclaim_min`` traversable hits whose mean height lies within this (m)
+            of theirs: the same ground, found reachable since (module docstring); inf: off.
+        reclaim_std: see ``reclaim_dz`` (m).
+        reclaim_min: see ``reclaim_dz``.
     """
 
     def __init__(
@@ -90,6 +110,9 @@ class CountingGrid:
         carve_up: float = 0.0,
         carve_weight: float = 1.0,
         carve_radius: float = 0.03,
+        reclaim_dz: float = math.inf,
+        reclaim_std: float = 0.015,
+        reclaim_min: int = 2,
     ) -> None:
         if not max_hits > 0:
             raise ValueError("max_hits must be positive (inf: no bound)")
@@ -104,6 +127,9 @@ class CountingGrid:
         self.carve_up = float(carve_up)
         self.carve_weight = float(carve_weight)
         self.carve_radius = float(carve_radius)
+        self.reclaim_dz = float(reclaim_dz)
+        self.reclaim_std = float(reclaim_std)
+        self.reclaim_min = int(reclaim_min)
         self.grid: TrackedGrid | None = None
         # float counts: bounded evidence scales them (with max_hits = inf they stay integral)
         self.hits = np.zeros((0, 0), dtype=np.float64)
@@ -113,12 +139,34 @@ class CountingGrid:
         self.z_hi = np.zeros((0, 0), dtype=np.float32)
         self.low = np.zeros((0, 0), dtype=bool)
         self.tall_sum = np.zeros((0, 0, 3), dtype=np.float64)  # x, y sums and count
+        # blocked ground: count, sum and sum of squares of the heights of the blocked hits
+        # below tall_z (scaled with the counts); edge cells (a step's lip) are never reclaimed
+        self.ground = np.zeros((0, 0, 3), dtype=np.float64)
+        self.edge = np.zeros((0, 0), dtype=bool)
+        # traversable ground: count and sum of the heights of the traversable hits (scaled
+        # with the counts), for :meth:`ground_near`
+        self.level = np.zeros((0, 0, 2), dtype=np.float64)
 
     # -- counting -----------------------------------------------------------------------
-    def add(self, xy: np.ndarray, traversable: np.ndarray, stamp: float = 0.0) -> None:
-        """Count (N, 2) map-frame points with their classes; NaN rows are skipped."""
+    def add(
+        self,
+        xy: np.ndarray,
+        traversable: np.ndarray,
+        stamp: float = 0.0,
+        z: np.ndarray | None = None,
+        edge: np.ndarray | None = None,
+    ) -> None:
+        """Count (N, 2) map-frame points with their classes; NaN rows are skipped.
+
+        Args:
+            z: (N,) their heights (relative to the driving plane), for reclaiming blocked
+                ground (``reclaim_dz``); None: no heights, nothing reclaimed or remembered.
+            edge: (N,) bool: points whose cells hold a step's edge (never reclaimed).
+        """
         xy = np.asarray(xy, dtype=float)
         ok = ~np.isnan(xy).any(axis=1)
+        if z is not None:
+            ok &= ~np.isnan(np.asarray(z, dtype=float))
         xy, traversable = xy[ok], np.asarray(traversable, dtype=bool)[ok]
         if len(xy) == 0:
             return
@@ -131,7 +179,97 @@ class CountingGrid:
         hits = np.bincount(inverse, minlength=len(cells)).astype(np.float64)
         blocked = np.bincount(inverse, weights=~traversable, minlength=len(cells))
         r, c = np.divmod(cells, nx)
+        if edge is not None:
+            e = np.asarray(edge, dtype=bool)[ok]
+            self.edge[r, c] |= np.bincount(inverse, weights=e, minlength=len(cells)) > 0
+        reclaim = z is not None and math.isfinite(self.reclaim_dz)
+        if reclaim:
+            zs = np.asarray(z, dtype=float)[ok]
+            self._reclaim(r, c, inverse, zs, traversable)
         self._count(r, c, hits, blocked, stamp)
+        if z is not None:
+            zs = np.asarray(z, dtype=float)[ok]
+            n = len(cells)
+            self.level[r, c] += np.stack(
+                [
+                    np.bincount(inverse, weights=traversable, minlength=n),
+                    np.bincount(inverse, weights=np.where(traversable, zs, 0.0), minlength=n),
+                ],
+                axis=1,
+            )
+        if reclaim:  # after the scaling: this scan's blocked ground counts in full
+            low = ~traversable & (zs < self.tall_z)
+            n = len(cells)
+            self.ground[r, c] += np.stack(
+                [
+                    np.bincount(inverse, weights=low, minlength=n),
+                    np.bincount(inverse, weights=np.where(low, zs, 0.0), minlength=n),
+                    np.bincount(inverse, weights=np.where(low, zs * zs, 0.0), minlength=n),
+                ],
+                axis=1,
+            )
+
+    def _reclaim(
+        self, r: np.ndarray, c: np.ndarray, inverse: np.ndarray, z: np.ndarray, trav: np.ndarray
+    ) -> None:
+        """Drop the blocked ground of cells this scan finds traversable at its height
+        (module docstring, "Reclaimed ground")."""
+        n = len(r)
+        nt = np.bincount(inverse, weights=trav, minlength=n)
+        zt = np.bincount(inverse, weights=np.where(trav, z, 0.0), minlength=n)
+        g = self.ground[r, c]
+        with np.errstate(invalid="ignore", divide="ignore"):
+            mean = g[:, 1] / g[:, 0]
+            std = np.sqrt(np.maximum(g[:, 2] / g[:, 0] - mean * mean, 0.0))
+            same = np.abs(zt / nt - mean) < self.reclaim_dz
+        drop = (
+            (nt >= self.reclaim_min)
+            & (g[:, 0] > 0)
+            & (std <= self.reclaim_std)
+            & same
+            & ~self.edge[r, c]
+            & ~np.isfinite(self.z_lo[r, c])  # no tall evidence: an object, not ground
+        )
+        if drop.any():
+            rd, cd = r[drop], c[drop]
+            stale = self.ground[rd, cd, 0]
+            self.blocked[rd, cd] = np.maximum(self.blocked[rd, cd] - stale, 0.0)
+            self.hits[rd, cd] = np.maximum(self.hits[rd, cd] - stale, 0.0)
+            self.ground[rd, cd] = 0.0
+
+    def ground_near(
+        self, xy: np.ndarray, z: np.ndarray, dz: float, min_hits: float = 3.0
+    ) -> np.ndarray:
+        """(N,) bool: points (map frame, heights relative to the driving plane) with a
+        traversable cell of the grid (p < 0.5) within one cell of theirs whose traversable
+        hits (at least ``min_hits``) lie on average within ``dz`` of their height: ground
+        already found reachable, at their height, right beside them. NaN rows: False."""
+        xy = np.asarray(xy, dtype=float)
+        z = np.asarray(z, dtype=float)
+        out = np.zeros(len(xy), dtype=bool)
+        g = self.grid
+        ok = ~(np.isnan(xy).any(axis=1) | np.isnan(z))
+        if g is None or not ok.any():
+            return out
+        rc = g.world_to_cell(xy[ok])
+        zk = z[ok]
+        found = np.zeros(len(rc), dtype=bool)
+        for dr in (-1, 0, 1):
+            for dc in (-1, 0, 1):
+                q = rc + np.array([dr, dc])
+                inside = g.in_bounds(q)
+                qr, qc = q[inside, 0], q[inside, 1]
+                lv = self.level[qr, qc]
+                with np.errstate(invalid="ignore", divide="ignore"):
+                    near = (
+                        (lv[:, 0] >= min_hits)
+                        & g.observed[qr, qc]
+                        & (g.prob[qr, qc] < 0.5)
+                        & (np.abs(lv[:, 1] / lv[:, 0] - zk[inside]) < dz)
+                    )
+                found[np.nonzero(inside)[0][near]] = True
+        out[ok] = found
+        return out
 
     def _count(
         self, r: np.ndarray, c: np.ndarray, hits: np.ndarray, blocked: np.ndarray, stamp: float
@@ -147,6 +285,8 @@ class CountingGrid:
             over = old_h > room
             scale = np.where(over, room / np.where(over, old_h, 1.0), 1.0)
             old_h, old_b = old_h * scale, old_b * scale
+            self.ground[r, c] *= scale[:, None]
+            self.level[r, c] *= scale[:, None]
         self.hits[r, c] = old_h + hits
         self.blocked[r, c] = old_b + blocked
         g.prob[r, c] = self.blocked[r, c] / self.hits[r, c]
@@ -280,6 +420,9 @@ class CountingGrid:
             self.z_hi = np.full(base.shape, -np.inf, dtype=np.float32)
             self.low = np.zeros(base.shape, dtype=bool)
             self.tall_sum = np.zeros((*base.shape, 3), dtype=np.float64)
+            self.ground = np.zeros((*base.shape, 3), dtype=np.float64)
+            self.edge = np.zeros(base.shape, dtype=bool)
+            self.level = np.zeros((*base.shape, 2), dtype=np.float64)
             return
         old = self.grid.shape
         dr, dc = self.grid.ensure_contains(lo[0], lo[1], hi[0], hi[1])
@@ -292,6 +435,9 @@ class CountingGrid:
             self.z_hi = np.pad(self.z_hi, pads, constant_values=-np.inf)
             self.low = np.pad(self.low, pads)
             self.tall_sum = np.pad(self.tall_sum, (*pads, (0, 0)))
+            self.ground = np.pad(self.ground, (*pads, (0, 0)))
+            self.edge = np.pad(self.edge, pads)
+            self.level = np.pad(self.level, (*pads, (0, 0)))
 
 
 def cloud_to_map(cloud: PointCloud, pose: Pose2D) -> np.ndarray:

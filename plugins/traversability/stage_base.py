@@ -61,7 +61,7 @@ class PointClassifierStage:
         edges = self._edges(points, trav) if self._edges is not None else None
         if edges is not None:
             counted = trav & ~self.counts.in_cells_of(points[:, :2], edges)
-        self.counts.add(points[:, :2], counted, cloud.stamp)
+        self.counts.add(points[:, :2], counted, cloud.stamp, z=points[:, 2], edge=edges)
         if edges is not None and self._edge_weight > 0 and edges.any():
             extra = np.repeat(points[edges, :2], self._edge_weight, axis=0)
             self.counts.add(extra, np.zeros(len(extra), dtype=bool), cloud.stamp)
