@@ -10,3 +10,4 @@ seeds: [0, 1, 2, 3, 4, 5, 6, 7, 8, 9]
 time_limit_s: 900
 variants:
   - {name: defaults}
+  - {name: reclaim, params: {ace_neighbours: {reclaim_dz: 0.025, remembered_dz: 0.025}}}

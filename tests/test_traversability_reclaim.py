@@ -93,6 +93,11 @@ class GoTo(py_trees.behaviour.Behaviour):
         return py_trees.common.Status.SUCCESS if done else py_trees.common.Status.RUNNING
 
 
+RECLAIM = {"reclaim_dz": 0.025, "remembered_dz": 0.025}
+"""ace_neighbours with reclaimed and remembered ground on (off by default until measured
+better on the course too)."""
+
+
 def cross(start: tuple[float, float, float], via: list[tuple[float, float, bool]]) -> dict:
     """Drive tiny.yaml from ``start`` (world x, y, yaw in degrees) through the world points
     ``via`` (x, y, allow_carriageway), then across the crossing to the far sidewalk, with
@@ -100,6 +105,7 @@ def cross(start: tuple[float, float, float], via: list[tuple[float, float, bool]
     registry = Registry.collect(make_plugin_manager())
     names = {**DEFAULT_PLUGINS, "slam": "ground_truth"}
     sels = {s: Selection.build(registry, s, n) for s, n in names.items() if s != "exploration"}
+    sels["traversability"] = Selection.build(registry, "traversability", "ace_neighbours", RECLAIM)
     doc = load_yaml(default_file("worlds", "tiny.yaml"))
     doc["robot"]["start"] = list(start)
     doc["pedestrians"] = []

@@ -109,6 +109,14 @@ class AceNeighboursParams:
             way down it (the robot turning to the ramp 2 m before its top, after talking to
             a person there) never found the ramp, nor the street beyond its foot; inf: off.
         remembered_hits: see ``remembered_dz``.
+
+    ``reclaim_dz`` and ``remembered_dz`` are off by default (inf) until a sweep shows them
+    better on the course as well as on the mission's crossings: on the tuning cities of
+    experiments/tune_course.yaml (seeds 11-20, episode seeds 1-2, 18 episodes) both at
+    0.025 gave 9/18 successes and 14 curb contacts in 8 runs against 11/18 and 10 in 6
+    without (noise-level, not better); on munich_mini's mission (seed 0) they took the robot
+    down the first ramp and across behind its leader, which nothing else did (issue 15).
+    experiments/mission_munich_mini.yaml has them as the variant ``reclaim``.
     """
 
     k: int = AceRule.k
@@ -141,9 +149,9 @@ class AceNeighboursParams:
     max_hits: float = 40.0
     tall_z: float = 0.2
     tall_up: float = 0.15
-    reclaim_dz: float = AceRule.z_diff
+    reclaim_dz: float = math.inf  # measured on: 0.025 (AceRule.z_diff); see the docstring
     reclaim_std: float = 0.015
-    remembered_dz: float = AceRule.z_diff
+    remembered_dz: float = math.inf  # measured on: 0.025
     remembered_hits: float = 3.0
 
     def to_rule(self) -> AceRule:
