@@ -761,9 +761,11 @@ class Explore(MissionBehaviour):
 
 class NextPerson(MissionBehaviour):
     """Recovery of person_refused / person_dont_know / person_walked_away / person_ignored /
-    route_conflict answered "no": the person addressed is not asked again (by track id);
-    nobody is engaged; the error is cleared, so the mission asks someone else. RUNNING (one
-    tick). Ports: in ``memory``; out ``set_error``, ``engaged``, ``head_pan``, ``goal``."""
+    route_conflict answered "no": the person addressed is not asked again (by track id, by
+    where they stand, and, tracked again under a new id after walking on, by where their
+    motion takes them: :func:`ace_bt.mission.memory.same_person`); nobody is engaged; the
+    error is cleared, so the mission asks someone else. RUNNING (one tick). Ports: in
+    ``memory``; out ``set_error``, ``engaged``, ``head_pan``, ``goal``."""
 
     NAME = "next_person"
     INPUT_PORTS, OUTPUT_PORTS, DEFAULT_KEYS = ports(
