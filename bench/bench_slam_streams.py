@@ -29,6 +29,8 @@ Usage::
     .venv/bin/python bench/bench_slam_streams.py --streams /tmp/streams \\
         --params '{"update_distance": 0.4}' --params '{"match_prior_theta": 0.02}'
     .venv/bin/python bench/bench_slam_streams.py --quick   # 6 streams of munich_mini
+    .venv/bin/python bench/bench_slam_streams.py --streams /tmp/gen --worlds gen11 gen12 \\
+        --variants vis-vor --seeds 1        # generated tuning cities (gen<SEED>, 3x3 blocks)
 """
 
 from __future__ import annotations
@@ -76,12 +78,32 @@ def _commit() -> str:
     return out.stdout.strip() or "unknown"
 
 
+GENERATED = "gen"  # world names gen<SEED>: the generated city of that seed (3x3 blocks)
+
+
+def _world_file(world: str, folder: Path) -> Path:
+    """A shipped world's file, or a generated city written into ``folder/worlds`` once (the
+    same city as an experiment's ``{generate: {seed: SEED}}``)."""
+    if not world.startswith(GENERATED):
+        return ROOT / "worlds" / f"{world}.yaml"
+    path = folder / "worlds" / f"{world}.yaml"
+    if not path.exists():
+        path.parent.mkdir(parents=True, exist_ok=True)
+        seed = world.removeprefix(GENERATED)
+        subprocess.run(
+            [sys.executable, "-m", "ace_bt.cli", "world", "generate", "--seed", seed,
+             "-o", str(path)],
+            check=True, capture_output=True, text=True,
+        )  # fmt: skip
+    return path
+
+
 def _record_one(args: tuple[Stream, Path]) -> Stream:
     stream, folder = args
     run_dir = folder / "runs" / stream.name
     record_run(
         folder / f"{stream.name}.pkl.gz", run_dir, "--course", "--experiment", str(CHECK),
-        "--world", str(ROOT / "worlds" / f"{stream.world}.yaml"), "--variant", stream.variant,
+        "--world", str(_world_file(stream.world, folder)), "--variant", stream.variant,
         "--seed", str(stream.seed), quiet=True,
     )  # fmt: skip
     summary = json.loads((run_dir / "summary.json").read_text())
@@ -115,7 +137,10 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--streams", type=Path, default=None, help="record into / reuse this folder")
     ap.add_argument("--params", action="append", default=[], help="rbpf_grid params as JSON")
-    ap.add_argument("--worlds", nargs="+", default=["munich_mini", "narrow"])
+    ap.add_argument(
+        "--worlds", nargs="+", default=["munich_mini", "narrow"],
+        help="shipped worlds by name, or gen<SEED> for a generated city (tune on seeds 0-999)",
+    )  # fmt: skip
     ap.add_argument("--variants", nargs="+", default=["vis-vor", "diffusion", "grid-astar"])
     ap.add_argument("--seeds", nargs="+", type=int, default=[1, 2, 3, 4, 5, 6])
     ap.add_argument("--quick", action="store_true", help="munich_mini, seeds 1-2 only")
