@@ -384,7 +384,11 @@ class NavGoal:
     ``allow_carriageway``: set only by follow_person_across_street (its ramp-to-ramp goals and
     its way back to a sidewalk) and by follow_course (a course is an instruction).
     ``heading`` (map frame, radians; None: any) is the heading to turn to on the spot once
-    there, within ``heading_tolerance`` (e.g. facing a person to talk to them)."""
+    there, within ``heading_tolerance`` (e.g. facing a person to talk to them). ``walked``:
+    map-frame points a tracked person was seen walking over (follow_person_across_street's
+    leader's trail): navigation treats the fused grid's cells within
+    ``NavigatorParams.walked_m`` of them as free (what the traversability stage left where the
+    person's body was), for the planner, the path check and the local stage alike."""
 
     x: float
     y: float
@@ -392,6 +396,7 @@ class NavGoal:
     allow_carriageway: bool = False
     heading: float | None = None
     heading_tolerance: float = 0.15
+    walked: tuple[tuple[float, float], ...] = ()
 
 
 class NavState(str, Enum):

@@ -344,6 +344,7 @@ def test_a_person_leads_the_robot_across_the_street(ace_world, ace_episode):
     s = result.summary
     assert s["reason"] == "until", s
     assert s["crossings"] == 1 and s["crossings_led"] == 1 and s["collisions"] == 0
+    assert s["carriageway_unled_s"] == 0.0  # every step on the carriageway led
     first = approaches(result)[0]
     second = result.events.first("mission", event="leader")["track"]
     assert first != second  # the leader is another pedestrian
@@ -569,6 +570,129 @@ def test_the_robot_follows_in_the_leader_s_footsteps(ace_blackboard):
     # the leader at (4, 1): 1.6 m back along the walk is (3.4, 0), on the eastward leg
     assert goal.allow_carriageway
     assert goal.x == pytest.approx(3.4, abs=0.45) and goal.y == pytest.approx(0.0, abs=0.3)
+
+
+def _follower(ace_blackboard, across: float = 0.0):
+    from ace_bt.behaviours.dialogue import FollowPersonAcrossStreet
+    from ace_bt.mission import IntersectionMatcher, RouteGraph
+    from ace_bt.mission.memory import MissionEvents, MissionMemory
+
+    bb = ace_blackboard.storage
+    graph = RouteGraph()
+    mem = MissionMemory(IntersectionMatcher(graph), MissionEvents())
+    mem.leader, mem.cross_from, mem.cross_bearing = 7, (0.0, 0.0), across
+    bb.update({"/route": graph, "/mission/state": mem, "/mission/leader": 7})
+    return bb, _wired(FollowPersonAcrossStreet)
+
+
+def _carriageway(x0: float, x1: float):
+    """A perceived carriageway: the band x0 <= x < x1 (y from -5 to 5)."""
+    import numpy as np
+
+    from ace_bt.messages import CarriagewayMap
+
+    res = 0.1
+    mask = np.zeros((100, 200), dtype=bool)
+    cols = np.arange(200) * res - 5.0 + res / 2
+    mask[:, (cols >= x0) & (cols < x1)] = True
+    return CarriagewayMap(0.0, (-5.0, -5.0), res, mask)
+
+
+def test_the_robot_declares_the_far_side_only_once_off_the_carriageway(ace_blackboard):
+    """The leader crossed 6 m and stands. The robot closes in to close_distance behind them,
+    and thanks them only once its own perception puts it off the carriageway: not while it
+    stands on it, nor beside a hole in the layer with carriageway ahead (a leader who stops
+    mid-street). (It used to declare "crossed" 2.6 m behind a stopped leader, wherever it
+    stood.)"""
+    from py_trees.common import Status
+
+    from ace_bt.geometry import Pose2D
+    from ace_bt.messages import Track
+
+    bb, follow = _follower(ace_blackboard)
+    bb["/carriageway"] = _carriageway(-1.0, 5.0)
+    t = 0.0
+    for k in range(56):  # walks 6 m at 0.6 m/s, then stands 4 s
+        t = 0.25 * k
+        x, v = min(0.6 * t, 6.0), (0.6 if 0.6 * t < 6.0 else 0.0)
+        bb.update({"/time": t, "/pose": Pose2D(x - 1.8, 0.0, 0.0)})
+        bb["/tracks"] = (Track(7, x, 0.0, v, 0.0, t),)
+        follow.tick_once()
+        assert follow.status is Status.RUNNING, t  # 1.8 m behind, on the carriageway
+    goal = bb["/nav/goal"]
+    assert goal.allow_carriageway and goal.x == pytest.approx(6.0 - 1.3, abs=0.25)
+    assert goal.walked and goal.walked[-1] == pytest.approx((6.0, 0.0))  # their trail
+
+    def stand_at(x: float, seconds: float = 3.0) -> Status:
+        nonlocal t
+        for _ in range(int(seconds / 0.25)):
+            t += 0.25
+            bb.update({"/time": t, "/pose": Pose2D(x, 0.0, 0.0)})
+            bb["/tracks"] = (Track(7, 6.0, 0.0, 0.0, 0.0, t),)
+            follow.tick_once()
+            if follow.status is not Status.RUNNING:
+                break
+        return follow.status
+
+    assert stand_at(4.7) is Status.RUNNING  # close behind them, but on the carriageway
+    hole = _carriageway(-1.0, 9.0)  # mid-street, in a hole of the layer round the robot
+    hole.mask[45:55, 95:105] = False
+    bb["/carriageway"] = hole
+    assert stand_at(4.7) is Status.RUNNING
+    bb["/carriageway"] = _carriageway(-1.0, 4.0)  # up the far ramp: off the carriageway
+    assert stand_at(4.7) is Status.SUCCESS
+    assert bb["/hri/say"].question.value == "thanks"
+
+
+def test_the_robot_waits_off_the_carriageway_while_its_leader_walks_on(ace_blackboard):
+    """The robot stands at the curb (the carriageway it perceives begins 0.5 m ahead); its
+    leader walks on across, more than enter_gap ahead of it: it does not drive onto the
+    carriageway after them, but waits; once they stand waiting for it, it follows."""
+    from ace_bt.geometry import Pose2D
+    from ace_bt.messages import Track
+
+    bb, follow = _follower(ace_blackboard)
+    bb["/carriageway"] = _carriageway(0.5, 9.0)
+    bb["/pose"] = Pose2D(0.0, 0.0, 0.0)
+    t = 0.0
+    for k in range(16):  # 1 m ahead, walking on to 3.4 m ahead (2.75 m edge to edge)
+        t = 0.25 * k
+        bb.update({"/time": t, "/tracks": (Track(7, 1.0 + 0.6 * t, 0.0, 0.6, 0.0, t),)})
+        follow.tick_once()
+    assert bb.get("/nav/goal") is None  # waits at the curb
+    x = 1.0 + 0.6 * t
+    for _ in range(12):  # they stand, waiting for the robot
+        t += 0.25
+        bb.update({"/time": t, "/tracks": (Track(7, x, 0.0, 0.0, 0.0, t),)})
+        follow.tick_once()
+    goal = bb["/nav/goal"]
+    assert goal.allow_carriageway and goal.x > 0.5  # on the carriageway, behind them
+
+
+def test_before_the_leader_has_set_off_the_robot_waits_beside_their_way(ace_blackboard):
+    """The robot talked to its leader from beside their way across (east): while they have
+    walked less than ``distance``, the point ``distance`` behind them lies behind the robot;
+    it waits, facing them, instead of driving round them (turned away, it lost them from
+    sight: munich_mini seed 2), then follows in their footsteps."""
+    import math
+
+    from ace_bt.geometry import Pose2D
+    from ace_bt.messages import Track
+
+    bb, follow = _follower(ace_blackboard, across=0.0)
+    bb["/pose"] = Pose2D(0.3, -1.0, math.pi / 2)  # south of them, facing them
+    for k in range(4):
+        t = 0.25 * k
+        bb.update({"/time": t, "/tracks": (Track(7, 0.6 * t, 0.0, 0.6, 0.0, t),)})
+        follow.tick_once()
+        assert bb.get("/nav/goal") is None
+    for k in range(4, 20):
+        t = 0.25 * k
+        bb.update({"/time": t, "/tracks": (Track(7, 0.6 * t, 0.0, 0.6, 0.0, t),)})
+        follow.tick_once()
+    goal = bb["/nav/goal"]  # 1.6 m behind them along their walk
+    assert goal.allow_carriageway and goal.heading is None
+    assert goal.x == pytest.approx(0.6 * t - 1.6, abs=0.5) and goal.y == pytest.approx(0.0)
 
 
 def test_someone_who_told_the_way_is_asked_to_lead_but_not_asked_again():

@@ -4,6 +4,7 @@ once, and interactions count distinct people who heard a request for help."""
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -12,6 +13,8 @@ from ace_bt.messages import Question, ReplyKind, Utterance, VelocityCommand
 from ace_bt.paths import default_file
 from ace_bt.sim import Simulator, load_world
 from ace_bt.sim.hri import LED_GAP_M
+from ace_bt.sim.pedestrians import CrowdParams
+from ace_bt.sim.simulator import SimParams
 from ace_bt.yamlio import load_yaml
 
 TINY = default_file("worlds", "tiny.yaml")
@@ -99,9 +102,39 @@ def test_a_crossing_alone_is_unled_for_every_second_on_the_carriageway():
     assert kinds.count("carriageway_unled") == 1 and "crossing_completed" in kinds
 
 
-def test_a_leader_more_than_3_m_ahead_does_not_lead():
-    # the robot stops mid-crossing; anna walks on until the gap exceeds 3 m, then waits
+def test_a_leader_waits_with_a_margin_inside_the_led_gap():
+    # the robot stops mid-crossing for 6 s; anna walks on until the gap exceeds
+    # lead_max_gap (2 m), then waits: she never gets 3 m ahead, every step stays led
+    # (waiting only beyond 3 m, a robot a step behind her was unled every other step)
+    assert CrowdParams().lead_max_gap <= LED_GAP_M - 0.5
     sim = Simulator(tiny(), 2)
+    (r,) = say(sim, Question.CROSS_STREET, 1.0)
+    assert r.kind == ReplyKind.YES
+    anna = sim.crowd.peds[0]
+    gaps = []
+    paused = 0.0
+    for _ in range(1400):
+        pose = sim.true_pose_world()
+        if pose.y > 18.0 and paused < 6.0:
+            sim.step(STOP)
+            paused += sim.dt
+            gaps.append(float(np.hypot(*(anna.xy - (pose.x, pose.y)))))
+            continue
+        sim.step(heading_for(sim, anna.xy))
+        if anna.state != "leading" and sim.true_pose_world().y > 25.3:
+            break
+    edge = sim.hri.robot_radius + sim.params.crowd.radius
+    assert max(gaps) - edge < CrowdParams().lead_max_gap + 0.1  # she waited for the robot
+    stats = sim.stats()
+    assert (stats["crossings"], stats["crossings_led"]) == (1, 1)
+    assert stats["carriageway_unled_s"] == 0.0
+
+
+def test_a_leader_more_than_3_m_ahead_does_not_lead():
+    # a leader who waits only beyond 3.5 m: the robot stops mid-crossing; anna walks on until
+    # the gap exceeds 3 m (unled from then on), then waits
+    params = SimParams(crowd=dataclasses.replace(CrowdParams(), lead_max_gap=3.5))
+    sim = Simulator(tiny(), 2, params=params)
     (r,) = say(sim, Question.CROSS_STREET, 1.0)
     assert r.kind == ReplyKind.YES
     follow(sim, sim.crowd.peds[0], pause=(18.0, 6.0))

@@ -541,24 +541,53 @@ class FollowPersonParams:
     """Parameters of :class:`FollowPersonAcrossStreet`."""
 
     distance: float = 1.6
-    """Keep this far behind the leader (m, centre to centre): SPEC "led" is within 3 m."""
+    """Keep this far behind the leader (m, centre to centre) along the way they walked, while
+    they walk: 0.95 m edge to edge, well inside SPEC's "led" (the leader within 3 m ahead)."""
+    close_distance: float = 1.3
+    """... and this far once they stand (m, centre to centre; 0.65 m edge to edge): a leader
+    who stopped on the far side stands ~1.5 m past the top of its ramp, so the robot closes
+    in far enough to stand on the sidewalk, not on the ramp (and a leader waiting mid-street
+    sees it come up to them)."""
+    enter_gap: float = 2.5
+    """The robot drives onto the carriageway (as it perceives it, ``/carriageway``) only while
+    the leader is at most this far ahead of it (m, edge to edge, along the direction across)
+    or stands waiting for it: a leader who walks on farther ahead is waited for where the robot
+    is (on the sidewalk or the ramp), 0.5 m inside SPEC's 3 m for the robot's lag (it is
+    slower than a person down a ramp and turning)."""
+    clear_ahead: float = 1.5
+    """The robot is off the carriageway when no perceived carriageway cell lies under its disc
+    nor within this (m) ahead of it (the half disc towards the direction across): the layer
+    has holes where the leader's body hid the ground, along the very line the robot follows,
+    and a leader who stops mid-street still has carriageway beside and ahead of them."""
+    face_turn: float = 1.2
+    """Waiting for the leader (or looking for them where last seen) with them more than this
+    far off its heading (rad), the robot turns on the spot to face them: the head's pan and
+    the camera's field of view keep them in sight then, whichever way they walk."""
     lost_s: float = 3.0
     """The leader unseen this long (s) is lost (``lost_person``)."""
     timeout_s: float = 120.0
     """A crossing not finished in this long (s) counts as the leader lost."""
     min_travel: float = 5.0
     """The leader has crossed once they walked this far (m) from the start and stopped."""
+    still_s: float = 2.0
+    """... stood (slower than 0.15 m/s) this long (s), the robot off the carriageway within
+    ``close_distance`` + 0.35 m of them (centre to centre: it has closed in)."""
 
 
 class FollowPersonAcrossStreet(TalkingBehaviour):
     """Follow the person who agreed to lead (``/mission/leader``) over the ramps and across
-    the street, ``distance`` behind them; the only behaviour whose navigation goals allow the
-    carriageway (``NavGoal.allow_carriageway``). SUCCESS (with thanks) once they stopped on
-    the far side with the robot behind them; FAILURE with ``lost_person`` when the leader is
-    lost from sight (the recovery drives back to the sidewalk).
+    the street, ``distance`` behind them in their footsteps (``close_distance`` once they
+    stand); the only behaviour whose navigation goals allow the carriageway
+    (``NavGoal.allow_carriageway``). It drives onto the carriageway it perceives only while
+    the leader is within ``enter_gap`` ahead or waits for it, and before they have walked
+    ``distance`` it waits where it stands (beside their way, where it talked to them) facing
+    them rather than driving round them. SUCCESS (with thanks) once they stopped on the far
+    side with the robot close behind them and, by its own perception, off the carriageway;
+    FAILURE with ``lost_person`` when the leader is lost from sight (the recovery drives back
+    to the sidewalk).
 
-    Ports: in ``pose``, ``time``, ``memory``, ``tracks``, ...; out ``goal``, ``head_pan``,
-    ``say``, ``set_error``, ``engaged``, ``leader``.
+    Ports: in ``pose``, ``time``, ``memory``, ``tracks``, ``carriageway``, ...; out ``goal``,
+    ``head_pan``, ``say``, ``set_error``, ``engaged``, ``leader``.
     """
 
     NAME = "follow_person_across_street"
@@ -569,6 +598,7 @@ class FollowPersonAcrossStreet(TalkingBehaviour):
         self._start: tuple[float, float] | None = None
         self._since = self.now()
         self._seen = self.now()
+        self._seen_at: tuple[float, float] | None = None  # where the leader was last seen
         self._still_since: float | None = None
         self._last_goal = None
         self._trail: list[tuple[float, float]] = []  # where the leader walked
@@ -581,9 +611,12 @@ class FollowPersonAcrossStreet(TalkingBehaviour):
         if leader is None:
             if t - self._seen >= self.params.lost_s:
                 return self._lost(mem, "the leader is out of sight")
-            self.set_goal(None)
+            if self._seen_at is not None:  # look for them where they were last seen
+                self._wait_facing(self._seen_at[0], self._seen_at[1], pose)
+            else:
+                self.set_goal(None)
             return Status.RUNNING
-        self._seen = t
+        self._seen, self._seen_at = t, (leader.x, leader.y)
         if self._start is None:
             self._start = (leader.x, leader.y)
             self.log_event("crossing_begun", track=leader.id)
@@ -595,16 +628,49 @@ class FollowPersonAcrossStreet(TalkingBehaviour):
         travelled = math.hypot(leader.x - self._start[0], leader.y - self._start[1])
         still = math.hypot(leader.vx, leader.vy) < 0.15
         self._still_since = (self._still_since or t) if still else None
-        near = math.hypot(leader.x - pose.x, leader.y - pose.y) <= self.params.distance + 1.0
-        if travelled >= self.params.min_travel and near and t - (self._still_since or t) >= 2.0:
+        stood = t - (self._still_since or t) >= self.params.still_s
+        d = math.hypot(leader.x - pose.x, leader.y - pose.y)
+        near = d <= self.params.close_distance + 0.35
+        off = self.off_carriageway(pose, mem.cross_bearing, leader)
+        if travelled >= self.params.min_travel and near and stood and off:
             return self._crossed(mem, leader)
-        self._follow(leader, pose)
+        self._follow(leader, pose, stood)
         return Status.RUNNING
 
-    def _follow(self, leader: Track, pose: Pose2D) -> None:
+    def off_carriageway(
+        self, pose: Pose2D, across: float | None = None, leader: Track | None = None
+    ) -> bool:
+        """By the robot's own perception (``/carriageway``): no carriageway cell under its
+        disc nor within ``clear_ahead`` ahead of it (towards ``across``, else towards the
+        leader). True when no carriageway was perceived at all (nothing tells otherwise)."""
+        cw = self.value("carriageway")
+        if cw is None or not cw.mask.any():
+            return True
+        if across is None and leader is not None:
+            across = math.atan2(leader.y - pose.y, leader.x - pose.x)
+        rings = [(r, np.linspace(0.0, 2.0 * math.pi, 16, endpoint=False)) for r in (0.2, 0.4)]
+        if across is not None:
+            half = across + np.linspace(-math.pi / 2, math.pi / 2, 13)
+            rings += [(r, half) for r in np.arange(0.6, self.params.clear_ahead + 1e-9, 0.3)]
+        pts = [[pose.x, pose.y]] + [
+            [pose.x + r * math.cos(a), pose.y + r * math.sin(a)] for r, ang in rings for a in ang
+        ]
+        return not bool(cw.at(np.array(pts)).any())
+
+    def _on_carriageway(self, pts: np.ndarray) -> bool:
+        cw = self.value("carriageway")
+        return cw is not None and bool(cw.at(pts).any())
+
+    def _follow(self, leader: Track, pose: Pose2D, stood: bool = False) -> None:
         """``distance`` behind the leader along the way they walked (in their footsteps: over
-        the middle of the ramps, not across a ramp's side curb), or along the direction
-        across while they have hardly set off; stepping aside when they walk at the robot."""
+        the middle of the ramps, not across a ramp's side curb; ``close_distance`` once they
+        stand; the goal's ``walked`` is their trail, which navigation then counts free: what
+        the traversability stage marked round their legs does not turn the robot off it), or
+        along the direction across while they have hardly set off, when that point
+        lies ahead of the robot (else it waits, facing them: they walk past it); stepping aside
+        when they walk at the robot; waiting off the carriageway while they walk on more than
+        ``enter_gap`` ahead."""
+        p = self.params
         dx, dy = leader.x - pose.x, leader.y - pose.y
         d = max(math.hypot(dx, dy), 1e-6)
         bearing = float(wrap_angle(math.atan2(dy, dx) - pose.theta))
@@ -612,34 +678,92 @@ class FollowPersonAcrossStreet(TalkingBehaviour):
         mem = self.memory()
         across = mem.cross_bearing if mem is not None else None
         coming = (leader.vx * -dx + leader.vy * -dy) / d > 0.2
-        behind = self._behind_on_trail(self.params.distance)
+        back = p.close_distance if stood else p.distance
+        behind = self._behind_on_trail(back)
         if d < 1.5 and coming:  # they walk at the robot: out of their way
             gx, gy = pose.x - 1.2 * dx / d, pose.y - 1.2 * dy / d
         elif behind is not None:
-            if math.hypot(behind[0] - pose.x, behind[1] - pose.y) < 0.3 and d <= 2.5:
+            if math.hypot(behind[0] - pose.x, behind[1] - pose.y) < 0.3 and d <= back + 0.9:
                 self.set_goal(None)  # in their footsteps, close enough: wait
                 return
             gx, gy = behind
         elif across is not None:
-            gx = leader.x - self.params.distance * math.cos(across)
-            gy = leader.y - self.params.distance * math.sin(across)
-        elif d <= self.params.distance:  # close enough: wait for them to walk on
+            gx = leader.x - back * math.cos(across)
+            gy = leader.y - back * math.sin(across)
+            if (gx - pose.x) * math.cos(across) + (gy - pose.y) * math.sin(across) < 0.0:
+                # behind the robot: driving there would turn it away from them; they set off
+                # past the robot (it stands beside their way), so wait for their trail
+                self._wait_facing(leader.x, leader.y, pose)
+                return
+        elif d <= back:  # close enough: wait for them to walk on
             self.set_goal(None)
             return
         else:
-            gx = leader.x - self.params.distance * dx / d
-            gy = leader.y - self.params.distance * dy / d
-        # a point behind the leader may lie on a ramp's side curb (occupied in g^f): the
-        # nearest cell the robot fits in instead (the leader waits there for the robot)
-        gx, gy = nearest_free(self.grid(), gx, gy, search=1.5)
+            gx = leader.x - back * dx / d
+            gy = leader.y - back * dy / d
+        on_trail = behind is not None and (gx, gy) == behind
+        if not on_trail:
+            # a point behind the leader off their trail may lie on a ramp's side curb
+            # (occupied in g^f): the nearest cell the robot fits in instead (the leader
+            # waits there for the robot). Their trail is free to navigation (``walked``).
+            gx, gy = nearest_free(self.grid(), gx, gy, search=1.5)
+        if self._held_back(leader, pose, (gx, gy), across, still=stood):
+            self._wait_facing(leader.x, leader.y, pose)
+            self.feedback_message = f"waiting for person {leader.id} off the carriageway"
+            return
         last = self._last_goal
         if (
             last is None
+            or last.heading is not None
             or math.hypot(last.x - gx, last.y - gy) > 0.4
-            or nearest_free(self.grid(), last.x, last.y, search=1.5) != (last.x, last.y)
+            or (
+                not on_trail
+                and nearest_free(self.grid(), last.x, last.y, search=1.5) != (last.x, last.y)
+            )
         ):  # moved on, or what was free when chosen is seen occupied now
-            self.set_goal(NavGoal(gx, gy, 0.3, allow_carriageway=True))
+            walked = tuple((round(x, 3), round(y, 3)) for x, y in self._trail)
+            self.set_goal(NavGoal(gx, gy, 0.3, allow_carriageway=True, walked=walked))
         self.feedback_message = f"following person {leader.id} across"
+
+    def _held_back(
+        self,
+        leader: Track,
+        pose: Pose2D,
+        goal: tuple[float, float],
+        across: float | None,
+        still: bool,
+    ) -> bool:
+        """True when the robot, off the perceived carriageway, would drive onto it while the
+        leader is not ahead of it along the direction across, or walks on more than
+        ``enter_gap`` (edge to edge) away: it waits for them."""
+        if self._on_carriageway(np.array([[pose.x, pose.y]])):
+            return False  # on it already: keep up with them
+        n = max(2, math.ceil(math.hypot(goal[0] - pose.x, goal[1] - pose.y) / 0.1) + 1)
+        way = np.stack([np.linspace(pose.x, goal[0], n), np.linspace(pose.y, goal[1], n)], 1)
+        if not self._on_carriageway(way):
+            return False
+        dx, dy = leader.x - pose.x, leader.y - pose.y
+        if across is not None and dx * math.cos(across) + dy * math.sin(across) <= 0.0:
+            return True  # not ahead of the robot: it would pass them
+        gap = math.hypot(dx, dy) - ROBOT_RADIUS - PERSON_RADIUS
+        return gap > self.params.enter_gap and not still
+
+    def _wait_facing(self, x: float, y: float, pose: Pose2D) -> None:
+        """Stand where the robot is, turning on the spot to face (x, y) when that lies more
+        than ``face_turn`` off its heading (the head pans towards it meanwhile)."""
+        phi = math.atan2(y - pose.y, x - pose.x)
+        off = float(wrap_angle(phi - pose.theta))
+        self._set_output("head_pan", max(-HEAD_PAN_MAX, min(HEAD_PAN_MAX, off)))
+        last = self._last_goal
+        turning = last is not None and last.heading is not None
+        if turning and abs(float(wrap_angle(last.heading - phi))) < 0.3:
+            return  # turning that way already
+        if abs(off) <= self.params.face_turn:
+            self.set_goal(None)
+            return
+        self.set_goal(
+            NavGoal(pose.x, pose.y, 0.3, allow_carriageway=True, heading=phi, heading_tolerance=0.3)
+        )
 
     def _behind_on_trail(self, back: float) -> tuple[float, float] | None:
         """The point of the leader's trail ``back`` metres (walked) behind them, or None

@@ -54,7 +54,7 @@ import numpy as np
 
 from ace_bt.errors import ErrorCode, GoalOccupied, StageError, StartOccupied
 from ace_bt.geometry import Pose2D, wrap_angle
-from ace_bt.grid import P_OCC
+from ace_bt.grid import P_FREE, P_OCC
 from ace_bt.messages import (
     CarriagewayMap,
     FusedGrid,
@@ -91,6 +91,18 @@ class NavigatorParams:
     # sight (s) ...
     person_forget_m: float = 6.0  # ... unless the robot faces the spot from this near and
     # nobody is tracked there (m)
+    walked_m: float = 0.75  # a goal's ``walked`` points (where a tracked person walked) free
+    # the fused grid's cells this close to them (m): the local stage keeps the robot's radius
+    # + 0.3 m from map cells (dynamic_window: 0.4 + obstacle_margin 0.2 + map_margin 0.1), so
+    # with less it crept or stood still on the line the person walked. The traversability
+    # stage counts the ground round a person as blocked (lines of "lips" along either side of
+    # a walker; the scan line's ground beyond a person standing near a ramp's foot, which the
+    # rule no longer reaches from the robot's level): munich_mini seed 0's leader left such
+    # cells all along the crosswalk, the planner went round them 1-2 m off it and the robot
+    # fell behind, beside the far ramp, where it lost them; with the leader waiting nearer
+    # (CrowdParams.lead_max_gap) it stood at the near ramp's foot. The cost: a curb within
+    # this of where the person walked is freed too (the leader walks the middle of ramps,
+    # 1.2 m from their side edges, and crosswalks; not a rule for people walking along curbs)
     person_pass: PassParams = field(
         default_factory=lambda: PassParams(side_margin=0.2, squeeze_margin=0.2)
     )  # how the stamp shrinks where the way beside a person is narrow (ace_bt.passing); its
@@ -136,6 +148,7 @@ class Navigator:
         # where people stood whom there was no contact-free way past (their track's noise
         # would otherwise flip the judgement, and the plan, back and forth)
         self._impassable: list[tuple[float, float]] = []
+        self._walked_cache: tuple[FusedGrid, tuple, FusedGrid] | None = None
 
     # ------------------------------------------------------------------------------
     def fail_for_good(self, failure: PluginFailure) -> None:
@@ -179,6 +192,7 @@ class Navigator:
                 events.append({"event": "reached", "x": goal.x, "y": goal.y})
             self.state, self.error = NavState.REACHED, None
             return self._result(0.0, 0.0, t, None, events)
+        fused = self._walked(fused, goal)
         standing = self._standing(t, tracks, pose)
         if self.path is not None and t >= self._next_check:
             self._next_check = t + self.params.check_period_s
@@ -235,6 +249,26 @@ class Navigator:
         return self._result(float(v), float(omega), t, raised, events)
 
     # ------------------------------------------------------------------------------
+    def _walked(self, fused: FusedGrid | None, goal: NavGoal) -> FusedGrid | None:
+        """``fused``, or (the goal having ``walked`` points) a copy with the cells within
+        ``walked_m`` of them free; kept while neither changes (the local stage is handed a new
+        grid only then)."""
+        if fused is None or not goal.walked:
+            return fused
+        cached = self._walked_cache
+        if cached is not None and cached[0] is fused and cached[1] == goal.walked:
+            return cached[2]
+        grid = fused.grid.copy()
+        res = grid.resolution
+        pts = _resample(np.asarray(goal.walked, dtype=float), res, math.inf)
+        rc = grid.world_to_cell(pts)
+        rc = (rc[:, None, :] + _disc(self.params.walked_m, res)[None, :, :]).reshape(-1, 2)
+        rc = rc[grid.in_bounds(rc)]
+        grid.prob[rc[:, 0], rc[:, 1]] = np.minimum(grid.prob[rc[:, 0], rc[:, 1]], P_FREE)
+        out = FusedGrid(fused.stamp, grid, None, fused.shift)
+        self._walked_cache = (fused, goal.walked, out)
+        return out
+
     def _turn_to(self, goal: NavGoal, pose: Pose2D) -> float | None:
         """The turn rate that brings the robot to ``goal.heading`` on the spot, or None when
         the goal has no heading or the robot faces it (twice the tolerance once reached, so

@@ -82,7 +82,8 @@ _DIRECTIONS = (Question.DIRECTION, Question.PICK, Question.ROUTE)
 
 LED_GAP_M = 3.0
 """A crossing is led while its leader is within this (m, edge to edge) ahead of the robot
-(SPEC "The mission tree"; the leader waits for the robot beyond the same gap)."""
+(SPEC "The mission tree"; the leader waits for the robot beyond ``CrowdParams.lead_max_gap``,
+2.5 m: a margin inside this)."""
 
 
 @dataclass

@@ -37,7 +37,11 @@ class CrowdParams:
     person_gap: float = 0.3
     talk_timeout: float = 20.0  # resume walking this long after the last utterance
     lead_speed: float = 0.6
-    lead_max_gap: float = 3.0  # wait when the robot is farther behind than this
+    lead_max_gap: float = 2.5  # wait when the robot is farther behind than this (m, edge to
+    # edge): a person leading looks back and waits with a margin inside the led limit
+    # (hri.LED_GAP_M, 3 m): waiting only beyond 3.0 m itself, a robot a step slower (down a
+    # ramp, turning) hovered at 3.0-3.03 m behind and every other step it took was unled
+    # (munich_mini seed 0: 38 s of carriageway_unled_s on the first crossing)
     wait_timeout: float = 60.0
     walk_away_distance: float = 8.0
     walk_away_speed: float = 1.3
