@@ -127,3 +127,44 @@ def test_an_obstacle_beside_the_path_within_the_body_blocks_it():
     fused.grid.prob[near[0], near[1]] = 0.9
     res = nav.step(2.0, Pose2D(2, 0, 0), (0, 0), goal, fused, None, None, ())
     assert res.events[0]["why"] == "blocked" and st.plans == 2
+
+
+def test_cells_where_a_person_walked_are_free_for_the_planner_check_and_local_stage():
+    """A goal's ``walked`` points (the leader's trail): the cells the traversability stage
+    blocked round the person are free to the planner, the path check and the local stage
+    (observe_map), within walked_m of the trail only; the fused grid itself is untouched."""
+    seen = {}
+
+    class Stages(FakeStages):
+        def plan(self, fused, roadmap, start, goal):
+            seen["plan"] = fused
+            return super().plan(fused, roadmap, start, goal)
+
+        def notify(self, stage, hook, fused):
+            seen["local"] = fused
+
+    fused = grid()
+    g = fused.grid
+    ghost = g.world_to_cell(
+        np.array([[x, y] for x in np.arange(3.0, 4.0, 0.1) for y in (0.2, -0.2)])
+    )
+    wall = g.world_to_cell(np.array([[3.5, 2.0]]))
+    g.prob[ghost[:, 0], ghost[:, 1]] = 0.9  # the lines either side of a walker
+    g.prob[wall[:, 0], wall[:, 1]] = 0.9  # something 2 m off their way
+    trail = tuple((0.2 * k, 0.0) for k in range(31))
+    st = Stages()
+    nav = Navigator(st)
+    goal = NavGoal(6.0, 0.0, walked=trail)
+    for i in range(12):  # past the path check period: the path stays valid
+        res = nav.step(0.1 * i, Pose2D(0.1 * i, 0, 0), (0.5, 0), goal, fused, None, None, ())
+    assert st.plans == 1 and not any(e["event"] == "path_invalid" for e in res.events)
+    for key in ("plan", "local"):
+        q = seen[key].grid.prob
+        assert (q[ghost[:, 0], ghost[:, 1]] < 0.5).all()
+        assert q[wall[0, 0], wall[0, 1]] == 0.9
+    assert (g.prob[ghost[:, 0], ghost[:, 1]] == 0.9).all()  # g^f itself is not modified
+    # without the trail the same cells block the path
+    nav = Navigator(FakeStages())
+    nav.step(0.0, Pose2D(0, 0, 0), (0, 0), NavGoal(6.0, 0.0), fused, None, None, ())
+    res = nav.step(1.0, Pose2D(1, 0, 0), (0, 0), NavGoal(6.0, 0.0), fused, None, None, ())
+    assert res.events[0]["why"] == "blocked"

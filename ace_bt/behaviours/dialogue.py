@@ -571,7 +571,8 @@ class FollowPersonParams:
     """The leader has crossed once they walked this far (m) from the start and stopped."""
     still_s: float = 2.0
     """... stood (slower than 0.15 m/s) this long (s), the robot off the carriageway within
-    ``close_distance`` + 0.35 m of them (centre to centre: it has closed in)."""
+    ``close_distance`` + 0.2 m of them (centre to centre: it has closed in, to 0.15 m of the
+    point ``close_distance`` behind them on their trail)."""
 
 
 class FollowPersonAcrossStreet(TalkingBehaviour):
@@ -611,6 +612,9 @@ class FollowPersonAcrossStreet(TalkingBehaviour):
         if leader is None:
             if t - self._seen >= self.params.lost_s:
                 return self._lost(mem, "the leader is out of sight")
+            going = self._last_goal is not None and self._last_goal.heading is None
+            if going and t - self._seen < 1.0:
+                return Status.RUNNING  # a moment out of sight: on along their trail
             if self._seen_at is not None:  # look for them where they were last seen
                 self._wait_facing(self._seen_at[0], self._seen_at[1], pose)
             else:
@@ -630,7 +634,7 @@ class FollowPersonAcrossStreet(TalkingBehaviour):
         self._still_since = (self._still_since or t) if still else None
         stood = t - (self._still_since or t) >= self.params.still_s
         d = math.hypot(leader.x - pose.x, leader.y - pose.y)
-        near = d <= self.params.close_distance + 0.35
+        near = d <= self.params.close_distance + 0.2
         off = self.off_carriageway(pose, mem.cross_bearing, leader)
         if travelled >= self.params.min_travel and near and stood and off:
             return self._crossed(mem, leader)
@@ -680,10 +684,18 @@ class FollowPersonAcrossStreet(TalkingBehaviour):
         coming = (leader.vx * -dx + leader.vy * -dy) / d > 0.2
         back = p.close_distance if stood else p.distance
         behind = self._behind_on_trail(back)
+        last = self._last_goal
+        turning = last is not None and last.heading is not None
+        if not (d < 1.5 and coming) and abs(bearing) > (0.5 if turning else p.face_turn):
+            # far off the robot's heading: face them first, on the spot (the local stage,
+            # given a goal behind the robot, may swing round the long way and lose them)
+            self._wait_facing(leader.x, leader.y, pose, force=True)
+            return
+        reach = 0.15 if stood else 0.3  # standing, they are closed in on precisely
         if d < 1.5 and coming:  # they walk at the robot: out of their way
             gx, gy = pose.x - 1.2 * dx / d, pose.y - 1.2 * dy / d
         elif behind is not None:
-            if math.hypot(behind[0] - pose.x, behind[1] - pose.y) < 0.3 and d <= back + 0.9:
+            if math.hypot(behind[0] - pose.x, behind[1] - pose.y) < reach and d <= back + 0.9:
                 self.set_goal(None)  # in their footsteps, close enough: wait
                 return
             gx, gy = behind
@@ -711,10 +723,10 @@ class FollowPersonAcrossStreet(TalkingBehaviour):
             self._wait_facing(leader.x, leader.y, pose)
             self.feedback_message = f"waiting for person {leader.id} off the carriageway"
             return
-        last = self._last_goal
         if (
             last is None
             or last.heading is not None
+            or last.tolerance != reach
             or math.hypot(last.x - gx, last.y - gy) > 0.4
             or (
                 not on_trail
@@ -722,7 +734,7 @@ class FollowPersonAcrossStreet(TalkingBehaviour):
             )
         ):  # moved on, or what was free when chosen is seen occupied now
             walked = tuple((round(x, 3), round(y, 3)) for x, y in self._trail)
-            self.set_goal(NavGoal(gx, gy, 0.3, allow_carriageway=True, walked=walked))
+            self.set_goal(NavGoal(gx, gy, reach, allow_carriageway=True, walked=walked))
         self.feedback_message = f"following person {leader.id} across"
 
     def _held_back(
@@ -748,9 +760,10 @@ class FollowPersonAcrossStreet(TalkingBehaviour):
         gap = math.hypot(dx, dy) - ROBOT_RADIUS - PERSON_RADIUS
         return gap > self.params.enter_gap and not still
 
-    def _wait_facing(self, x: float, y: float, pose: Pose2D) -> None:
+    def _wait_facing(self, x: float, y: float, pose: Pose2D, force: bool = False) -> None:
         """Stand where the robot is, turning on the spot to face (x, y) when that lies more
-        than ``face_turn`` off its heading (the head pans towards it meanwhile)."""
+        than ``face_turn`` off its heading (``force``: at all; the head pans towards it
+        meanwhile)."""
         phi = math.atan2(y - pose.y, x - pose.x)
         off = float(wrap_angle(phi - pose.theta))
         self._set_output("head_pan", max(-HEAD_PAN_MAX, min(HEAD_PAN_MAX, off)))
@@ -758,7 +771,7 @@ class FollowPersonAcrossStreet(TalkingBehaviour):
         turning = last is not None and last.heading is not None
         if turning and abs(float(wrap_angle(last.heading - phi))) < 0.3:
             return  # turning that way already
-        if abs(off) <= self.params.face_turn:
+        if abs(off) <= self.params.face_turn and not force:
             self.set_goal(None)
             return
         self.set_goal(
