@@ -560,9 +560,11 @@ class FollowPersonParams:
     has holes where the leader's body hid the ground, along the very line the robot follows,
     and a leader who stops mid-street still has carriageway beside and ahead of them."""
     face_turn: float = 1.2
-    """Waiting for the leader (or looking for them where last seen) with them more than this
-    far off its heading (rad), the robot turns on the spot to face them: the head's pan and
-    the camera's field of view keep them in sight then, whichever way they walk."""
+    """The leader more than this far off the robot's heading (rad; or where they were last
+    seen, while they are out of sight), the robot first turns on the spot to face them, until
+    within 0.5 rad: the head's pan and the camera's field of view keep them in sight then,
+    whichever way they walk (given a goal behind it, the local stage may swing round the
+    long way)."""
     lost_s: float = 3.0
     """The leader unseen this long (s) is lost (``lost_person``)."""
     timeout_s: float = 120.0

@@ -127,6 +127,11 @@ class DynamicWindowParams:
     squeeze_margin: float = 0.1  # ... except in a gap too narrow for it, crept through (m)
     squeeze_speed: float = 0.3  # ... at most this fast (m/s)
     escape_m: float = 1.0  # a blocked robot turns towards a direction clear this far (m)
+    escape_stale_s: float = 1.0  # an escape turn still latched when the stage was not called
+    # for this long (s: navigation had no path, stood at its goal or turned on the spot in
+    # between) is dropped: what blocked the arcs then says nothing about the new path.
+    # munich_mini seed 2: latched on approaching a person (83 s), it turned the robot away
+    # from its leader when following began 20 s later, and the leader was lost
     wriggle_after_s: float = 3.0  # stalled this long (no roomy progress for the obstacles),
     # turn towards a direction that keeps the squeeze margin (s); people usually clear first
     map_radius: float = 3.0  # with observe_map(): occupied cells this near count (m)
@@ -241,6 +246,7 @@ class DynamicWindow:
         self._escape: float | None = None  # set by choose(): turn this far (robot frame)
         self._escape_to: float | None = None  # the heading (map frame) being turned to
         self._last: tuple[float, float] | None = None  # the last command sent
+        self._called: float | None = None  # when command() was last called
         self._stalled = False  # set by choose(): standing, obstacles leave no roomy progress
         self._stalled_since: float | None = None
         if p.design not in ("legacy", "cost_to_go"):
@@ -263,6 +269,10 @@ class DynamicWindow:
         stamp: float,
     ) -> tuple[float, float]:
         """The next (v, ω); see the module docstring."""
+        called = self._called
+        if called is not None and stamp - called > self.params.escape_stale_s:
+            self._escape_to = None  # a stale latch (see escape_stale_s)
+        self._called = stamp
         cmd = self._command(pose, self._current(velocity), path, scan, tracks, stamp)
         self._last = cmd
         return cmd
