@@ -620,7 +620,7 @@ def test_the_robot_declares_the_far_side_only_once_off_the_carriageway(ace_black
         follow.tick_once()
         assert follow.status is Status.RUNNING, t  # 1.8 m behind, on the carriageway
     goal = bb["/nav/goal"]
-    assert goal.allow_carriageway and goal.x == pytest.approx(6.0 - 1.3, abs=0.25)
+    assert goal.allow_carriageway and goal.x == pytest.approx(6.0 - 1.2, abs=0.25)
     assert goal.walked and goal.walked[-1] == pytest.approx((6.0, 0.0))  # their trail
 
     def stand_at(x: float, seconds: float = 3.0) -> Status:
@@ -634,13 +634,13 @@ def test_the_robot_declares_the_far_side_only_once_off_the_carriageway(ace_black
                 break
         return follow.status
 
-    assert stand_at(4.7) is Status.RUNNING  # close behind them, but on the carriageway
+    assert stand_at(4.8) is Status.RUNNING  # close behind them, but on the carriageway
     hole = _carriageway(-1.0, 9.0)  # mid-street, in a hole of the layer round the robot
-    hole.mask[45:55, 95:105] = False
+    hole.mask[44:56, 92:104] = False  # x 4.2-5.4, y -0.6-0.6: the disc lies in it
     bb["/carriageway"] = hole
-    assert stand_at(4.7) is Status.RUNNING
+    assert stand_at(4.8) is Status.RUNNING
     bb["/carriageway"] = _carriageway(-1.0, 4.0)  # up the far ramp: off the carriageway
-    assert stand_at(4.7) is Status.SUCCESS
+    assert stand_at(4.8) is Status.SUCCESS
     assert bb["/hri/say"].question.value == "thanks"
 
 

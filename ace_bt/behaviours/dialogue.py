@@ -543,11 +543,13 @@ class FollowPersonParams:
     distance: float = 1.6
     """Keep this far behind the leader (m, centre to centre) along the way they walked, while
     they walk: 0.95 m edge to edge, well inside SPEC's "led" (the leader within 3 m ahead)."""
-    close_distance: float = 1.3
-    """... and this far once they stand (m, centre to centre; 0.65 m edge to edge): a leader
-    who stopped on the far side stands ~1.5 m past the top of its ramp, so the robot closes
-    in far enough to stand on the sidewalk, not on the ramp (and a leader waiting mid-street
-    sees it come up to them)."""
+    close_distance: float = 1.2
+    """... and this far once they stand (m, centre to centre; 0.55 m edge to edge, outside
+    the local stage's 0.5 m from people): a leader who stopped on the far side stands ~1.5 m
+    past the top of its ramp, so the robot closes in far enough to stand on the sidewalk, not
+    on the ramp (and a leader waiting mid-street sees it come up to them). With 1.3 (and
+    crossed within 1.5 m) munich_mini seed 4 declared crossed 4 cm short of the ramp's top,
+    and the sidewalk behaviours found no way on from there."""
     enter_gap: float = 2.5
     """The robot drives onto the carriageway (as it perceives it, ``/carriageway``) only while
     the leader is at most this far ahead of it (m, edge to edge, along the direction across)
