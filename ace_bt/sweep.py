@@ -154,12 +154,20 @@ _ONE_THREAD = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
 """Thread pools of numpy's BLAS and OpenMP: one each per episode child."""
 
 
+_NANNY_ONLY = ("MALLOC_TRIM_THRESHOLD_",)
+"""Set by a Dask nanny (``distributed.nanny.pre-spawn-environ``, 65536) for its workers'
+memory reporting; an episode child never gets it: glibc then hands freed memory back at once,
+and numpy's many temporaries make an episode 34 % slower (munich_mini course, 120 s: 37.5 s
+wall, 1.3 s system time without; 50.4 s, 13.9 s with)."""
+
+
 def episode_env(environ: Mapping[str, str]) -> dict[str, str]:
     """The environment an episode's child runs in: the sweep's, with one BLAS/OpenMP thread
-    unless the user set a number. A sweep already runs one episode per worker and core, so
-    more threads only contend; and a Dask LocalCluster's nanny writes ``=1`` into the process
-    that starts it, so without this the pool and Dask would run episodes differently."""
-    env = dict(environ)
+    unless the user set a number, and without a Dask nanny's malloc trimming (``_NANNY_ONLY``).
+    A sweep already runs one episode per worker and core, so more threads only contend; and a
+    Dask nanny writes both into the processes it starts, so without this the pool and Dask
+    would run episodes differently."""
+    env = {k: v for k, v in environ.items() if k not in _NANNY_ONLY}
     for name in _ONE_THREAD:
         env.setdefault(name, "1")
     return env

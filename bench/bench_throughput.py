@@ -196,18 +196,23 @@ def own_environ() -> Iterator[None]:
 
 
 def blas_line() -> str:
-    """The thread variables the two ways hand their episodes' children (they differ)."""
-    here = ", ".join(f"{v}={os.environ.get(v, 'unset')}" for v in BLAS_VARIABLES)
+    """What the two ways hand their episodes' children (sweep.episode_env of each parent's
+    environment: the pool's, and a Dask worker's with its nanny's pre-spawn-environ)."""
+    from ace_bt.sweep import episode_env
+
+    names = (*BLAS_VARIABLES, "MALLOC_TRIM_THRESHOLD_")
+    pool = episode_env(os.environ)
+    here = ", ".join(f"{v}={pool.get(v, 'unset')}" for v in names)
     try:
         import dask
 
         spawn = dask.config.get("distributed.nanny.pre-spawn-environ", {})
-        there = ", ".join(f"{v}={spawn.get(v, 'unset')}" for v in BLAS_VARIABLES)
+        worker = episode_env({**os.environ, **{k: str(v) for k, v in spawn.items()}})
+        there = ", ".join(f"{v}={worker.get(v, 'unset')}" for v in names)
     except ImportError:
         there = "?"
     return (
-        f"(episodes' children get {here} under the pool, {there} under Dask (its nanny's "
-        "pre-spawn-environ): own s/ep shows what that costs or saves)"
+        f"(episodes' children get {here} under the pool, {there} under Dask: own s/ep should agree)"
     )
 
 

@@ -22,6 +22,15 @@ def test_pool_and_dask_parents_give_the_same_child_environment():
     assert episode_env(pool_parent) == episode_env(dask_parent)
 
 
+def test_a_dask_nannys_malloc_trimming_does_not_reach_episodes():
+    """The nanny's MALLOC_TRIM_THRESHOLD_=65536 made episodes a third slower under Dask than
+    under the pool (bench_throughput: 41.9 vs 30.7 s per episode)."""
+    pool_parent = {"PATH": "/bin"}
+    dask_worker = {"PATH": "/bin", "MALLOC_TRIM_THRESHOLD_": "65536", "OMP_NUM_THREADS": "1"}
+    assert "MALLOC_TRIM_THRESHOLD_" not in episode_env(dask_worker)
+    assert episode_env(dask_worker) == episode_env(pool_parent)
+
+
 def test_the_callers_mapping_is_not_changed():
     parent = {"PATH": "/bin"}
     episode_env(parent)
