@@ -170,15 +170,10 @@ class CountingGrid:
         xy, traversable = xy[ok], np.asarray(traversable, dtype=bool)[ok]
         if len(xy) == 0:
             return
-        self.cover(xy.min(axis=0), xy.max(axis=0))
-        g = self.grid
-        assert g is not None
-        rc = g.world_to_cell(xy)
-        nx = g.shape[1]
-        cells, inverse = np.unique(rc[:, 0] * nx + rc[:, 1], return_inverse=True)
+        cells, inverse = np.unique(self._cell_keys(xy), return_inverse=True)
         hits = np.bincount(inverse, minlength=len(cells)).astype(np.float64)
         blocked = np.bincount(inverse, weights=~traversable, minlength=len(cells))
-        r, c = np.divmod(cells, nx)
+        r, c = self._row_col(cells)
         if edge is not None:
             e = np.asarray(edge, dtype=bool)[ok]
             self.edge[r, c] |= np.bincount(inverse, weights=e, minlength=len(cells)) > 0
@@ -282,12 +277,8 @@ class CountingGrid:
         xy = xy[~np.isnan(xy).any(axis=1)]
         if len(xy) == 0:
             return
-        self.cover(xy.min(axis=0), xy.max(axis=0))
-        g = self.grid
-        assert g is not None
-        rc = g.world_to_cell(xy)
-        cells, n = np.unique(rc[:, 0] * g.shape[1] + rc[:, 1], return_counts=True)
-        r, c = np.divmod(cells, g.shape[1])
+        cells, n = np.unique(self._cell_keys(xy), return_counts=True)
+        r, c = self._row_col(cells)
         self.blocked[r, c] = self.hits[r, c]
         self.edge[r, c] = True  # blocked on purpose: never reclaimed as ground
         extra = n * float(weight)
@@ -420,13 +411,23 @@ class CountingGrid:
         ok = ~np.isnan(xy).any(axis=1)
         if not (seeds & ok).any():
             return out
-        self.cover(xy[ok].min(axis=0), xy[ok].max(axis=0))
-        g = self.grid
-        assert g is not None
-        rc = g.world_to_cell(xy[ok])
-        key = rc[:, 0] * g.shape[1] + rc[:, 1]
+        key = self._cell_keys(xy[ok])
         out[ok] = np.isin(key, key[seeds[ok]])
         return out
+
+    def _cell_keys(self, xy: np.ndarray) -> np.ndarray:
+        """The flat cell numbers (row * columns + column) of (N, 2) points (no NaN, N >= 1),
+        the grid grown first to hold them; :meth:`_row_col` turns them back."""
+        self.cover(xy.min(axis=0), xy.max(axis=0))
+        g = self.grid
+        assert g is not None
+        rc = g.world_to_cell(xy)
+        return rc[:, 0] * g.shape[1] + rc[:, 1]
+
+    def _row_col(self, keys: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(rows, columns) of flat cell numbers from :meth:`_cell_keys`."""
+        assert self.grid is not None
+        return np.divmod(keys, self.grid.shape[1])
 
     def cover(self, lo: np.ndarray, hi: np.ndarray) -> None:
         """Create or grow the grid so the box from ``lo`` to ``hi`` (x, y) lies inside."""
