@@ -741,3 +741,125 @@ def test_follow_sidewalk_waits_while_a_mission_error_awaits_its_recovery(ace_bla
     del bb["/mission/error"]  # recovered: now it sets off along the edge
     follow.tick_once()
     assert follow.status is Status.RUNNING and graph.following is not None
+
+
+def _waiting_at_a_corner(bb):
+    """A route graph whose current node J (metric, at (5, 0)) is reached, the next action
+    "straight on east" beyond it: the robot at (3.5, 0) stands before J, so the street at J
+    must be crossed first (direction across: east)."""
+    import math
+
+    from ace_bt.geometry import Pose2D
+    from ace_bt.messages import Turn
+    from ace_bt.mission import IntersectionMatcher, RouteGraph
+    from ace_bt.mission.memory import MissionEvents, MissionMemory
+    from ace_bt.mission.perception import crossing_bearing
+    from ace_bt.mission.route_graph import START, Answer
+
+    graph = RouteGraph()
+    graph.add_answer(Answer(Pose2D(0.0, 0.0, 0.0), 0.0, (Turn("straight"),), 0.0, person=1))
+    first = graph.next_edge()
+    graph.begin_edge(first.key, Pose2D(0.0, 0.0, 0.0), 1.0)
+    graph.make_metric(first.head, (5.0, 0.0), 0.3, (0.0, math.pi / 2, math.pi), 3, 2.0)
+    here = Pose2D(3.5, 0.0, 0.0)
+    graph.mark_traversed(3.0, here)
+    assert graph.current != START and crossing_bearing(graph, here) == pytest.approx(0.0)
+    mem = MissionMemory(IntersectionMatcher(graph), MissionEvents())
+    bb.update({"/route": graph, "/mission/state": mem, "/pose": here, "/time": 10.0})
+    return mem
+
+
+def test_explore_approach_and_person_visible_agree_on_who_may_be_asked(ace_blackboard):
+    """Waiting at a corner for someone to lead it across, the robot sees only a person on
+    the far side of the street. Explore must not report them found while
+    approach_pedestrian, which does not approach someone across unled, says "nobody in
+    sight": the two used to judge differently, and munich_mini missions (seeds 0 and 6)
+    spun between them every tick, standing, until the stuck detector ended the episode. With
+    someone on the robot's side as well, all three pick that person."""
+    from py_trees.common import Status
+
+    from ace_bt.behaviours.dialogue import ApproachPedestrian
+    from ace_bt.behaviours.mission import Explore, PersonVisible
+    from ace_bt.messages import Track
+
+    bb = ace_blackboard.storage
+    _waiting_at_a_corner(bb)
+    across = Track(8, 8.0, 0.5, 0.0, 0.0, 10.0)
+    bb["/tracks"] = (across,)
+    explore, visible = _wired(Explore), _wired(PersonVisible)
+    approach = _wired(ApproachPedestrian)
+    explore.tick_once()
+    visible.tick_once()
+    approach.tick_once()
+    assert explore.status is Status.RUNNING  # still looking: nobody to ask on this side
+    assert visible.status is Status.FAILURE
+    assert approach.status is Status.FAILURE
+    assert bb["/mission/error"] == "no_person_found"
+    del bb["/mission/error"]
+    near = Track(9, 2.0, 1.0, 0.0, 0.0, 10.0)  # on the robot's side, behind it
+    bb["/tracks"] = (across, near)
+    for node in (explore, visible, approach):
+        node.tick_once()
+    assert explore.status is Status.SUCCESS and visible.status is Status.SUCCESS
+    assert approach.status is Status.RUNNING and bb["/mission/engaged_track"] == 9
+
+
+def test_a_person_standing_on_the_sidewalk_is_no_dead_end():
+    """A 1.6 m sidewalk between a curb and a building, a person standing in it 3 m ahead
+    (their legs and what the LMS400 marked on them: occupied cells 0.45 m round them). The
+    fused grid alone says the way is closed; with the person tracked there the sidewalk
+    behaviours look past them: free_ray runs on, and way_ahead is no dead end. (munich_mini
+    missions, seeds 3 and 4: the leader stood where they had crossed, and the robot deleted
+    the street it was to follow.) A fence across the sidewalk behind them still closes it."""
+    import numpy as np
+
+    from ace_bt.geometry import Pose2D
+    from ace_bt.grid import OccupancyGrid
+    from ace_bt.mission.perception import free_ray, way_ahead
+
+    g = OccupancyGrid.empty(-10.0, -4.0, 20.0, 4.0, 0.1)
+    g.prob[:] = 0.05
+    g.observed[:] = True
+    rows = g.world_to_cell(np.array([[0.0, -0.8], [0.0, 0.8]]))[:, 0]
+    g.prob[rows[0] - 2 : rows[0], :] = 0.95  # the curb
+    g.prob[rows[1] : rows[1] + 2, :] = 0.95  # the building
+    g.observed[:, g.world_to_cell(np.array([[9.0, 0.0]]))[0, 1] :] = False  # unseen beyond
+    xy = g.cell_to_world(np.argwhere(np.ones(g.shape, dtype=bool)))
+    person = np.hypot(xy[:, 0] - 3.0, xy[:, 1]) <= 0.45
+    g.prob.reshape(-1)[person] = 0.95
+    pose, at = Pose2D(0.0, 0.0, 0.0), np.array([[3.0, 0.0]])
+    assert free_ray(g, 0.0, 0.0, 0.0, 6.0, clearance=0.3) < 3.0
+    assert not way_ahead(g, pose, 0.0, corridor=1.0, radius=0.3)
+    assert free_ray(g, 0.0, 0.0, 0.0, 6.0, clearance=0.3, people=at) == pytest.approx(6.0)
+    assert way_ahead(g, pose, 0.0, corridor=1.0, radius=0.3, people=at)
+    far = np.array([[3.0, 3.0]])  # someone elsewhere changes nothing
+    assert not way_ahead(g, pose, 0.0, corridor=1.0, radius=0.3, people=far)
+    fence = g.copy()
+    fence.prob.reshape(-1)[np.abs(xy[:, 0] - 5.0) <= 0.1] = 0.95
+    assert not way_ahead(fence, pose, 0.0, corridor=1.0, radius=0.3, people=at)
+
+
+def test_the_robot_can_drive_away_from_an_edge_just_behind_it():
+    """Up the far ramp behind its leader, the robot stands 0.25 m past the end of the ramp's
+    side edge (a line of occupied cells behind it, within the 0.45 m clearance of its
+    centre). Driving on, away from it, is open; backing into it is not. The rays and the
+    dead-end test used to count such cells wherever the ray led: every ray was 0 m and the
+    street ahead was deleted as a dead end (munich_mini missions, seeds 3 and 4)."""
+    import math
+
+    import numpy as np
+
+    from ace_bt.geometry import Pose2D
+    from ace_bt.grid import OccupancyGrid
+    from ace_bt.mission.perception import free_ray, way_ahead
+
+    g = OccupancyGrid.empty(-10.0, -4.0, 20.0, 4.0, 0.1)
+    g.prob[:] = 0.05
+    g.observed[:] = True
+    xy = g.cell_to_world(np.argwhere(np.ones(g.shape, dtype=bool)))
+    edge = (xy[:, 0] >= -3.0) & (xy[:, 0] <= -0.25) & (np.abs(xy[:, 1]) <= 0.1)
+    g.prob.reshape(-1)[edge] = 0.95
+    assert free_ray(g, 0.0, 0.0, 0.0, 4.0) == pytest.approx(4.0)  # on, away from it
+    assert free_ray(g, 0.0, 0.0, math.radians(30.0), 4.0) == pytest.approx(4.0)
+    assert free_ray(g, 0.0, 0.0, math.pi, 4.0) == 0.0  # back into it
+    assert way_ahead(g, Pose2D(0.0, 0.0, 0.0), 0.0)

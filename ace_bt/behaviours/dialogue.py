@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 from py_trees.common import Status
 
-from ace_bt.behaviours.mission import _IN, _KEYS, MissionBehaviour, candidates, ports
+from ace_bt.behaviours.mission import _IN, _KEYS, MissionBehaviour, ports
 from ace_bt.errors import ErrorCode
 from ace_bt.geometry import Pose2D, wrap_angle
 from ace_bt.messages import (
@@ -168,13 +168,7 @@ class ApproachPedestrian(TalkingBehaviour):
                 self.log_event("person_lost", track=self._target)
                 self.done_with(self._target, None)
                 return self._give_up()
-            lead = self._crossing(pose) is not None
-            found = self._this_side(
-                candidates(
-                    self.fresh_tracks(self.params.max_age), pose, mem, self.params.max_range, lead
-                ),
-                pose,
-            )
+            found = self.askable(pose, mem, self.params.max_age, self.params.max_range)
             if not found:
                 return self.fail(ErrorCode.NO_PERSON_FOUND, "nobody in sight")
             person = found[0]
@@ -197,32 +191,13 @@ class ApproachPedestrian(TalkingBehaviour):
         self._head_for(person, pose)
         return Status.RUNNING
 
-    def _crossing(self, pose: Pose2D) -> tuple[float, tuple[float, float]] | None:
-        """(direction across, the intersection's position) when a street must be crossed
-        before the next action: the person asked will be asked to lead."""
-        g = self.route()
-        across = crossing_bearing(g, pose) if g is not None else None
-        if across is None or g is None:
-            return None
-        return across, g.nodes[g.current].xy  # type: ignore[return-value]
-
-    def _this_side(self, found: list[Track], pose: Pose2D) -> list[Track]:
-        """With a street to cross, only the people on this side of it (not beyond the
-        intersection along the direction across): someone across is not reached unled."""
-        crossing = self._crossing(pose)
-        if crossing is None:
-            return found
-        across, (nx, ny) = crossing
-        ux, uy = math.cos(across), math.sin(across)
-        return [tr for tr in found if (tr.x - nx) * ux + (tr.y - ny) * uy < 0.0]
-
     def _spot(self, person: Track, pose: Pose2D, stand: float) -> tuple[float, float]:
         """Where to stand to talk: on the robot's side of the person; but when they will be
         asked to lead across, beside them, off their way: they walk the direction across (to
         the ramp, then over the street), so the robot stands to one side of that line (the
         side nearer the robot, of those it fits in, in the fused grid and off the perceived
         carriageway): they then walk past the robot, not through it."""
-        crossing = self._crossing(pose)
+        crossing = self.crossing_here(pose)
         if crossing is not None:
             ux, uy = math.cos(crossing[0]), math.sin(crossing[0])
             cw = self.value("carriageway")

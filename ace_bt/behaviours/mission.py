@@ -172,6 +172,36 @@ class MissionBehaviour(AceBehaviour):
         fused = self.value("grid")
         return fused.grid if fused is not None else None
 
+    def crossing_here(self, pose: Pose2D) -> tuple[float, tuple[float, float]] | None:
+        """(direction across, the intersection's position) when a street must be crossed
+        at the route node the robot stands at before the next action: the person asked
+        there will be asked to lead (reads ``route``)."""
+        g = self.route()
+        across = crossing_bearing(g, pose) if g is not None else None
+        if across is None or g is None:
+            return None
+        return across, g.nodes[g.current].xy  # type: ignore[return-value]
+
+    def askable(
+        self, pose: Pose2D, mem: MissionMemory, max_age: float, max_range: float
+    ) -> list[Track]:
+        """The people the robot may ask now, nearest first (:func:`candidates`, tracked
+        within ``max_age`` s). With a street to cross here, also those who told the way and
+        were not asked to lead yet, and only those on this side of the street (not beyond
+        the intersection along the direction across): someone across is not reached unled.
+        The one rule for every behaviour that looks for someone to ask (explore,
+        person_visible, approach_pedestrian): were they to judge differently, one would
+        report a person that the next cannot approach, tick after tick."""
+        crossing = self.crossing_here(pose)
+        found = candidates(
+            self.fresh_tracks(max_age), pose, mem, max_range, lead=crossing is not None
+        )
+        if crossing is None:
+            return found
+        across, (nx, ny) = crossing
+        ux, uy = math.cos(across), math.sin(across)
+        return [tr for tr in found if (tr.x - nx) * ux + (tr.y - ny) * uy < 0.0]
+
 
 # ======================================================================= update_route ==
 
@@ -413,19 +443,20 @@ def candidates(
 
 
 class PersonVisible(MissionBehaviour):
-    """Condition: a person not asked yet is tracked nearby.
-    Ports: in ``pose``, ``time``, ``tracks``, ``memory``."""
+    """Condition: a person the robot may ask is tracked nearby
+    (:meth:`MissionBehaviour.askable`).
+    Ports: in ``pose``, ``time``, ``tracks``, ``memory``, ``route``."""
 
     NAME = "person_visible"
     IS_CONDITION = True
     Params = PersonVisibleParams
-    INPUT_PORTS, OUTPUT_PORTS, DEFAULT_KEYS = ports(("pose", "time", "tracks", "memory"))
+    INPUT_PORTS, OUTPUT_PORTS, DEFAULT_KEYS = ports(("pose", "time", "tracks", "memory", "route"))
 
     def update(self) -> Status:
         pose, mem = self.pose(), self.memory()
         if pose is None or mem is None:
             return Status.FAILURE
-        found = candidates(self.fresh_tracks(self.params.max_age), pose, mem, self.params.max_range)
+        found = self.askable(pose, mem, self.params.max_age, self.params.max_range)
         return Status.SUCCESS if found else Status.FAILURE
 
 
@@ -489,13 +520,13 @@ class FollowSidewalk(MissionBehaviour):
     carriageway (``/carriageway``).
 
     Ports: in ``pose``, ``time``, ``route``, ``grid``, ``nav_status``, ``memory``,
-    ``carriageway``; out ``goal``, ``head_pan``, ``set_error``.
+    ``carriageway``, ``tracks``; out ``goal``, ``head_pan``, ``set_error``.
     """
 
     NAME = "follow_sidewalk"
     Params = FollowSidewalkParams
     INPUT_PORTS, OUTPUT_PORTS, DEFAULT_KEYS = ports(
-        ("pose", "time", "route", "grid", "nav_status", "memory", "error", "carriageway"),
+        ("pose", "time", "route", "grid", "nav_status", "memory", "error", "carriageway", "tracks"),
         ("goal", "head_pan", "set_error"),
     )
 
@@ -550,6 +581,15 @@ class FollowSidewalk(MissionBehaviour):
         free = free_ray(self.grid(), pose.x, pose.y, toward, p.arrive_blocked, carriageway=cw)
         return free < p.arrive_blocked
 
+    def _people(self) -> np.ndarray:
+        """(K, 2): where the people tracked this past second stand. The dead-end test looks
+        past them (:data:`ace_bt.mission.perception.PERSON_CLEAR`): a person standing in the
+        way is no reason to delete the street. The goals do not (navigation would be handed
+        a goal through them, and a local stage that does not avoid people drives into
+        them): the robot swerves round them, or, with no way past, backs off and tries
+        again (``stuck``)."""
+        return np.array([(tr.x, tr.y) for tr in self.fresh_tracks()], dtype=float).reshape(-1, 2)
+
     def _cw(self) -> CarriagewayMap | None:
         return self.value("carriageway")
 
@@ -593,7 +633,7 @@ class FollowSidewalk(MissionBehaviour):
             if t - self._stalled_since >= p.stall_s:
                 self._stalled_since = t
                 self.set_goal(None)
-                if not way_ahead(grid, pose, edge.bearing):
+                if not way_ahead(grid, pose, edge.bearing, people=self._people()):
                     return self.fail(ErrorCode.DEAD_END, "no way on along the edge")
                 return self.fail(ErrorCode.STUCK, "no direction to set off in")
         else:
@@ -665,9 +705,10 @@ class ExploreParams:
 class Explore(MissionBehaviour):
     """Search for people (and streets): sweep the head, standing, then turning round on
     the spot, then drive to the exploration stage's best goals (``/exploration/goals``);
-    SUCCESS once a person not asked yet is tracked (the ``no_person_found`` error is
-    cleared). Waiting at a corner for someone to lead it across, it only looks (and turns
-    round), never wanders off. FAILURE while another mission error waits for its recovery.
+    SUCCESS once a person the robot may ask is tracked (:meth:`MissionBehaviour.askable`,
+    the rule approach_pedestrian chooses by; the ``no_person_found`` error is cleared).
+    Waiting at a corner for someone to lead it across, it only looks (and turns round),
+    never wanders off. FAILURE while another mission error waits for its recovery.
 
     Ports: in ``pose``, ``time``, ``tracks``, ``memory``, ``nav_status``, ``goals``
     (``/exploration/goals``); out ``goal``, ``head_pan``, ``set_error``.
@@ -699,7 +740,7 @@ class Explore(MissionBehaviour):
         if self._since is None:
             self._since = t
             self.log_event("explore")
-        found = candidates(self.fresh_tracks(), pose, mem, self.params.max_range)
+        found = self.askable(pose, mem, 1.0, self.params.max_range)
         if found:
             if error is not None:
                 self.clear_error()

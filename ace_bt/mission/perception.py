@@ -39,9 +39,35 @@ def _window(grid: OccupancyGrid, x: float, y: float, half: float) -> tuple[int, 
     return max(lo_r, 0), min(hi_r + 1, rows), max(lo_c, 0), min(hi_c + 1, cols)
 
 
-def _blocked(grid: OccupancyGrid, win: tuple[int, int, int, int], radius: float) -> np.ndarray:
+PERSON_CLEAR = 0.6
+"""Occupied cells this near (m) a tracked person's centre are taken for the person: their
+legs in the laser (a 0.25 m body, the tracker's error of about 0.1 m) and what the tilted
+LMS400 marked on them. A person is not a wall: told where people stand, :func:`free_ray` and
+:func:`way_ahead` look past them (follow_sidewalk's dead-end test does: a leader standing
+where they crossed is no reason to delete the street)."""
+
+
+def _near_people(xy: np.ndarray, people: np.ndarray | None) -> np.ndarray:
+    """(N,) bool: which of the map-frame points ``xy`` lie within :data:`PERSON_CLEAR` of
+    one of ``people`` ((K, 2) centres; None or empty: none)."""
+    if people is None or len(people) == 0:
+        return np.zeros(len(xy), dtype=bool)
+    d2 = ((xy[:, None, :] - np.asarray(people, dtype=float)[None, :, :2]) ** 2).sum(axis=2)
+    return (d2 <= PERSON_CLEAR**2).any(axis=1)
+
+
+def _blocked(
+    grid: OccupancyGrid,
+    win: tuple[int, int, int, int],
+    radius: float,
+    people: np.ndarray | None = None,
+) -> np.ndarray:
     r0, r1, c0, c1 = win
     occ = grid.prob[r0:r1, c0:c1] >= P_OCC
+    if people is not None and len(people) and occ.any():
+        rc = np.argwhere(occ)
+        xy = grid.cell_to_world(rc + np.array([r0, c0]))
+        occ[tuple(rc[_near_people(xy, people)].T)] = False
     if not occ.any():
         return occ
     return ndimage.binary_dilation(occ, structure=_disc(radius, grid.resolution))
@@ -55,12 +81,16 @@ def free_ray(
     max_len: float,
     clearance: float = 0.45,
     carriageway: CarriagewayMap | None = None,
+    people: np.ndarray | None = None,
 ) -> float:
     """How far (m, up to ``max_len``) the robot can drive from (x, y) along ``phi`` before a
     cell of g^f within ``clearance`` of its centre line is occupied, or (given the perceived
     ``carriageway``) lies on the carriageway, which the sidewalk behaviours keep out of.
     Unknown cells count as free (they are the explorer's); with no grid the whole length is
-    free."""
+    free. Occupied cells near ``people`` ((K, 2) tracked centres) do not stop the ray
+    (:data:`PERSON_CLEAR`), nor do cells already within ``clearance`` of (x, y) that the
+    ray leads away from (the robot stands beside them; munich_mini missions, seeds 3 and
+    4: beside the ramp's edge it had just driven up, every ray was 0 m)."""
     if grid is None:
         return max_len
     step = grid.resolution
@@ -73,6 +103,16 @@ def free_ray(
     inside = grid.in_bounds(cells)
     hit = np.zeros(len(cells), dtype=bool)
     hit[inside] = grid.prob[cells[inside, 0], cells[inside, 1]] >= P_OCC
+    if hit.any():
+        k = np.nonzero(hit)[0]
+        xy = grid.cell_to_world(cells[k])
+        # a cell already within clearance of the robot stops it only where driving on would
+        # bring it closer: it cannot drive away from a ramp's edge beside it otherwise
+        d_start = np.hypot(xy[:, 0] - x, xy[:, 1] - y)
+        sample = pts[k // len(off)]
+        d_sample = np.hypot(xy[:, 0] - sample[:, 0], xy[:, 1] - sample[:, 1])
+        behind = (d_start < clearance) & (d_sample >= d_start)
+        hit[k[behind | _near_people(xy, people)]] = False
     if carriageway is not None and carriageway.mask.any():
         # the same disc round each sample, in metres (rows are y, columns x)
         around = (pts[:, None, :] + off[None, :, ::-1] * step).reshape(-1, 2)
@@ -91,11 +131,15 @@ def way_ahead(
     corridor: float = 4.0,
     far: float = 6.0,
     radius: float = 0.45,
+    people: np.ndarray | None = None,
 ) -> bool:
     """ALGORITHMS §6's dead-end test, on perception only: True when, through observed free
     cells the robot fits in (occupied cells grown by ``radius``), within ``corridor`` of the
     line along ``phi`` and not behind the robot, it can reach a cell ``far`` metres ahead or a
-    frontier (a free cell beside an unobserved one) at least 1.5 m ahead. False is a dead end."""
+    frontier (a free cell beside an unobserved one) at least 1.5 m ahead. False is a dead end.
+    Occupied cells near ``people`` ((K, 2) tracked centres) count as free: a person standing
+    in the way is not a dead end (:data:`PERSON_CLEAR`). The robot's own disc is passable
+    where its cells are free, though within ``radius`` of an obstacle beside it."""
     if grid is None:
         return True
     half = far + corridor + 2.0
@@ -103,7 +147,7 @@ def way_ahead(
     r0, r1, c0, c1 = win
     if r1 <= r0 or c1 <= c0:
         return True
-    blocked = _blocked(grid, win, radius)
+    blocked = _blocked(grid, win, radius, people)
     observed = grid.observed[r0:r1, c0:c1]
     rows, cols = np.mgrid[r0:r1, c0:c1]
     xy = grid.cell_to_world(np.stack([rows.ravel(), cols.ravel()], axis=1))
@@ -116,7 +160,11 @@ def way_ahead(
     me = (int(rc[0]) - r0, int(rc[1]) - c0)
     if not (0 <= me[0] < passable.shape[0] and 0 <= me[1] < passable.shape[1]):
         return True
-    passable[me] = True  # the robot's own cell: it is there
+    # the robot is there: the free cells of its own disc are passable, though within radius
+    # of an obstacle beside it (a ramp's edge it has just driven up)
+    near_me = np.hypot(dx, dy).reshape(blocked.shape) <= radius
+    passable |= near_me & inside & observed & (grid.prob[r0:r1, c0:c1] < P_OCC)
+    passable[me] = True
     labels, _ = ndimage.label(passable)
     mine = labels == labels[me]
     if (mine & (along >= far)).any():
