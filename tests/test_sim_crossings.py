@@ -202,3 +202,44 @@ def test_interactions_count_distinct_people_who_heard_a_request_for_help():
     assert sim.stats()["interactions"] == 2
     heard = [e["pedestrian"] for e in sim.drain_events() if e["event"] == "pedestrian_heard"]
     assert set(heard) == {"kim", "lee"}
+
+
+def far_ramp_exit_is_clear(sim, ped) -> bool:
+    """Nobody within 1.2 m (centre to centre) of the way 0-3 m on from the far ramp's top
+    (the crossing runs north at x = 13.5; the far ramp's top is at y = 25)."""
+    way = np.stack([np.full(13, 13.5), np.linspace(25.0, 28.0, 13)], axis=1)
+    return bool(np.hypot(*(way - ped.xy).T).min() > 1.2)
+
+
+def test_a_leader_who_is_thanked_walks_off_out_of_the_robots_way():
+    """Before: she stood for good where the lead ended, 1.5 m beyond the far ramp's top, in
+    the middle of the robot's way off it (a robot on the ramp's top, the carriageway either
+    side, had no way on: munich_mini's mission, seed 3)."""
+    sim = Simulator(tiny(), 2)
+    (r,) = say(sim, Question.CROSS_STREET, 1.0)
+    assert r.kind == ReplyKind.YES
+    anna = sim.crowd.peds[0]
+    follow(sim, anna)
+    assert anna.state == "waiting" and not far_ramp_exit_is_clear(sim, anna)
+    for _ in range(int(0.5 / sim.dt)):  # heard only once the robot has stopped
+        sim.step(STOP)
+    say(sim, Question.THANKS, 0.2)
+    kinds = [e["event"] for e in sim.drain_events()]
+    assert "pedestrian_thanked" in kinds
+    for _ in range(int(8.0 / sim.dt)):
+        sim.step(STOP)
+    assert anna.state in ("leaving", "idle") and far_ramp_exit_is_clear(sim, anna)
+    assert anna.xy[1] > 24.5, "she stays on this side"
+    assert sim.ground.is_carriageway(anna.xy[None, :])[0] == False  # noqa: E712
+
+
+def test_a_leader_not_thanked_walks_off_once_the_robot_has_stood_near_for_a_while():
+    sim = Simulator(tiny(), 2)
+    (r,) = say(sim, Question.CROSS_STREET, 1.0)
+    assert r.kind == ReplyKind.YES
+    anna = sim.crowd.peds[0]
+    follow(sim, anna)
+    for _ in range(int(12.0 / sim.dt)):  # near, 5 s of waiting, then a few seconds' walk
+        sim.step(STOP)
+    assert far_ramp_exit_is_clear(sim, anna)
+    assert any(e["event"] == "pedestrian_walked_on" for e in sim.drain_events())

@@ -47,6 +47,7 @@ from ace_bt.sim.pedestrians import (
     Crowd,
     Pedestrian,
     step_aside_target,
+    walk_away_target,
 )
 from ace_bt.sim.spec import Answer
 from ace_bt.sim.streets import Crossing, GeneratedAnswer, StreetGraph
@@ -188,7 +189,7 @@ class Hri:
             self.events.append({"t": t, "event": "utterance_unheard", "question": q.value})
             return
         if q == Question.THANKS:
-            self._thank(t, ped)
+            self._thank(t, ped, np.array(pose[:2]))
             return
         if q == Question.EXCUSE_ME:
             self._excused(t, ped, np.array(pose[:2]))
@@ -409,16 +410,16 @@ class Hri:
 
         return ok
 
-    def _thank(self, t: float, ped: Pedestrian) -> None:
+    def _thank(self, t: float, ped: Pedestrian, robot_xy: np.ndarray) -> None:
         """ "Thank you": no reply; the conversation ends and the person goes on (a person who
-        led the robot across stays on this side)."""
+        led the robot across walks off, staying on this side: :meth:`Crowd.walk_off`)."""
         self._talks.pop(ped.id, None)
         ped.speaking = False
-        if ped.state == WAITING:
-            ped.path = []
-        if ped.state in (TALKING, WAITING):
-            ped.set_state(IDLE, t)
         self.events.append({"t": t, "event": "pedestrian_thanked", "pedestrian": ped.id})
+        if ped.state == WAITING:
+            self.crowd.walk_off(ped, t, robot_xy)
+        elif ped.state == TALKING:
+            ped.set_state(IDLE, t)
 
     # -- delivery -----------------------------------------------------------------------
     def deliver(
@@ -477,23 +478,9 @@ class Hri:
     def _walk_away(self, t: float, ped: Pedestrian, robot_xy: np.ndarray) -> None:
         """Walk off, away from the robot, along whichever direction stays walkable (off the
         carriageway and clear of obstacles), trying the straight-away direction first."""
-        d = ped.xy - robot_xy
-        away = math.atan2(d[1], d[0])
+        clear = self.robot_radius + self.crowd.p.radius + 0.2
         dist = self.crowd.p.walk_away_distance
-        target = ped.xy + dist * np.array([math.cos(away), math.sin(away)])
-        if self.walkable is not None:
-            tries = [(f, turn) for f in (1.0, 0.6, 0.35) for turn in range(0, 136, 15)]
-            for f, turn in [(f, s * t) for f, t in tries for s in ((1, -1) if t else (1,))]:
-                a = away + math.radians(turn)
-                u = np.array([math.cos(a), math.sin(a)])
-                pts = ped.xy + np.linspace(0.5, f * dist, 12)[:, None] * u
-                clear = (
-                    np.hypot(*(pts - robot_xy).T) > self.robot_radius + self.crowd.p.radius + 0.2
-                )
-                if clear.all() and self.walkable(pts).all():
-                    target = pts[-1]
-                    break
-        ped.targets = [(float(target[0]), float(target[1]))]
+        ped.targets = [walk_away_target(ped.xy, robot_xy, self.walkable, dist, clear)]
         ped.set_state(LEAVING, t)
         ped.speaking = False
         self._talks.pop(ped.id, None)

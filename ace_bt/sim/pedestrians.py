@@ -5,7 +5,13 @@ What it is: :class:`Pedestrian`, one person's state machine and kinematics (a ki
 disc moved by its velocity), keeping clear of the robot and of each other by waiting; and
 :class:`Crowd`, stepping them all. Leading walks the robot across at a crossing: to the near
 ramp's top, down, across, up the far ramp, at a pace the robot can follow (waiting when it falls
-behind), then waiting on the far side. Stepping aside (a standing person who heard "excuse
+behind), then waiting on the far side, facing the robot, until it comes near (then 5 s more),
+is thanked (:mod:`ace_bt.sim.hri`) or ``wait_timeout`` passes, and then walking off
+(:func:`walk_away_target`) — not standing on where the lead ended, 1.5 m beyond the far ramp's
+top, in the middle of the robot's way off it (munich_mini's mission, seed 3, before: the
+robot on the ramp's top, its leader standing 1.4 m ahead for good, the carriageway either
+side — "no direction to set off in", back off, again, then a dead end that deleted the right
+connection). Stepping aside (a standing person who heard "excuse
 me" and is willing): after ``step_aside_delay`` they walk at most ``step_aside_m`` across the
 robot's way, to the side with more room (:func:`step_aside_target`), and stand there. What it
 is not: the dialogue (:mod:`ace_bt.sim.hri`).
@@ -131,13 +137,49 @@ def step_aside_target(
     return float(to[0]), float(to[1])
 
 
-class Crowd:
-    """Every pedestrian of the world, moved once per step."""
+def walk_away_target(
+    xy: np.ndarray,
+    robot_xy: np.ndarray,
+    walkable: Callable[[np.ndarray], np.ndarray] | None,
+    distance: float,
+    clear: float,
+) -> tuple[float, float]:
+    """Where a person at ``xy`` walks off to, away from a robot at ``robot_xy``: ``distance``
+    straight away, or the first direction turned by up to 135° either side (and then 0.6 and
+    0.35 of the distance) whose whole way is ``walkable`` and keeps ``clear`` (centre to
+    centre) of the robot; straight away if none (or with no ``walkable``)."""
+    xy, robot_xy = np.asarray(xy, dtype=float), np.asarray(robot_xy, dtype=float)
+    d = xy - robot_xy
+    away = math.atan2(d[1], d[0])
+    target = xy + distance * np.array([math.cos(away), math.sin(away)])
+    if walkable is not None:
+        tries = [(f, turn) for f in (1.0, 0.6, 0.35) for turn in range(0, 136, 15)]
+        for f, turn in [(f, s * t) for f, t in tries for s in ((1, -1) if t else (1,))]:
+            a = away + math.radians(turn)
+            u = np.array([math.cos(a), math.sin(a)])
+            pts = xy + np.linspace(0.5, f * distance, 12)[:, None] * u
+            if (np.hypot(*(pts - robot_xy).T) > clear).all() and walkable(pts).all():
+                target = pts[-1]
+                break
+    return float(target[0]), float(target[1])
 
-    def __init__(self, peds: list[Pedestrian], params: CrowdParams, robot_radius: float) -> None:
+
+class Crowd:
+    """Every pedestrian of the world, moved once per step. ``walkable`` (map points -> bool:
+    off the carriageway and clear of obstacles) is where people walk off to
+    (:func:`walk_away_target`; None: straight away)."""
+
+    def __init__(
+        self,
+        peds: list[Pedestrian],
+        params: CrowdParams,
+        robot_radius: float,
+        walkable: Callable[[np.ndarray], np.ndarray] | None = None,
+    ) -> None:
         self.peds = peds
         self.p = params
         self.robot_radius = robot_radius
+        self.walkable = walkable
         self.events: list[dict] = []
         self._states: np.ndarray | None = None
         self._vel = np.full((len(peds), 2), np.nan)  # last velocities set on the bodies
@@ -220,9 +262,7 @@ class Crowd:
             ped.face(robot_xy)
             near = float(np.hypot(*(ped.xy - robot_xy))) < 2.0
             if t - ped.state_since > p.wait_timeout or (near and t - ped.state_since > 5.0):
-                ped.set_state(IDLE, t)
-                ped.speaking = False
-                ped.path = []  # stays on this side from now on
+                self.walk_off(ped, t, robot_xy)
             return None, 0.0
         if ped.state == LEAVING:
             if not ped.targets:
@@ -239,6 +279,20 @@ class Crowd:
         if ped.path and ped.spec.walk is not None:
             return ped.path[ped.path_i], ped.spec.walk.speed
         return None, 0.0
+
+    def walk_off(self, ped: Pedestrian, t: float, robot_xy: np.ndarray) -> None:
+        """The lead is over: walk off (:func:`walk_away_target`), staying on this side from
+        now on (no path to resume)."""
+        ped.targets = [
+            walk_away_target(
+                ped.xy, robot_xy, self.walkable, self.p.walk_away_distance,
+                self.robot_radius + self.p.radius + 0.2,
+            )
+        ]  # fmt: skip
+        ped.set_state(LEAVING, t)
+        ped.speaking = False
+        ped.path = []
+        self.events.append({"t": t, "event": "pedestrian_walked_on", "pedestrian": ped.id})
 
     def _arrived(self, ped: Pedestrian, t: float) -> None:
         if ped.state in (LEADING, LEAVING, ASIDE) and ped.targets:

@@ -102,7 +102,7 @@ class Simulator:
             self._rng["vision"],
         )
         peds = [Pedestrian(p, self.physics.add_pedestrian(p.id, *p.at)) for p in spec.pedestrians]
-        self.crowd = Crowd(peds, params.crowd, robot.radius)
+        self.crowd = Crowd(peds, params.crowd, robot.radius, self._walkable)
         # who steps aside for "excuse me": one draw per person, whatever the world forces
         draws = self._rng["aside"].random(len(peds))
         for ped, u in zip(peds, draws, strict=True):
