@@ -644,6 +644,76 @@ def test_the_robot_declares_the_far_side_only_once_off_the_carriageway(ace_black
     assert bb["/hri/say"].question.value == "thanks"
 
 
+def _lead_across(bb, follow, robot_lag: float = 1.8) -> float:
+    """The leader walks 6 m across, the robot 1.8 m behind
+    them, over the carriageway (x 0-4.2) and up to x 4.8; returns the time."""
+    from py_trees.common import Status
+
+    from ace_bt.geometry import Pose2D
+    from ace_bt.messages import Track
+
+    bb["/carriageway"] = _carriageway(0.0, 4.2)
+    t = 0.0
+    for k in range(48):
+        t = 0.25 * k
+        x = min(0.6 * t, 6.0)
+        bb.update({"/time": t, "/pose": Pose2D(min(x - robot_lag, 4.8), 0.0, 0.0)})
+        bb["/tracks"] = (Track(7, x, 0.0, 0.6 if x < 6.0 else 0.0, 0.0, t),)
+        follow.tick_once()
+        assert follow.status is Status.RUNNING, t
+    return t
+
+
+@pytest.mark.parametrize("seen", [True, False])
+def test_a_leader_who_walks_on_once_the_robot_is_across_ends_the_lead(ace_blackboard, seen):
+    """People who led someone across go their way (the simulator's leader walks off once
+    thanked or after a few seconds with the robot near). The robot, across and off the
+    carriageway, thanks them and goes on: before, a leader walking off along the sidewalk, or
+    out of sight, was lost_person, and the recovery drove back over the street, unled
+    (munich_mini mission, seed 7)."""
+    from py_trees.common import Status
+
+    from ace_bt.geometry import Pose2D
+    from ace_bt.messages import Track
+
+    bb, follow = _follower(ace_blackboard)
+    t = _lead_across(bb, follow)
+    for k in range(1, 24):  # they walk off along the far sidewalk (+y) at 1.3 m/s
+        t += 0.25
+        bb.update({"/time": t, "/pose": Pose2D(4.8, 0.0, 0.0)})
+        y = 1.3 * 0.25 * k
+        bb["/tracks"] = (Track(7, 6.0, y, 0.0, 1.3, t),) if seen else ()
+        follow.tick_once()
+        if follow.status is not Status.RUNNING:
+            break
+    assert follow.status is Status.SUCCESS
+    assert bb["/hri/say"].question.value == "thanks"
+    assert bb.get("/mission/error") is None
+
+
+def test_a_leader_lost_before_the_robot_was_on_the_carriageway_is_still_lost(ace_blackboard):
+    """... but a leader gone from sight while the robot still waits on the near side is lost
+    (it never crossed)."""
+    from py_trees.common import Status
+
+    from ace_bt.geometry import Pose2D
+    from ace_bt.messages import Track
+
+    bb, follow = _follower(ace_blackboard)
+    bb["/carriageway"] = _carriageway(0.5, 9.0)
+    t = 0.0
+    for k in range(60):  # they cross 6 m, then out of sight of a robot standing at the curb
+        t = 0.25 * k
+        bb.update({"/time": t, "/pose": Pose2D(0.0, 0.0, 0.0)})
+        x = 1.0 + 0.6 * t
+        bb["/tracks"] = (Track(7, x, 0.0, 0.6, 0.0, t),) if x < 7.0 else ()
+        follow.tick_once()
+        if follow.status is not Status.RUNNING:
+            break
+    assert follow.status is Status.FAILURE
+    assert bb["/mission/error"] == "lost_person"
+
+
 def test_the_robot_waits_off_the_carriageway_while_its_leader_walks_on(ace_blackboard):
     """The robot stands at the curb (the carriageway it perceives begins 0.5 m ahead); its
     leader walks on across, more than enter_gap ahead of it: it does not drive onto the

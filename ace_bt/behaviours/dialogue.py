@@ -562,9 +562,11 @@ class FollowPersonAcrossStreet(TalkingBehaviour):
     the leader is within ``enter_gap`` ahead or waits for it, and before they have walked
     ``distance`` it waits where it stands (beside their way, where it talked to them) facing
     them rather than driving round them. SUCCESS (with thanks) once they stopped on the far
-    side with the robot close behind them and, by its own perception, off the carriageway;
-    FAILURE with ``lost_person`` when the leader is lost from sight (the recovery drives back
-    to the sidewalk).
+    side with the robot close behind them and, by its own perception, off the carriageway —
+    or once the robot, having been on the carriageway, is off it again while a leader who
+    crossed walks on or is out of sight (people who led someone across go their way; they
+    are not lost then: the lead is over); FAILURE with ``lost_person`` when the leader is lost
+    from sight otherwise (the recovery drives back to the sidewalk).
 
     Ports: in ``pose``, ``time``, ``memory``, ``tracks``, ``carriageway``, ...; out ``goal``,
     ``head_pan``, ``say``, ``set_error``, ``engaged``, ``leader``.
@@ -582,14 +584,19 @@ class FollowPersonAcrossStreet(TalkingBehaviour):
         self._still_since: float | None = None
         self._last_goal = None
         self._trail: list[tuple[float, float]] = []  # where the leader walked
+        self._last: Track | None = None  # the leader as last seen
+        self._was_on = False  # the robot has stood on the carriageway during this crossing
 
     def update(self) -> Status:
         pose, mem, t = self.pose(), self.memory(), self.now()
         if pose is None or mem is None or mem.leader is None:
             return Status.FAILURE
+        self._was_on = self._was_on or self._on_carriageway(np.array([[pose.x, pose.y]]))
         leader = self.track(mem.leader, max_age=0.5)
         if leader is None:
             if t - self._seen >= self.params.lost_s:
+                if self._last is not None and self._across(pose, mem, self._last):
+                    return self._crossed(mem, self._last)
                 return self._lost(mem, "the leader is out of sight")
             going = self._last_goal is not None and self._last_goal.heading is None
             if going and t - self._seen < 1.0:
@@ -599,7 +606,7 @@ class FollowPersonAcrossStreet(TalkingBehaviour):
             else:
                 self.set_goal(None)
             return Status.RUNNING
-        self._seen, self._seen_at = t, (leader.x, leader.y)
+        self._seen, self._seen_at, self._last = t, (leader.x, leader.y), leader
         if self._start is None:
             self._start = (leader.x, leader.y)
             self.log_event("crossing_begun", track=leader.id)
@@ -617,8 +624,22 @@ class FollowPersonAcrossStreet(TalkingBehaviour):
         off = self.off_carriageway(pose, mem.cross_bearing, leader)
         if travelled >= self.params.min_travel and near and stood and off:
             return self._crossed(mem, leader)
+        walking_on = not still and d > self.params.close_distance + 0.5
+        if walking_on and self._across(pose, mem, leader):
+            return self._crossed(mem, leader)
         self._follow(leader, pose, stood)
         return Status.RUNNING
+
+    def _across(self, pose: Pose2D, mem: Any, leader: Track) -> bool:
+        """The robot has been on the carriageway and is off it again (by its perception,
+        towards the direction across), and the leader walked ``min_travel`` from where they
+        set off: what is left of the lead is theirs to end."""
+        if not self._was_on or self._start is None:
+            return False
+        travelled = math.hypot(leader.x - self._start[0], leader.y - self._start[1])
+        return travelled >= self.params.min_travel and self.off_carriageway(
+            pose, mem.cross_bearing, leader
+        )
 
     def off_carriageway(
         self, pose: Pose2D, across: float | None = None, leader: Track | None = None
