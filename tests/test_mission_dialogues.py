@@ -691,6 +691,31 @@ def test_a_leader_who_walks_on_once_the_robot_is_across_ends_the_lead(ace_blackb
     assert bb.get("/mission/error") is None
 
 
+def test_a_robot_that_touched_the_carriageway_at_the_near_curb_is_not_across(ace_blackboard):
+    """The robot's disc touches the perceived carriageway at the near curb, it backs off and
+    waits there while its leader walks on across and out of sight: not "crossed" (it never
+    came across), but lost_person."""
+    from py_trees.common import Status
+
+    from ace_bt.geometry import Pose2D
+    from ace_bt.messages import Track
+
+    bb, follow = _follower(ace_blackboard)
+    bb["/carriageway"] = _carriageway(0.5, 9.0)
+    t = 0.0
+    for k in range(90):
+        t = 0.25 * k
+        robot = 0.6 if k < 4 else -1.5  # on the carriageway's edge a moment, then back
+        bb.update({"/time": t, "/pose": Pose2D(robot, 0.0, 0.0)})
+        x = 1.0 + 0.6 * t
+        bb["/tracks"] = (Track(7, x, 0.0, 0.6, 0.0, t),) if x < 11.0 else ()
+        follow.tick_once()
+        if follow.status is not Status.RUNNING:
+            break
+    assert follow.status is Status.FAILURE
+    assert bb["/mission/error"] == "lost_person"
+
+
 def test_a_leader_lost_before_the_robot_was_on_the_carriageway_is_still_lost(ace_blackboard):
     """... but a leader gone from sight while the robot still waits on the near side is lost
     (it never crossed)."""

@@ -586,6 +586,7 @@ class FollowPersonAcrossStreet(TalkingBehaviour):
         self._trail: list[tuple[float, float]] = []  # where the leader walked
         self._last: Track | None = None  # the leader as last seen
         self._was_on = False  # the robot has stood on the carriageway during this crossing
+        self._robot_start: tuple[float, float] | None = None  # where it was when they set off
 
     def update(self) -> Status:
         pose, mem, t = self.pose(), self.memory(), self.now()
@@ -608,7 +609,7 @@ class FollowPersonAcrossStreet(TalkingBehaviour):
             return Status.RUNNING
         self._seen, self._seen_at, self._last = t, (leader.x, leader.y), leader
         if self._start is None:
-            self._start = (leader.x, leader.y)
+            self._start, self._robot_start = (leader.x, leader.y), (pose.x, pose.y)
             self.log_event("crossing_begun", track=leader.id)
         trail = self._trail
         if not trail or math.hypot(leader.x - trail[-1][0], leader.y - trail[-1][1]) >= 0.2:
@@ -631,14 +632,25 @@ class FollowPersonAcrossStreet(TalkingBehaviour):
         return Status.RUNNING
 
     def _across(self, pose: Pose2D, mem: Any, leader: Track) -> bool:
-        """The robot has been on the carriageway and is off it again (by its perception,
-        towards the direction across), and the leader walked ``min_travel`` from where they
-        set off: what is left of the lead is theirs to end."""
-        if not self._was_on or self._start is None:
+        """The robot has been on the carriageway, has itself come ``min_travel`` along the
+        direction across from where it was when the leader set off, and is off the
+        carriageway again (by its perception, towards the direction across); the leader
+        walked ``min_travel`` too: what is left of the lead is theirs to end. (Without the
+        robot's own travel, a robot that had touched the perceived carriageway at the near
+        curb and waited there while its leader walked on declared the far side reached:
+        munich_mini mission, seed 1.)"""
+        if not self._was_on or self._start is None or self._robot_start is None:
             return False
+        dx, dy = pose.x - self._robot_start[0], pose.y - self._robot_start[1]
+        across = mem.cross_bearing
+        came = (
+            math.hypot(dx, dy) if across is None else dx * math.cos(across) + dy * math.sin(across)
+        )
         travelled = math.hypot(leader.x - self._start[0], leader.y - self._start[1])
-        return travelled >= self.params.min_travel and self.off_carriageway(
-            pose, mem.cross_bearing, leader
+        return (
+            came >= self.params.min_travel
+            and travelled >= self.params.min_travel
+            and self.off_carriageway(pose, across, leader)
         )
 
     def off_carriageway(
