@@ -513,6 +513,42 @@ def test_a_leader_lost_mid_crossing_is_lost_person_and_the_robot_goes_back(ace_b
     assert kinds == ["crossing_begun", "error", "back_on_sidewalk"]
 
 
+def test_a_leader_lost_after_getting_across_sends_the_robot_on_not_back(ace_blackboard):
+    """The leader walked 6 m across and on, out of sight, while the robot, 4.5 m across, was
+    not yet sure by its own perception to be off the carriageway: lost_person. The nearer
+    sidewalk is the far one, where the leader was last seen: the recovery goes there, not
+    back over the street unled (munich_mini missions seeds 4 and 7, with leaders who walk
+    off after the lead)."""
+    from py_trees.common import Status
+
+    from ace_bt.behaviours.mission import ReturnToSidewalk
+    from ace_bt.geometry import Pose2D
+    from ace_bt.messages import Track
+
+    bb, follow = _follower(ace_blackboard)
+    back = _wired(ReturnToSidewalk)
+    mem = bb["/mission/state"]
+    t = 0.0
+    for k in range(40):  # they walk 6 m across at 0.6 m/s, the robot 1.6 m behind
+        t = 0.25 * k
+        x = min(1.0 + 0.6 * t, 7.0)
+        bb.update({"/time": t, "/pose": Pose2D(max(x - 2.5, 0.0), 0.0, 0.0)})
+        bb["/tracks"] = (Track(7, x, 0.0, 0.6, 0.0, t),)
+        follow.tick_once()
+    assert follow.status is Status.RUNNING
+    for _ in range(20):  # out of sight
+        t += 0.25
+        bb.update({"/time": t, "/pose": Pose2D(4.5, 0.0, 0.0), "/tracks": ()})
+        follow.tick_once()
+        if follow.status is not Status.RUNNING:
+            break
+    assert follow.status is Status.FAILURE and bb["/mission/error"] == "lost_person"
+    assert mem.cross_to == pytest.approx((7.0, 0.0), abs=0.2)  # last seen
+    back.tick_once()
+    goal = bb["/nav/goal"]
+    assert goal.allow_carriageway and (goal.x, goal.y) == pytest.approx(mem.cross_to)
+
+
 # ========================================================= the dead-end test (unit) ===
 
 

@@ -357,7 +357,7 @@ class AskDirections(TalkingBehaviour):
                 mem = self.memory()
                 assert mem is not None
                 mem.leader = self._person
-                mem.cross_from = (pose.x, pose.y)
+                mem.cross_from, mem.cross_to = (pose.x, pose.y), None
                 g = self.route()
                 mem.cross_bearing = crossing_bearing(g, pose) if g is not None else None
                 self._set_output("leader", int(self._person))  # type: ignore[arg-type]
@@ -808,10 +808,15 @@ class FollowPersonAcrossStreet(TalkingBehaviour):
         self.log_event("crossed", track=leader.id)
         self.done_with(leader.id, leader)
         self._release(mem)
-        mem.cross_from = None
+        mem.cross_from = mem.cross_to = None
         return Status.SUCCESS
 
     def _lost(self, mem: Any, why: str) -> Status:
+        last, start = self._last, self._start
+        if last is not None and start is not None:
+            walked = math.hypot(last.x - start[0], last.y - start[1])
+            if walked >= self.params.min_travel:  # they got across: the far sidewalk is there
+                mem.cross_to = (last.x, last.y)
         self.done_with(mem.leader, None)
         self._release(mem)
         return self.fail(ErrorCode.LOST_PERSON, why)

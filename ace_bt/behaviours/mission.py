@@ -843,9 +843,13 @@ class DeleteConnection(MissionBehaviour):
 
 
 class ReturnToSidewalk(MissionBehaviour):
-    """Recovery of lost_person (the leader lost on the carriageway): drive back to where the
-    crossing began (the sidewalk; the carriageway allowed on the way back), then clear the
-    error so that someone else is asked. RUNNING until there.
+    """Recovery of lost_person (the leader lost on the carriageway): drive to the nearer
+    sidewalk — where the crossing began, or, when the leader had got across before they were
+    lost, where they were last seen (:attr:`MissionMemory.cross_to`) — with the carriageway
+    allowed on the way, then clear the error so that someone else is asked. RUNNING until
+    there. (Always back to the start, a robot that had followed its leader up the far ramp
+    and lost them as they walked on drove back over the street unled: munich_mini missions
+    with leaders who walk off, seeds 4 and 7.)
     Ports: in ``pose``, ``memory``, ``nav_status``; out ``goal``, ``set_error``, ``leader``."""
 
     NAME = "return_to_sidewalk"
@@ -862,9 +866,10 @@ class ReturnToSidewalk(MissionBehaviour):
             return Status.FAILURE
         mem.leader = None
         self.reset_port("leader")
-        back = mem.cross_from
+        sides = [xy for xy in (mem.cross_from, mem.cross_to) if xy is not None]
+        back = min(sides, key=lambda xy: math.hypot(pose.x - xy[0], pose.y - xy[1]), default=None)
         if back is None or math.hypot(pose.x - back[0], pose.y - back[1]) <= 0.8:
-            mem.cross_from = None
+            mem.cross_from = mem.cross_to = None
             self.clear_error()
             self.set_goal(None)
             self.log_event("back_on_sidewalk")

@@ -179,6 +179,9 @@ class MissionMemory:
     """Track id of the person who agreed to lead the robot across, while they do."""
     cross_from: tuple[float, float] | None = None
     """Where the robot stood (map frame) when the crossing began: the sidewalk to go back to."""
+    cross_to: tuple[float, float] | None = None
+    """Where a leader lost from sight was last seen, once they had walked ``min_travel``
+    across (map frame): the far sidewalk, the other one the robot may go to."""
     cross_bearing: float | None = None
     """The direction across (map frame) the leader agreed to take."""
     place: PlaceEstimate | None = None
