@@ -616,7 +616,7 @@ class FollowPersonAcrossStreet(TalkingBehaviour):
             trail.append((leader.x, leader.y))
         if t - self._since > self.params.timeout_s:
             return self._lost(mem, "the crossing takes too long")
-        travelled = math.hypot(leader.x - self._start[0], leader.y - self._start[1])
+        travelled = self._walked(leader)
         still = math.hypot(leader.vx, leader.vy) < 0.15
         self._still_since = (self._still_since or t) if still else None
         stood = t - (self._still_since or t) >= self.params.still_s
@@ -630,6 +630,12 @@ class FollowPersonAcrossStreet(TalkingBehaviour):
             return self._crossed(mem, leader)
         self._follow(leader, pose, stood)
         return Status.RUNNING
+
+    def _walked(self, leader: Track) -> float:
+        """How far (m) the leader is from where they set off (0 before they have)."""
+        if self._start is None:
+            return 0.0
+        return math.hypot(leader.x - self._start[0], leader.y - self._start[1])
 
     def _across(self, pose: Pose2D, mem: Any, leader: Track) -> bool:
         """The robot has been on the carriageway, has itself come ``min_travel`` along the
@@ -646,7 +652,7 @@ class FollowPersonAcrossStreet(TalkingBehaviour):
         came = (
             math.hypot(dx, dy) if across is None else dx * math.cos(across) + dy * math.sin(across)
         )
-        travelled = math.hypot(leader.x - self._start[0], leader.y - self._start[1])
+        travelled = self._walked(leader)
         return (
             came >= self.params.min_travel
             and travelled >= self.params.min_travel
@@ -812,11 +818,9 @@ class FollowPersonAcrossStreet(TalkingBehaviour):
         return Status.SUCCESS
 
     def _lost(self, mem: Any, why: str) -> Status:
-        last, start = self._last, self._start
-        if last is not None and start is not None:
-            walked = math.hypot(last.x - start[0], last.y - start[1])
-            if walked >= self.params.min_travel:  # they got across: the far sidewalk is there
-                mem.cross_to = (last.x, last.y)
+        last = self._last
+        if last is not None and self._walked(last) >= self.params.min_travel:
+            mem.cross_to = (last.x, last.y)  # they got across: the far sidewalk is there
         self.done_with(mem.leader, None)
         self._release(mem)
         return self.fail(ErrorCode.LOST_PERSON, why)
