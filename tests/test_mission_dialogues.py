@@ -727,27 +727,35 @@ def test_a_leader_who_walks_on_once_the_robot_is_across_ends_the_lead(ace_blackb
     assert bb.get("/mission/error") is None
 
 
+def _walk_on_across(bb, follow, steps: int, robot_x, gone_at: float) -> None:
+    """Tick ``follow`` every 0.25 s while the leader walks from x = 1 along +x at 0.6 m/s,
+    out of sight once past ``gone_at``; the robot stands at (``robot_x(k)``, 0) at step k.
+    Stops once the behaviour is no longer RUNNING."""
+    from py_trees.common import Status
+
+    from ace_bt.geometry import Pose2D
+    from ace_bt.messages import Track
+
+    for k in range(steps):
+        t = 0.25 * k
+        bb.update({"/time": t, "/pose": Pose2D(robot_x(k), 0.0, 0.0)})
+        x = 1.0 + 0.6 * t
+        bb["/tracks"] = (Track(7, x, 0.0, 0.6, 0.0, t),) if x < gone_at else ()
+        follow.tick_once()
+        if follow.status is not Status.RUNNING:
+            break
+
+
 def test_a_robot_that_touched_the_carriageway_at_the_near_curb_is_not_across(ace_blackboard):
     """The robot's disc touches the perceived carriageway at the near curb, it backs off and
     waits there while its leader walks on across and out of sight: not "crossed" (it never
     came across), but lost_person."""
     from py_trees.common import Status
 
-    from ace_bt.geometry import Pose2D
-    from ace_bt.messages import Track
-
     bb, follow = _follower(ace_blackboard)
     bb["/carriageway"] = _carriageway(0.5, 9.0)
-    t = 0.0
-    for k in range(90):
-        t = 0.25 * k
-        robot = 0.6 if k < 4 else -1.5  # on the carriageway's edge a moment, then back
-        bb.update({"/time": t, "/pose": Pose2D(robot, 0.0, 0.0)})
-        x = 1.0 + 0.6 * t
-        bb["/tracks"] = (Track(7, x, 0.0, 0.6, 0.0, t),) if x < 11.0 else ()
-        follow.tick_once()
-        if follow.status is not Status.RUNNING:
-            break
+    # on the carriageway's edge a moment, then back
+    _walk_on_across(bb, follow, 90, lambda k: 0.6 if k < 4 else -1.5, gone_at=11.0)
     assert follow.status is Status.FAILURE
     assert bb["/mission/error"] == "lost_person"
 
@@ -757,20 +765,10 @@ def test_a_leader_lost_before_the_robot_was_on_the_carriageway_is_still_lost(ace
     (it never crossed)."""
     from py_trees.common import Status
 
-    from ace_bt.geometry import Pose2D
-    from ace_bt.messages import Track
-
     bb, follow = _follower(ace_blackboard)
     bb["/carriageway"] = _carriageway(0.5, 9.0)
-    t = 0.0
-    for k in range(60):  # they cross 6 m, then out of sight of a robot standing at the curb
-        t = 0.25 * k
-        bb.update({"/time": t, "/pose": Pose2D(0.0, 0.0, 0.0)})
-        x = 1.0 + 0.6 * t
-        bb["/tracks"] = (Track(7, x, 0.0, 0.6, 0.0, t),) if x < 7.0 else ()
-        follow.tick_once()
-        if follow.status is not Status.RUNNING:
-            break
+    # they cross 6 m, then out of sight of a robot standing at the curb
+    _walk_on_across(bb, follow, 60, lambda k: 0.0, gone_at=7.0)
     assert follow.status is Status.FAILURE
     assert bb["/mission/error"] == "lost_person"
 

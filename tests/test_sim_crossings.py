@@ -13,7 +13,7 @@ from ace_bt.messages import Question, ReplyKind, Utterance, VelocityCommand
 from ace_bt.paths import default_file
 from ace_bt.sim import Simulator, load_world
 from ace_bt.sim.hri import LED_GAP_M
-from ace_bt.sim.pedestrians import CrowdParams
+from ace_bt.sim.pedestrians import CrowdParams, Pedestrian
 from ace_bt.sim.simulator import SimParams
 from ace_bt.yamlio import load_yaml
 
@@ -161,12 +161,19 @@ def test_leader_ahead_needs_the_same_crossing_ahead_and_near():
     assert hri.leader_ahead(behind, other) is None  # another crossing
 
 
-def test_a_person_leads_at_most_once():
+def led_across() -> tuple[Simulator, Pedestrian]:
+    """tiny, seed 2: anna agrees to lead the robot across and does, the robot following her
+    to the far side (she then waits there)."""
     sim = Simulator(tiny(), 2)
     (r,) = say(sim, Question.CROSS_STREET, 1.0)
     assert r.kind == ReplyKind.YES
     anna = sim.crowd.peds[0]
     follow(sim, anna)
+    return sim, anna
+
+
+def test_a_person_leads_at_most_once():
+    sim, anna = led_across()
     for _ in range(60):  # face her, stopped, within hearing distance
         sim.step(heading_for(sim, anna.xy, keep=1.3))
     for _ in range(20):
@@ -215,11 +222,7 @@ def test_a_leader_who_is_thanked_walks_off_out_of_the_robots_way():
     """Before: she stood for good where the lead ended, 1.5 m beyond the far ramp's top, in
     the middle of the robot's way off it (a robot on the ramp's top, the carriageway either
     side, had no way on: munich_mini's mission, seed 3)."""
-    sim = Simulator(tiny(), 2)
-    (r,) = say(sim, Question.CROSS_STREET, 1.0)
-    assert r.kind == ReplyKind.YES
-    anna = sim.crowd.peds[0]
-    follow(sim, anna)
+    sim, anna = led_across()
     assert anna.state == "waiting" and not far_ramp_exit_is_clear(sim, anna)
     for _ in range(int(0.5 / sim.dt)):  # heard only once the robot has stopped
         sim.step(STOP)
@@ -234,11 +237,7 @@ def test_a_leader_who_is_thanked_walks_off_out_of_the_robots_way():
 
 
 def test_a_leader_not_thanked_walks_off_once_the_robot_has_stood_near_for_a_while():
-    sim = Simulator(tiny(), 2)
-    (r,) = say(sim, Question.CROSS_STREET, 1.0)
-    assert r.kind == ReplyKind.YES
-    anna = sim.crowd.peds[0]
-    follow(sim, anna)
+    sim, anna = led_across()
     for _ in range(int(12.0 / sim.dt)):  # near, 5 s of waiting, then a few seconds' walk
         sim.step(STOP)
     assert far_ramp_exit_is_clear(sim, anna)
