@@ -47,7 +47,6 @@ from ace_bt.sim.pedestrians import (
     Crowd,
     Pedestrian,
     step_aside_target,
-    walk_away_target,
 )
 from ace_bt.sim.spec import Answer
 from ace_bt.sim.streets import Crossing, GeneratedAnswer, StreetGraph
@@ -130,12 +129,10 @@ class Hri:
         crossings: list[Crossing],
         robot_radius: float,
         rng: np.random.Generator,
-        walkable: Callable[[np.ndarray], np.ndarray] | None = None,
         places: dict[str, tuple[float, float]] | None = None,
         standable: Callable[[np.ndarray], np.ndarray] | None = None,
     ) -> None:
         self.p = params
-        self.walkable = walkable
         self.standable = standable  # where a person may step aside to (None: nowhere)
         self.crowd = crowd
         self.graph = graph
@@ -478,9 +475,7 @@ class Hri:
     def _walk_away(self, t: float, ped: Pedestrian, robot_xy: np.ndarray) -> None:
         """Walk off, away from the robot, along whichever direction stays walkable (off the
         carriageway and clear of obstacles), trying the straight-away direction first."""
-        clear = self.robot_radius + self.crowd.p.radius + 0.2
-        dist = self.crowd.p.walk_away_distance
-        ped.targets = [walk_away_target(ped.xy, robot_xy, self.walkable, dist, clear)]
+        ped.targets = [self.crowd.away_from(ped, robot_xy)]
         ped.set_state(LEAVING, t)
         ped.speaking = False
         self._talks.pop(ped.id, None)

@@ -280,15 +280,17 @@ class Crowd:
             return ped.path[ped.path_i], ped.spec.walk.speed
         return None, 0.0
 
+    def away_from(self, ped: Pedestrian, robot_xy: np.ndarray) -> tuple[float, float]:
+        """Where ``ped`` walks off to, away from the robot (:func:`walk_away_target`:
+        ``walk_away_distance``, on walkable ground, 0.2 m clear of the robot's disc): one
+        rule for a person who refused and for a leader whose lead is over."""
+        clear = self.robot_radius + self.p.radius + 0.2
+        return walk_away_target(ped.xy, robot_xy, self.walkable, self.p.walk_away_distance, clear)
+
     def walk_off(self, ped: Pedestrian, t: float, robot_xy: np.ndarray) -> None:
-        """The lead is over: walk off (:func:`walk_away_target`), staying on this side from
-        now on (no path to resume)."""
-        ped.targets = [
-            walk_away_target(
-                ped.xy, robot_xy, self.walkable, self.p.walk_away_distance,
-                self.robot_radius + self.p.radius + 0.2,
-            )
-        ]  # fmt: skip
+        """The lead is over: walk off (:meth:`away_from`), staying on this side from now on
+        (no path to resume)."""
+        ped.targets = [self.away_from(ped, robot_xy)]
         ped.set_state(LEAVING, t)
         ped.speaking = False
         ped.path = []

@@ -118,7 +118,6 @@ class Simulator:
             self.crossings_geom,
             robot.radius,
             self._rng["hri"],
-            self._walkable,
             dict(spec.places),
             self._standable,
         )
