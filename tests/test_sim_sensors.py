@@ -218,3 +218,31 @@ def test_a_wide_junction_is_seen_from_its_corner(back, seen):
         assert math.hypot(40 - x, 40 - x) > 8.0  # out of range of the centre point
         b = np.sort(np.degrees([d.bearings for d in dets]), axis=1).mean(axis=0)
         assert b == pytest.approx([-135, -45, 45, 135], abs=6)  # 8 looks at sigma 5 deg
+
+
+@pytest.mark.parametrize("seed", [11, 15])
+def test_every_junction_of_a_generated_city_is_probed_outside_its_square(seed):
+    """A junction at a generated city's edge (three wide streets and the outer sidewalk) was
+    probed on a circle still inside its square's corners: one bearing, no square, its range
+    counted from the centre, so the robot at its corner never saw it (city 11: 4 of 16)."""
+    from ace_bt.sim.generate import generate_world
+
+    sim = Simulator(load_world(generate_world(None, seed)), 0)
+    vision = sim.vision
+    for xy, bearings, squares in zip(
+        vision.junctions, vision.bearings, vision.squares, strict=True
+    ):
+        assert len(bearings) >= 2 and squares, f"junction at {xy}: bearings {bearings}"
+        # a grid city: every street leaves along an axis
+        off = np.degrees(np.asarray(bearings)) % 90.0
+        assert np.all(np.minimum(off, 90.0 - off) < 5.0), f"junction at {xy}: {bearings}"
+
+
+def test_a_robot_at_the_corner_of_an_edge_junction_is_in_its_detection_range():
+    from ace_bt.sim.generate import generate_world
+
+    sim = Simulator(load_world(generate_world(None, 11)), 0)
+    # the south-west corner of the bottom-middle block, beside the junction of the south
+    # street and the street west of the block (x 62.0-74.7, y 4.5-15.8)
+    d = sim.vision.square_distances((75.3, 17.9))
+    assert d.min() < 3.0

@@ -45,16 +45,16 @@ class VisionParams:
     near_junction: float = 3.0  # this close to its square, a junction is seen outside the FOV
 
 
-def carriageway_bearings(
+def _carriageway_runs(
     ground: Ground, xy: tuple[float, float], radius: float, n: int
-) -> tuple[float, ...]:
-    """World-frame bearings of the carriageways leaving a junction: the centres of the runs of
-    carriageway on a circle of ``radius`` around it."""
+) -> list[tuple[float, float]] | None:
+    """(world-frame bearing of its centre, angular span) of each run of carriageway on a
+    circle of ``radius`` round a junction; None when the whole circle is carriageway."""
     a = (np.arange(n) + 0.5) * (2.0 * math.pi / n)
     pts = np.stack([xy[0] + radius * np.cos(a), xy[1] + radius * np.sin(a)], axis=1)
     on = ground.is_carriageway(pts)
-    if on.all() or not on.any():
-        return ()
+    if on.all():
+        return None
     start = int(np.argmin(on))  # a sample off the carriageway
     on = np.roll(on, -start)
     a = np.roll(a, -start)
@@ -68,27 +68,51 @@ def carriageway_bearings(
         while j + 1 < n and on[j + 1]:
             j += 1
         ang = np.unwrap(a[i : j + 1])
-        out.append(float(wrap_angle(ang.mean())))
+        out.append((float(wrap_angle(ang.mean())), (j - i + 1) * 2.0 * math.pi / n))
         i = j + 1
-    return tuple(out)
+    return out
+
+
+def carriageway_bearings(
+    ground: Ground, xy: tuple[float, float], radius: float, n: int
+) -> tuple[float, ...]:
+    """World-frame bearings of the carriageways leaving a junction: the centres of the runs of
+    carriageway on a circle of ``radius`` around it."""
+    runs = _carriageway_runs(ground, xy, radius, n)
+    return tuple(b for b, _ in runs) if runs else ()
 
 
 PROBE_RADII = (1.0, 1.5, 2.0, 3.0)
-"""Probe circle radii, as multiples of ``bearing_probe_radius``, tried until one is not all
-carriageway (a wide junction swallows the first)."""
+"""Probe circle radii, as multiples of ``bearing_probe_radius``, tried until one leaves the
+junction: not all carriageway (a wide junction swallows the first), and no run of carriageway
+on it as wide as :data:`MAX_RUN_DEG` (the circle still inside the junction's square there)."""
+
+MAX_RUN_DEG = 150.0
+"""A run of carriageway this wide (degrees of the probe circle) is two streets or more,
+joined inside the junction: one street of width w spans 2·asin(w / 2r), 105° for a 12.7 m
+street on the 8 m circle. Without this test a junction at a generated city's edge (two or
+three 11-13 m streets, the outer sidewalk on the fourth side) was probed at 8 m, inside its
+square's corners, and came out with one bearing and no square: the detector then counted
+its range from the centre, 10.5 m from the corner the robot stood at, and never saw it
+(generated city 11: 4 of 16 junctions; cities 11-20: 14 of 160)."""
 
 
 def junction_bearings(
     ground: Ground, xy: tuple[float, float], radius: float, n: int
 ) -> tuple[tuple[float, ...], float]:
     """(bearings, probe radius used): :func:`carriageway_bearings` on the first probe circle
-    round the junction that is not all carriageway."""
+    round the junction that leaves it (:data:`PROBE_RADII`); when none does, the first that
+    is not all carriageway."""
+    fallback: tuple[tuple[float, ...], float] | None = None
     for k in PROBE_RADII:
-        a = (np.arange(n) + 0.5) * (2.0 * math.pi / n)
-        pts = np.stack([xy[0] + k * radius * np.cos(a), xy[1] + k * radius * np.sin(a)], axis=1)
-        if not ground.is_carriageway(pts).all():
-            return carriageway_bearings(ground, xy, k * radius, n), k * radius
-    return (), radius
+        runs = _carriageway_runs(ground, xy, k * radius, n)
+        if runs is None:
+            continue
+        found = (tuple(b for b, _ in runs), k * radius)
+        if all(span < math.radians(MAX_RUN_DEG) for _, span in runs):
+            return found
+        fallback = fallback or found
+    return fallback or ((), radius)
 
 
 def _strip(ground: Ground, xy: np.ndarray, bearing: float, r: float, step: float = 0.05):
