@@ -992,3 +992,113 @@ def test_the_robot_can_drive_away_from_an_edge_just_behind_it():
     assert free_ray(g, 0.0, 0.0, math.radians(30.0), 4.0) == pytest.approx(4.0)
     assert free_ray(g, 0.0, 0.0, math.pi, 4.0) == 0.0  # back into it
     assert way_ahead(g, Pose2D(0.0, 0.0, 0.0), 0.0)
+
+
+def _at_the_end_of_a_sidewalk(bb):
+    """The robot at (0, 0), heading east along the first edge (S -> N1, begun at (-10, 0));
+    the perceived carriageway from x = 0.5 on (the street crossing its way); g^f free and
+    observed everywhere (the LMS200 sees the carriageway beyond a curb as free)."""
+    from ace_bt.geometry import Pose2D
+    from ace_bt.grid import OccupancyGrid
+    from ace_bt.messages import FusedGrid, Turn
+    from ace_bt.mission import IntersectionMatcher, RouteGraph
+    from ace_bt.mission.memory import MissionEvents, MissionMemory
+    from ace_bt.mission.route_graph import Answer
+
+    graph = RouteGraph()
+    graph.add_answer(Answer(Pose2D(-10.0, 0.0, 0.0), 0.0, (Turn("straight"),), 0.0, person=1))
+    first = graph.next_edge()
+    graph.begin_edge(first.key, Pose2D(-10.0, 0.0, 0.0), 1.0)
+    g = OccupancyGrid.empty(-20.0, -10.0, 20.0, 10.0, 0.1)
+    g.prob[:] = 0.05
+    g.observed[:] = True
+    mem = MissionMemory(IntersectionMatcher(graph), MissionEvents())
+    bb.update(
+        {
+            "/route": graph,
+            "/mission/state": mem,
+            "/pose": Pose2D(0.0, 0.0, 0.0),
+            "/grid": FusedGrid(0.0, g, None),
+            "/carriageway": _carriageway(0.5, 20.0),
+            "/tracks": (),
+        }
+    )
+    return graph, mem, first
+
+
+def _tick_for(node, bb, t0: float, seconds: float) -> float:
+    t = t0
+    while t < t0 + seconds:
+        bb["/time"] = t
+        node.tick_once()
+        t += 0.1
+    return t
+
+
+def test_a_missed_intersection_is_looked_for_again_once(ace_blackboard):
+    """The sidewalk ends at a street and no intersection was detected there: the detector
+    missed the pass (it misses a whole pass with SPEC's 10%). The robot drives back 10 m
+    along the way it came and comes again, once per edge; only a second stall is stuck.
+    Before, it backed off 1.4 m and drove up to the corner again and again until the
+    episode ended."""
+    from ace_bt.behaviours.mission import FollowSidewalk
+    from ace_bt.geometry import Pose2D
+
+    bb = ace_blackboard.storage
+    graph, mem, first = _at_the_end_of_a_sidewalk(bb)
+    follow = _wired(FollowSidewalk)
+    t = _tick_for(follow, bb, 2.0, 5.0)  # longer than stall_s
+    assert bb.get("/mission/error") is None
+    assert mem.looked_again.get(first.key) == pytest.approx((-10.0, 0.0), abs=0.2)
+    goal = bb["/nav/goal"]
+    assert (goal.x, goal.y) == pytest.approx((-10.0, 0.0), abs=0.2)
+    bb["/pose"] = Pose2D(-9.5, 0.0, 0.0)  # back there: on again
+    t = _tick_for(follow, bb, t, 0.3)
+    assert mem.looked_again[first.key] is None
+    assert bb["/nav/goal"].x > -9.5
+    bb["/pose"] = Pose2D(0.0, 0.0, 0.0)  # at the end again, still no detection
+    _tick_for(follow, bb, t, 5.0)
+    assert bb["/mission/error"] == "stuck"
+    assert graph.following == first.key
+
+
+def test_at_the_corner_of_a_wide_junction_the_head_is_reached(ace_blackboard):
+    """The head was detected at the junction's centre, 11.3 m off diagonally (two 13 m
+    streets): farther than arrive_radius. The sidewalk ends at the street just ahead, so the
+    robot is at its corner: the edge is traversed, and it does not look again."""
+    import math
+
+    from ace_bt.behaviours.mission import FollowSidewalk
+
+    bb = ace_blackboard.storage
+    graph, mem, first = _at_the_end_of_a_sidewalk(bb)
+    graph.make_metric(first.head, (8.0, -8.0), 0.3, (0.0, math.pi / 2, math.pi), 5, 2.0)
+    follow = _wired(FollowSidewalk)
+    _tick_for(follow, bb, 2.0, 0.3)
+    assert graph.current == first.head and graph.following is None
+    assert first.key not in mem.looked_again
+
+
+def test_waiting_at_a_corner_with_nobody_in_sight_the_robot_patrols_its_sidewalk(
+    ace_blackboard,
+):
+    """Nobody to ask at the corner where a street must be crossed: the robot looks, turns
+    round, then drives patrol_m back along the sidewalk it came by (towards where it began
+    the edge, at x = 0) and returns to the corner; never over the street. Before, it only
+    looked and turned round, and the stuck detector ended the episode 30 s after it arrived
+    (generated cities 13 and 17)."""
+    from ace_bt.behaviours.mission import Explore
+    from ace_bt.messages import NavState, NavStatus
+
+    bb = ace_blackboard.storage
+    _waiting_at_a_corner(bb)
+    bb["/tracks"] = ()
+    explore = _wired(Explore)
+    t = _tick_for(explore, bb, 10.0, 16.5)  # looking (look_s), then turning round (look_s)
+    out = bb["/nav/goal"]
+    assert (out.x, out.y) == pytest.approx((-4.5, 0.0), abs=0.05)  # 8 m back, west
+    bb["/nav/status"] = NavStatus(t, NavState.REACHED, out)
+    t = _tick_for(explore, bb, t, 0.2)
+    back = bb["/nav/goal"]
+    assert (back.x, back.y) == pytest.approx((3.5, 0.0), abs=0.05)  # to the corner again
+    assert explore.status.value == "RUNNING" and bb.get("/mission/error") is None

@@ -487,11 +487,16 @@ class FollowSidewalkParams:
     """The head is reached when its metric position lies at most this far (m) ahead along
     the edge (the robot stands at the corner of the intersection's carriageway square)."""
     arrive_radius: float = 10.0
-    """... and at most this far away (m); or, however far along, when the sidewalk ends
-    within ``arrive_blocked`` towards the head (the robot stands at its corner of a wide
-    junction: people point at its centre, diagonally across)."""
+    """... and at most this far away (m)."""
     arrive_blocked: float = 1.5
-    """See ``arrive_radius`` (m)."""
+    """Or, however far along, when the sidewalk ends within this distance (m) towards the
+    head (the robot stands at its corner of a wide junction: the detector reports the
+    junction's centre, diagonally across); or, up to ``arrive_reach`` away, when it ends
+    this near at a street (the perceived carriageway) along the edge."""
+    arrive_reach: float = 15.0
+    """See ``arrive_blocked`` (m). A corner of the junction of two 13 m streets lies 10.5 m
+    from its centre (generated city 11: with ``arrive_radius`` alone, the robot stood at the
+    corner, the head metric, and backed off and came again until the episode ended)."""
     head_pan_deg: float = 40.0
     """Pan towards the street side by this much (degrees) to see the next intersection."""
     stall_s: float = 4.0
@@ -499,6 +504,11 @@ class FollowSidewalkParams:
     the robot is too close to something to set off (``stuck``: the recovery backs off)."""
     swerve_deg: tuple[float, ...] = (0.0, 15.0, -15.0, 30.0, -30.0)
     """Directions tried (degrees off the edge's) when the way straight on is blocked."""
+    look_again_m: float = 10.0
+    """The sidewalk ends at a street (the perceived carriageway stops the way on) and the
+    head's intersection has not been detected: the detector missed it (it misses a whole
+    pass, SPEC's 10%), so drive back this far (m) along the edge and come again, once per
+    edge. Farther than the detector's 8 m range: coming back is a new pass."""
 
 
 class FollowSidewalk(MissionBehaviour):
@@ -515,7 +525,13 @@ class FollowSidewalk(MissionBehaviour):
     ``dead_end`` when the way ahead is blocked and the fused grid, with its observed blocking
     cells, has no path along the edge's direction to a frontier or far enough ahead; with
     ``stuck`` when it has found no direction to drive in for ``stall_s`` while the way ahead
-    is open (it stands too close to something to set off). It does not begin an edge while
+    is open (it stands too close to something to set off). When what stops it is the
+    perceived carriageway (the sidewalk ends at a street) and the head is not metric yet, the
+    intersection detector missed the intersection: it drives back ``look_again_m`` along the
+    edge and comes again (once per edge, :attr:`MissionMemory.looked_again`) before it
+    reports ``stuck``; before, the robot backed off 1.4 m and drove up to the corner again
+    until the stuck detector ended the episode (generated cities 11 and 15, the first
+    edge). It does not begin an edge while
     another mission error waits for its recovery (FAILURE). Its goals keep off the perceived
     carriageway (``/carriageway``).
 
@@ -566,20 +582,82 @@ class FollowSidewalk(MissionBehaviour):
                 self._set_output("head_pan", 0.0)
                 self.log_event("arrived", node=edge.head)
                 return Status.RUNNING
+        mem = self.memory()
+        back = mem.looked_again.get(edge.key) if mem is not None else None
+        if back is not None:
+            return self._look_again(edge, head.metric, pose, back)
         self._pan(g, edge, pose)
         return self._drive(g, edge, pose, t)
 
+    def _look_again(
+        self, edge: Any, found: bool, pose: Pose2D, back: tuple[float, float]
+    ) -> Status:
+        """Drive back to ``back`` along the edge, the head panned towards where the
+        intersection lies; done there, on a navigation failure, or once the head is metric."""
+        mem = self.memory()
+        assert mem is not None
+        nav = self.value("nav_status")
+        ended = nav is not None and nav.state in (NavState.REACHED, NavState.FAILED)
+        there = math.hypot(back[0] - pose.x, back[1] - pose.y) < 1.0
+        if found or there or (ended and self._last_goal is not None):
+            mem.looked_again[edge.key] = None
+            self._last_goal = None
+            self.set_goal(None)
+            self.log_event("looked_again", edge=list(edge.key), found=found)
+            return Status.RUNNING
+        if self._last_goal is None:
+            self.set_goal(NavGoal(back[0], back[1], 0.6))
+        self._set_output("head_pan", 0.0)
+        self.feedback_message = f"looking again for {edge.head}"
+        return Status.RUNNING
+
+    def _street_ahead(self, pose: Pose2D, bearing: float, within: float) -> bool:
+        """Whether the sidewalk ends at a street within ``within`` (m) along ``bearing``: the
+        perceived carriageway, not g^f, is what ends the way on there."""
+        grid, cw, p = self.grid(), self._cw(), self.params
+        if cw is None:
+            return False
+        with_cw = free_ray(grid, pose.x, pose.y, bearing, p.lookahead, carriageway=cw)
+        if with_cw >= within:
+            return False
+        return free_ray(grid, pose.x, pose.y, bearing, p.lookahead) >= with_cw + 0.5
+
+    def _start_looking_again(self, edge: Any, pose: Pose2D) -> bool:
+        """Begin a second look for the head's intersection when the sidewalk ends at a
+        street before it was detected (see the class docstring); False when that does not
+        apply or was done on this edge."""
+        mem, g = self.memory(), self.route()
+        if mem is None or g is None or edge.head == GOAL or edge.key in mem.looked_again:
+            return False
+        if g.nodes[edge.head].metric or not self._street_ahead(pose, edge.bearing, 0.8):
+            return False
+        # back the way it came (towards where it began the edge), not against the edge's
+        # bearing: a pointed bearing runs off the sidewalk's line by up to tens of degrees
+        start = g.following_start
+        back = edge.bearing + math.pi
+        if start is not None and math.hypot(start.x - pose.x, start.y - pose.y) > 1.0:
+            back = math.atan2(start.y - pose.y, start.x - pose.x)
+        d = free_ray(
+            self.grid(), pose.x, pose.y, back, self.params.look_again_m, carriageway=self._cw()
+        )
+        mem.looked_again[edge.key] = (pose.x + d * math.cos(back), pose.y + d * math.sin(back))
+        self._last_goal = None
+        self.log_event("look_again", edge=list(edge.key), back_m=round(d, 2))
+        return True
+
     def _arrived(self, pose: Pose2D, dx: float, dy: float, bearing: float) -> bool:
         """At the metric head (``dx``, ``dy`` from the robot): near enough along the edge,
-        or at the end of the sidewalk towards it."""
+        or at the end of the sidewalk towards it, or at a street ending the sidewalk."""
         p, dist = self.params, math.hypot(dx, dy)
-        if dist > p.arrive_radius:
-            return False
-        if dx * math.cos(bearing) + dy * math.sin(bearing) <= p.arrive_along:
-            return True
-        toward, cw = math.atan2(dy, dx), self._cw()
-        free = free_ray(self.grid(), pose.x, pose.y, toward, p.arrive_blocked, carriageway=cw)
-        return free < p.arrive_blocked
+        along = dx * math.cos(bearing) + dy * math.sin(bearing)
+        if dist <= p.arrive_radius:
+            if along <= p.arrive_along:
+                return True
+            toward, cw = math.atan2(dy, dx), self._cw()
+            free = free_ray(self.grid(), pose.x, pose.y, toward, p.arrive_blocked, carriageway=cw)
+            if free < p.arrive_blocked:
+                return True
+        return dist <= p.arrive_reach and self._street_ahead(pose, bearing, p.arrive_blocked)
 
     def _people(self) -> np.ndarray:
         """(K, 2): where the people tracked this past second stand. The dead-end test looks
@@ -635,6 +713,8 @@ class FollowSidewalk(MissionBehaviour):
                 self.set_goal(None)
                 if not way_ahead(grid, pose, edge.bearing, people=self._people()):
                     return self.fail(ErrorCode.DEAD_END, "no way on along the edge")
+                if self._start_looking_again(edge, pose):
+                    return Status.RUNNING
                 return self.fail(ErrorCode.STUCK, "no direction to set off in")
         else:
             self._stalled_since = None
@@ -700,6 +780,10 @@ class ExploreParams:
     """Pick a new exploration goal after this long (s)."""
     max_range: float = 15.0
     """A person within this distance (m), not asked yet, ends the search."""
+    patrol_m: float = 8.0
+    """Waiting at a corner for someone to lead it across, after each turn round the robot
+    drives this far (m) back along the sidewalk it came by and returns, looking: someone
+    walking by is seen sooner, and a robot standing 30 s is stuck (SPEC)."""
 
 
 class Explore(MissionBehaviour):
@@ -707,17 +791,22 @@ class Explore(MissionBehaviour):
     the spot, then drive to the exploration stage's best goals (``/exploration/goals``);
     SUCCESS once a person the robot may ask is tracked (:meth:`MissionBehaviour.askable`,
     the rule approach_pedestrian chooses by; the ``no_person_found`` error is cleared).
-    Waiting at a corner for someone to lead it across, it only looks (and turns round),
-    never wanders off. FAILURE while another mission error waits for its recovery.
+    Waiting at a corner for someone to lead it across, it never wanders off over the street
+    (frontiers may lie across it): it turns round, then patrols ``patrol_m`` back along the
+    sidewalk it came by and returns to the corner, looking, and again (before, it only looked
+    and turned round, and the stuck detector ended the episode 30 s after it arrived:
+    generated cities 13 and 17, held-out cities in 4 of 10 missions). FAILURE while another
+    mission error waits for its recovery.
 
-    Ports: in ``pose``, ``time``, ``tracks``, ``memory``, ``nav_status``, ``goals``
-    (``/exploration/goals``); out ``goal``, ``head_pan``, ``set_error``.
+    Ports: in ``pose``, ``time``, ``tracks``, ``memory``, ``nav_status``, ``route``,
+    ``grid``, ``carriageway``, ``goals`` (``/exploration/goals``); out ``goal``,
+    ``head_pan``, ``set_error``.
     """
 
     NAME = "explore"
     Params = ExploreParams
     INPUT_PORTS, OUTPUT_PORTS, DEFAULT_KEYS = ports(
-        ("pose", "time", "tracks", "memory", "nav_status", "error", "route"),
+        ("pose", "time", "tracks", "memory", "nav_status", "error", "route", "grid", "carriageway"),
         ("goal", "head_pan", "set_error"),
     )
     INPUT_PORTS = {**INPUT_PORTS, "goals": _opt(tuple, "rated exploration goals")}  # noqa: RUF012
@@ -729,6 +818,9 @@ class Explore(MissionBehaviour):
         self._last_goal = None
         self._tried: list[tuple[float, float]] = []
         self._turned: NavGoal | None = None
+        self._corner: tuple[float, float] | None = None  # where it waits for a leader
+        self._leg: NavGoal | None = None  # the patrol's current goal (out or back)
+        self._leg_since = -math.inf
 
     def update(self) -> Status:
         pose, mem, t = self.pose(), self.memory(), self.now()
@@ -757,18 +849,7 @@ class Explore(MissionBehaviour):
             return Status.RUNNING
         g = self.route()
         if g is not None and crossing_bearing(g, pose) is not None:
-            # waiting at a corner for someone to lead the robot across: look, do not wander
-            # (frontiers may lie over the street); turn round every other look_s
-            phase_n = int((t - self._since) // p.look_s)
-            if phase_n % 2 == 1 and self._turned is None:
-                self._turned = NavGoal(
-                    pose.x, pose.y, 1.0, heading=float(wrap_angle(pose.theta + math.pi))
-                )
-            elif phase_n % 2 == 0:
-                self._turned = None
-            self.set_goal(self._turned)
-            self.feedback_message = "waiting for someone to lead across"
-            return Status.RUNNING
+            return self._wait_at_corner(g, pose, t)
         if t - self._since < 2.0 * p.look_s:  # then the other way, turning on the spot
             if self._turned is None:
                 self._turned = NavGoal(
@@ -787,6 +868,63 @@ class Explore(MissionBehaviour):
                 self.set_goal(NavGoal(goal.x, goal.y, 1.0))
         self.feedback_message = "exploring"
         return Status.RUNNING
+
+    def _wait_at_corner(self, g: RouteGraph, pose: Pose2D, t: float) -> Status:
+        """Turn round (``look_s``), then patrol out along the sidewalk the robot came by
+        and back to the corner (each leg at most ``goal_s``), and again."""
+        p = self.params
+        if self._corner is None:
+            self._corner, self._leg, self._turned = (pose.x, pose.y), None, None
+            self._leg_since = t
+        if self._leg is None and t - self._leg_since < p.look_s:
+            if self._turned is None:
+                self._turned = NavGoal(
+                    pose.x, pose.y, 1.0, heading=float(wrap_angle(pose.theta + math.pi))
+                )
+            self.set_goal(self._turned)
+            self.feedback_message = "waiting for someone to lead across"
+            return Status.RUNNING
+        nav = self.value("nav_status")
+        ended = nav is not None and nav.goal == self._leg and nav.state is not NavState.ACTIVE
+        if self._leg is None or ended or t - self._leg_since >= p.goal_s:
+            out = self._leg is None
+            self._leg = self._patrol_point(g, pose) if out else None
+            if self._leg is None and not out:  # back at the corner: turn round again
+                self._leg = NavGoal(*self._corner, 0.6)
+                if math.hypot(pose.x - self._corner[0], pose.y - self._corner[1]) < 1.0:
+                    self._leg, self._turned = None, None
+            self._leg_since = t
+            if self._leg is None:
+                self.set_goal(None)
+                return Status.RUNNING
+        self.set_goal(self._leg)
+        self.feedback_message = "looking for someone to lead across"
+        return Status.RUNNING
+
+    def _patrol_point(self, g: RouteGraph, pose: Pose2D) -> NavGoal | None:
+        """``patrol_m`` back along the edge that brought the robot to this node (towards
+        where it began it), short of what g^f or the perceived carriageway blocks; None
+        without such an edge or room."""
+        came = [e for e in g.incoming(g.current) if e.traversed and e.odometry is not None]
+        if not came or self._corner is None:
+            return None
+        start = came[-1].odometry.start  # type: ignore[union-attr]
+        cx, cy = self._corner
+        if math.hypot(start.x - cx, start.y - cy) < 1.0:
+            return None
+        back = math.atan2(start.y - cy, start.x - cx)
+        grid = self.value("grid")
+        d = free_ray(
+            grid.grid if grid is not None else None,
+            cx,
+            cy,
+            back,
+            self.params.patrol_m,
+            carriageway=self.value("carriageway"),
+        )
+        if d < 1.5:
+            return None
+        return NavGoal(cx + d * math.cos(back), cy + d * math.sin(back), 0.6)
 
     def _pick(self, pose: Pose2D) -> ExplorationGoal | None:
         goals = list(self.value("goals") or ())

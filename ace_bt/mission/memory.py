@@ -4,7 +4,8 @@ What it is: :class:`MissionMemory` (on ``/mission/state``): the people already a
 track id, so that "another person" is a different pedestrian; by where they stood; and, for
 one who walks on and is tracked again under a new id, by where their motion takes them:
 :func:`same_person`), the leader of a crossing and where the crossing started, the goal
-place as recognised (map frame, averaged over recognitions), and the matcher of
+place as recognised (map frame, averaged over recognitions), the edges whose intersection
+follow_sidewalk went back to look for again, and the matcher of
 intersection detections; :class:`MissionEvents` (on ``/mission/events``), a queue of event
 dicts the runner drains into events.jsonl after every tick (the route graph's ``route``
 events go there through its sink, the behaviours' own ``mission`` events beside them). What
@@ -186,6 +187,10 @@ class MissionMemory:
     """The direction across (map frame) the leader agreed to take."""
     place: PlaceEstimate | None = None
     """The goal place, once recognised."""
+    looked_again: dict[tuple[str, str], tuple[float, float] | None] = field(default_factory=dict)
+    """Route edges (tail, head) whose sidewalk ended at a street before the head's
+    intersection was detected: where follow_sidewalk drives back to for a second look (map
+    frame), None once it got there (one second look per edge)."""
     last_detection: Any = None
     """The newest intersection detection taken (its stamp tells a new one apart)."""
     last_place_stamp: float = -math.inf

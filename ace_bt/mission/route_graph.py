@@ -336,6 +336,11 @@ class RouteGraph:
         return edge.origin if edge.origin is not None else self.position(edge.tail)
 
     @property
+    def following_start(self) -> Pose2D | None:
+        """The pose given to :meth:`begin_edge` for the edge being driven (None when none)."""
+        return self._track.start if self._track is not None else None
+
+    @property
     def driven(self) -> float:
         """Odometry distance driven along :attr:`following` so far (0 when none)."""
         return self._track.distance if self._track is not None else 0.0
