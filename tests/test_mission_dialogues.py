@@ -891,6 +891,7 @@ def _waiting_at_a_corner(bb):
     graph.begin_edge(first.key, Pose2D(0.0, 0.0, 0.0), 1.0)
     graph.make_metric(first.head, (5.0, 0.0), 0.3, (0.0, math.pi / 2, math.pi), 3, 2.0)
     here = Pose2D(3.5, 0.0, 0.0)
+    graph.record_odometry(here)
     graph.mark_traversed(3.0, here)
     assert graph.current != START and crossing_bearing(graph, here) == pytest.approx(0.0)
     mem = MissionMemory(IntersectionMatcher(graph), MissionEvents())
@@ -1102,3 +1103,11 @@ def test_waiting_at_a_corner_with_nobody_in_sight_the_robot_patrols_its_sidewalk
     back = bb["/nav/goal"]
     assert (back.x, back.y) == pytest.approx((3.5, 0.0), abs=0.05)  # to the corner again
     assert explore.status.value == "RUNNING" and bb.get("/mission/error") is None
+    # away from the corner (it had walked up to someone who then left): the farther end first
+    from ace_bt.geometry import Pose2D
+
+    bb["/pose"] = Pose2D(-3.0, 0.0, 0.0)
+    explore = _wired(Explore)
+    _tick_for(explore, bb, t, 16.5)
+    first = bb["/nav/goal"]
+    assert (first.x, first.y) == pytest.approx((3.5, 0.0), abs=0.05)

@@ -792,8 +792,9 @@ class Explore(MissionBehaviour):
     SUCCESS once a person the robot may ask is tracked (:meth:`MissionBehaviour.askable`,
     the rule approach_pedestrian chooses by; the ``no_person_found`` error is cleared).
     Waiting at a corner for someone to lead it across, it never wanders off over the street
-    (frontiers may lie across it): it turns round, then patrols ``patrol_m`` back along the
-    sidewalk it came by and returns to the corner, looking, and again (before, it only looked
+    (frontiers may lie across it): it turns round, then patrols between the corner where it
+    arrived and ``patrol_m`` back along the sidewalk it came by, looking, and again (before,
+    it only looked
     and turned round, and the stuck detector ended the episode 30 s after it arrived:
     generated cities 13 and 17, held-out cities in 4 of 10 missions). FAILURE while another
     mission error waits for its recovery.
@@ -818,8 +819,8 @@ class Explore(MissionBehaviour):
         self._last_goal = None
         self._tried: list[tuple[float, float]] = []
         self._turned: NavGoal | None = None
-        self._corner: tuple[float, float] | None = None  # where it waits for a leader
-        self._leg: NavGoal | None = None  # the patrol's current goal (out or back)
+        self._legs: tuple[NavGoal, ...] | None = None  # the patrol's ends (corner, out)
+        self._leg: int | None = None  # the end it drives to (None: turning round)
         self._leg_since = -math.inf
 
     def update(self) -> Status:
@@ -870,12 +871,13 @@ class Explore(MissionBehaviour):
         return Status.RUNNING
 
     def _wait_at_corner(self, g: RouteGraph, pose: Pose2D, t: float) -> Status:
-        """Turn round (``look_s``), then patrol out along the sidewalk the robot came by
-        and back to the corner (each leg at most ``goal_s``), and again."""
+        """Turn round (``look_s``), then patrol: drive to the farther of the corner (where
+        the robot arrived at the node) and the point ``patrol_m`` back along the sidewalk
+        from it, then to the corner (each leg at most ``goal_s``), and again."""
         p = self.params
-        if self._corner is None:
-            self._corner, self._leg, self._turned = (pose.x, pose.y), None, None
-            self._leg_since = t
+        if self._legs is None:
+            self._legs = self._patrol_legs(g, pose)
+            self._leg, self._leg_since, self._turned = None, t, None
         if self._leg is None and t - self._leg_since < p.look_s:
             if self._turned is None:
                 self._turned = NavGoal(
@@ -884,35 +886,41 @@ class Explore(MissionBehaviour):
             self.set_goal(self._turned)
             self.feedback_message = "waiting for someone to lead across"
             return Status.RUNNING
+        if not self._legs:  # no room to patrol: turn round again
+            self._leg_since, self._turned = t, None
+            return Status.RUNNING
         nav = self.value("nav_status")
-        ended = nav is not None and nav.goal == self._leg and nav.state is not NavState.ACTIVE
-        if self._leg is None or ended or t - self._leg_since >= p.goal_s:
-            out = self._leg is None
-            self._leg = self._patrol_point(g, pose) if out else None
-            if self._leg is None and not out:  # back at the corner: turn round again
-                self._leg = NavGoal(*self._corner, 0.6)
-                if math.hypot(pose.x - self._corner[0], pose.y - self._corner[1]) < 1.0:
-                    self._leg, self._turned = None, None
+        leg = self._legs[self._leg] if self._leg is not None else None
+        ended = nav is not None and nav.goal == leg and nav.state is not NavState.ACTIVE
+        if self._leg is None:  # set off to the farther end
+            corner, out = self._legs
+            near = math.hypot(pose.x - corner.x, pose.y - corner.y)
+            self._leg = 1 if near < math.hypot(pose.x - out.x, pose.y - out.y) else 0
             self._leg_since = t
-            if self._leg is None:
+        elif ended or t - self._leg_since >= p.goal_s:
+            if self._leg == 0:  # back at the corner: turn round again
+                self._leg, self._leg_since, self._turned = None, t, None
                 self.set_goal(None)
                 return Status.RUNNING
-        self.set_goal(self._leg)
+            self._leg, self._leg_since = 0, t
+        self.set_goal(self._legs[self._leg])
         self.feedback_message = "looking for someone to lead across"
         return Status.RUNNING
 
-    def _patrol_point(self, g: RouteGraph, pose: Pose2D) -> NavGoal | None:
-        """``patrol_m`` back along the edge that brought the robot to this node (towards
-        where it began it), short of what g^f or the perceived carriageway blocks; None
-        without such an edge or room."""
+    def _patrol_legs(self, g: RouteGraph, pose: Pose2D) -> tuple[NavGoal, ...]:
+        """(corner, out): where the robot arrived at the current node along the edge that
+        brought it there, and ``patrol_m`` from it back along that edge (towards where the
+        robot began it), short of what g^f or the perceived carriageway blocks; () without
+        such an edge or room."""
         came = [e for e in g.incoming(g.current) if e.traversed and e.odometry is not None]
-        if not came or self._corner is None:
-            return None
-        start = came[-1].odometry.start  # type: ignore[union-attr]
-        cx, cy = self._corner
-        if math.hypot(start.x - cx, start.y - cy) < 1.0:
-            return None
-        back = math.atan2(start.y - cy, start.x - cx)
+        if not came:
+            return ()
+        odo = came[-1].odometry
+        assert odo is not None
+        cx, cy = odo.end.x, odo.end.y
+        if math.hypot(odo.start.x - cx, odo.start.y - cy) < 1.0:
+            return ()
+        back = math.atan2(odo.start.y - cy, odo.start.x - cx)
         grid = self.value("grid")
         d = free_ray(
             grid.grid if grid is not None else None,
@@ -923,8 +931,9 @@ class Explore(MissionBehaviour):
             carriageway=self.value("carriageway"),
         )
         if d < 1.5:
-            return None
-        return NavGoal(cx + d * math.cos(back), cy + d * math.sin(back), 0.6)
+            return ()
+        out = NavGoal(cx + d * math.cos(back), cy + d * math.sin(back), 0.6)
+        return (NavGoal(cx, cy, 0.6), out)
 
     def _pick(self, pose: Pose2D) -> ExplorationGoal | None:
         goals = list(self.value("goals") or ())
