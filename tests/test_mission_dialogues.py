@@ -1111,3 +1111,35 @@ def test_waiting_at_a_corner_with_nobody_in_sight_the_robot_patrols_its_sidewalk
     _tick_for(explore, bb, t, 16.5)
     first = bb["/nav/goal"]
     assert (first.x, first.y) == pytest.approx((3.5, 0.0), abs=0.05)
+
+
+def test_explore_does_not_set_off_for_a_frontier_across_the_street(ace_blackboard):
+    """The best-rated frontier lies across the perceived carriageway (x from 2 m on): the
+    robot explores the one on its own side instead (generated city 16: it set off over the
+    street for the other and ran into the curb)."""
+    from ace_bt.behaviours.mission import Explore
+    from ace_bt.geometry import Pose2D
+    from ace_bt.messages import ExplorationGoal
+    from ace_bt.mission import IntersectionMatcher, RouteGraph
+    from ace_bt.mission.memory import MissionEvents, MissionMemory
+
+    bb = ace_blackboard.storage
+    graph = RouteGraph()
+    mem = MissionMemory(IntersectionMatcher(graph), MissionEvents())
+    bb.update(
+        {
+            "/route": graph,
+            "/mission/state": mem,
+            "/pose": Pose2D(0.0, 0.0, 0.0),
+            "/tracks": (),
+            "/carriageway": _carriageway(2.0, 8.0),
+            "/exploration/goals": (
+                ExplorationGoal(12.0, 0.0, 0.0, 5.0),  # beyond the street
+                ExplorationGoal(-6.0, 1.0, 0.0, 2.0),  # along this sidewalk
+            ),
+        }
+    )
+    explore = _wired(Explore)
+    _tick_for(explore, bb, 0.0, 17.0)  # past looking around and looking behind
+    goal = bb["/nav/goal"]
+    assert (goal.x, goal.y) == pytest.approx((-6.0, 1.0))

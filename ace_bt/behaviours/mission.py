@@ -788,9 +788,10 @@ class ExploreParams:
 
 class Explore(MissionBehaviour):
     """Search for people (and streets): sweep the head, standing, then turning round on
-    the spot, then drive to the exploration stage's best goals (``/exploration/goals``);
-    SUCCESS once a person the robot may ask is tracked (:meth:`MissionBehaviour.askable`,
-    the rule approach_pedestrian chooses by; the ``no_person_found`` error is cleared).
+    the spot, then drive to the exploration stage's best goals (``/exploration/goals``) on
+    this side of any street it perceives; SUCCESS once a person the robot may ask is
+    tracked (:meth:`MissionBehaviour.askable`, the rule approach_pedestrian chooses by; the
+    ``no_person_found`` error is cleared).
     Waiting at a corner for someone to lead it across, it never wanders off over the street
     (frontiers may lie across it): it turns round, then patrols between the corner where it
     arrived and ``patrol_m`` back along the sidewalk it came by, looking, and again (before,
@@ -870,6 +871,16 @@ class Explore(MissionBehaviour):
         self.feedback_message = "exploring"
         return Status.RUNNING
 
+    def _across_street(self, pose: Pose2D, goal: ExplorationGoal) -> bool:
+        cw = self.value("carriageway")
+        if cw is None or not cw.mask.any():
+            return False
+        n = int(math.hypot(goal.x - pose.x, goal.y - pose.y) / 0.2) + 2
+        s = np.linspace(0.0, 1.0, n)[:, None]
+        return bool(
+            cw.at(np.array([pose.x, pose.y]) + s * [goal.x - pose.x, goal.y - pose.y]).any()
+        )
+
     def _wait_at_corner(self, g: RouteGraph, pose: Pose2D, t: float) -> Status:
         """Turn round (``look_s``), then patrol: drive to the farther of the corner (where
         the robot arrived at the node) and the point ``patrol_m`` back along the sidewalk
@@ -936,7 +947,11 @@ class Explore(MissionBehaviour):
         return (NavGoal(cx, cy, 0.6), out)
 
     def _pick(self, pose: Pose2D) -> ExplorationGoal | None:
-        goals = list(self.value("goals") or ())
+        """The best-rated exploration goal not tried yet (or the best of all), among those the
+        robot reaches without crossing a street: one whose straight way from the robot runs
+        over the perceived carriageway is left out (crossings are led; before, the robot set
+        off for frontiers across the street and ran into the curb: generated city 16)."""
+        goals = [g for g in self.value("goals") or () if not self._across_street(pose, g)]
         fresh = [
             g for g in goals if all(math.hypot(g.x - x, g.y - y) > 3.0 for x, y in self._tried)
         ]
