@@ -853,13 +853,7 @@ class Explore(MissionBehaviour):
         if g is not None and crossing_bearing(g, pose) is not None:
             return self._wait_at_corner(g, pose, t)
         if t - self._since < 2.0 * p.look_s:  # then the other way, turning on the spot
-            if self._turned is None:
-                self._turned = NavGoal(
-                    pose.x, pose.y, 1.0, heading=float(wrap_angle(pose.theta + math.pi))
-                )
-            self.set_goal(self._turned)
-            self.feedback_message = "looking behind"
-            return Status.RUNNING
+            return self._turn_round(pose, "looking behind")
         nav = self.value("nav_status")
         done = nav is not None and nav.state in (NavState.REACHED, NavState.FAILED)
         if self._last_goal is None or done or t - self._goal_at >= p.goal_s:
@@ -869,6 +863,16 @@ class Explore(MissionBehaviour):
                 self._tried.append((goal.x, goal.y))
                 self.set_goal(NavGoal(goal.x, goal.y, 1.0))
         self.feedback_message = "exploring"
+        return Status.RUNNING
+
+    def _turn_round(self, pose: Pose2D, doing: str) -> Status:
+        """Turn on the spot to face the other way (once per look; RUNNING)."""
+        if self._turned is None:
+            self._turned = NavGoal(
+                pose.x, pose.y, 1.0, heading=float(wrap_angle(pose.theta + math.pi))
+            )
+        self.set_goal(self._turned)
+        self.feedback_message = doing
         return Status.RUNNING
 
     def _across_street(self, pose: Pose2D, goal: ExplorationGoal) -> bool:
@@ -890,13 +894,7 @@ class Explore(MissionBehaviour):
             self._legs = self._patrol_legs(g, pose)
             self._leg, self._leg_since, self._turned = None, t, None
         if self._leg is None and t - self._leg_since < p.look_s:
-            if self._turned is None:
-                self._turned = NavGoal(
-                    pose.x, pose.y, 1.0, heading=float(wrap_angle(pose.theta + math.pi))
-                )
-            self.set_goal(self._turned)
-            self.feedback_message = "waiting for someone to lead across"
-            return Status.RUNNING
+            return self._turn_round(pose, "waiting for someone to lead across")
         if not self._legs:  # no room to patrol: turn round again
             self._leg_since, self._turned = t, None
             return Status.RUNNING
