@@ -1084,15 +1084,17 @@ def test_waiting_at_a_corner_with_nobody_in_sight_the_robot_patrols_its_sidewalk
     ace_blackboard,
 ):
     """Nobody to ask at the corner where a street must be crossed: the robot looks, turns
-    round, then drives patrol_m back along the sidewalk it came by (towards where it began
-    the edge, at x = 0) and returns to the corner; never over the street. Before, it only
+    round, then drives patrol_m back the way it came (its trail, west along y = 0) and
+    returns to the corner; never over the street. Before, it only
     looked and turned round, and the stuck detector ended the episode 30 s after it arrived
     (generated cities 13 and 17)."""
     from ace_bt.behaviours.mission import Explore
     from ace_bt.messages import NavState, NavStatus
 
     bb = ace_blackboard.storage
-    _waiting_at_a_corner(bb)
+    mem = _waiting_at_a_corner(bb)
+    for x in range(-12, 8):  # it drove east along y = 0 to the corner at (3.5, 0)
+        mem.drove(x / 2.0, 0.0)
     bb["/tracks"] = ()
     explore = _wired(Explore)
     t = _tick_for(explore, bb, 10.0, 16.5)  # looking (look_s), then turning round (look_s)

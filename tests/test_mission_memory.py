@@ -156,3 +156,21 @@ def test_a_lost_sighting_is_forgotten_after_the_expiry():
     assert 1 in mem.sightings
     mem.observe((), 20.5)
     assert mem.sightings == {}
+
+
+def test_the_trail_leads_back_the_way_the_robot_drove():
+    """Round a corner: 6 m north, then 6 m east. Four metres back from the end is on the
+    way east; eight metres back lies up the first leg, not on the straight line to it."""
+    from ace_bt.mission import IntersectionMatcher, RouteGraph
+    from ace_bt.mission.memory import MissionMemory
+
+    mem = MissionMemory(IntersectionMatcher(RouteGraph()))
+    for k in range(13):
+        mem.drove(0.0, k * 0.5)
+    for k in range(1, 13):
+        mem.drove(k * 0.5, 6.0)
+    mem.drove(6.1, 6.0)  # under TRAIL_STEP from the newest point: not a new one
+    assert mem.trail[-1] == (6.0, 6.0) and len(mem.trail) == 25
+    assert mem.trail_back(6.0, 6.0, 4.0) == pytest.approx((2.0, 6.0))
+    assert mem.trail_back(6.0, 6.0, 8.0) == pytest.approx((0.0, 4.0))
+    assert mem.trail_back(6.0, 6.0, 30.0) is None  # longer than the trail

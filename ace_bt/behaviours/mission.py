@@ -279,6 +279,7 @@ class UpdateRoute(MissionBehaviour):
                     xy=[round(result.xy[0], 2), round(result.xy[1], 2)],
                 )
         graph.record_odometry(pose)
+        mem.drove(pose.x, pose.y)
         place = self.value("place")
         if place is not None and place.stamp > mem.last_place_stamp:
             mem.last_place_stamp = place.stamp
@@ -782,7 +783,7 @@ class ExploreParams:
     """A person within this distance (m), not asked yet, ends the search."""
     patrol_m: float = 8.0
     """Waiting at a corner for someone to lead it across, after each turn round the robot
-    drives this far (m) back along the sidewalk it came by and returns, looking: someone
+    drives this far (m) back the way it came (its own trail) and returns, looking: someone
     walking by is seen sooner, and a robot standing 30 s is stuck (SPEC)."""
 
 
@@ -794,7 +795,7 @@ class Explore(MissionBehaviour):
     ``no_person_found`` error is cleared).
     Waiting at a corner for someone to lead it across, it never wanders off over the street
     (frontiers may lie across it): it turns round, then patrols between the corner where it
-    arrived and ``patrol_m`` back along the sidewalk it came by, looking, and again (before,
+    arrived and ``patrol_m`` back the way it came, looking, and again (before,
     it only looked
     and turned round, and the stuck detector ended the episode 30 s after it arrived:
     generated cities 13 and 17, held-out cities in 4 of 10 missions). FAILURE while another
@@ -887,8 +888,8 @@ class Explore(MissionBehaviour):
 
     def _wait_at_corner(self, g: RouteGraph, pose: Pose2D, t: float) -> Status:
         """Turn round (``look_s``), then patrol: drive to the farther of the corner (where
-        the robot arrived at the node) and the point ``patrol_m`` back along the sidewalk
-        from it, then to the corner (each leg at most ``goal_s``), and again."""
+        the robot arrived at the node) and the point ``patrol_m`` back the way it came,
+        then to the corner (each leg at most ``goal_s``), and again."""
         p = self.params
         if self._legs is None:
             self._legs = self._patrol_legs(g, pose)
@@ -918,31 +919,20 @@ class Explore(MissionBehaviour):
 
     def _patrol_legs(self, g: RouteGraph, pose: Pose2D) -> tuple[NavGoal, ...]:
         """(corner, out): where the robot arrived at the current node along the edge that
-        brought it there, and ``patrol_m`` from it back along that edge (towards where the
-        robot began it), short of what g^f or the perceived carriageway blocks; () without
-        such an edge or room."""
+        brought it there, and ``patrol_m`` of driving back from there along its own trail
+        (:meth:`MissionMemory.trail_back`: ground it drove, not a straight line, which cut
+        through a building where the edge bent); () without such an edge or trail."""
         came = [e for e in g.incoming(g.current) if e.traversed and e.odometry is not None]
-        if not came:
+        mem = self.memory()
+        if not came or mem is None:
             return ()
         odo = came[-1].odometry
         assert odo is not None
         cx, cy = odo.end.x, odo.end.y
-        if math.hypot(odo.start.x - cx, odo.start.y - cy) < 1.0:
+        out = mem.trail_back(cx, cy, self.params.patrol_m)
+        if out is None or math.hypot(out[0] - cx, out[1] - cy) < 1.5:
             return ()
-        back = math.atan2(odo.start.y - cy, odo.start.x - cx)
-        grid = self.value("grid")
-        d = free_ray(
-            grid.grid if grid is not None else None,
-            cx,
-            cy,
-            back,
-            self.params.patrol_m,
-            carriageway=self.value("carriageway"),
-        )
-        if d < 1.5:
-            return ()
-        out = NavGoal(cx + d * math.cos(back), cy + d * math.sin(back), 0.6)
-        return (NavGoal(cx, cy, 0.6), out)
+        return (NavGoal(cx, cy, 0.6), NavGoal(out[0], out[1], 0.6))
 
     def _pick(self, pose: Pose2D) -> ExplorationGoal | None:
         """The best-rated exploration goal not tried yet (or the best of all), among those the

@@ -5,7 +5,7 @@ track id, so that "another person" is a different pedestrian; by where they stoo
 one who walks on and is tracked again under a new id, by where their motion takes them:
 :func:`same_person`), the leader of a crossing and where the crossing started, the goal
 place as recognised (map frame, averaged over recognitions), the edges whose intersection
-follow_sidewalk went back to look for again, and the matcher of
+follow_sidewalk went back to look for again, the trail it drove, and the matcher of
 intersection detections; :class:`MissionEvents` (on ``/mission/events``), a queue of event
 dicts the runner drains into events.jsonl after every tick (the route graph's ``route``
 events go there through its sink, the behaviours' own ``mission`` events beside them). What
@@ -151,6 +151,12 @@ def same_person(
     return math.hypot(qx - f * wx, qy - f * wy) <= radius
 
 
+TRAIL_STEP = 0.5
+"""Spacing of :attr:`MissionMemory.trail` (m)."""
+TRAIL_POINTS = 120
+"""Length of :attr:`MissionMemory.trail` (points: 60 m of driving)."""
+
+
 @dataclass
 class MissionMemory:
     """The mission's state between ticks (see the module docstring)."""
@@ -187,6 +193,9 @@ class MissionMemory:
     """The direction across (map frame) the leader agreed to take."""
     place: PlaceEstimate | None = None
     """The goal place, once recognised."""
+    trail: list[tuple[float, float]] = field(default_factory=list)
+    """Where the robot drove, a point every :data:`TRAIL_STEP` m, the newest last, at most
+    :data:`TRAIL_POINTS` (ground it has driven: the way back is free)."""
     looked_again: dict[tuple[str, str], tuple[float, float] | None] = field(default_factory=dict)
     """Route edges (tail, head) whose sidewalk ended at a street before the head's
     intersection was detected: where follow_sidewalk drives back to for a second look (map
@@ -194,6 +203,28 @@ class MissionMemory:
     last_detection: Any = None
     """The newest intersection detection taken (its stamp tells a new one apart)."""
     last_place_stamp: float = -math.inf
+
+    def drove(self, x: float, y: float) -> None:
+        """The robot's pose estimate now: a new :attr:`trail` point once it is
+        :data:`TRAIL_STEP` from the newest."""
+        if self.trail and math.hypot(x - self.trail[-1][0], y - self.trail[-1][1]) < TRAIL_STEP:
+            return
+        self.trail.append((float(x), float(y)))
+        del self.trail[:-TRAIL_POINTS]
+
+    def trail_back(self, x: float, y: float, distance: float) -> tuple[float, float] | None:
+        """The point of the trail ``distance`` m of driving back from the trail point nearest
+        (x, y); None when the trail is shorter."""
+        if not self.trail:
+            return None
+        pts = self.trail
+        i = min(range(len(pts)), key=lambda k: math.hypot(pts[k][0] - x, pts[k][1] - y))
+        run = 0.0
+        for k in range(i, 0, -1):
+            run += math.hypot(pts[k][0] - pts[k - 1][0], pts[k][1] - pts[k - 1][1])
+            if run >= distance:
+                return pts[k - 1]
+        return None
 
     def addressed(self, track_id: int, where: Track | None = None) -> None:
         """The person on ``track_id`` is not asked again: by id, by where they stand
