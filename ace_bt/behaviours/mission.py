@@ -593,8 +593,8 @@ class FollowSidewalk(MissionBehaviour):
     def _look_again(
         self, edge: Any, found: bool, pose: Pose2D, back: tuple[float, float]
     ) -> Status:
-        """Drive back to ``back`` along the edge, the head panned towards where the
-        intersection lies; done there, on a navigation failure, or once the head is metric."""
+        """Drive back to ``back`` along the edge, looking ahead; done there, when navigation
+        ends there or fails, or once the head is metric (detected on the way)."""
         mem = self.memory()
         assert mem is not None
         nav = self.value("nav_status")
@@ -795,11 +795,10 @@ class Explore(MissionBehaviour):
     ``no_person_found`` error is cleared).
     Waiting at a corner for someone to lead it across, it never wanders off over the street
     (frontiers may lie across it): it turns round, then patrols between the corner where it
-    arrived and ``patrol_m`` back the way it came, looking, and again (before,
-    it only looked
+    arrived and ``patrol_m`` back the way it came, looking, and again (before, it only looked
     and turned round, and the stuck detector ended the episode 30 s after it arrived:
-    generated cities 13 and 17, held-out cities in 4 of 10 missions). FAILURE while another
-    mission error waits for its recovery.
+    generated cities 13 and 17). FAILURE while another mission error waits for its
+    recovery.
 
     Ports: in ``pose``, ``time``, ``tracks``, ``memory``, ``nav_status``, ``route``,
     ``grid``, ``carriageway``, ``goals`` (``/exploration/goals``); out ``goal``,
