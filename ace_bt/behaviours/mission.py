@@ -891,7 +891,7 @@ class Explore(MissionBehaviour):
         then to the corner (each leg at most ``goal_s``), and again."""
         p = self.params
         if self._legs is None:
-            self._legs = self._patrol_legs(g, pose)
+            self._legs = self._patrol_legs(g)
             self._leg, self._leg_since, self._turned = None, t, None
         if self._leg is None and t - self._leg_since < p.look_s:
             return self._turn_round(pose, "waiting for someone to lead across")
@@ -916,7 +916,7 @@ class Explore(MissionBehaviour):
         self.feedback_message = "looking for someone to lead across"
         return Status.RUNNING
 
-    def _patrol_legs(self, g: RouteGraph, pose: Pose2D) -> tuple[NavGoal, ...]:
+    def _patrol_legs(self, g: RouteGraph) -> tuple[NavGoal, ...]:
         """(corner, out): where the robot arrived at the current node along the edge that
         brought it there, and ``patrol_m`` of driving back from there along its own trail
         (:meth:`MissionMemory.trail_back`: ground it drove, not a straight line, which cut

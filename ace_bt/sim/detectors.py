@@ -73,15 +73,6 @@ def _carriageway_runs(
     return out
 
 
-def carriageway_bearings(
-    ground: Ground, xy: tuple[float, float], radius: float, n: int
-) -> tuple[float, ...]:
-    """World-frame bearings of the carriageways leaving a junction: the centres of the runs of
-    carriageway on a circle of ``radius`` around it."""
-    runs = _carriageway_runs(ground, xy, radius, n)
-    return tuple(b for b, _ in runs) if runs else ()
-
-
 PROBE_RADII = (1.0, 1.5, 2.0, 3.0)
 """Probe circle radii, as multiples of ``bearing_probe_radius``, tried until one leaves the
 junction: not all carriageway (a wide junction swallows the first), and no run of carriageway
@@ -100,9 +91,10 @@ its range from the centre, 10.5 m from the corner the robot stood at, and never 
 def junction_bearings(
     ground: Ground, xy: tuple[float, float], radius: float, n: int
 ) -> tuple[tuple[float, ...], float]:
-    """(bearings, probe radius used): :func:`carriageway_bearings` on the first probe circle
-    round the junction that leaves it (:data:`PROBE_RADII`); when none does, the first that
-    is not all carriageway."""
+    """(bearings, probe radius used): the world-frame bearings of the carriageways leaving a
+    junction, the centres of the runs of carriageway (:func:`_carriageway_runs`) on the first
+    probe circle round it that leaves it (:data:`PROBE_RADII`); when none does, on the first
+    that is not all carriageway."""
     fallback: tuple[tuple[float, ...], float] | None = None
     for k in PROBE_RADII:
         runs = _carriageway_runs(ground, xy, k * radius, n)
