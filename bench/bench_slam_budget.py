@@ -15,9 +15,10 @@ update compares the estimate with the recorded truth. Per stream it prints
 - ``along`` / ``across``: the RMS of the error's components along and across the true
   heading, over the filter updates;
 - ``head``: the RMS heading error (degrees);
-- ``jump``: the largest change of the position error over one update (m), and the match
-  method of that update (``local``, ``heading``, ``unpulled``, ``wide``, or ``none`` when
-  the match was rejected);
+- ``jump``: the largest growth of the position error from one update to the next (m), and
+  the match method of that update (``local``, ``heading``, ``unpulled``, ``wide``, or
+  ``none`` when the match was rejected): a bad match shows here; a large correction does not
+  (it corrects error built up between updates);
 - the number of updates whose match was not the plain local fit, by method.
 
 An ``ate`` well above √(along² + across²) means the error grows between updates, which are
@@ -94,8 +95,8 @@ def budget(path: Path, params: RbpfGridParams) -> Budget:
         if method != "local":
             methods[method] += 1
         err = math.hypot(ex, ey)
-        if abs(err - prev) > jump:
-            jump, jump_method, jump_t = abs(err - prev), method, frame.odometry.stamp
+        if err - prev > jump:
+            jump, jump_method, jump_t = err - prev, method, frame.odometry.stamp
         prev = err
 
     def rms(values: list[float]) -> float:
@@ -139,7 +140,7 @@ def main() -> None:
     total = sum((b.methods for b in rows), Counter())
     print("non-local matches in all: " + (", ".join(f"{k} {v}" for k, v in total.items()) or "0"))
     big = sum(b.jump > 0.2 for b in rows)
-    print(f"streams whose error jumped by more than 0.2 m in one update: {big} of {len(rows)}")
+    print(f"streams whose error grew by more than 0.2 m in one update: {big} of {len(rows)}")
 
 
 if __name__ == "__main__":

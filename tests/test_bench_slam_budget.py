@@ -66,4 +66,4 @@ def test_the_matches_are_counted_by_method(recording, benches):
     assert sum(got.methods.values()) < got.updates / 2  # on the tiny course most are local
     blind = budget_mod.budget(recording, RbpfGridParams(scan_matching=False))
     assert blind.methods == {"none": blind.updates} and blind.jump_method == "none"
-    assert math.isfinite(blind.jump_t) and blind.jump > 0.0
+    assert math.isfinite(blind.jump_t) and blind.jump > 0.0  # odometry alone drifts
