@@ -227,12 +227,19 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
 
 def cmd_report(args: argparse.Namespace) -> int:
-    """``ace-bt report CSV``: a table and plots."""
+    """``ace-bt report CSV [--against BASE_CSV]``: a table and plots, and the episodes paired
+    with another sweep's."""
     from ace_bt.report import write_report
 
     report = write_report(args.csv)
     print(report.text)
     print(f"\nace-bt: wrote {report.markdown} and {report.plot}")
+    if args.against:
+        from ace_bt.paired import compare_files
+
+        print(f"\nagainst {args.against}, episode by episode:")
+        for comparison in compare_files(args.csv, args.against):
+            print("\n".join(comparison.lines()))
     return EXIT_OK
 
 
@@ -465,6 +472,12 @@ def build_parser() -> argparse.ArgumentParser:
 
     rep = sub.add_parser("report", help="table and plots of a sweep's results.csv")
     rep.add_argument("csv")
+    rep.add_argument(
+        "--against",
+        metavar="BASE_CSV",
+        help="also pair each episode with the same (variant, world, seed) of another sweep: "
+        "which ones flipped, exact McNemar test, contacts, paired differences",
+    )
     rep.set_defaults(fn=cmd_report)
 
     val = sub.add_parser("validate", help="check trees, worlds, dialogues, experiments")

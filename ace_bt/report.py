@@ -8,7 +8,8 @@ mean ± sample standard deviation over the episodes that report it. It writes
 ``results.md`` (the tables) and ``comparison.png`` (one panel per metric, error bars) beside
 the CSV and returns the text and the paths. What it is not: the sweep (:mod:`ace_bt.sweep`)
 or a statistics package: no tests of significance; the interval is a binomial one on the
-success rate only, and a metric's ± is its spread, not an interval on its mean.
+success rate only, and a metric's ± is its spread, not an interval on its mean. Two sweeps of
+the same episodes are compared pair by pair in :mod:`ace_bt.paired`.
 """
 
 from __future__ import annotations
@@ -111,7 +112,8 @@ class Report:
     groups: list[Group]
 
 
-def _number(value: str | None) -> float | None:
+def cell_number(value: str | None) -> float | None:
+    """A results.csv cell as a finite number, or None (empty, text, nan, inf)."""
     try:
         x = float(value)  # type: ignore[arg-type]
     except (TypeError, ValueError):
@@ -138,7 +140,7 @@ def metric_columns(rows: list[dict[str, str]]) -> list[str]:
     return [
         c
         for c in rows[0]
-        if c not in NOT_METRICS and any(_number(r.get(c)) is not None for r in rows)
+        if c not in NOT_METRICS and any(cell_number(r.get(c)) is not None for r in rows)
     ]
 
 
@@ -166,7 +168,7 @@ def group_rows(rows: list[dict[str, str]], by_world: bool | None = None) -> list
     for label, rs in members.items():
         g = Group(label, n=len(rs), successes=sum(r.get("success") == "True" for r in rs))
         for c in columns:
-            values = [x for x in (_number(r.get(c)) for r in rs) if x is not None]
+            values = [x for x in (cell_number(r.get(c)) for r in rs) if x is not None]
             if values:
                 g.metrics[c] = spread(values)
         groups.append(g)
