@@ -65,11 +65,17 @@ class VariantComparison:
     median_difference: dict[str, float] = field(default_factory=dict)
     """Per metric of :data:`PAIRED_METRICS`: median over the pairs of change − base."""
     unpaired: int = 0
-    """Rows of this variant without a partner in the other file."""
+    """Episodes that only one of the two files holds (of this variant and its partner)."""
 
     @property
     def pairs(self) -> int:
         return len(self.both) + len(self.only_change) + len(self.only_base) + len(self.neither)
+
+    def outcome_list(self, change_succeeded: bool, base_succeeded: bool) -> list[Key]:
+        """The list an episode with these two outcomes belongs to."""
+        if change_succeeded:
+            return self.both if base_succeeded else self.only_change
+        return self.only_base if base_succeeded else self.neither
 
     @property
     def p_value(self) -> float:
@@ -81,11 +87,9 @@ class VariantComparison:
         won, lost = len(self.only_change), len(self.only_base)
         after = len(self.both) + won
         before = len(self.both) + lost
-        name = (
-            self.variant
-            if self.variant == self.base_variant
-            else (f"{self.variant} against {self.base_variant}")
-        )
+        name = self.variant
+        if self.variant != self.base_variant:
+            name = f"{self.variant} against {self.base_variant}"
         out = [
             f"{name}: {n} paired episodes",
             f"  success         {after}/{n} against {before}/{n}: both {len(self.both)}, "
@@ -123,9 +127,11 @@ def _collisions(row: dict[str, str]) -> int:
 
 
 def compare_variant(
-    variant: str, change: dict[Key, dict[str, str]], base_variant: str,
+    variant: str,
+    change: dict[Key, dict[str, str]],
+    base_variant: str,
     base: dict[Key, dict[str, str]],
-) -> VariantComparison:  # fmt: skip
+) -> VariantComparison:
     """Pair one variant's rows with the base's by (world, seed) and count."""
     cmp = VariantComparison(variant, base_variant)
     keys = sorted(set(change) & set(base))
@@ -135,13 +141,7 @@ def compare_variant(
     runs = [0, 0]
     for key in keys:
         a, b = change[key], base[key]
-        ok_a, ok_b = a.get("success") == "True", b.get("success") == "True"
-        {
-            (True, True): cmp.both,
-            (True, False): cmp.only_change,
-            (False, True): cmp.only_base,
-            (False, False): cmp.neither,
-        }[(ok_a, ok_b)].append(key)
+        cmp.outcome_list(a.get("success") == "True", b.get("success") == "True").append(key)
         for i, row in enumerate((a, b)):
             c = _collisions(row)
             contacts[i] += c
