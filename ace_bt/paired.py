@@ -26,7 +26,7 @@ import statistics
 from dataclasses import dataclass, field
 
 from ace_bt.errors import InputError
-from ace_bt.report import cell_number, read_results
+from ace_bt.report import cell_number, read_results, row_succeeded
 
 PAIRED_METRICS = ("slam_ate_m", "goal_distance_m", "sim_time_s", "min_clearance_m")
 """Columns whose paired differences (change − base) are summarised, when both rows hold them."""
@@ -105,7 +105,7 @@ class VariantComparison:
         if lost:
             out.append("  lost: " + " ".join(_key_text(k) for k in self.only_base))
         if self.unpaired:
-            out.append(f"  ({self.unpaired} rows without a partner in the other file)")
+            out.append(f"  ({self.unpaired} episodes only one of the two files holds)")
         return out
 
 
@@ -141,7 +141,7 @@ def compare_variant(
     runs = [0, 0]
     for key in keys:
         a, b = change[key], base[key]
-        cmp.outcome_list(a.get("success") == "True", b.get("success") == "True").append(key)
+        cmp.outcome_list(row_succeeded(a), row_succeeded(b)).append(key)
         for i, row in enumerate((a, b)):
             c = _collisions(row)
             contacts[i] += c

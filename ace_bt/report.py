@@ -112,6 +112,11 @@ class Report:
     groups: list[Group]
 
 
+def row_succeeded(row: dict[str, str]) -> bool:
+    """Whether a results.csv row's episode succeeded (judged on the truth by the runner)."""
+    return row.get("success") == "True"
+
+
 def cell_number(value: str | None) -> float | None:
     """A results.csv cell as a finite number, or None (empty, text, nan, inf)."""
     try:
@@ -166,7 +171,7 @@ def group_rows(rows: list[dict[str, str]], by_world: bool | None = None) -> list
         members.setdefault(label, []).append(r)
     groups = []
     for label, rs in members.items():
-        g = Group(label, n=len(rs), successes=sum(r.get("success") == "True" for r in rs))
+        g = Group(label, n=len(rs), successes=sum(map(row_succeeded, rs)))
         for c in columns:
             values = [x for x in (cell_number(r.get(c)) for r in rs) if x is not None]
             if values:

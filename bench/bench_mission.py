@@ -37,6 +37,7 @@ from pathlib import Path
 from bench_unseen import _subset, read_rows
 
 from ace_bt.paths import data_dir
+from ace_bt.report import row_succeeded
 
 EXPERIMENT = "mission_cities.yaml"
 GOAL_SUCCESS = 0.90
@@ -117,15 +118,15 @@ def city_lines(rows: list[dict], ds: dict[str, Dialogues]) -> list[str]:
 
 def totals_lines(rows: list[dict], dist: dict[str, float | None]) -> list[str]:
     n = len(rows)
-    ok = sum(r.get("success") == "True" for r in rows)
+    ok = sum(map(row_succeeded, rows))
     people = [int(_num(r, "interactions")) for r in rows]
     crossings = sum(int(_num(r, "crossings")) for r in rows)
     led = sum(int(_num(r, "crossings_led")) for r in rows)
     colls = sum(int(_num(r, "collisions")) for r in rows)
     sim = sum(_num(r, "sim_time_s") for r in rows)
     wall = sum(_num(r, "wall_time_s") for r in rows)
-    metres = sum(dist.get(r["world"]) or 0.0 for r in rows if r.get("success") == "True")
-    sim_ok = sum(_num(r, "sim_time_s") for r in rows if r.get("success") == "True")
+    metres = sum(dist.get(r["world"]) or 0.0 for r in rows if row_succeeded(r))
+    sim_ok = sum(_num(r, "sim_time_s") for r in rows if row_succeeded(r))
     speed = metres / sim_ok if sim_ok > 0 else 0.0
     median_people = statistics.median(people) if people else 0.0
     median_cross = statistics.median(int(_num(r, "crossings")) for r in rows) if rows else 0

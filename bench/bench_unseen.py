@@ -32,6 +32,7 @@ from collections import Counter
 from pathlib import Path
 
 from ace_bt.paths import data_dir
+from ace_bt.report import row_succeeded
 
 SETS = {"unseen": "unseen.yaml", "shipped": "shipped_course.yaml"}
 VARIANTS = ("defaults", "diffusion", "grid-astar")
@@ -52,10 +53,6 @@ def _fmt(x: float | None, spec: str = ".3f") -> str:
     return "-" if x is None else format(x, spec)
 
 
-def _ok(row: dict) -> bool:
-    return row.get("success") == "True"
-
-
 def city_lines(rows: list[dict]) -> list[str]:
     """One line per episode, sorted by world and seed."""
     head = (
@@ -65,7 +62,7 @@ def city_lines(rows: list[dict]) -> list[str]:
     out = [head, "-" * len(head)]
     for r in sorted(rows, key=lambda r: (r["world"], int(r["seed"]))):
         out.append(
-            f"{r['world']:<22}{r['seed']:>5}  {'yes' if _ok(r) else 'NO':<4}"
+            f"{r['world']:<22}{r['seed']:>5}  {'yes' if row_succeeded(r) else 'NO':<4}"
             f"{(r.get('reason') or '')[:19]:<20}{r.get('collisions') or '-':>5}"
             f"{_fmt(_num(r, 'min_clearance_m')):>9}{_fmt(_num(r, 'slam_ate_m')):>8}"
             f"{_fmt(_num(r, 'map_agreement')):>7}{_fmt(_num(r, 'goal_distance_m'), '.2f'):>8}"
@@ -82,7 +79,7 @@ def totals(rows: list[dict]) -> dict:
     colls = [int(_num(r, "collisions") or 0) for r in rows]
     return {
         "n": len(rows),
-        "success": sum(_ok(r) for r in rows),
+        "success": sum(row_succeeded(r) for r in rows),
         "collisions": sum(colls),
         "runs_with_collisions": sum(c > 0 for c in colls),
         "least_clearance": min(clears) if clears else None,
