@@ -41,7 +41,7 @@ import sys
 import time
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from datetime import datetime, timezone
+from datetime import datetime, timedelta, timezone
 from pathlib import Path
 from typing import Any
 
@@ -54,6 +54,7 @@ SETS = {"shipped": "shipped_course.yaml", "unseen": "unseen.yaml"}
 SET_TITLES = {"shipped": "Shipped worlds", "unseen": "Held-out cities"}
 MAX_CITIES = 20
 QUICK_TIME_LIMIT_S = 60.0
+_STAMP = "%Y-%m-%d %H:%M UTC"  # how the invocation logs and the pages write a time
 
 
 @dataclass(frozen=True)
@@ -393,7 +394,7 @@ def run_set(
         + (f" ({shared} rows shared from other pages)" if shared else ""),
         file=sys.stderr,
     )
-    started = datetime.now(timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
+    started = datetime.now(timezone.utc).strftime(_STAMP)
     t0 = time.monotonic()
     result = run_sweep(
         exp_path,
@@ -415,6 +416,12 @@ def run_set(
 
 
 # ============================================================================= pages ==
+
+
+def _ended(run: Mapping[str, Any]) -> str:
+    """When a recorded sweep ended: its start plus its wall time (the logs keep both)."""
+    start = datetime.strptime(run["started"], _STAMP).replace(tzinfo=timezone.utc)
+    return (start + timedelta(seconds=float(run["wall_s"]))).strftime(_STAMP)
 
 
 def _rows(csv_path: Path) -> list[dict[str, str]]:
@@ -595,7 +602,8 @@ def write_page(
         x for rs in rows.values() for r in rs if (x := _float(r.get("wall_time_s"))) is not None
     )
     workers = sorted({int(r["workers"]) for r in runs})
-    dates = sorted(r["started"] for r in runs)
+    began = min((r["started"] for r in runs), default=None)
+    ended = max((_ended(r) for r in runs), default=None)
     counts = ", ".join(f"{SET_TITLES[s].lower()} {len(r)}" for s, r in rows.items())
     lines = [f"# Results: {page.title}", ""]
     if quick:
@@ -614,8 +622,8 @@ def write_page(
         "```",
         "",
         f"- **Produced by** commit {', '.join(f'`{c}`' for c in commits)}"
-        + (f", {dates[0]}" if dates else "")
-        + (f" – {dates[-1]}" if len(dates) > 1 else "")
+        + (f", {began}" if began else "")
+        + (f" – {ended}" if ended and ended != began else "")
         + f" ({counts} episodes).",
         f"- **Wall time**: {_duration(wall)} in {len(runs)} sweep{'s' * (len(runs) != 1)} "
         f"with {'/'.join(map(str, workers)) or '?'} worker(s); the episodes' own wall time "

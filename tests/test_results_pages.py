@@ -108,7 +108,7 @@ def test_the_page_has_command_commit_wall_time_table_plots_and_findings(results,
     assert md == docs / "traversability.md"
     assert f"```bash\n{command}\n```" in text
     assert command == ".venv/bin/python bench/results.py --pages traversability --cities 10"
-    assert "`abc1234`" in text and "2026-12-21 20:00 UTC" in text
+    assert "`abc1234`, 2026-12-21 20:00 UTC – 2026-12-21 21:30 UTC (" in text  # start to end
     assert "**Wall time**: 3.0 h in 2 sweeps" in text  # 2 × 5400 s
     assert "episodes' own wall time sums to 28.0 min" in text  # 14 rows × 120 s
     for name in ("shipped", "unseen"):
