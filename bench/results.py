@@ -602,7 +602,7 @@ def write_page(
         x for rs in rows.values() for r in rs if (x := _float(r.get("wall_time_s"))) is not None
     )
     workers = sorted({int(r["workers"]) for r in runs})
-    began = min((r["started"] for r in runs), default=None)
+    began = by_start[0]["started"] if by_start else None
     ended = max((_ended(r) for r in runs), default=None)
     counts = ", ".join(f"{SET_TITLES[s].lower()} {len(r)}" for s, r in rows.items())
     lines = [f"# Results: {page.title}", ""]
