@@ -372,8 +372,11 @@ def run_set(
     fresh: bool,
     retry: Sequence[str],
     episode_timeout_s: float | None,
+    options: Mapping[str, Any] | None = None,
 ) -> SetRun:
-    """Sweep one set (resuming what its folder holds unless ``fresh``); log the invocation."""
+    """Sweep one set (resuming what its folder holds unless ``fresh``); log the invocation,
+    with the page ``options`` it was made with (:func:`page_command`'s keywords), so that
+    ``--write-only`` later prints the command that made the rows."""
     import yaml
 
     from ace_bt.sweep import run_sweep
@@ -411,8 +414,16 @@ def run_set(
         episodes=len(result.rows),
         shared=shared,
         workers=workers,
+        **({"options": dict(options)} if options is not None else {}),
     )
     return sr
+
+
+def recorded_options(sets: Mapping[str, SetRun]) -> dict[str, Any] | None:
+    """The page options of the newest invocation that recorded them (logs written before
+    2026-12-25 did not), or None."""
+    runs = [r for sr in sets.values() for r in sr.runs if "options" in r]
+    return dict(max(runs, key=lambda r: r["started"])["options"]) if runs else None
 
 
 # ============================================================================= pages ==
@@ -732,6 +743,12 @@ def main(argv: list[str] | None = None) -> int:
     out = Path(args.out or ("sweeps/results-quick" if args.quick else "sweeps/results"))
     docs = Path(args.docs)
     retry = [r for r in args.retry.split(",") if r]
+    options = dict(
+        cities=cities,
+        quick=args.quick,
+        shipped_seeds=args.shipped_seeds,
+        time_limit_s=args.time_limit,
+    )
     for name in pages:
         page = PAGES[name]
         done: dict[str, SetRun] = {}
@@ -756,14 +773,16 @@ def main(argv: list[str] | None = None) -> int:
                 fresh=args.fresh,
                 retry=retry,
                 episode_timeout_s=args.episode_timeout,
+                options=options,
             )
-        command = page_command(
-            name,
-            cities=cities,
-            quick=args.quick,
-            shipped_seeds=args.shipped_seeds,
-            time_limit_s=args.time_limit,
-        )
+        made = recorded_options(done) if args.write_only else None
+        if made is not None and made != options:
+            print(
+                f"results: {name}: the page gives the command its rows were made with ({made}), "
+                f"not this call's ({options})",
+                file=sys.stderr,
+            )
+        command = page_command(name, **(made or options))
         path = write_page(page, done, docs, command, quick=args.quick)
         print(f"results: wrote {path}", file=sys.stderr)
     print(f"results: wrote {write_index(docs)}", file=sys.stderr)

@@ -187,3 +187,28 @@ def test_the_defaults_run_once_for_every_page_at_one_commit(results, tmp_path):
     assert (row["variant"], row["world"], row["slam_ate_m"]) == ("rbpf-grid", world, "0.2")
     # already there: not copied twice
     assert results.share_rows(pages["slam"], "unseen", tmp_path, exp, "abc1234") == 0
+
+
+def test_write_only_prints_the_command_the_rows_were_made_with(results, tmp_path, capsys):
+    """``--write-only`` without the run's flags still gives the page the run's command (a
+    call without ``--shipped-seeds 3`` once printed one that would run all six seeds)."""
+    out, docs = tmp_path / "sweeps", tmp_path / "docs"
+    made = dict(cities=10, quick=False, shipped_seeds=3, time_limit_s=None)
+    for name in ("shipped", "unseen"):
+        sr = results.SetRun(name, out / "planners" / name)
+        _write_csv(sr.csv, [_row("diffusion", "narrow", 1, True)])
+        sr.record(commit="abc1234", started="2026-12-21 20:00 UTC", wall_s=60, workers=2)
+        sr.record(
+            commit="abc1234", started="2026-12-21 21:00 UTC", wall_s=60, workers=2, options=made
+        )
+    argv = ["--pages", "planners", "--write-only", "--out", str(out), "--docs", str(docs)]
+    assert results.main(argv) == 0
+    text = (docs / "planners.md").read_text()
+    assert "bench/results.py --pages planners --cities 10 --shipped-seeds 3\n```" in text
+    assert "not this call's" in capsys.readouterr().err
+    # logs from before the options were recorded: the call's flags, as before
+    for name in ("shipped", "unseen"):
+        log = out / "planners" / name / "runs.json"
+        log.write_text(log.read_text().replace('"options"', '"other"'))
+    assert results.main([*argv, "--cities", "5"]) == 0
+    assert "--pages planners --cities 5\n```" in (docs / "planners.md").read_text()
