@@ -25,14 +25,14 @@ Held-out means held out: tune on generated seeds 0-999 and the shipped worlds, n
 from __future__ import annotations
 
 import argparse
-import csv
 import statistics
 import sys
 from collections import Counter
 from pathlib import Path
 
+from ace_bt.errors import InputError
 from ace_bt.paths import data_dir
-from ace_bt.report import row_succeeded
+from ace_bt.report import cell_number, read_results, row_succeeded
 
 SETS = {"unseen": "unseen.yaml", "shipped": "shipped_course.yaml"}
 VARIANTS = ("defaults", "diffusion", "grid-astar")
@@ -43,10 +43,7 @@ GOALS_PLANNERS = {"success": 18}
 
 
 def _num(row: dict, key: str) -> float | None:
-    try:
-        return float(row[key])
-    except (KeyError, TypeError, ValueError):
-        return None
+    return cell_number(row.get(key))
 
 
 def _fmt(x: float | None, spec: str = ".3f") -> str:
@@ -116,10 +113,13 @@ def goal_lines(variant: str, t: dict) -> list[str]:
 
 
 def read_rows(csv_path: Path) -> list[dict]:
+    """The rows so far: none before the sweep has written any (no file, or its header only)."""
     if not csv_path.is_file():
         return []
-    with open(csv_path, newline="", encoding="utf-8") as fh:
-        return list(csv.DictReader(fh))
+    try:
+        return read_results(csv_path)
+    except InputError:
+        return []
 
 
 def report(outs: list[Path], sets: list[str], variants: list[str]) -> str:
