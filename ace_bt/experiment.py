@@ -83,6 +83,8 @@ class WorldSource:
     """Generated: people's knowledge drawn by ace_bt.sim.knowledge (issue 15's rates)."""
     goal_hops: tuple[int, int] | None = None
     """Generated: the goal this many intersections from the start."""
+    waiting: float = 0.0
+    """Generated: the share of crossing ends where someone waits to cross."""
 
     @property
     def name(self) -> str:
@@ -109,13 +111,15 @@ class WorldSource:
 
     def gen_params(self) -> Any:
         """The generator's options this source asks for (None: its defaults)."""
-        if not self.knowledge and self.goal_hops is None:
+        if not self.knowledge and self.goal_hops is None and not self.waiting:
             return None
         from ace_bt.sim.generate import GenParams
         from ace_bt.sim.knowledge import KnowledgeRates
 
         return GenParams(
-            knowledge=KnowledgeRates() if self.knowledge else None, goal_hops=self.goal_hops
+            knowledge=KnowledgeRates() if self.knowledge else None,
+            goal_hops=self.goal_hops,
+            waiting=self.waiting,
         )
 
 
@@ -306,7 +310,7 @@ def _worlds(doc: Any, file: str | None) -> tuple[WorldSource, ...]:
             expect_keys(
                 gen,
                 required=("seed",),
-                optional=("blocks", "knowledge", "goal_hops"),
+                optional=("blocks", "knowledge", "goal_hops", "waiting"),
                 file=file,
                 where=f"{where}.generate",
             )
@@ -349,12 +353,27 @@ def _worlds(doc: Any, file: str | None) -> tuple[WorldSource, ...]:
                     "goal_hops",
                     f"{where}.generate.goal_hops",
                 )
+            waiting = gen.get("waiting", 0.0)
+            if not (
+                isinstance(waiting, (int, float))
+                and not isinstance(waiting, bool)
+                and 0.0 <= waiting <= 1.0
+            ):
+                raise _err(
+                    "waiting is the share of crossing ends where someone waits to cross, "
+                    "0 to 1, e.g. 0.25",
+                    file,
+                    gen,
+                    "waiting",
+                    f"{where}.generate.waiting",
+                )
             out.append(
                 WorldSource(
                     blocks=(blocks[0], blocks[1]),
                     seed=seed,
                     knowledge=knowledge,
                     goal_hops=(hops[0], hops[1]) if hops is not None else None,
+                    waiting=float(waiting),
                 )
             )
         else:

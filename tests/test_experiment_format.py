@@ -70,6 +70,16 @@ def test_generated_world_and_list_of_worlds(tmp_path):
     assert exp.worlds[1].blocks == (2, 3)
 
 
+def test_a_generated_world_with_people_waiting_to_cross(tmp_path):
+    exp = load_experiment(
+        write(tmp_path, "experiment: e\nworld: {generate: {seed: 5, waiting: 0.25}}\n")
+    )
+    (world,) = exp.worlds
+    assert world.waiting == 0.25 and world.gen_params().waiting == 0.25
+    plain = load_experiment(write(tmp_path, "experiment: e\nworld: {generate: {seed: 5}}\n"))
+    assert plain.worlds[0].gen_params() is None, "the generator's own defaults: nobody waits"
+
+
 HEAD = (
     "experiment: e\nstages: {slam: fake_slam, fusion: fake_fusion, planner: line, local: chase}\n"
 )
@@ -103,6 +113,7 @@ BAD = [
     ("experiment: e\nseeds: [1, x]\n", 2, "seeds must be a list of integers", None),
     ("experiment: e\nworld: nowhere.yaml\n", 2, "no such world file", None),
     ("experiment: e\nworld: {generate: {blocks: [0, 2], seed: 1}}\n", 2, "blocks must be", None),
+    ("experiment: e\nworld: {generate: {seed: 1, waiting: 2}}\n", 2, "waiting is the share", None),
     (
         "experiment: e\nvariants:\n  - {name: a}\n  - {name: a}\n",
         4,

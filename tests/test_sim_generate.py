@@ -11,7 +11,7 @@ import pytest
 
 from ace_bt.errors import InputError
 from ace_bt.sim import generate_world, load_world
-from ace_bt.sim.generate import GenerationError, GenParams
+from ace_bt.sim.generate import WAITING_BESIDE_RAMP, GenerationError, GenParams
 from ace_bt.sim.geom import contains, polygon_distance, segment_distance
 from ace_bt.sim.reach import rasterise, reachability_problems
 from ace_bt.sim.wall import inside_block
@@ -211,6 +211,33 @@ def test_the_check_wants_a_metre_beside_each_standing_person(spacing, ok):
     ]
     problems = reachability_problems(load_world(doc))
     assert (problems == []) is ok, problems
+
+
+def test_people_wait_beside_the_ramps_at_a_share_of_the_crossing_ends():
+    """GenParams.waiting: people to be led across stand where people wait to cross, beside a
+    ramp at the curb on its sidewalk (never on the ramp), and nobody is added without it."""
+    seed, blocks = 11, (3, 3)
+    plain = generate_world(blocks, seed)
+    assert generate_world(blocks, seed, params=GenParams(waiting=0.0)) == plain
+    doc = generate_world(blocks, seed, params=GenParams(waiting=0.25))
+    assert doc == generate_world(blocks, seed, params=GenParams(waiting=0.25))  # seeded
+    ramps = [np.array(a["polygon"]) for a in doc["areas"] if a["kind"] == "ramp"]
+    axes = [np.array(a["axis"]) for a in doc["areas"] if a["kind"] == "ramp"]
+    sidewalks = [np.array(a["polygon"]) for a in doc["areas"] if a["kind"] == "sidewalk"]
+    standing = [np.array(p["at"]) for p in doc["pedestrians"] if "walk" not in p]
+    beside = []
+    for xy in standing:
+        d = np.array([polygon_distance(r, xy[None])[0] for r in ramps])
+        k = int(np.argmin(d))
+        low = axes[k][0]  # the ramp's curb end
+        if d[k] <= WAITING_BESIDE_RAMP + 0.05 and np.hypot(*(xy - low)) < 2.5:
+            beside.append(xy)
+            assert d[k] > 0.25, "a waiting person's body is clear of the ramp"
+            assert any(contains(sw, xy[None])[0] for sw in sidewalks), "on a sidewalk"
+    ends = len(ramps)  # a ramp at each end of every crossing
+    assert 0.15 * ends <= len(beside) <= 0.35 * ends, (len(beside), ends)
+    with pytest.raises(GenerationError, match="waiting"):
+        generate_world(blocks, seed, params=GenParams(waiting=1.5))
 
 
 def test_options_that_force_a_blocked_city_are_a_clear_error():

@@ -8,7 +8,8 @@ both ends of every street, buildings in rows with gaps or round courtyards, side
 furniture of several kinds (poles, bins, trees, bike stands, benches, kiosks) by one city
 rule (one item per 3 m of a side, each leaving a 1.5 m walkway), parked cars on the
 carriageway, construction fences that close a sidewalk, standing people (at least one in the
-walkway of a sidewalk the course uses) and walkers, a start and a goal place (its name from a
+walkway of a sidewalk the course uses), people waiting beside ramps to cross (``waiting``, none by
+default) and walkers, a start and a goal place (its name from a
 list), and a course that loops round one block, revisits part of it and loops round a
 neighbour, routed over the sidewalks and crossings round any fence.
 
@@ -35,6 +36,8 @@ from ace_bt.sim.knowledge import KnowledgeRates, draw_knowledge
 from ace_bt.sim.spec import box_polygon, circle_polygon
 
 DEFAULT_BLOCKS = (3, 3)
+WAITING_BESIDE_RAMP = 0.6
+"""A waiting person's centre this far beside a ramp's side edge (m): their body clear of it."""
 PLACE_NAMES = (
     "Marienplatz",
     "Odeonsplatz",
@@ -89,6 +92,9 @@ class GenParams:
     furniture_per_side: tuple[int, int] = (1, 5)
     fences: tuple[int, int] = (0, 2)  # construction sites per city
     standing: tuple[int, int] = (6, 12)  # standing people besides the one on the course
+    # The share of crossing ends where someone stands beside the ramp, waiting to cross
+    # (0: nobody; the course cities were drawn so). People to be led across stand there.
+    waiting: float = 0.0
     course_length: tuple[float, float] = (200.0, 400.0)  # the loop-and-revisit is cut to this
     tries: int = 12  # redraws before giving up
     # People's knowledge and manners (ace_bt.sim.knowledge, issue 15's rates): None keeps
@@ -207,6 +213,7 @@ class _City:
         self.obstacles: list[dict] = []
         self.buildings: dict[tuple, list[tuple[float, float, float, float]]] = {}
         self.keepout: list[tuple[float, float, float, float]] = []  # crossings' boxes
+        self.crossing_ends: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []  # curb, in, n
         self.node_xy: list[np.ndarray] = []
         self.node_ring: list[tuple] = []
         self.edges: dict[int, list[tuple[int, float, list[np.ndarray]]]] = {}
@@ -294,6 +301,7 @@ class _City:
         hw, ln = p.ramp_width / 2, p.ramp_length
         n = np.array([-u[1], u[0]])
         for low, inward in ((a, -u), (b, u)):
+            self.crossing_ends.append((low, inward, n))
             top = low + inward * ln
             c0, c1 = low + n * hw, top - n * hw
             self.areas.append(
@@ -629,6 +637,18 @@ class _City:
                 )
             )
 
+    def waiting_people(self) -> None:
+        """At a share ``waiting`` of the crossing ends, someone stands beside the ramp at the
+        curb, as people waiting to cross do (either side of it, unless a prism is there)."""
+        rng, hw = self.rng, self.p.ramp_width / 2
+        for low, inward, n in self.crossing_ends:
+            if rng.random() >= self.p.waiting:
+                continue
+            side = 1.0 if rng.random() < 0.5 else -1.0
+            for sign in (side, -side):
+                if self._stand(low + inward * 0.5 + n * sign * (hw + WAITING_BESIDE_RAMP)):
+                    break
+
     def _stand(self, xy: np.ndarray) -> bool:
         """Someone stands at ``xy`` unless the robot is put down there or a prism is in the
         way of their body; True when they do."""
@@ -837,6 +857,8 @@ def _check_params(p: GenParams, nx: int, ny: int) -> None:
         )
     if p.carriageway[0] < 3.0:
         raise bad("carriageway", "carriageways narrower than 3 m")
+    if not 0.0 <= p.waiting <= 1.0:
+        raise bad("waiting", "waiting is a share of the crossing ends, 0 to 1")
     if p.ramp_width < 2 * ROBOT.radius + 0.3:
         raise bad("ramp_width", "ramps narrower than the robot's diameter + 0.3 m")
     if (
@@ -886,6 +908,8 @@ def _draw(nx: int, ny: int, p: GenParams, rng: np.random.Generator, name: str) -
     start = pts[0]
     city.no_stand = start
     city.standing_people(city.walkway_spot(pts, rings))
+    if p.waiting > 0.0:
+        city.waiting_people()
     if p.walkers:
         city.walkers()
     # without ramps no street can be crossed: the goal lies on the start's block
