@@ -899,6 +899,31 @@ def _waiting_at_a_corner(bb):
     return mem
 
 
+def test_someone_across_the_other_street_of_the_junction_is_not_asked_to_lead(ace_blackboard):
+    """At its corner (north of the street it is to walk along after crossing), the robot may
+    ask only people on that corner: someone at the next corner south is behind the
+    intersection too, but across that street (generated city 11, people waiting at the
+    crossings: the robot set off on a 66 m way round to them, left the intersection and
+    looked again, five times until the stuck detector ended the episode)."""
+    from py_trees.common import Status
+
+    from ace_bt.behaviours.mission import PersonVisible
+    from ace_bt.geometry import Pose2D
+    from ace_bt.messages import Track
+
+    bb = ace_blackboard.storage
+    mem = _waiting_at_a_corner(bb)
+    bb["/pose"] = Pose2D(3.5, 2.5, 0.0)  # on the corner's sidewalk, north of the street
+    visible = _wired(PersonVisible)
+    south = Track(8, 3.0, -2.5, 0.0, 0.0, 10.0)
+    bb["/tracks"] = (south,)
+    visible.tick_once()
+    assert visible.status is Status.FAILURE, "across the street the robot walks along after"
+    mine = Track(9, 2.5, 3.2, 0.0, 0.0, 10.0)
+    bb["/tracks"] = (south, mine)
+    assert [tr.id for tr in visible.askable(bb["/pose"], mem, 6.0, 15.0)] == [9]
+
+
 def test_explore_approach_and_person_visible_agree_on_who_may_be_asked(ace_blackboard):
     """Waiting at a corner for someone to lead it across, the robot sees only a person on
     the far side of the street. Explore must not report them found while

@@ -45,6 +45,9 @@ from ace_bt.mission.route_graph import GOAL, START, RouteGraph
 from ace_bt.tree.behaviour import AceBehaviour, PortInformation
 
 P = PortInformation
+CORNER_SIDE_M = 1.0
+"""A robot this near the line through an intersection along the way across has no corner:
+whom it may ask is judged only by the way across (m)."""
 
 
 def _opt(tp: Any, doc: str) -> PortInformation:
@@ -187,8 +190,9 @@ class MissionBehaviour(AceBehaviour):
     ) -> list[Track]:
         """The people the robot may ask now, nearest first (:func:`candidates`, tracked
         within ``max_age`` s). With a street to cross here, also those who told the way and
-        were not asked to lead yet, and only those on this side of the street (not beyond
-        the intersection along the direction across): someone across is not reached unled.
+        were not asked to lead yet, and only those on the robot's corner (not beyond the
+        intersection along the direction across, nor across the street that runs that way):
+        someone across either street is not reached unled.
         The one rule for every behaviour that looks for someone to ask (explore,
         person_visible, approach_pedestrian): were they to judge differently, one would
         report a person that the next cannot approach, tick after tick."""
@@ -200,7 +204,16 @@ class MissionBehaviour(AceBehaviour):
             return found
         across, (nx, ny) = crossing
         ux, uy = math.cos(across), math.sin(across)
-        return [tr for tr in found if (tr.x - nx) * ux + (tr.y - ny) * uy < 0.0]
+        # the robot's corner: behind the intersection along the way across, and on the
+        # robot's side of the street it is to walk along after (the line through the
+        # intersection along ``across``); a robot on that line (no corner) keeps the first rule
+        side = (pose.x - nx) * -uy + (pose.y - ny) * ux
+        return [
+            tr
+            for tr in found
+            if (tr.x - nx) * ux + (tr.y - ny) * uy < 0.0
+            and (abs(side) < CORNER_SIDE_M or ((tr.x - nx) * -uy + (tr.y - ny) * ux) * side > 0.0)
+        ]
 
 
 # ======================================================================= update_route ==
