@@ -549,6 +549,66 @@ def test_a_leader_lost_after_getting_across_sends_the_robot_on_not_back(ace_blac
     assert goal.allow_carriageway and (goal.x, goal.y) == pytest.approx(mem.cross_to)
 
 
+def test_a_return_that_navigation_cannot_drive_gives_up_rather_than_stands(ace_blackboard):
+    """Where the crossing began is unreachable now (navigation fails: it lies in the inflated
+    obstacles, say): the recovery clears the error where the robot stands so that the
+    mission asks again, instead of holding a goal nobody reaches until the episode ends as
+    stuck (munich_mini mission, seed 0: goal_occupied at 116.95 s, stuck at 146.85 s)."""
+    from ace_bt.behaviours.mission import ReturnToSidewalk
+    from ace_bt.geometry import Pose2D
+    from ace_bt.messages import NavState, NavStatus
+    from ace_bt.mission import IntersectionMatcher, RouteGraph
+    from ace_bt.mission.memory import MissionEvents, MissionMemory
+
+    bb = ace_blackboard.storage
+    mem = MissionMemory(IntersectionMatcher(RouteGraph()), MissionEvents())
+    mem.cross_from = (5.0, 0.0)
+    bb.update(
+        {"/mission/state": mem, "/mission/error": "lost_person", "/time": 1.0,
+         "/pose": Pose2D(0.0, 0.0, 0.0)}
+    )  # fmt: skip
+    back = _wired(ReturnToSidewalk)
+    back.tick_once()
+    goal = bb["/nav/goal"]
+    assert (goal.x, goal.y) == (5.0, 0.0)
+    bb["/nav/status"] = NavStatus(1.0, NavState.ACTIVE, goal)
+    back.tick_once()
+    assert bb["/mission/error"] == "lost_person" and bb["/nav/goal"] == goal
+    bb["/nav/status"] = NavStatus(1.1, NavState.FAILED, goal, "goal_occupied")
+    back.tick_once()
+    assert bb.get("/mission/error") is None and bb.get("/nav/goal") is None
+    assert mem.cross_from is None
+    events = mem.events.drain()
+    assert [e["event"] for e in events] == ["return_failed"]
+    assert events[0]["why"] == "goal_occupied"
+
+
+def test_the_follower_engages_its_leader_under_a_new_track_id(ace_blackboard):
+    """UpdateRoute took track 9 for the leader (track 7) seen again: the follower follows
+    track 9 and the guards except it, as they excepted track 7."""
+    from ace_bt.geometry import Pose2D
+    from ace_bt.messages import Track
+
+    bb, follow = _follower(ace_blackboard)
+    mem = bb["/mission/state"]
+    bb["/mission/engaged_track"] = 7
+    for k in range(6):
+        t = 0.25 * k
+        bb.update(
+            {"/time": t, "/pose": Pose2D(0.0, 0.0, 0.0),
+             "/tracks": (Track(7, 1.6 + 0.6 * t, 0.0, 0.6, 0.0, t),)}
+        )  # fmt: skip
+        follow.tick_once()
+    mem.leader = 9  # what MissionMemory.observe does when it takes 9 for 7
+    bb.update(
+        {"/time": 1.75, "/pose": Pose2D(0.3, 0.0, 0.0),
+         "/tracks": (Track(9, 2.7, 0.0, 0.6, 0.0, 1.75),)}
+    )  # fmt: skip
+    follow.tick_once()
+    assert bb["/mission/engaged_track"] == 9 and bb["/mission/leader"] == 9
+    assert bb.get("/mission/error") is None
+
+
 # ========================================================= the dead-end test (unit) ===
 
 

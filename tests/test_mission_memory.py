@@ -147,6 +147,20 @@ def test_observe_keeps_a_walker_from_being_asked_again_under_a_new_id():
     assert mem.observe((later, bob), 8.0) == [(6, 4)]
 
 
+def test_a_leader_tracked_again_under_a_new_id_is_still_the_leader():
+    """The leader (track 2) walks on past the far ramp, leaves the tracker for a moment and
+    comes back as track 3: the crossing follows track 3 (munich_mini mission, seed 0: the
+    robot lost its leader 3 s later and its recovery stood 30 s, stuck)."""
+    mem = MissionMemory(IntersectionMatcher(RouteGraph()))
+    leader = Track(2, 2.0, 0.0, 1.0, 0.0, 0.0)
+    mem.observe((leader,), 0.0)
+    mem.addressed(2, leader)
+    mem.leader = 2
+    assert mem.observe((), 1.0) == []  # out of sight
+    assert mem.observe((Track(3, 3.1, 0.0, 1.0, 0.0, 1.5),), 1.5) == [(3, 2)]
+    assert mem.leader == 3
+
+
 def test_a_lost_sighting_is_forgotten_after_the_expiry():
     mem = MissionMemory(IntersectionMatcher(RouteGraph()))
     anna = Track(1, 2.0, 0.0, 1.0, 0.0, 0.0)

@@ -608,6 +608,9 @@ class FollowPersonAcrossStreet(TalkingBehaviour):
                 self.set_goal(None)
             return Status.RUNNING
         self._seen, self._seen_at, self._last = t, (leader.x, leader.y), leader
+        if self.read("engaged_in") != leader.id:  # tracked again under a new id (UpdateRoute)
+            self.engage(leader.id)
+            self._set_output("leader", int(leader.id))
         if self._start is None:
             self._start, self._robot_start = (leader.x, leader.y), (pose.x, pose.y)
             self.log_event("crossing_begun", track=leader.id)

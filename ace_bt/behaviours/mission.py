@@ -1007,20 +1007,24 @@ class DeleteConnection(MissionBehaviour):
 class ReturnToSidewalk(MissionBehaviour):
     """Recovery of lost_person (the leader lost on the carriageway): drive to the nearer
     sidewalk — where the crossing began, or, when the leader had got across before they were
-    lost, where they were last seen (:attr:`MissionMemory.cross_to`) — with the carriageway
-    allowed on the way, then clear the error so that someone else is asked. RUNNING until
-    there. (Always back to the start, a robot that had followed its leader up the far ramp
-    and lost them as they walked on drove back over the street unled: munich_mini missions
-    with leaders who walk off, seeds 4 and 7.)
-    Ports: in ``pose``, ``memory``, ``nav_status``; out ``goal``, ``set_error``, ``leader``."""
+    lost, where they were last seen (:attr:`MissionMemory.cross_to`), or the nearest cell the
+    robot fits in there — with the carriageway allowed on the way, then clear the error so
+    that someone else is asked. RUNNING until there, or until navigation fails to get there:
+    then the error is cleared where the robot stands (``return_failed``), since waiting on a
+    goal nobody can reach only ends the episode as stuck. (Always back to the start, a robot
+    that had followed its leader up the far ramp and lost them as they walked on drove back
+    over the street unled: munich_mini missions with leaders who walk off, seeds 4 and 7.)
+    Ports: in ``pose``, ``memory``, ``nav_status``, ``grid``; out ``goal``, ``set_error``,
+    ``leader``."""
 
     NAME = "return_to_sidewalk"
     INPUT_PORTS, OUTPUT_PORTS, DEFAULT_KEYS = ports(
-        ("pose", "memory", "nav_status", "time"), ("goal", "set_error", "leader")
+        ("pose", "memory", "nav_status", "time", "grid"), ("goal", "set_error", "leader")
     )
 
     def initialise(self) -> None:
         self._last_goal = None
+        self._back: tuple[float, float] | None = None
 
     def update(self) -> Status:
         mem, pose = self.memory(), self.pose()
@@ -1031,13 +1035,29 @@ class ReturnToSidewalk(MissionBehaviour):
         sides = [xy for xy in (mem.cross_from, mem.cross_to) if xy is not None]
         back = min(sides, key=lambda xy: math.hypot(pose.x - xy[0], pose.y - xy[1]), default=None)
         if back is None or math.hypot(pose.x - back[0], pose.y - back[1]) <= 0.8:
-            mem.cross_from = mem.cross_to = None
-            self.clear_error()
-            self.set_goal(None)
-            self.log_event("back_on_sidewalk")
-            return Status.RUNNING
-        self.set_goal(NavGoal(back[0], back[1], 0.6, allow_carriageway=True))
+            return self._done("back_on_sidewalk")
+        nav = self.value("nav_status")
+        if (
+            nav is not None
+            and nav.state is NavState.FAILED
+            and self._last_goal is not None
+            and nav.goal == self._last_goal
+        ):
+            return self._done("return_failed", why=nav.error or "")
+        if back != self._back:  # chosen once per side: a goal that moved would be replanned
+            self._back = back
+            gx, gy = nearest_free(self.grid(), back[0], back[1], search=1.5)
+            self.set_goal(NavGoal(gx, gy, 0.6, allow_carriageway=True))
         self.feedback_message = "back to the sidewalk"
+        return Status.RUNNING
+
+    def _done(self, event: str, **fields: Any) -> Status:
+        mem = self.memory()
+        if mem is not None:
+            mem.cross_from = mem.cross_to = None
+        self.clear_error()
+        self.set_goal(None)
+        self.log_event(event, **fields)
         return Status.RUNNING
 
 

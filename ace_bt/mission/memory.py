@@ -264,5 +264,7 @@ class MissionMemory:
         for ids in (self.asked, self.told, self.lead_asked):
             if old in ids:
                 ids.add(track.id)
+        if self.leader == old:  # the leader tracked again: still the one to follow
+            self.leader = track.id
         del self.sightings[old]
         self.sightings[track.id] = Sighting.of(track)
