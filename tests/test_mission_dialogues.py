@@ -787,6 +787,36 @@ def test_a_leader_who_walks_on_once_the_robot_is_across_ends_the_lead(ace_blackb
     assert bb.get("/mission/error") is None
 
 
+def test_a_crossing_pre_empted_on_the_far_side_goes_on_where_it_was(ace_blackboard):
+    """The robot followed its leader across and up the far ramp; a back-off pre-empts the
+    crossing for 10 s and the leader walks off meanwhile. Re-entered, the follower still
+    knows the leader crossed and the robot with them: the lead is over (thanks), not
+    lost_person with a recovery that drives back over the street unled (munich_mini mission
+    seed 0). A new lead (MissionMemory.crossing) starts afresh."""
+    from py_trees.common import Status
+
+    from ace_bt.geometry import Pose2D
+
+    bb, follow = _follower(ace_blackboard)
+    mem = bb["/mission/state"]
+    t = _lead_across(bb, follow)
+    follow.stop(Status.INVALID)  # pre-empted
+    for _ in range(16):  # re-entered, the leader gone from sight
+        t += 0.25
+        bb.update({"/time": t + 10.0, "/pose": Pose2D(4.8, 0.0, 0.0), "/tracks": ()})
+        follow.tick_once()
+        if follow.status is not Status.RUNNING:
+            break
+    assert follow.status is Status.SUCCESS and bb.get("/mission/error") is None
+    assert bb["/hri/say"].question.value == "thanks"
+    # the next lead: nothing of this one is kept
+    mem.leader, mem.crossing = 8, mem.crossing + 1
+    follow.stop(Status.INVALID)
+    bb.update({"/time": t + 20.0, "/tracks": ()})
+    follow.tick_once()
+    assert follow._start is None and follow._trail == []
+
+
 def _walk_on_across(bb, follow, steps: int, robot_x, gone_at: float) -> None:
     """Tick ``follow`` every 0.25 s while the leader walks from x = 1 along +x at 0.6 m/s,
     out of sight once past ``gone_at``; the robot stands at (``robot_x(k)``, 0) at step k.

@@ -357,6 +357,7 @@ class AskDirections(TalkingBehaviour):
                 mem = self.memory()
                 assert mem is not None
                 mem.leader = self._person
+                mem.crossing += 1
                 mem.cross_from, mem.cross_to = (pose.x, pose.y), None
                 g = self.route()
                 mem.cross_bearing = crossing_bearing(g, pose) if g is not None else None
@@ -576,13 +577,26 @@ class FollowPersonAcrossStreet(TalkingBehaviour):
     Params = FollowPersonParams
     INPUT_PORTS, OUTPUT_PORTS, DEFAULT_KEYS = _talk_ports()
 
+    _crossing: int | None = None  # the MissionMemory.crossing that _begin's state is for
+
     def initialise(self) -> None:
+        # Re-entered after a pre-emption (a back-off, the safety guard) the crossing goes on:
+        # what was seen of it stays (the leader's start and trail, the robot's start, whether
+        # it has been on the carriageway); only the goal is set afresh and the leader given
+        # lost_s to be seen again. (Starting afresh, a robot backed off on the far ramp lost
+        # its leader with no record that they had crossed, and its recovery drove back over
+        # the street unled: munich_mini mission seed 0.)
+        self._seen = self.now()
+        self._still_since: float | None = None
+        self._last_goal = None
+
+    def _begin(self, crossing: int) -> None:
+        """A new crossing: forget the last one."""
+        self._crossing = crossing
         self._start: tuple[float, float] | None = None
         self._since = self.now()
         self._seen = self.now()
         self._seen_at: tuple[float, float] | None = None  # where the leader was last seen
-        self._still_since: float | None = None
-        self._last_goal = None
         self._trail: list[tuple[float, float]] = []  # where the leader walked
         self._last: Track | None = None  # the leader as last seen
         self._was_on = False  # the robot has stood on the carriageway during this crossing
@@ -592,6 +606,8 @@ class FollowPersonAcrossStreet(TalkingBehaviour):
         pose, mem, t = self.pose(), self.memory(), self.now()
         if pose is None or mem is None or mem.leader is None:
             return Status.FAILURE
+        if mem.crossing != self._crossing:
+            self._begin(mem.crossing)
         self._was_on = self._was_on or self._on_carriageway(np.array([[pose.x, pose.y]]))
         leader = self.track(mem.leader, max_age=0.5)
         if leader is None:

@@ -184,6 +184,9 @@ class MissionMemory:
     """Track ids of the people already asked to lead across."""
     leader: int | None = None
     """Track id of the person who agreed to lead the robot across, while they do."""
+    crossing: int = 0
+    """How many leads were agreed to: a crossing's follower keeps what it saw of the
+    crossing while this is unchanged, across pre-emptions."""
     cross_from: tuple[float, float] | None = None
     """Where the robot stood (map frame) when the crossing began: the sidewalk to go back to."""
     cross_to: tuple[float, float] | None = None
