@@ -204,15 +204,22 @@ class MissionBehaviour(AceBehaviour):
             return found
         across, (nx, ny) = crossing
         ux, uy = math.cos(across), math.sin(across)
+
+        def along(x: float, y: float) -> float:  # past the intersection, the way across
+            return (x - nx) * ux + (y - ny) * uy
+
+        def left(x: float, y: float) -> float:  # left of the line through it, that way
+            return (y - ny) * ux - (x - nx) * uy
+
         # the robot's corner: behind the intersection along the way across, and on the
         # robot's side of the street it is to walk along after (the line through the
         # intersection along ``across``); a robot on that line (no corner) keeps the first rule
-        side = (pose.x - nx) * -uy + (pose.y - ny) * ux
+        side = left(pose.x, pose.y)
         return [
             tr
             for tr in found
-            if (tr.x - nx) * ux + (tr.y - ny) * uy < 0.0
-            and (abs(side) < CORNER_SIDE_M or ((tr.x - nx) * -uy + (tr.y - ny) * ux) * side > 0.0)
+            if along(tr.x, tr.y) < 0.0
+            and (abs(side) < CORNER_SIDE_M or left(tr.x, tr.y) * side > 0.0)
         ]
 
 
@@ -1035,7 +1042,7 @@ class ReturnToSidewalk(MissionBehaviour):
         sides = [xy for xy in (mem.cross_from, mem.cross_to) if xy is not None]
         back = min(sides, key=lambda xy: math.hypot(pose.x - xy[0], pose.y - xy[1]), default=None)
         if back is None or math.hypot(pose.x - back[0], pose.y - back[1]) <= 0.8:
-            return self._done("back_on_sidewalk")
+            return self._done(mem, "back_on_sidewalk")
         nav = self.value("nav_status")
         if (
             nav is not None
@@ -1043,7 +1050,7 @@ class ReturnToSidewalk(MissionBehaviour):
             and self._last_goal is not None
             and nav.goal == self._last_goal
         ):
-            return self._done("return_failed", why=nav.error or "")
+            return self._done(mem, "return_failed", why=nav.error or "")
         if back != self._back:  # chosen once per side: a goal that moved would be replanned
             self._back = back
             gx, gy = nearest_free(self.grid(), back[0], back[1], search=1.5)
@@ -1051,10 +1058,9 @@ class ReturnToSidewalk(MissionBehaviour):
         self.feedback_message = "back to the sidewalk"
         return Status.RUNNING
 
-    def _done(self, event: str, **fields: Any) -> Status:
-        mem = self.memory()
-        if mem is not None:
-            mem.cross_from = mem.cross_to = None
+    def _done(self, mem: MissionMemory, event: str, **fields: Any) -> Status:
+        """Back (or as far back as navigation gets): the crossing is over; ask again."""
+        mem.cross_from = mem.cross_to = None
         self.clear_error()
         self.set_goal(None)
         self.log_event(event, **fields)
